@@ -1,0 +1,107 @@
+"""Time steppers: implicit and explicit agree on a passive run; CG against a direct solve."""
+import numpy as np
+
+from conftest import structured_quads
+from tongue_ti import fem
+
+
+def block(nx=8, ny=4):
+    nodes, quads, nid = structured_quads(nx, ny, corners=[[0, 0], [40, 0], [40, 20], [0, 20]],
+                                         jitter=0.2, seed=2)
+    bottom = [nid(i, 0) for i in range(nx + 1)]
+    top = [nid(i, ny) for i in range(nx + 1)]
+    return nodes, quads, bottom, top
+
+
+def make_body(formulation="corotational", **kw):
+    nodes, quads, bottom, top = block()
+    body = fem.PassiveBody(nodes, quads, 12250.0, 0.49, 10.0, 1040.0, fixed_nodes=bottom,
+                           formulation=formulation, alpha_per_s=20.0, beta_s=0.0, **kw)
+    return body, top
+
+
+def run(body, top, stepper, dt, t_end=0.06, ramp_s=0.02, f_total=-0.3):
+    """Smooth ramp of a downward-and-forward load on the top edge, then hold."""
+    n = int(round(t_end / dt))
+    chunk = max(1, int(round(0.001 / dt)))
+    out = []
+    for k in range(0, n, chunk):
+        t = k * dt
+        s = min(1.0, t / ramp_s)
+        ramp = s * s * (3 - 2 * s)
+        body.f_ext[:] = 0.0
+        body.f_ext[0, top, 1] = ramp * f_total / len(top)
+        body.f_ext[0, top, 0] = ramp * 0.5 * f_total / len(top)
+        (body.step_implicit if stepper == "implicit" else body.step_explicit)(chunk, dt)
+        out.append(body.displacement_mm[0].copy())
+    return np.array(out)
+
+
+def test_implicit_and_explicit_agree_on_passive_run():
+    body_e, top = make_body()
+    dt_crit = body_e.critical_dt_explicit()
+    dt_e = 0.5 * dt_crit
+    chunk_dt = 0.001 / max(1, round(0.001 / dt_e))
+    ue = run(body_e, top, "explicit", chunk_dt)
+    body_i, _ = make_body()
+    ui = run(body_i, top, "implicit", 1e-4)
+    scale = np.abs(ue).max()
+    assert scale > 0.5  # the load really moves the block (mm)
+    assert np.abs(ui - ue).max() < 0.02 * scale
+    # first-order implicit error shrinks with dt
+    body_c, _ = make_body()
+    uc = run(body_c, top, "implicit", 5e-4)
+    assert np.abs(uc - ue).max() > np.abs(ui - ue).max()
+
+
+def test_explicit_step_beyond_stability_limit_blows_up():
+    body, top = make_body()
+    dt = 1.5 * body.critical_dt_explicit()
+    body.v[0, top, 1] = 1.0
+    body.step_explicit(400, dt)
+    assert not np.all(np.abs(body.displacement_mm) < 1e3)
+
+
+def test_implicit_step_conserves_nothing_but_settles_to_static_answer():
+    nodes, quads, bottom, top = block()
+    f = np.zeros((len(nodes), 2))
+    f[top, 0] = 0.02
+    u_static = fem.static_solve(nodes, quads, 12250.0, 0.49, 10.0, bottom, f)
+    body = fem.PassiveBody(nodes, quads, 12250.0, 0.49, 10.0, 1040.0, fixed_nodes=bottom,
+                           formulation="linear", alpha_per_s=60.0)
+    body.f_ext[0] = f
+    body.step_implicit(400, 2e-3)
+    assert np.abs(body.displacement_mm[0] - u_static).max() < 1e-3 * np.abs(u_static).max()
+
+
+def test_cg_matches_numpy_solve_on_spd_system():
+    """The implicit step's CG against numpy.linalg.solve of the same (M + dt²K) system."""
+    nodes, quads, bottom, top = block(4, 2)
+    body = fem.PassiveBody(nodes, quads, 30000.0, 0.49, 10.0, 1040.0, fixed_nodes=bottom,
+                           formulation="linear")
+    dt = 5e-3
+    rng = np.random.default_rng(4)
+    body.f_ext[0] = rng.normal(size=body.f_ext[0].shape) * 0.01
+    body.step_implicit(1, dt, cg_tol=1e-13)
+    K = fem.assemble_stiffness(nodes, quads, 30000.0, 0.49, 10.0)
+    M = np.diag(np.repeat(body.mesh.mass, 2))
+    free = body.mesh.free.reshape(-1) > 0
+    A = (M + dt * dt * K)[np.ix_(free, free)]
+    dv = np.zeros(free.size)
+    dv[free] = np.linalg.solve(A, dt * body.f_ext[0].reshape(-1)[free])
+    assert np.allclose(body.v[0].reshape(-1), dv, rtol=1e-9, atol=1e-12 * np.abs(dv).max())
+    assert np.linalg.eigvalsh(A).min() > 0  # the system really is SPD
+
+
+def test_floor_support_is_one_sided():
+    nodes, quads, bottom, top = block()
+    body = fem.PassiveBody(nodes, quads, 12250.0, 0.49, 10.0, 1040.0, fixed_nodes=[0],
+                           floor_nodes=bottom[1:], formulation="linear", alpha_per_s=60.0,
+                           k_floor_n_per_mm=50.0)
+    body.f_ext[0, top, 1] = -0.02  # push down: the floor holds
+    body.step_implicit(300, 2e-3)
+    sink = body.displacement_mm[0, bottom[1:], 1].min()
+    assert -0.01 < sink < 0
+    body.f_ext[0, top, 1] = +0.02  # pull up: the floor lets go
+    body.step_implicit(300, 2e-3)
+    assert body.displacement_mm[0, bottom[1:], 1].min() > 0.01

@@ -1,0 +1,79 @@
+"""Package contract: a silent, allocation-free import and one guarded ti.init."""
+import subprocess
+import sys
+
+import pytest
+
+import tongue_ti
+
+
+def _clean_env():
+    import os
+
+    env = dict(os.environ)
+    for key in ("ENABLE_TAICHI_HEADER_PRINT", "TI_SKIP_VERSION_CHECK", "TI_LOG_LEVEL"):
+        env.pop(key, None)
+    return env
+
+
+def test_import_prints_nothing_and_starts_no_taichi():
+    code = ("import sys, tongue_ti; "
+            "print('taichi' in sys.modules, tongue_ti.runtime.is_initialized(), end='')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env=_clean_env())
+    assert out.stdout == "False False"
+    assert out.stderr == ""
+
+
+def test_init_prints_nothing():
+    code = ("import tongue_ti, io, contextlib; tongue_ti.init('cpu'); "
+            "import taichi as ti; print(ti.lang.impl.current_cfg().default_fp, end='')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env=_clean_env())
+    assert out.stdout == "f64"
+    assert out.stderr == ""
+
+
+def test_init_is_guarded():
+    arch = tongue_ti.init("cpu")  # already initialised by the fixture: a no-op
+    assert arch == tongue_ti.init("cpu")
+    with pytest.raises(RuntimeError, match="already ran"):
+        tongue_ti.init("cpu", debug=True)
+    with pytest.raises(ValueError, match="arch"):
+        tongue_ti.runtime.init("tpu")
+
+
+def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert tongue_ti.runtime.cache_dir() == tmp_path / "tongue_ti" / "taichi"
+
+
+def test_model_params_validate():
+    p = tongue_ti.ModelParams()
+    assert p.nu == 0.49 and p.E_passive_pa == 12250.0 and p.E_max_pa == 100000.0
+    with pytest.raises(ValueError, match="nu"):
+        tongue_ti.ModelParams(nu=0.5)
+    with pytest.raises(ValueError, match="thickness_mm"):
+        tongue_ti.ModelParams(thickness_mm=-1.0)
+    with pytest.raises(KeyError, match="unknown model parameter"):
+        p.replace(youngs=1.0)
+
+
+def test_static_solve_rejects_bad_input():
+    import numpy as np
+
+    from tongue_ti import fem
+
+    nodes = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])
+    quads = np.array([[0, 1, 2, 3]])
+    f = np.zeros((4, 2))
+    with pytest.raises(ValueError, match="nu"):
+        fem.static_solve(nodes, quads, 1e4, 0.5, 1.0, [0, 1], f)
+    with pytest.raises(ValueError, match="E_pa"):
+        fem.static_solve(nodes, quads, -1.0, 0.3, 1.0, [0, 1], f)
+    with pytest.raises(ValueError, match="quads"):
+        fem.static_solve(nodes, quads + 4, 1e4, 0.3, 1.0, [0, 1], f)
+    with pytest.raises(ValueError, match="non-finite"):
+        fem.static_solve(nodes, quads, 1e4, 0.3, 1.0, [0, 1], f + np.nan)
+    with pytest.raises(ValueError, match="Jacobian"):
+        fem.static_solve(nodes, quads[:, ::-1], 1e4, 0.3, 1.0, [0, 1], f)

@@ -1,0 +1,18 @@
+"""tongue_ti: a 2D finite-element biomechanical tongue model with Taichi kernels.
+
+Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
+"""
+from .model import ModelParams, TongueModel
+from .runtime import init, reset
+
+__version__ = "0.1.0"
+
+__all__ = ["ModelParams", "TongueModel", "init", "reset", "__version__"]
+
+
+def __getattr__(name):  # lazy submodules, so `import tongue_ti` stays light
+    import importlib
+
+    if name in ("fem", "geometry", "figures", "kernels"):
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'tongue_ti' has no attribute {name!r}")

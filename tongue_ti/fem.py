@@ -1,0 +1,307 @@
+"""Finite-element entry points on any quad mesh, and a NumPy reference of the element.
+
+The NumPy functions here are the readable reference that the Taichi kernels in
+``tongue_ti.kernels`` are tested against; the simulator never calls them in its hot loop.
+
+Element: plane-strain bilinear quadrilateral (Q4), isotropic linear material.  At ν → 0.5 a
+fully integrated Q4 locks, so the default integration is *selective-reduced* (Hughes 1980): the
+shear (μ) part with 2×2 Gauss points, the volumetric (λ) part with the single centre point.  For
+Q4 the centre-point volumetric term equals the mean-dilatation B-bar term exactly, because
+``detJ · ∂N/∂x`` is bilinear in (ξ, η).
+
+Units: lengths mm, moduli Pa (converted to N/mm² = 1e-6 Pa inside), thickness mm, forces N,
+stiffness N/mm.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+PA_TO_N_PER_MM2 = 1.0e-6
+
+# Natural coordinates of the four corners, counter-clockwise.
+CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+GAUSS_2X2 = CORNERS / np.sqrt(3.0)
+
+
+def lame_parameters(E, nu):
+    """(λ, μ) in the units of ``E``."""
+    E = np.asarray(E, dtype=float)
+    lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+    mu = E / (2.0 * (1.0 + nu))
+    return lam, mu
+
+
+def shape_gradients(xy, xi, eta):
+    """Gradients of the four Q4 shape functions at (ξ, η).
+
+    Returns ``(dN_dx, detJ)`` with ``dN_dx`` of shape (4, 2) in the coordinates of ``xy``.
+    """
+    xy = np.asarray(xy, dtype=float)
+    dN_dxi = 0.25 * np.array(
+        [CORNERS[:, 0] * (1.0 + CORNERS[:, 1] * eta), CORNERS[:, 1] * (1.0 + CORNERS[:, 0] * xi)]
+    ).T  # (4, 2): columns d/dξ, d/dη
+    J = xy.T @ dN_dxi  # (2, 2): J[k, l] = d x_k / d ξ_l
+    detJ = np.linalg.det(J)
+    dN_dx = dN_dxi @ np.linalg.inv(J)
+    return dN_dx, detJ
+
+
+def strain_displacement(dN_dx):
+    """Voigt B matrix (3, 8) for interleaved DOFs [u0x, u0y, u1x, ...]; γxy engineering."""
+    B = np.zeros((3, 8))
+    B[0, 0::2] = dN_dx[:, 0]
+    B[1, 1::2] = dN_dx[:, 1]
+    B[2, 0::2] = dN_dx[:, 1]
+    B[2, 1::2] = dN_dx[:, 0]
+    return B
+
+
+def element_stiffness(xy, E_pa, nu, thickness_mm, integration="selective"):
+    """8×8 plane-strain Q4 stiffness (N/mm).
+
+    ``integration``: ``"selective"`` (locking-free, default) or ``"full"`` (2×2 for both parts,
+    the classic locking element, kept for comparison).
+    """
+    if integration not in ("selective", "full"):
+        raise ValueError(f"integration={integration!r}: allowed 'selective', 'full'")
+    lam, mu = lame_parameters(E_pa * PA_TO_N_PER_MM2, nu)
+    D_mu = mu * np.diag([2.0, 2.0, 1.0])
+    D_lam = lam * np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    K = np.zeros((8, 8))
+    for xi, eta in GAUSS_2X2:
+        dN, detJ = shape_gradients(xy, xi, eta)
+        B = strain_displacement(dN)
+        D = D_mu + (D_lam if integration == "full" else 0.0)
+        K += thickness_mm * detJ * B.T @ D @ B
+    if integration == "selective":
+        dN, detJ = shape_gradients(xy, 0.0, 0.0)
+        B = strain_displacement(dN)
+        K += thickness_mm * 4.0 * detJ * B.T @ D_lam @ B
+    return K
+
+
+def element_stress(xy, u, E_pa, nu, integration="selective"):
+    """Stress (Pa) at the four 2×2 Gauss points, rows [σxx, σyy, σxy], plane strain."""
+    lam, mu = lame_parameters(E_pa, nu)
+    u = np.asarray(u, dtype=float).reshape(8)
+    out = np.zeros((4, 3))
+    if integration == "selective":
+        dN0, _ = shape_gradients(xy, 0.0, 0.0)
+        vol = (strain_displacement(dN0) @ u)[:2].sum()
+    for g, (xi, eta) in enumerate(GAUSS_2X2):
+        dN, _ = shape_gradients(xy, xi, eta)
+        eps = strain_displacement(dN) @ u
+        tr = vol if integration == "selective" else eps[0] + eps[1]
+        out[g] = [lam * tr + 2 * mu * eps[0], lam * tr + 2 * mu * eps[1], mu * eps[2]]
+    return out
+
+
+def polar_rotation_angle(F):
+    """Angle θ of the rotation R in the polar decomposition F = R U (2×2)."""
+    return np.arctan2(F[1, 0] - F[0, 1], F[0, 0] + F[1, 1])
+
+
+def _rot(theta):
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def element_energy(X, x, K0, formulation="corotational"):
+    """Strain energy (N·mm) of one element with rest corners X (4,2), current corners x (4,2).
+
+    Corotational: W = ½ u_lᵀ K0 u_l with u_l = Rᵀx − X and R the polar rotation of the
+    deformation gradient at the element centre.  Linear: u_l = x − X.
+    """
+    u_l = _local_displacement(X, x, formulation)
+    return 0.5 * u_l @ K0 @ u_l
+
+
+def _local_displacement(X, x, formulation):
+    if formulation == "linear":
+        return (x - X).reshape(8)
+    g, _ = shape_gradients(X, 0.0, 0.0)
+    F = x.T @ g
+    R = _rot(polar_rotation_angle(F))
+    return (x @ R - X).reshape(8)  # rows: Rᵀ x_i
+
+
+def element_force(X, x, K0, formulation="corotational"):
+    """Internal force (4,2) N, the exact gradient of :func:`element_energy`."""
+    if formulation == "linear":
+        return (K0 @ (x - X).reshape(8)).reshape(4, 2)
+    g, _ = shape_gradients(X, 0.0, 0.0)
+    F = x.T @ g
+    theta = polar_rotation_angle(F)
+    R = _rot(theta)
+    u_l = (x @ R - X).reshape(8)
+    f_l = (K0 @ u_l).reshape(4, 2)
+    f = f_l @ R.T  # rows: R f_l,i
+    # dW/dθ · dθ/dx: the rotation depends on x through F.
+    c, s = np.cos(theta), np.sin(theta)
+    dRt = np.array([[-s, c], [-c, -s]])  # d(Rᵀ)/dθ
+    moment = np.sum(f_l * (x @ dRt.T))
+    a, b = F[1, 0] - F[0, 1], F[0, 0] + F[1, 1]
+    dtheta = np.stack([b * (-g[:, 1]) - a * g[:, 0], b * g[:, 0] - a * g[:, 1]], axis=1) / (
+        a * a + b * b
+    )
+    return f + moment * dtheta
+
+
+def assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm, integration="selective"):
+    """Global stiffness (2N × 2N, N/mm), dense for small meshes, scipy.sparse CSR otherwise."""
+    nodes_mm = np.asarray(nodes_mm, float)
+    quads = np.asarray(quads, int)
+    E = np.broadcast_to(np.asarray(E_pa, float), (len(quads),))
+    n_dof = 2 * len(nodes_mm)
+    rows, cols, vals = [], [], []
+    for e, q in enumerate(quads):
+        Ke = element_stiffness(nodes_mm[q], E[e], nu, thickness_mm, integration)
+        dofs = np.stack([2 * q, 2 * q + 1], axis=1).reshape(8)
+        rows.append(np.repeat(dofs, 8))
+        cols.append(np.tile(dofs, 8))
+        vals.append(Ke.reshape(64))
+    rows, cols, vals = map(np.concatenate, (rows, cols, vals))
+    if n_dof <= 2000:
+        K = np.zeros((n_dof, n_dof))
+        np.add.at(K, (rows, cols), vals)
+        return K
+    import scipy.sparse as sp  # only for large test meshes
+
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n_dof, n_dof))
+
+
+def reference_static_solve(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, nodal_forces_n,
+                           integration="selective"):
+    """Direct linear solve with the NumPy element (test reference)."""
+    K = assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm, integration)
+    n = len(nodes_mm)
+    free = np.ones(2 * n, bool)
+    fixed = np.asarray(fixed_nodes, int)
+    free[2 * fixed] = False
+    free[2 * fixed + 1] = False
+    f = np.asarray(nodal_forces_n, float).reshape(2 * n)
+    u = np.zeros(2 * n)
+    if isinstance(K, np.ndarray):
+        u[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
+    else:
+        import scipy.sparse.linalg as spla
+
+        Kf = K[free][:, free]
+        u[free] = spla.spsolve(Kf.tocsc(), f[free])
+    return u.reshape(n, 2)
+
+
+def static_solve(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, nodal_forces_n,
+                 formulation="linear", *, tol=1e-10, max_iter=None, integration="selective",
+                 return_info=False):
+    """Static equilibrium of a quad mesh under nodal forces, solved by the Taichi kernels.
+
+    Parameters: ``nodes_mm`` (N, 2) rest positions; ``quads`` (E, 4) counter-clockwise node
+    ids; ``E_pa`` Young's modulus, a scalar or one per element; ``nu`` Poisson ratio;
+    ``thickness_mm`` out-of-plane thickness; ``fixed_nodes`` ids with zero displacement;
+    ``nodal_forces_n`` (N, 2) applied forces in N; ``formulation`` ``"linear"`` (one
+    Jacobi-preconditioned CG solve) or ``"corotational"`` (Newton iterations, each a CG solve).
+    Returns the displacements (N, 2) in mm (and an info dict when ``return_info``).
+    """
+    from .kernels.static import solve_static  # Taichi only when used
+
+    nodes_mm = np.ascontiguousarray(nodes_mm, dtype=np.float64)
+    quads = np.ascontiguousarray(quads, dtype=np.int32)
+    if nodes_mm.ndim != 2 or nodes_mm.shape[1] != 2:
+        raise ValueError(f"nodes_mm must have shape (N, 2), got {nodes_mm.shape}")
+    if quads.ndim != 2 or quads.shape[1] != 4:
+        raise ValueError(f"quads must have shape (E, 4), got {quads.shape}")
+    if quads.min() < 0 or quads.max() >= len(nodes_mm):
+        raise ValueError("quads refer to node ids outside 0..N-1")
+    E = np.broadcast_to(np.asarray(E_pa, dtype=np.float64), (len(quads),)).copy()
+    if not np.all(np.isfinite(E)) or np.any(E <= 0):
+        raise ValueError("E_pa must be finite and > 0")
+    if not (0.0 <= nu < 0.5):
+        raise ValueError(f"nu={nu!r} must lie in [0, 0.5)")
+    if not thickness_mm > 0:
+        raise ValueError(f"thickness_mm={thickness_mm!r} must be > 0")
+    f = np.ascontiguousarray(nodal_forces_n, dtype=np.float64).reshape(len(nodes_mm), 2)
+    if not np.all(np.isfinite(f)):
+        raise ValueError("nodal_forces_n contains non-finite values")
+    if formulation not in ("linear", "corotational"):
+        raise ValueError(f"formulation={formulation!r}: allowed 'linear', 'corotational'")
+    u, info = solve_static(nodes_mm, quads, E, float(nu), float(thickness_mm),
+                           np.asarray(fixed_nodes, dtype=np.int64), f, formulation,
+                           tol=tol, max_iter=max_iter, integration=integration)
+    return (u, info) if return_info else u
+
+
+class PassiveBody:
+    """A passive elastic quad mesh advanced in time by the Taichi steppers (tests, examples).
+
+    Holds B copies (``batch``) of the state; ``f_ext`` (B, N, 2) in N is constant between
+    calls.  Damping is Rayleigh, C = α M + β K (``alpha_per_s``, ``beta_s``).
+    """
+
+    def __init__(self, nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes=(),
+                 floor_nodes=(), *, formulation="corotational", alpha_per_s=0.0, beta_s=0.0,
+                 k_floor_n_per_mm=0.0, batch=1, integration="selective"):
+        from .kernels.problem import prepare_mesh
+
+        self.mesh = prepare_mesh(nodes_mm, quads, nu, thickness_mm, fixed_nodes=fixed_nodes,
+                                 floor_nodes=floor_nodes, density_kg_m3=density_kg_m3,
+                                 integration=integration)
+        n, n_el = self.mesh.n_nodes, self.mesh.n_elements
+        self.batch = int(batch)
+        self.corotational = int(formulation == "corotational")
+        self.alpha, self.beta, self.k_floor = float(alpha_per_s), float(beta_s), float(k_floor_n_per_mm)
+        self.x = np.repeat(self.mesh.X[None], self.batch, axis=0)
+        self.v = np.zeros_like(self.x)
+        self.f_ext = np.zeros_like(self.x)
+        self.E = np.broadcast_to(np.asarray(E_pa, float), (self.batch, n_el)).copy()
+        self.rot = np.zeros((self.batch, n_el, 2))
+        self.rot[..., 0] = 1.0
+        self._work = np.zeros((self.batch, 6, n, 2))
+        self._dv = np.zeros_like(self.x)
+        self.stats = np.zeros((self.batch, 3))
+        self.time_s = 0.0
+
+    @property
+    def displacement_mm(self):
+        return self.x - self.mesh.X[None]
+
+    def step_implicit(self, n_steps, dt_s, *, cg_tol=1e-10, max_cg=2000):
+        from .kernels import fe
+
+        m = self.mesh
+        fe.implicit_steps(self.x, self.v, m.X, m.quads, m.khat, m.grad0, self.E, self.rot,
+                          m.mass, m.free, m.floor_y, self.f_ext, self._work, self._dv,
+                          self.stats, int(n_steps), float(dt_s), self.corotational,
+                          self.k_floor, self.alpha, self.beta, float(cg_tol), int(max_cg))
+        self.time_s += n_steps * dt_s
+        return self.stats.copy()
+
+    def step_explicit(self, n_steps, dt_s):
+        from .kernels import fe
+
+        m = self.mesh
+        fe.explicit_steps(self.x, self.v, m.X, m.quads, m.khat, m.grad0, self.E, self.rot,
+                          m.mass, m.free, m.floor_y, self.f_ext, self._work, int(n_steps),
+                          float(dt_s), self.corotational, self.k_floor, self.alpha, self.beta)
+        self.time_s += n_steps * dt_s
+
+    def critical_dt_explicit(self, iterations=60):
+        """Stability limit of the explicit step, 2/ω_max (with the Rayleigh terms), from a
+        power iteration of M⁻¹K on the free DOFs at the rest configuration."""
+        from .kernels import fe
+
+        m = self.mesh
+        rng = np.random.default_rng(0)
+        p = rng.normal(size=(1, 1, m.n_nodes, 2)) * m.free
+        out = np.zeros_like(p)
+        rot = np.zeros((1, m.n_elements, 2))
+        rot[..., 0] = 1.0
+        lam = 0.0
+        for _ in range(iterations):
+            fe.stiffness_action(p, m.quads, m.khat, self.E[:1], rot, out)
+            q = out / m.mass[None, None, :, None] * m.free
+            lam = float(np.sum(q * p) / np.sum(p * p))
+            p = q / np.linalg.norm(q)
+        omega = np.sqrt(max(lam, 1e-300) + self.k_floor / m.mass.min())
+        xi = 0.5 * (self.alpha / omega + self.beta * omega)
+        return 2.0 / omega * (np.sqrt(1.0 + xi * xi) - xi)

@@ -1,0 +1,1 @@
+"""Taichi kernels.  Importing this subpackage imports taichi (but starts nothing)."""

@@ -1,0 +1,72 @@
+"""The one guarded place that starts Taichi.
+
+``tongue_ti.init(arch="cpu")`` starts the Taichi runtime in float64 with its banners silenced and
+its offline kernel cache in a per-user folder (``$XDG_CACHE_HOME/tongue_ti/taichi``, else
+``~/.cache/tongue_ti/taichi``).  Calling it again with the same settings does nothing; with
+different settings it raises, because restarting Taichi invalidates every live field.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from pathlib import Path
+
+_state: dict = {"initialized": False, "arch": None, "options": None}
+
+# Set before taichi is first imported (importing it prints a banner and checks for updates).
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+os.environ.setdefault("TI_SKIP_VERSION_CHECK", "on")
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "tongue_ti" / "taichi"
+
+
+def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, **kwargs):
+    """Start Taichi for tongue_ti (float64).
+
+    ``arch``: ``"cpu"`` or ``"gpu"`` (CUDA/Vulkan/Metal, whichever Taichi finds).  Extra keyword
+    arguments go to ``ti.init``.  Returns the Taichi arch actually used.
+    """
+    import taichi as ti
+
+    if arch not in ("cpu", "gpu"):
+        raise ValueError(f"arch={arch!r}: allowed values are 'cpu' and 'gpu'")
+    options = dict(debug=debug, offline_cache=offline_cache, **kwargs)
+    if _state["initialized"]:
+        if _state["arch"] == arch and _state["options"] == options:
+            return _state["ti_arch"]
+        raise RuntimeError(
+            f"tongue_ti.init already ran with arch={_state['arch']!r}, {_state['options']}; "
+            "restarting Taichi would invalidate live simulators (call tongue_ti.reset() first)"
+        )
+    path = cache_dir()
+    path.mkdir(parents=True, exist_ok=True)
+    ti_arch = ti.cpu if arch == "cpu" else ti.gpu
+    with contextlib.redirect_stdout(io.StringIO()):
+        ti.init(arch=ti_arch, default_fp=ti.f64, default_ip=ti.i32, debug=debug,
+                offline_cache=offline_cache, offline_cache_file_path=str(path),
+                log_level=kwargs.pop("log_level", ti.WARN), **kwargs)
+    _state.update(initialized=True, arch=arch, options=options, ti_arch=ti.lang.impl.current_cfg().arch)
+    return _state["ti_arch"]
+
+
+def ensure_init():
+    """Start Taichi on the CPU with defaults unless the user already called :func:`init`."""
+    if not _state["initialized"]:
+        init("cpu")
+
+
+def reset():
+    """Shut Taichi down (fields and simulators become invalid); the next use re-initialises."""
+    if _state["initialized"]:
+        import taichi as ti
+
+        ti.reset()
+    _state.update(initialized=False, arch=None, options=None)
+
+
+def is_initialized() -> bool:
+    return _state["initialized"]
