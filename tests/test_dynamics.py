@@ -1,5 +1,6 @@
 """Time steppers: implicit and explicit agree on a passive run; CG against a direct solve."""
 import numpy as np
+import pytest
 
 from conftest import structured_quads
 from tongue_ti import fem
@@ -58,8 +59,8 @@ def test_explicit_step_beyond_stability_limit_blows_up():
     body, top = make_body()
     dt = 1.5 * body.critical_dt_explicit()
     body.v[0, top, 1] = 1.0
-    body.step_explicit(400, dt)
-    assert not np.all(np.abs(body.displacement_mm) < 1e3)
+    with pytest.raises(FloatingPointError, match="diverged"):
+        body.step_explicit(2000, dt)
 
 
 def test_implicit_step_conserves_nothing_but_settles_to_static_answer():

@@ -232,7 +232,8 @@ def static_solve(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, nodal_for
 
 
 class PassiveBody:
-    """A passive elastic quad mesh advanced in time by the Taichi steppers (tests, examples).
+    """A passive elastic quad mesh advanced in time by the fused Taichi step (no muscles, no
+    contact): for tests, examples and textbook problems.
 
     Holds B copies (``batch``) of the state; ``f_ext`` (B, N, 2) in N is constant between
     calls.  Damping is Rayleigh, C = α M + β K (``alpha_per_s``, ``beta_s``).
@@ -242,48 +243,67 @@ class PassiveBody:
                  floor_nodes=(), *, formulation="corotational", alpha_per_s=0.0, beta_s=0.0,
                  k_floor_n_per_mm=0.0, batch=1, integration="selective"):
         from .kernels.problem import prepare_mesh
+        from .kernels.state import BatchState, ContactArrays, MuscleArrays
 
         self.mesh = prepare_mesh(nodes_mm, quads, nu, thickness_mm, fixed_nodes=fixed_nodes,
                                  floor_nodes=floor_nodes, density_kg_m3=density_kg_m3,
                                  integration=integration)
-        n, n_el = self.mesh.n_nodes, self.mesh.n_elements
-        self.batch = int(batch)
-        self.corotational = int(formulation == "corotational")
+        self.state = BatchState(self.mesh, MuscleArrays.none(self.mesh.n_elements),
+                                ContactArrays.none(), int(batch), 1)
         self.alpha, self.beta, self.k_floor = float(alpha_per_s), float(beta_s), float(k_floor_n_per_mm)
-        self.x = np.repeat(self.mesh.X[None], self.batch, axis=0)
-        self.v = np.zeros_like(self.x)
-        self.f_ext = np.zeros_like(self.x)
-        self.E = np.broadcast_to(np.asarray(E_pa, float), (self.batch, n_el)).copy()
-        self.rot = np.zeros((self.batch, n_el, 2))
-        self.rot[..., 0] = 1.0
-        self._work = np.zeros((self.batch, 6, n, 2))
-        self._dv = np.zeros_like(self.x)
-        self.stats = np.zeros((self.batch, 3))
+        self.corotational = formulation == "corotational"
+        self.state.set_params(alpha_per_s=alpha_per_s, beta_s=beta_s,
+                              k_floor_n_per_mm=k_floor_n_per_mm, corotational=self.corotational)
+        # without muscles the moduli stay at E_passive: give every element its own E_pa
+        self._E = np.broadcast_to(np.asarray(E_pa, float), (self.mesh.n_elements,)).copy()
+        self.state.elem_muscle_override = None
         self.time_s = 0.0
+        self._step = 0
+
+    @property
+    def x(self):
+        return self.state.x
+
+    @property
+    def v(self):
+        return self.state.v
+
+    @property
+    def f_ext(self):
+        return self.state.f_ext
+
+    @property
+    def E(self):
+        return self.state.E
 
     @property
     def displacement_mm(self):
-        return self.x - self.mesh.X[None]
+        return self.state.x - self.mesh.X[None]
+
+    def _run(self, n_steps, dt_s, implicit, cg_tol=1e-10, max_cg=2000):
+        s = self.state
+        s.set_params(alpha_per_s=self.alpha, beta_s=self.beta, k_floor_n_per_mm=self.k_floor,
+                     corotational=self.corotational, cg_tol=cg_tol, max_cg=max_cg,
+                     E_passive_pa=1.0, E_max_pa=1.0)
+        # E = E_passive when no muscle is active; scale khat per element instead
+        mesh = self.mesh
+        khat = mesh.khat
+        mesh.khat = khat * self._E[:, None, None]
+        try:
+            s.run(self._step, int(n_steps), float(dt_s), rec_every=1 << 30, implicit=implicit)
+        finally:
+            mesh.khat = khat
+        self._step += int(n_steps)
+        self.time_s += n_steps * dt_s
+        if s.status[:, 0].any():
+            raise FloatingPointError(f"passive run diverged: status {s.status[s.status[:, 0] > 0][0]}")
 
     def step_implicit(self, n_steps, dt_s, *, cg_tol=1e-10, max_cg=2000):
-        from .kernels import fe
-
-        m = self.mesh
-        fe.implicit_steps(self.x, self.v, m.X, m.quads, m.khat, m.grad0, self.E, self.rot,
-                          m.mass, m.free, m.floor_y, self.f_ext, self._work, self._dv,
-                          self.stats, int(n_steps), float(dt_s), self.corotational,
-                          self.k_floor, self.alpha, self.beta, float(cg_tol), int(max_cg))
-        self.time_s += n_steps * dt_s
-        return self.stats.copy()
+        self._run(n_steps, dt_s, True, cg_tol, max_cg)
+        return self.state.stats.copy()
 
     def step_explicit(self, n_steps, dt_s):
-        from .kernels import fe
-
-        m = self.mesh
-        fe.explicit_steps(self.x, self.v, m.X, m.quads, m.khat, m.grad0, self.E, self.rot,
-                          m.mass, m.free, m.floor_y, self.f_ext, self._work, int(n_steps),
-                          float(dt_s), self.corotational, self.k_floor, self.alpha, self.beta)
-        self.time_s += n_steps * dt_s
+        self._run(n_steps, dt_s, False)
 
     def critical_dt_explicit(self, iterations=60):
         """Stability limit of the explicit step, 2/ω_max (with the Rayleigh terms), from a
@@ -298,7 +318,7 @@ class PassiveBody:
         rot[..., 0] = 1.0
         lam = 0.0
         for _ in range(iterations):
-            fe.stiffness_action(p, m.quads, m.khat, self.E[:1], rot, out)
+            fe.stiffness_action(p, m.quads, m.khat, self._E[None], rot, out)
             q = out / m.mass[None, None, :, None] * m.free
             lam = float(np.sum(q * p) / np.sum(p * p))
             p = q / np.linalg.norm(q)

@@ -1,4 +1,4 @@
-"""Taichi functions of the plane-strain Q4 element, the Jacobi-PCG solver and the time steps.
+"""Taichi functions of the plane-strain Q4 element: set-up, internal force, tangent action.
 
 Every function sees only its arguments.  Arrays are Taichi ndarrays (or NumPy arrays on the CPU)
 with a leading batch index ``b`` wherever a quantity differs between simulations:
@@ -6,10 +6,10 @@ with a leading batch index ``b`` wherever a quantity differs between simulations
 * mesh (shared): ``X`` (N, 2) rest positions mm; ``quads`` (E, 4) i32; ``khat`` (E, 8, 8)
   element stiffness for E = 1 Pa (N/mm per Pa); ``grad0`` (E, 4, 2) shape-function gradients at
   the element centre; ``mass`` (N,) lumped nodal mass in N·s²/mm (= tonnes); ``free`` (N, 2)
-  1.0 for a free DOF, 0.0 for a fixed one; ``floor_y`` (N,) rest y of a mouth-floor node, or a
-  large negative number for nodes without the one-sided support.
-* state (batched): ``x``, ``v`` (B, N, 2) in mm and mm/s; ``E`` (B, E) Young's modulus in Pa;
-  ``rot`` (B, E, 2) cos/sin of each element's corotation; ``work`` (B, 6, N, 2) scratch for CG.
+  1.0 for a free DOF, 0.0 for a fixed one.
+* state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``rot`` (B, E, 2)
+  cos/sin of each element's corotation.  Force and vector arguments carry a slot index after
+  the batch index (see ``tongue_ti.kernels.step``).
 
 Loops inside a ``@ti.func`` run serially for one simulation ``b``; the kernels put the batch
 index in the outermost (parallel) loop, so one launch advances every simulation by many steps.
@@ -18,9 +18,6 @@ race-free (``+=`` on a global would compile to an atomic).
 """
 
 import taichi as ti
-
-# Slots of the CG scratch array ``work``.
-W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 
 NDF = ti.types.ndarray(dtype=ti.f64)
 NDI = ti.types.ndarray(dtype=ti.i32)
@@ -209,133 +206,6 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
 
 
 # --------------------------------------------------------------------------------------------
-# Small vector helpers on work slots
-# --------------------------------------------------------------------------------------------
-@ti.func
-def slot_zero(w: ti.template(), b, slot):
-    for n in range(w.shape[2]):
-        w[b, slot, n, 0] = 0.0
-        w[b, slot, n, 1] = 0.0
-
-
-@ti.func
-def slot_dot(w: ti.template(), b, s1, s2):
-    acc = 0.0
-    for n in range(w.shape[2]):
-        acc += w[b, s1, n, 0] * w[b, s2, n, 0] + w[b, s1, n, 1] * w[b, s2, n, 1]
-    return acc
-
-
-# --------------------------------------------------------------------------------------------
-# System operator A = a_m·M + a_k·K_t + a_f·K_floor on the free DOFs
-# --------------------------------------------------------------------------------------------
-@ti.func
-def floor_active(x: ti.template(), floor_y: ti.template(), b, n):
-    return x[b, n, 1] < floor_y[n]
-
-
-@ti.func
-def system_apply(w: ti.template(), yslot, pslot, x: ti.template(), quads: ti.template(),
-                 khat: ti.template(), E: ti.template(), rot: ti.template(), mass: ti.template(),
-                 free: ti.template(), floor_y: ti.template(), k_floor, b, a_m, a_k, a_f):
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            w[b, yslot, n, k] = a_m * mass[n] * w[b, pslot, n, k]
-        if floor_active(x, floor_y, b, n):
-            w[b, yslot, n, 1] = w[b, yslot, n, 1] + a_f * k_floor * w[b, pslot, n, 1]
-    add_stiffness_action(w, yslot, w, pslot, quads, khat, E, rot, b, a_k)
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            w[b, yslot, n, k] = w[b, yslot, n, k] * free[n, k]
-
-
-@ti.func
-def system_diagonal(w: ti.template(), x: ti.template(), quads: ti.template(),
-                    khat: ti.template(), E: ti.template(), rot: ti.template(),
-                    mass: ti.template(), floor_y: ti.template(), k_floor, b, a_m, a_k, a_f):
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            w[b, W_DIAG, n, k] = a_m * mass[n]
-        if floor_active(x, floor_y, b, n):
-            w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + a_f * k_floor
-    add_stiffness_diagonal(w, W_DIAG, quads, khat, E, rot, b, a_k)
-
-
-@ti.func
-def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.template(),
-        khat: ti.template(), E: ti.template(), rot: ti.template(), mass: ti.template(),
-        free: ti.template(), floor_y: ti.template(), k_floor, b, a_m, a_k, a_f, tol, max_iter):
-    """Jacobi-preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, warm-started from
-    sol[b].  Stops when ‖r‖ ≤ tol·‖rhs‖.  Returns (iterations, ‖r‖/‖rhs‖)."""
-    system_diagonal(w, x, quads, khat, E, rot, mass, floor_y, k_floor, b, a_m, a_k, a_f)
-    # r = F − A·sol  (sol is copied into W_P to apply A)
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            sol[b, n, k] = sol[b, n, k] * free[n, k]
-            w[b, W_P, n, k] = sol[b, n, k]
-    system_apply(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, k_floor, b, a_m, a_k, a_f)
-    rhs2 = 0.0
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            fk = w[b, W_F, n, k] * free[n, k]
-            rhs2 += fk * fk
-            r = fk - w[b, W_Q, n, k]
-            w[b, W_R, n, k] = r
-            z = r / w[b, W_DIAG, n, k] * free[n, k]
-            w[b, W_Z, n, k] = z
-            w[b, W_P, n, k] = z
-    rz = slot_dot(w, b, W_R, W_Z)
-    rr = slot_dot(w, b, W_R, W_R)
-    thresh = tol * tol * rhs2
-    it = 0
-    while it < max_iter and rr > thresh and rr > 0.0:
-        system_apply(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, k_floor, b, a_m, a_k, a_f)
-        pq = slot_dot(w, b, W_P, W_Q)
-        alpha = rz / pq
-        rr = 0.0
-        rz_new = 0.0
-        for n in range(w.shape[2]):
-            for k in ti.static(range(2)):
-                sol[b, n, k] = sol[b, n, k] + alpha * w[b, W_P, n, k]
-                r = w[b, W_R, n, k] - alpha * w[b, W_Q, n, k]
-                w[b, W_R, n, k] = r
-                z = r / w[b, W_DIAG, n, k] * free[n, k]
-                w[b, W_Z, n, k] = z
-                rr += r * r
-                rz_new += r * z
-        beta = rz_new / rz
-        rz = rz_new
-        for n in range(w.shape[2]):
-            for k in ti.static(range(2)):
-                w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
-        it += 1
-    rel = 0.0
-    if rhs2 > 0.0:
-        rel = ti.sqrt(rr / rhs2)
-    return it, rel
-
-
-# --------------------------------------------------------------------------------------------
-# Passive forces shared by both steppers: f_ext − f_int − f_floor − C v
-# --------------------------------------------------------------------------------------------
-@ti.func
-def passive_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.template(),
-                  quads: ti.template(), khat: ti.template(), grad0: ti.template(),
-                  E: ti.template(), rot: ti.template(), mass: ti.template(),
-                  floor_y: ti.template(), f_ext: ti.template(), k_floor, alpha_r, beta_r,
-                  b, corotational: ti.i32):
-    """w[b, W_F] = f_ext − f_int(x) − f_floor(x) − α M v − β K_t v, and rot updated."""
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            w[b, W_F, n, k] = f_ext[b, n, k] - alpha_r * mass[n] * v[b, n, k]
-            w[b, W_P, n, k] = v[b, n, k]
-        if floor_active(x, floor_y, b, n):
-            w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-    add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0)
-    add_stiffness_action(w, W_F, w, W_P, quads, khat, E, rot, b, -beta_r)
-
-
-# --------------------------------------------------------------------------------------------
 # Kernels
 # --------------------------------------------------------------------------------------------
 @ti.kernel
@@ -357,109 +227,3 @@ def stiffness_action(p: NDF, quads: NDI, khat: NDF, E: NDF, rot: NDF, out: NDF):
             out[b, 0, n, 0] = 0.0
             out[b, 0, n, 1] = 0.0
         add_stiffness_action(out, 0, p, 0, quads, khat, E, rot, b, 1.0)
-
-
-@ti.kernel
-def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot: NDF,
-                  mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, w: NDF, du: NDF,
-                  stats: NDF, corotational: ti.i32, k_floor: ti.f64, tol: ti.f64,
-                  cg_tol: ti.f64, max_newton: ti.i32, max_cg: ti.i32):
-    """Static equilibrium f_int(x) + f_floor(x) = f_ext by Newton–CG (one step when linear).
-
-    stats[b] = (Newton iterations, total CG iterations, final relative residual).
-    """
-    for b in range(x.shape[0]):
-        total_cg = 0
-        newton = 0
-        res = 1.0
-        fnorm = 0.0
-        for n in range(x.shape[1]):
-            for k in ti.static(range(2)):
-                fnorm += (f_ext[b, n, k] * free[n, k]) ** 2
-        fnorm = ti.sqrt(fnorm)
-        while newton < max_newton:
-            # residual r = f_ext − f_int − f_floor (no velocity: v = 0 passed through W_P)
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    w[b, W_F, n, k] = f_ext[b, n, k]
-                if floor_active(x, floor_y, b, n):
-                    w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-            add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0)
-            r2 = 0.0
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    r2 += (w[b, W_F, n, k] * free[n, k]) ** 2
-            res = ti.sqrt(r2) / ti.max(fnorm, 1e-300)
-            if res <= tol or (newton > 0 and corotational == 0):
-                break
-            for n in range(x.shape[1]):
-                du[b, n, 0] = 0.0
-                du[b, n, 1] = 0.0
-            it, rel = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, k_floor, b,
-                          0.0, 1.0, 1.0, cg_tol, max_cg)
-            total_cg += it
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    x[b, n, k] = x[b, n, k] + du[b, n, k] * free[n, k]
-            newton += 1
-        stats[b, 0] = newton
-        stats[b, 1] = total_cg
-        stats[b, 2] = res
-
-
-@ti.kernel
-def implicit_steps(x: NDF, v: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF,
-                   rot: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, w: NDF, dv: NDF,
-                   stats: NDF, n_steps: ti.i32, dt: ti.f64, corotational: ti.i32,
-                   k_floor: ti.f64, alpha_r: ti.f64, beta_r: ti.f64, cg_tol: ti.f64,
-                   max_cg: ti.i32):
-    """``n_steps`` linearly implicit (backward-Euler) steps for every simulation b:
-
-    (M + dt·C + dt²·K) Δv = dt·(f_ext − f_int − f_floor − C v − dt·K v),  C = αM + βK,
-    v ← v + Δv, x ← x + dt·v.  Δv is warm-started from the previous step (kept in ``dv``).
-    stats[b] = (steps done, total CG iterations, max CG relative residual).
-    """
-    for b in range(x.shape[0]):
-        total_cg = 0
-        worst = 0.0
-        for step in range(n_steps):
-            passive_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                          k_floor, alpha_r, beta_r, b, corotational)
-            # − dt K v − dt K_floor v  (the position part of the backward-Euler linearisation)
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    w[b, W_P, n, k] = v[b, n, k]
-                if floor_active(x, floor_y, b, n):
-                    w[b, W_F, n, 1] = w[b, W_F, n, 1] - dt * k_floor * v[b, n, 1]
-            add_stiffness_action(w, W_F, w, W_P, quads, khat, E, rot, b, -dt)
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    w[b, W_F, n, k] = dt * w[b, W_F, n, k]
-            it, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y, k_floor, b,
-                          1.0 + dt * alpha_r, dt * beta_r + dt * dt, dt * dt, cg_tol, max_cg)
-            total_cg += it
-            worst = ti.max(worst, rel)
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
-                    x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
-        stats[b, 0] = n_steps
-        stats[b, 1] = total_cg
-        stats[b, 2] = worst
-
-
-@ti.kernel
-def explicit_steps(x: NDF, v: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF,
-                   rot: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, w: NDF,
-                   n_steps: ti.i32, dt: ti.f64, corotational: ti.i32, k_floor: ti.f64,
-                   alpha_r: ti.f64, beta_r: ti.f64):
-    """``n_steps`` explicit central-difference steps (velocities at half steps, damping lagged):
-    v ← v + dt·M⁻¹(f_ext − f_int − f_floor − C v),  x ← x + dt·v."""
-    for b in range(x.shape[0]):
-        for step in range(n_steps):
-            passive_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                          k_floor, alpha_r, beta_r, b, corotational)
-            for n in range(x.shape[1]):
-                for k in ti.static(range(2)):
-                    v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
-                    x[b, n, k] = x[b, n, k] + dt * v[b, n, k]

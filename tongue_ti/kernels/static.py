@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import fe
+from . import step
 from .problem import prepare_mesh
+from .state import ContactArrays, MuscleArrays
 
 
 def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n, formulation,
@@ -23,8 +24,11 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     f = np.asarray(forces_n, float).reshape(1, n, 2).copy()
     corot = int(formulation == "corotational")
     max_cg = int(max_iter) if max_iter is not None else 20 * 2 * n + 100
-    fe.static_newton(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, mesh.mass,
-                     mesh.free, mesh.floor_y, f, work, du, stats, corot, float(k_floor),
+    mus, con = MuscleArrays.none(n_el), ContactArrays.none()
+    seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 5))
+    step.static_newton(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, mesh.mass,
+                     mesh.free, mesh.floor_y, f, work, du, mus.fib_start, mus.pt_node, seg,
+                     fstate, con.con_node, cstate, stats, corot, float(k_floor),
                      float(tol) if corot else 0.0, float(tol), int(max_newton) if corot else 2,
                      max_cg)
     info = {"newton_iterations": int(stats[0, 0]), "cg_iterations": int(stats[0, 1]),

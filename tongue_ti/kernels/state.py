@@ -1,0 +1,126 @@
+"""Allocation of the batched arrays that :func:`tongue_ti.kernels.step.run_steps` works on."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import step as st
+from .problem import MeshArrays
+
+N_MUSCLES = st.N_MUSCLES
+
+
+@dataclass
+class MuscleArrays:
+    """Macro-fibres flattened for the kernels (see ``step.py``)."""
+
+    fib_start: np.ndarray
+    pt_node: np.ndarray
+    pt_xy: np.ndarray
+    fib_muscle: np.ndarray
+    fib_scale: np.ndarray
+    fib_share: np.ndarray
+    elem_muscle: np.ndarray
+
+    @staticmethod
+    def none(n_elements):
+        return MuscleArrays(
+            fib_start=np.zeros(1, np.int32), pt_node=np.full(1, -1, np.int32),
+            pt_xy=np.zeros((1, 2)), fib_muscle=np.zeros(1, np.int32), fib_scale=np.ones(1),
+            fib_share=np.ones(1), elem_muscle=np.zeros((n_elements, N_MUSCLES)))
+
+    @property
+    def n_fibres(self):
+        return len(self.fib_start) - 1
+
+
+@dataclass
+class ContactArrays:
+    con_node: np.ndarray  # (D,) int32 dorsal nodes
+    palate: np.ndarray  # (S+1, 2) polyline front→back
+    enabled: bool = True
+
+    @staticmethod
+    def none():
+        return ContactArrays(con_node=np.zeros(1, np.int32),
+                             palate=np.array([[0.0, 1e6], [1.0, 1e6]]), enabled=False)
+
+    @property
+    def n_contact(self):
+        return len(self.con_node) if self.enabled else 0
+
+
+@dataclass
+class BatchState:
+    """Per-simulation state, scratch and records for B simulations of one mesh."""
+
+    mesh: MeshArrays
+    muscles: MuscleArrays
+    contact: ContactArrays
+    batch: int
+    n_records: int
+    x: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        B, N, n_el = self.batch, self.mesh.n_nodes, self.mesh.n_elements
+        P = len(self.muscles.pt_node)
+        F = max(self.muscles.n_fibres, 1)
+        D = len(self.contact.con_node)
+        R = max(self.n_records, 1)
+        self.x = np.repeat(self.mesh.X[None], B, axis=0)
+        self.v = np.zeros((B, N, 2))
+        self.dv = np.zeros((B, N, 2))
+        self.E = np.zeros((B, n_el))
+        self.rot = np.zeros((B, n_el, 2))
+        self.rot[..., 0] = 1.0
+        self.w = np.zeros((B, 6, N, 2))
+        self.f_ext = np.zeros((B, N, 2))
+        self.lam_t = np.zeros((B, 1))
+        self.lam_v = np.zeros((B, 1, N_MUSCLES))
+        self.par = np.zeros((B, st.N_PAR))
+        self.mpar = np.ones((B, N_MUSCLES, 3))
+        self.seg = np.zeros((B, P, 3))
+        self.fstate = np.zeros((B, F, 3))
+        self.mforce = np.zeros((B, N_MUSCLES))
+        self.cstate = np.zeros((B, D, 5))
+        self.pen = np.zeros((B, D))
+        self.rec_x = np.zeros((B, R, N, 2))
+        self.rec_m = np.zeros((B, R, N_MUSCLES))
+        self.rec_cf = np.zeros((B, R, D))
+        self.rec_pen = np.zeros((B, R, D))
+        self.rec_E = np.zeros((B, R, n_el))
+        self.status = np.zeros((B, 4))
+        self.stats = np.zeros((B, 4))
+
+    def set_params(self, *, alpha_per_s=0.0, beta_s=0.0, k_floor_n_per_mm=0.0,
+                   E_passive_pa=12250.0, E_max_pa=100000.0, c_per_mm=0.112, mu_s=0.01,
+                   contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
+                   corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, rows=slice(None)):
+        p = self.par[rows]
+        p[..., st.P_ALPHA] = alpha_per_s
+        p[..., st.P_BETA] = beta_s
+        p[..., st.P_KFLOOR] = k_floor_n_per_mm
+        p[..., st.P_EPASS] = E_passive_pa
+        p[..., st.P_EMAX] = E_max_pa
+        p[..., st.P_C] = c_per_mm
+        p[..., st.P_MU] = mu_s
+        p[..., st.P_CALPHA] = contact_alpha
+        p[..., st.P_CMU] = contact_mu
+        p[..., st.P_CN] = contact_n
+        p[..., st.P_PENMAX] = max_penetration_mm
+        p[..., st.P_CORO] = float(bool(corotational))
+        p[..., st.P_CGTOL] = cg_tol
+        p[..., st.P_MAXCG] = max_cg
+        p[..., st.P_TIME0] = time0_s
+
+    def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
+        m, mu, c = self.mesh, self.muscles, self.contact
+        st.run_steps(self.x, self.v, self.dv, self.E, self.rot, self.w, m.X, m.quads, m.khat,
+                     m.grad0, m.mass, m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node,
+                     mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share, mu.elem_muscle,
+                     c.con_node, c.palate, int(c.n_contact), self.lam_t, self.lam_v, self.par,
+                     self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
+                     self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.status,
+                     self.stats, int(step0), int(n_steps), int(rec_every), float(dt_s),
+                     int(bool(implicit)))
