@@ -10,7 +10,12 @@ from functools import lru_cache
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from . import geometry
+    from . import geometry, muscles
+
+
+# Columns of the four tracked dorsal nodes (row 12), front to back: two under the hard palate
+# near its back end, two under the velum (x ≈ 81, 88, 96, 102 mm at rest).
+TRACKED_COLUMNS = (9, 8, 7, 6)
 
 
 @dataclass(frozen=True)
@@ -29,6 +34,23 @@ class ModelParams:
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 50.0  # one-sided mouth-floor support (penalty)
     formulation: str = "corotational"  # or "linear" (strict small strain)
+    # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
+    c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
+    mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
+    rho_n_per_mm2: float = 0.004  # force capacity ρ per mm² of muscle cross-section (calibrated)
+    force_cap_n_per_mm2: float = 0.22  # maximal muscle stress: cap of each muscle's force
+    F_sat_n: tuple = (2.8, 2.4, 0.8, 0.68, 1.1, 1.49, 1.11)  # force at which E reaches E_max
+    # tongue-palate contact, paper eq. 1 (N, mm, s)
+    contact_alpha: float = 60.0
+    contact_mu: float = 0.5
+    contact_n: float = 0.8
+    # integration
+    dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
+    cg_tol: float = 1e-7  # relative residual of each CG solve
+    max_cg_iterations: int = 400
+    newton_iterations: int = 4  # Newton iterations of each backward-Euler step (1 = linearly implicit)
+    newton_tol_mm: float = 1e-5  # stop when the position correction is below this
+    max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
 
     def __post_init__(self):
         checks = {
@@ -40,6 +62,15 @@ class ModelParams:
         for name, (value, lo, hi) in checks.items():
             if not (value == value) or value <= lo or (hi is not None and value > hi):
                 raise ValueError(f"{name}={value!r} must be a finite number > {lo}")
+        if len(self.F_sat_n) != 7 or min(self.F_sat_n) <= 0:
+            raise ValueError("F_sat_n must hold 7 positive forces (GGp, GGa, HG, STY, SL, IL, VERT)")
+        for name in ("c_per_mm", "rho_n_per_mm2", "force_cap_n_per_mm2", "contact_alpha",
+                     "contact_n", "dt_s", "cg_tol", "max_penetration_mm"):
+            value = getattr(self, name)
+            if not (value == value) or value <= 0:
+                raise ValueError(f"{name}={value!r} must be a finite number > 0")
+        if self.mu_reflex_s < 0 or self.contact_mu < 0:
+            raise ValueError("mu_reflex_s and contact_mu must be >= 0")
         if not (0.0 <= self.nu < 0.5):
             raise ValueError(f"nu={self.nu!r} must lie in [0, 0.5)")
         if self.rayleigh_alpha_per_s < 0 or self.rayleigh_beta_s < 0:
@@ -60,11 +91,29 @@ class ModelParams:
 
 @dataclass(frozen=True)
 class TongueModel:
-    """The default tongue: rest mesh, vocal-tract contours and parameters."""
+    """The default tongue: rest mesh, vocal-tract contours, muscle layout and parameters."""
 
     mesh: geometry.Mesh
     vocal_tract: geometry.VocalTract
+    muscles: muscles.MuscleLayout
     params: ModelParams = field(default_factory=ModelParams)
+
+    @property
+    def tracked_nodes(self):
+        """The four dorsal nodes of Figures 6–9, front to back (node 1 … node 4)."""
+        return tuple(self.mesh.node_id(c, 12) for c in TRACKED_COLUMNS)
+
+    def rho_n(self):
+        """Force capacity ρ (N) of each muscle, GGp … VERT."""
+        from .muscles import MUSCLES
+
+        return tuple(self.params.rho_n_per_mm2 * self.muscles.cross_section_mm2[m] for m in MUSCLES)
+
+    def force_cap_n(self):
+        from .muscles import MUSCLES
+
+        return tuple(self.params.force_cap_n_per_mm2 * self.muscles.cross_section_mm2[m]
+                     for m in MUSCLES)
 
     @staticmethod
     def default() -> "TongueModel":
@@ -76,7 +125,7 @@ class TongueModel:
 
 @lru_cache(maxsize=1)
 def _default_model() -> TongueModel:
-    from . import geometry
+    from . import geometry, muscles
 
     mesh, vocal_tract = geometry.load_default_geometry()
-    return TongueModel(mesh=mesh, vocal_tract=vocal_tract)
+    return TongueModel(mesh=mesh, vocal_tract=vocal_tract, muscles=muscles.load_layout(mesh))

@@ -71,6 +71,8 @@ class BatchState:
         self.x = np.repeat(self.mesh.X[None], B, axis=0)
         self.v = np.zeros((B, N, 2))
         self.dv = np.zeros((B, N, 2))
+        self.xo = np.zeros((B, N, 2))
+        self.vo = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
         self.rot = np.zeros((B, n_el, 2))
         self.rot[..., 0] = 1.0
@@ -91,12 +93,13 @@ class BatchState:
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
         self.status = np.zeros((B, 4))
-        self.stats = np.zeros((B, 4))
+        self.stats = np.zeros((B, 5))
 
     def set_params(self, *, alpha_per_s=0.0, beta_s=0.0, k_floor_n_per_mm=0.0,
                    E_passive_pa=12250.0, E_max_pa=100000.0, c_per_mm=0.112, mu_s=0.01,
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
-                   corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, rows=slice(None)):
+                   corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
+                   newton_tol_mm=1e-5, rows=slice(None)):
         p = self.par[rows]
         p[..., st.P_ALPHA] = alpha_per_s
         p[..., st.P_BETA] = beta_s
@@ -113,10 +116,12 @@ class BatchState:
         p[..., st.P_CGTOL] = cg_tol
         p[..., st.P_MAXCG] = max_cg
         p[..., st.P_TIME0] = time0_s
+        p[..., st.P_NEWTON] = newton_iterations
+        p[..., st.P_NEWTON_TOL] = newton_tol_mm
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact
-        st.run_steps(self.x, self.v, self.dv, self.E, self.rot, self.w, m.X, m.quads, m.khat,
+        st.run_steps(self.x, self.v, self.xo, self.vo, self.dv, self.E, self.rot, self.w, m.X, m.quads, m.khat,
                      m.grad0, m.mass, m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node,
                      mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share, mu.elem_muscle,
                      c.con_node, c.palate, int(c.n_contact), self.lam_t, self.lam_v, self.par,

@@ -23,13 +23,15 @@ Array arguments (internal units N, mm, s):
   contact  con_node (D,) i32 dorsal nodes tested; palate (S+1,2) polyline front→back
   control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear)
   params   par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
-  state    x, v, dv (B,N,2); E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
+  state    x, v, dv (B,N,2), xo, vo (B,N,2) start-of-step copies; E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
            fstate (B,F,3) tension T, dT/dl, dT/dl̇; mforce (B,7); cstate (B,D,5) normal k,
            force F, dF/dp, dF/dṗ; pen (B,D) penetration mm
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E)
-  out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit), step,
-           node, value; stats (B,4): steps, CG iterations, worst CG residual, max CG its/step
+  out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
+           element's area ratio det F below 0.05 at its centre), step, node or element,
+           node, value; stats (B,5): steps, CG iterations, worst CG residual, max CG its per
+           solve, Newton iterations
 """
 import taichi as ti
 
@@ -40,7 +42,8 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 # par columns
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
-N_PAR = 16
+P_NEWTON, P_NEWTON_TOL = 15, 16
+N_PAR = 18
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
@@ -509,22 +512,34 @@ def update_state(x: ti.template(), v: ti.template(), E: ti.template(), fib_start
 
 
 @ti.kernel
-def run_steps(x: NDF, v: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI,
-              khat: NDF, grad0: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF,
-              fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF,
-              fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF, n_contact: ti.i32,
-              lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF, fstate: NDF, mforce: NDF,
-              cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF, rec_cf: NDF, rec_pen: NDF,
-              rec_E: NDF, status: NDF, stats: NDF, step0: ti.i32, n_steps: ti.i32,
-              rec_every: ti.i32, dt: ti.f64, implicit: ti.i32):
+def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF,
+              quads: NDI, khat: NDF, grad0: NDF, mass: NDF, free: NDF, floor_y: NDF,
+              f_ext: NDF, fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI,
+              fib_scale: NDF, fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
+              n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
+              fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
+              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, step0: ti.i32,
+              n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64, implicit: ti.i32):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
-    at every global step divisible by rec_every (index step / rec_every)."""
+    at every global step divisible by rec_every (index step / rec_every).
+
+    Implicit: backward Euler for the unknown end-of-step velocity v, x = xo + dt·v, solved by
+    Newton iterations on G(v) = M (v − vo) − dt·f(xo + dt·v, v) with the Jacobian
+    M + dt·C + dt²·K (P_NEWTON iterations at most, until the position correction dt·|Δv| is
+    below P_NEWTON_TOL mm).  One iteration is the linearly implicit step
+    (M + dt C + dt² K) Δv = dt (f(x) − dt K v) with f evaluated at the predictor x + dt·v.
+    """
     for b in range(x.shape[0]):
         total_cg = 0
+        total_newton = 0
         worst = 0.0
         max_it = 0
         k_floor = par[b, P_KFLOOR]
         t0 = par[b, P_TIME0]
+        max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
+        newton_tol = par[b, P_NEWTON_TOL]
+        a_sys = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt,
+                     dt * dt, dt, dt * dt, dt)
         for s in range(n_steps + 1):
             if status[b, 0] != 0:
                 break
@@ -538,32 +553,45 @@ def run_steps(x: NDF, v: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: 
                        rec_E, b, g // rec_every)
             if s == n_steps:
                 break
-            total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
-                        pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
             if implicit != 0:
-                # rhs = dt·(f − dt·K v)
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        w[b, W_P, n, k] = v[b, n, k]
-                apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y,
-                               fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
-                               k_floor, b, Coef(0.0, dt, dt, dt, 0.0, dt, 0.0))
+                        xo[b, n, k] = x[b, n, k]
+                        vo[b, n, k] = v[b, n, k]
+                for it_newton in range(max_newton):
+                    for n in range(x.shape[1]):
+                        for k in ti.static(range(2)):
+                            x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
+                    update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
+                                 fib_share, elem_muscle, con_node, palate, n_contact, lam_t,
+                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt)
+                    total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                                fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
+                                par, b)
+                    # −G(v) = dt·f − M (v − vo)
+                    for n in range(x.shape[1]):
+                        for k in ti.static(range(2)):
+                            w[b, W_F, n, k] = dt * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
+                    it, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                                  pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b,
+                                  a_sys, par[b, P_CGTOL], ti.cast(par[b, P_MAXCG], ti.i32))
+                    total_cg += it
+                    total_newton += 1
+                    max_it = ti.max(max_it, it)
+                    worst = ti.max(worst, rel)
+                    corr = 0.0
+                    for n in range(x.shape[1]):
+                        for k in ti.static(range(2)):
+                            v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
+                            corr = ti.max(corr, ti.abs(dv[b, n, k]))
+                    if corr * dt < newton_tol:
+                        break
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        w[b, W_F, n, k] = dt * (w[b, W_F, n, k] - w[b, W_Q, n, k])
-                a = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt,
-                         dt * dt, dt, dt * dt, dt)
-                it, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                              pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a,
-                              par[b, P_CGTOL], ti.cast(par[b, P_MAXCG], ti.i32))
-                total_cg += it
-                max_it = ti.max(max_it, it)
-                worst = ti.max(worst, rel)
-                for n in range(x.shape[1]):
-                    for k in ti.static(range(2)):
-                        v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
-                        x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
+                        x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
             else:
+                total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
@@ -571,12 +599,25 @@ def run_steps(x: NDF, v: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: 
             # divergence watch: non-finite state or runaway penetration
             for n in range(x.shape[1]):
                 val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
-                if not (val == val and ti.abs(val) < 1.0e12):
+                if not (val == val and ti.abs(val) < 1.0e9):
                     if status[b, 0] == 0:
                         status[b, 0] = 1
                         status[b, 1] = g + 1
                         status[b, 2] = n
                         status[b, 3] = val
+            for e in range(quads.shape[0]):
+                J = ti.Matrix.zero(ti.f64, 2, 2)
+                for i in ti.static(range(4)):
+                    nn = quads[e, i]
+                    for kk in ti.static(range(2)):
+                        for ll in ti.static(range(2)):
+                            J[kk, ll] += x[b, nn, kk] * grad0[e, i, ll]
+                detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+                if detj <= 0.05 and status[b, 0] == 0:
+                    status[b, 0] = 3
+                    status[b, 1] = g + 1
+                    status[b, 2] = e
+                    status[b, 3] = detj
             for d in range(n_contact):
                 if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
                     status[b, 0] = 2
@@ -587,6 +628,7 @@ def run_steps(x: NDF, v: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: 
         stats[b, 1] = stats[b, 1] + total_cg
         stats[b, 2] = ti.max(stats[b, 2], worst)
         stats[b, 3] = ti.max(stats[b, 3], max_it)
+        stats[b, 4] = stats[b, 4] + total_newton
 
 
 @ti.kernel

@@ -1,0 +1,164 @@
+"""The paper's claims next to the model's measured values (DESIGN.md §5).
+
+Notebooks measure claims and write them with :func:`claims_to_json` to
+``<claims_dir>/<report name>.claims.json``; :func:`collect_claims` merges those files into one
+HTML table. A claim is shown as holding only when ``holds is True``; ``None`` means the run did
+not measure it.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import json
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+__all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", "collect_claims"]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper and what this run measured.
+
+    ``holds``: True (measured, holds), False (measured, does not hold), None (not measured).
+    ``report``: the report that measured it (filled in by :func:`collect_claims` when empty).
+    """
+
+    id: str
+    section: str
+    paper_statement: str
+    measured: str = ""
+    tolerance: str = ""
+    holds: bool | None = None
+    report: str = ""
+
+    @property
+    def status(self) -> str:
+        """'holds', 'fails' or 'not-measured' (only a literal True counts as holding)."""
+        if self.holds is True:
+            return "holds"
+        if self.holds is False:
+            return "fails"
+        return "not-measured"
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Claim":
+        names = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in d.items() if k in names}
+        holds = kw.get("holds")
+        # anything but a JSON true/false (a string, a number) is "not measured"
+        kw["holds"] = holds if isinstance(holds, bool) else None
+        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report"):
+            if k in kw and kw[k] is not None and not isinstance(kw[k], str):
+                kw[k] = str(kw[k])
+        return cls(**kw)
+
+
+_LABEL = {"holds": "holds", "fails": "does not hold", "not-measured": "not measured"}
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2rem auto;max-width:75rem;
+padding:0 1rem;color:#222}
+h1{font-size:1.5rem;margin-bottom:.2rem}.meta{color:#666;margin-top:0}
+table{border-collapse:collapse;width:100%;font-size:.92rem}
+th,td{border:1px solid #ddd;padding:.4rem .55rem;text-align:left;vertical-align:top}
+th{background:#f4f4f4}
+.badge{display:inline-block;padding:.1rem .5rem;border-radius:.7rem;font-weight:600;white-space:nowrap}
+tr.holds td.st .badge{background:#d7f5dd;color:#116b2a}
+tr.fails td.st .badge{background:#fbdcdc;color:#9b1c1c}
+tr.not-measured td.st .badge{background:#e6e6e6;color:#555}
+tr.holds td.st{border-left:5px solid #2da44e}
+tr.fails td.st{border-left:5px solid #cf222e}
+tr.not-measured td.st{border-left:5px solid #aaa}
+.summary span{margin-right:1rem}
+a{color:#0b57d0}
+"""
+
+
+def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
+                       subtitle: str = "", back_link: str | None = "index.html") -> Path:
+    """Write a self-contained HTML table of ``claims`` to ``path``; returns the path.
+
+    Rows are green (holds), red (does not hold) or grey (not measured).
+    """
+    claims = [c if isinstance(c, Claim) else Claim.from_dict(c) for c in claims]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    e = html.escape
+    counts = {k: sum(c.status == k for c in claims) for k in _LABEL}
+    rows = []
+    for c in claims:
+        st = c.status
+        rows.append(
+            f'<tr class="{st}" data-status="{st}">'
+            f"<td>{e(c.id)}</td><td>{e(c.section)}</td><td>{e(c.paper_statement)}</td>"
+            f"<td>{e(c.measured) or '&mdash;'}</td><td>{e(c.tolerance) or '&mdash;'}</td>"
+            f'<td class="st"><span class="badge">{_LABEL[st]}</span></td>'
+            f"<td>{e(c.report)}</td></tr>")
+    if not rows:
+        rows.append('<tr><td colspan="7"><em>no claims recorded</em></td></tr>')
+    now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
+    back = f' &middot; <a href="{e(back_link)}">all reports</a>' if back_link else ""
+    doc = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>{e(title)}</title><style>{_CSS}</style></head>
+<body>
+<h1>{e(title)}</h1>
+<p class="meta">{e(subtitle) + ' &middot; ' if subtitle else ''}generated {now}{back}</p>
+<p class="summary"><span>{counts['holds']} hold</span><span>{counts['fails']} do not hold</span>
+<span>{counts['not-measured']} not measured</span></p>
+<table>
+<thead><tr><th>id</th><th>section</th><th>paper</th><th>measured</th><th>tolerance</th>
+<th>status</th><th>report</th></tr></thead>
+<tbody>
+{chr(10).join(rows)}
+</tbody></table>
+</body></html>
+"""
+    path.write_text(doc, encoding="utf-8")
+    return path
+
+
+def claims_to_json(claims, path) -> Path:
+    """Write ``claims`` (Claim objects or dicts) as JSON ``{"claims": [...]}``; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    items = [asdict(c if isinstance(c, Claim) else Claim.from_dict(c)) for c in claims]
+    path.write_text(json.dumps({"claims": items}, indent=1, ensure_ascii=False), encoding="utf-8")
+    return path
+
+
+def claims_from_json(path) -> list[Claim]:
+    """Read a file written by :func:`claims_to_json` (a bare JSON list is accepted too)."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(data, dict):
+        data = data.get("claims", [])
+    return [Claim.from_dict(d) for d in data]
+
+
+def collect_claims(json_dir, out_path=None, title: str = "Paper claims vs. model",
+                   subtitle: str = "") -> Path | None:
+    """Merge ``json_dir/*.claims.json`` (sorted by name) into one HTML page.
+
+    ``out_path`` defaults to ``json_dir/../claims.html``. Returns the page's path, or None when
+    there is no claims file (then no page is written).
+    """
+    json_dir = Path(json_dir)
+    files = sorted(json_dir.glob("*.claims.json")) if json_dir.is_dir() else []
+    if not files:
+        return None
+    claims: list[Claim] = []
+    for f in files:
+        source = f.name[: -len(".claims.json")]
+        try:
+            found = claims_from_json(f)
+        except (ValueError, TypeError, OSError) as exc:  # a broken file is shown, not fatal
+            found = [Claim(id=f"{source}: unreadable", section="", report=source,
+                           paper_statement=f"{f.name} could not be read: {exc}")]
+        for c in found:
+            if not c.report:
+                c = Claim(**{**asdict(c), "report": source})
+            claims.append(c)
+    out_path = Path(out_path) if out_path is not None else json_dir.parent / "claims.html"
+    return render_claims_html(claims, out_path, title=title, subtitle=subtitle)

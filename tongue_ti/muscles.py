@@ -1,0 +1,223 @@
+"""The seven tongue muscles: macro-fibres, element sets and Feldman's λ model.
+
+A muscle is 1–7 *macro-fibres*, polylines through mesh nodes that may start at a bony point
+(styloid process, hyoid).  For a central command λ (mm) a fibre of current length l and
+lengthening rate l̇ has activation A = [l − λ_f + μ·l̇]⁺ with λ_f = λ·(L0_f / L0_max) its share of
+the command (L0 the rest lengths, L0_max the muscle's longest fibre), and tension
+T = ρ_f·(exp(c·A) − 1), capped at T_max,f.  ρ_f and T_max,f are the muscle's capacity ρ and
+force cap split equally over its fibres (``fibre_share``).  The muscle force is the sum of its
+fibre tensions.  The muscle's elements
+stiffen with its force: E = E_passive + (E_max − E_passive)·min(1, F/F_sat).
+
+Units: lengths mm, forces N, time s.  This module is NumPy only; ``to_kernel_arrays`` hands the
+layout to the Taichi step.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+MUSCLES = ("GGp", "GGa", "HG", "STY", "SL", "IL", "VERT")
+MUSCLE_NAMES = {
+    "GGp": "genioglossus posterior", "GGa": "genioglossus anterior", "HG": "hyoglossus",
+    "STY": "styloglossus", "SL": "superior longitudinal", "IL": "inferior longitudinal",
+    "VERT": "verticalis",
+}
+LAYOUT_PATH = Path(__file__).with_name("data") / "muscles.json"
+
+
+@dataclass(frozen=True, eq=False)
+class Fibre:
+    """One macro-fibre: ``nodes`` (P,) mesh node ids, −1 where the point is bony; ``bony_mm``
+    (P, 2) coordinates of the bony points (NaN at mesh points)."""
+
+    muscle: str
+    nodes: np.ndarray
+    bony_mm: np.ndarray
+
+    def points_mm(self, nodes_mm):
+        pts = np.where(self.nodes[:, None] >= 0, np.asarray(nodes_mm)[np.maximum(self.nodes, 0)],
+                       self.bony_mm)
+        return pts
+
+    def length_mm(self, nodes_mm):
+        return float(np.linalg.norm(np.diff(self.points_mm(nodes_mm), axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True, eq=False)
+class MuscleLayout:
+    """Fibres and element sets of the seven muscles on one mesh.
+
+    ``fibres`` list of :class:`Fibre`; ``elements`` dict muscle → sorted element ids;
+    ``cross_section_mm2`` dict muscle → whole-muscle cross-section; ``rest_length_mm`` (F,)
+    fibre rest lengths; ``bony_points_mm`` dict name → (x, y).
+    """
+
+    fibres: tuple
+    elements: dict
+    cross_section_mm2: dict
+    rest_length_mm: np.ndarray
+    bony_points_mm: dict
+
+    def fibres_of(self, muscle):
+        return [f for f in self.fibres if f.muscle == muscle]
+
+    def rest_lambda_mm(self):
+        """λ vector (7,) at which no muscle produces force at rest: each muscle's longest fibre."""
+        return np.array([max(self.rest_length_mm[i] for i, f in enumerate(self.fibres)
+                             if f.muscle == m) for m in MUSCLES])
+
+    def fibre_scale(self):
+        """λ_f / λ for each fibre: its rest length over the longest rest fibre of its muscle."""
+        lam0 = dict(zip(MUSCLES, self.rest_lambda_mm()))
+        return np.array([self.rest_length_mm[i] / lam0[f.muscle] for i, f in enumerate(self.fibres)])
+
+    def fibre_share(self):
+        """Share of the muscle's capacity carried by each fibre (equal split)."""
+        counts = {m: len(self.fibres_of(m)) for m in MUSCLES}
+        return np.array([1.0 / counts[f.muscle] for f in self.fibres])
+
+    def element_membership(self, n_elements):
+        out = np.zeros((n_elements, len(MUSCLES)))
+        for k, m in enumerate(MUSCLES):
+            out[self.elements[m], k] = 1.0
+        return out
+
+
+def _expand_waypoints(waypoints, mesh, bony):
+    """Waypoints → list of (node id or −1, bony xy)."""
+    pts = []
+    prev = None
+    for wp in waypoints:
+        if isinstance(wp, str):
+            if wp not in bony:
+                raise KeyError(f"unknown bony point {wp!r}; known: {sorted(bony)}")
+            pts.append((-1, tuple(bony[wp])))
+            prev = None
+            continue
+        c, r = int(wp[0]), int(wp[1])
+        if prev is not None and (prev[0] == c or prev[1] == r):
+            # run through every node of the shared column (or row)
+            if prev[0] == c:
+                step = 1 if r > prev[1] else -1
+                run = [(c, rr) for rr in range(prev[1] + step, r + step, step)]
+            else:
+                step = 1 if c > prev[0] else -1
+                run = [(cc, r) for cc in range(prev[0] + step, c + step, step)]
+            pts.extend((mesh.node_id(cc, rr), (np.nan, np.nan)) for cc, rr in run)
+        else:
+            pts.append((mesh.node_id(c, r), (np.nan, np.nan)))
+        prev = (c, r)
+    return pts
+
+
+def _point_in_quad(p, quad_xy):
+    """True when p lies inside the (convex or mildly non-convex) CCW quad."""
+    inside = True
+    for i in range(4):
+        a, b = quad_xy[i], quad_xy[(i + 1) % 4]
+        if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0:
+            inside = False
+            break
+    return inside
+
+
+def _elements_along(points_mm, nodes_mm, quads, samples_per_mm=2.0):
+    hit = set()
+    for a, b in zip(points_mm[:-1], points_mm[1:]):
+        n = max(2, int(np.linalg.norm(b - a) * samples_per_mm))
+        for s in np.linspace(0.0, 1.0, n)[1:-1]:
+            p = (1 - s) * a + s * b
+            for e, q in enumerate(quads):
+                if _point_in_quad(p, nodes_mm[q]):
+                    hit.add(e)
+                    break
+    return sorted(hit)
+
+
+def load_layout(mesh, path=None) -> MuscleLayout:
+    """Build the muscle layout of ``data/muscles.json`` on ``mesh`` (a geometry.Mesh)."""
+    doc = json.loads(Path(path or LAYOUT_PATH).read_text())
+    bony = {k: np.asarray(v, float) for k, v in doc["bony_points_mm"].items()}
+    fibres, elements, csa = [], {}, {}
+    nodes_mm, quads = mesh.nodes, mesh.quads
+    for m in MUSCLES:
+        spec = doc["muscles"][m]
+        csa[m] = float(spec["cross_section_mm2"])
+        mine = []
+        for waypoints in spec["fibres"]:
+            pts = _expand_waypoints(waypoints, mesh, bony)
+            fib = Fibre(m, np.array([p[0] for p in pts], np.int64),
+                        np.array([p[1] for p in pts], float))
+            mine.append(fib)
+        fibres.extend(mine)
+        el = spec["elements"]
+        if el.get("along_fibres"):
+            ids = set()
+            for fib in mine:
+                ids.update(_elements_along(fib.points_mm(nodes_mm), nodes_mm, quads))
+            elements[m] = np.array(sorted(ids), np.int64)
+        else:
+            (c0, c1), (r0, r1) = el["columns"], el["rows"]
+            elements[m] = np.array([mesh.element_id(c, r) for c in range(c0, c1 + 1)
+                                    for r in range(r0, r1 + 1)], np.int64)
+    rest = np.array([f.length_mm(nodes_mm) for f in fibres])
+    return MuscleLayout(tuple(fibres), elements, csa, rest, {k: tuple(v) for k, v in bony.items()})
+
+
+# --------------------------------------------------------------------------------------------
+# NumPy reference of the λ model (tests compare the kernels with it)
+# --------------------------------------------------------------------------------------------
+def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.112, mu_s=0.01):
+    """T = min(cap, ρ (exp(c·A) − 1)) with A = [l − λ_f + μ l̇]⁺ (array-friendly)."""
+    A = np.maximum(np.asarray(length_mm) - lambda_f_mm + mu_s * np.asarray(rate_mm_s), 0.0)
+    return np.minimum(rho_n * np.expm1(c_per_mm * A), cap_n)
+
+
+def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n, cap_n,
+                            c_per_mm=0.112, mu_s=0.01):
+    """(muscle forces (7,), nodal forces (N, 2)) of the λ model at one state, in NumPy."""
+    nodes_mm = np.asarray(nodes_mm, float)
+    vel = np.asarray(velocities_mm_s, float)
+    scale, share = layout.fibre_scale(), layout.fibre_share()
+    forces = np.zeros(len(MUSCLES))
+    f_nodes = np.zeros_like(nodes_mm)
+    for i, fib in enumerate(layout.fibres):
+        k = MUSCLES.index(fib.muscle)
+        pts = fib.points_mm(nodes_mm)
+        v = np.where(fib.nodes[:, None] >= 0, vel[np.maximum(fib.nodes, 0)], 0.0)
+        d = np.diff(pts, axis=0)
+        L = np.linalg.norm(d, axis=1)
+        t = d / L[:, None]
+        length = L.sum()
+        rate = np.sum(t * np.diff(v, axis=0))
+        T = fibre_tension_n(length, rate, lambda_mm[k] * scale[i], rho_n[k] * share[i],
+                            cap_n[k] * share[i], c_per_mm, mu_s)
+        forces[k] += T
+        g = np.zeros_like(pts)  # ∂l/∂x at each point
+        g[1:] += t
+        g[:-1] -= t
+        for j, n in enumerate(fib.nodes):
+            if n >= 0:
+                f_nodes[n] -= T * g[j]
+    return forces, f_nodes
+
+
+def to_kernel_arrays(layout, n_elements):
+    """Flatten the layout for the Taichi step (``kernels.state.MuscleArrays``)."""
+    from .kernels.state import MuscleArrays
+
+    starts, nodes, bony, which = [0], [], [], []
+    for fib in layout.fibres:
+        nodes.extend(fib.nodes.tolist())
+        bony.extend(np.nan_to_num(fib.bony_mm).tolist())
+        starts.append(len(nodes))
+        which.append(MUSCLES.index(fib.muscle))
+    return MuscleArrays(
+        fib_start=np.array(starts, np.int32), pt_node=np.array(nodes, np.int32),
+        pt_xy=np.array(bony, float), fib_muscle=np.array(which, np.int32),
+        fib_scale=layout.fibre_scale(), fib_share=layout.fibre_share(),
+        elem_muscle=layout.element_membership(n_elements))

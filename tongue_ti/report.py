@@ -1,0 +1,557 @@
+"""Executed-notebook reports: ``python -m tongue_ti.report`` (what ``make report`` runs).
+
+Each :class:`ReportSpec` in :data:`REPORTS` names a notebook of the repository's ``notebooks/``
+folder and the parameters it runs with. :func:`run_reports` executes them with papermill, writes
+one self-contained HTML page per report (code cells collapsed, figures first), a PNG thumbnail,
+``index.html`` and, when notebooks wrote claims, ``claims.html``.
+
+Adding a report is one line in :data:`REPORTS`; one notebook may appear several times with
+different parameters (and names), e.g.
+``ReportSpec("fig06_aka", "fig06_vcv.ipynb", {"sequence": "aka"}, "Figure 6 — [aka]")``.
+
+Every notebook receives ``claims_dir`` (absolute path; write ``<claims_dir>/<name>.claims.json``
+there with :func:`tongue_ti.claims.claims_to_json`), ``report_name`` and, in quick mode,
+``quick=True`` plus the spec's ``quick_parameters``.
+"""
+from __future__ import annotations
+
+import argparse
+import base64
+import contextlib
+import datetime as _dt
+import html
+import json
+import os
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+__all__ = ["ReportSpec", "ReportResult", "RunSummary", "REPORTS", "NOTEBOOKS_DIR",
+           "select_reports", "build_reports", "run_reports", "main"]
+
+NOTEBOOKS_DIR = Path(__file__).resolve().parents[1] / "notebooks"
+KERNEL_NAME = "python3"
+NOTEBOOK_ENV = {
+    "MPLBACKEND": "Agg",
+    "ENABLE_TAICHI_HEADER_PRINT": "0",
+    "TI_SKIP_VERSION_CHECK": "on",
+    "TI_LOG_LEVEL": "warn",
+}
+
+
+@dataclass(frozen=True)
+class ReportSpec:
+    """One report: ``name`` (file stem, unique), ``notebook`` (file in the notebooks folder),
+    ``parameters`` injected by papermill, ``title`` for the index, and ``quick_parameters``
+    merged over ``parameters`` in quick mode."""
+
+    name: str
+    notebook: str
+    parameters: dict = field(default_factory=dict)
+    title: str = ""
+    quick_parameters: dict = field(default_factory=dict)
+
+    def effective_parameters(self, quick: bool) -> dict:
+        """The parameters shown and injected (without the run's ``claims_dir``)."""
+        p = dict(self.parameters)
+        if quick:
+            p.update(self.quick_parameters)
+            p["quick"] = True
+        return p
+
+
+# The registry: one line per report.
+REPORTS: list[ReportSpec] = [
+    ReportSpec("fig01", "fig01_mesh.ipynb", {}, "Figure 1 — mesh and vocal tract", {}),
+]
+
+
+@dataclass
+class ReportResult:
+    name: str
+    title: str
+    notebook: str
+    parameters: dict
+    quick: bool
+    status: str  # "ok" | "failed"
+    seconds: float
+    error: str = ""
+    html: str | None = None  # file names relative to the output folder
+    thumbnail: str | None = None
+    executed: str | None = None
+    finished: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+@dataclass
+class RunSummary:
+    out_dir: Path
+    quick: bool
+    results: list[ReportResult]
+    index: Path
+    claims: Path | None
+    seconds: float
+    cards: list[ReportResult] = field(default_factory=list)  # what index.html shows
+
+    @property
+    def failures(self) -> int:
+        return sum(not r.ok for r in self.results)
+
+    def produced(self) -> list[Path]:
+        paths = []
+        for r in self.results:
+            for rel in (r.html, r.thumbnail):
+                if rel:
+                    paths.append(self.out_dir / rel)
+        paths.append(self.index)
+        if self.claims:
+            paths.append(self.claims)
+        return paths
+
+
+# ---------------------------------------------------------------------------------------------
+# selection
+
+
+def select_reports(specs: Sequence[ReportSpec], only: Iterable[str] | None) -> list[ReportSpec]:
+    """Specs whose name equals or starts with one of ``only`` (all when ``only`` is empty)."""
+    specs = list(specs)
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ValueError(f"duplicate report names: {', '.join(dup)}")
+    if not only:
+        return specs
+    only = list(only)
+    chosen = [s for s in specs if any(s.name == o or s.name.startswith(o) for o in only)]
+    missing = [o for o in only if not any(s.name == o or s.name.startswith(o) for s in specs)]
+    if missing:
+        raise ValueError(f"no report matches {', '.join(map(repr, missing))}; "
+                         f"known: {', '.join(names)}")
+    return chosen
+
+
+# ---------------------------------------------------------------------------------------------
+# running one notebook
+
+
+@contextlib.contextmanager
+def _environment(values: dict):
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _error_line(exc: BaseException) -> str:
+    ename, evalue = getattr(exc, "ename", None), getattr(exc, "evalue", None)
+    text = f"{ename}: {evalue}" if ename else f"{type(exc).__name__}: {exc}"
+    text = " ".join(text.split())
+    return text[:300] + ("…" if len(text) > 300 else "")
+
+
+def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
+             cwd: Path, progress: bool, cell_timeout: float | None) -> None:
+    import papermill as pm
+
+    if not nb_path.is_file():
+        raise FileNotFoundError(f"notebook {nb_path} not found")
+    with _environment(NOTEBOOK_ENV):
+        pm.execute_notebook(
+            str(nb_path), str(executed), parameters=parameters, kernel_name=KERNEL_NAME,
+            cwd=str(cwd), progress_bar=progress, log_output=False,
+            execution_timeout=cell_timeout, report_mode=False,
+            extra_arguments=["--IPKernelApp.log_level=ERROR"],  # no TCP-encryption banner
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# HTML of one executed notebook
+
+_TEMPLATE = r"""{%- extends 'index.html.j2' -%}
+{%- block html_head_js_requirejs -%}{%- endblock html_head_js_requirejs -%}
+{%- block html_head_js_mathjax -%}
+{%- if resources.tt_math -%}{{ super() }}{%- endif -%}
+{%- endblock html_head_js_mathjax -%}
+{% block extra_css %}
+<style type="text/css">
+details.tt-code{margin:.15rem 0 .15rem 0}
+details.tt-code > summary{cursor:pointer;color:#777;font-size:.8rem;font-family:monospace;
+  list-style:none;user-select:none;padding:.05rem .4rem;display:inline-block;
+  border:1px solid #ddd;border-radius:.3rem;background:#fafafa}
+details.tt-code > summary::-webkit-details-marker{display:none}
+details.tt-code > summary::before{content:"\25B8  "}
+details.tt-code[open] > summary::before{content:"\25BE  "}
+details.tt-code[open] > summary{margin-bottom:.2rem}
+.tt-banner{font-family:system-ui,sans-serif;font-size:.85rem;color:#555;margin:.5rem 0 1rem 0;
+  padding:.4rem .7rem;border-left:4px solid #0b57d0;background:#f5f8ff}
+.tt-banner.failed{border-left-color:#cf222e;background:#fff4f4}
+.tt-banner a{color:#0b57d0}
+</style>
+{% endblock extra_css %}
+{%- block body_header -%}
+{{ super() }}
+{%- if resources.tt_banner %}<div class="tt-banner {{ resources.tt_banner_class }}">{{ resources.tt_banner }}</div>{% endif -%}
+{%- endblock body_header -%}
+{% block input_group -%}
+<details class="tt-code"><summary>code</summary>
+{{ super() }}
+</details>
+{%- endblock input_group %}
+"""
+
+
+def _html_exporter():
+    from jinja2 import DictLoader
+    from nbconvert import HTMLExporter
+
+    return HTMLExporter(
+        template_name="lab", extra_loaders=[DictLoader({"tt_report.html.j2": _TEMPLATE})],
+        template_file="tt_report.html.j2", exclude_input_prompt=True,
+        exclude_output_prompt=True, embed_images=True,
+    )
+
+
+def _has_math(nb) -> bool:
+    return any(c.cell_type == "markdown" and ("$" in c.source or "\\(" in c.source)
+               for c in nb.cells)
+
+
+def _write_html(nb, path: Path, title: str, banner: str, failed: bool) -> None:
+    nb.metadata["title"] = title
+    resources = {"tt_math": _has_math(nb), "tt_banner": banner,
+                 "tt_banner_class": "failed" if failed else ""}
+    body, _ = _html_exporter().from_notebook_node(nb, resources=resources)
+    path.write_text(body, encoding="utf-8")
+
+
+def _first_png(nb) -> bytes | None:
+    for cell in nb.cells:
+        for out in cell.get("outputs", []) if cell.cell_type == "code" else []:
+            data = out.get("data", {}) if isinstance(out, dict) else {}
+            png = data.get("image/png")
+            if png:
+                if isinstance(png, list):
+                    png = "".join(png)
+                return base64.b64decode(png)
+    return None
+
+
+def _write_thumbnail(png: bytes, path: Path, width: int = 360) -> None:
+    """Scale the PNG down to ``width`` pixels (matplotlib), or copy it when that fails."""
+    try:
+        import io
+
+        import matplotlib.image as mpimg
+        from matplotlib.figure import Figure
+
+        img = mpimg.imread(io.BytesIO(png), format="png")
+        h, w = img.shape[:2]
+        if w > width:
+            dpi = 100
+            fig = Figure(figsize=(width / dpi, width * h / w / dpi), dpi=dpi)
+            ax = fig.add_axes((0, 0, 1, 1))
+            ax.imshow(img, interpolation="antialiased")
+            ax.set_axis_off()
+            fig.savefig(path, dpi=dpi)
+            return
+    except Exception:  # noqa: BLE001 - a thumbnail is never worth a failure
+        pass
+    path.write_bytes(png)
+
+
+# ---------------------------------------------------------------------------------------------
+# index page
+
+_INDEX_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.5rem auto;
+max-width:80rem;padding:0 1rem;color:#222;background:#fafafa}
+header h1{font-size:1.6rem;margin:0 0 .3rem 0}
+header p{margin:.15rem 0;color:#555}
+.grid{display:grid;grid-template-columns:repeat(auto-fill,minmax(20rem,1fr));gap:1rem;margin-top:1.2rem}
+.card{background:#fff;border:1px solid #ddd;border-radius:.5rem;overflow:hidden;display:flex;
+flex-direction:column}
+.card.failed{border-color:#cf222e}
+.card .thumb{display:block;background:#fff;border-bottom:1px solid #eee;text-align:center}
+.card .thumb img{max-width:100%;height:14rem;object-fit:contain;display:block;margin:0 auto}
+.card .nothumb{height:14rem;display:flex;align-items:center;justify-content:center;color:#aaa}
+.card .body{padding:.6rem .8rem;font-size:.9rem}
+.card h2{font-size:1.05rem;margin:0 0 .3rem 0}
+.card h2 a{color:#0b57d0;text-decoration:none}
+.card code{background:#f2f2f2;padding:.05rem .3rem;border-radius:.2rem;font-size:.82rem}
+.card .params{margin:.3rem 0}
+.st{font-weight:600;padding:.05rem .45rem;border-radius:.6rem}
+.st.ok{background:#d7f5dd;color:#116b2a}.st.failed{background:#fbdcdc;color:#9b1c1c}
+.err{color:#9b1c1c;font-family:monospace;font-size:.8rem;word-break:break-word;margin-top:.3rem}
+.muted{color:#777}
+a{color:#0b57d0}
+"""
+
+
+def _params_html(params: dict) -> str:
+    if not params:
+        return '<span class="muted">defaults</span>'
+    return " ".join(f"<code>{html.escape(k)}={html.escape(repr(v))}</code>"
+                    for k, v in params.items())
+
+
+def write_index(out_dir: Path, cards: Sequence[ReportResult], quick: bool,
+                claims: Path | None) -> Path:
+    from . import __version__
+
+    e = html.escape
+    out_dir = Path(out_dir)
+    now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
+    items = []
+    for r in cards:
+        link = e(r.html) if r.html else None
+        if r.thumbnail:
+            thumb = f'<img src="{e(r.thumbnail)}" alt="{e(r.name)} thumbnail" loading="lazy">'
+        else:
+            thumb = '<div class="nothumb">no figure</div>'
+        thumb = f'<a class="thumb" href="{link}">{thumb}</a>' if link else thumb
+        title = e(r.title or r.name)
+        title = f'<a href="{link}">{title}</a>' if link else title
+        err = f'<div class="err">{e(r.error)}</div>' if r.error else ""
+        mode = "quick" if r.quick else "full"
+        items.append(f"""<article class="card {e(r.status)}" id="{e(r.name)}">
+{thumb}
+<div class="body">
+<h2>{title}</h2>
+<div><code>{e(r.name)}</code> &middot; <span class="muted">{e(r.notebook)}</span></div>
+<div class="params">parameters: {_params_html(r.parameters)}</div>
+<div><span class="st {e(r.status)}">{e(r.status)}</span> &middot; {r.seconds:.1f} s
+&middot; {mode} &middot; <span class="muted">{e(r.finished)}</span></div>
+{err}
+</div>
+</article>""")
+    n_fail = sum(r.status != "ok" for r in cards)
+    claims_link = (f' &middot; <a href="{e(claims.name)}">paper claims vs. model</a>'
+                   if claims is not None and claims.exists() else "")
+    doc = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>tongue_ti reports</title><style>{_INDEX_CSS}</style></head>
+<body>
+<header>
+<h1>tongue_ti reports</h1>
+<p>tongue_ti <strong>{e(__version__)}</strong> &middot; {now} &middot;
+<strong>{'quick' if quick else 'full'}</strong> mode{claims_link}</p>
+<p>{len(cards)} report{'s' if len(cards) != 1 else ''}, {n_fail} failed.
+Each page shows figures and text first; code cells are collapsed under <em>code</em>.</p>
+</header>
+<main class="grid">
+{chr(10).join(items)}
+</main>
+</body></html>
+"""
+    path = out_dir / "index.html"
+    path.write_text(doc, encoding="utf-8")
+    return path
+
+
+def _load_manifest(out_dir: Path) -> list[ReportResult]:
+    try:
+        data = json.loads((out_dir / "index.json").read_text(encoding="utf-8"))
+        return [ReportResult(**d) for d in data.get("reports", [])]
+    except Exception:  # noqa: BLE001 - a missing or stale manifest is just ignored
+        return []
+
+
+def _write_manifest(out_dir: Path, cards: Sequence[ReportResult], quick: bool) -> None:
+    from . import __version__
+
+    data = {"version": __version__, "quick": quick,
+            "generated": _dt.datetime.now().isoformat(timespec="seconds"),
+            "reports": [asdict(r) for r in cards]}
+    (out_dir / "index.json").write_text(json.dumps(data, indent=1, default=repr),
+                                        encoding="utf-8")
+
+
+# ---------------------------------------------------------------------------------------------
+# the run
+
+
+def build_reports(out_dir="reports", only=None, quick: bool = False, progress: bool | None = None,
+                  *, specs: Sequence[ReportSpec] | None = None, notebooks_dir=None,
+                  cell_timeout: float | None = None,
+                  on_result: Callable[[ReportResult], None] | None = None,
+                  on_start: Callable[[ReportSpec], None] | None = None) -> RunSummary:
+    """Run the reports and write the pages; returns a :class:`RunSummary`.
+
+    ``specs`` defaults to :data:`REPORTS`, ``notebooks_dir`` to the repository's ``notebooks/``.
+    ``progress`` (papermill's per-cell bar on stderr): None means only when stdout is a TTY.
+    ``on_start``/``on_result`` are called before/after each report.
+    """
+    t_run = time.perf_counter()
+    out_dir = Path(out_dir).resolve()
+    nb_dir = Path(notebooks_dir).resolve() if notebooks_dir is not None else NOTEBOOKS_DIR
+    chosen = select_reports(REPORTS if specs is None else specs, only)
+    if progress is None:
+        progress = sys.stdout.isatty()
+    executed_dir, thumbs_dir, claims_dir = (out_dir / "_executed", out_dir / "thumbs",
+                                            out_dir / "claims")
+    for d in (executed_dir, thumbs_dir, claims_dir):
+        d.mkdir(parents=True, exist_ok=True)
+    gitignore = out_dir / ".gitignore"
+    if not gitignore.exists():
+        gitignore.write_text("_executed/\n", encoding="utf-8")
+
+    results: list[ReportResult] = []
+    for spec in chosen:
+        if on_start:
+            on_start(spec)
+        params = spec.effective_parameters(quick)
+        injected = {**params, "claims_dir": str(claims_dir), "report_name": spec.name}
+        executed = executed_dir / f"{spec.name}.ipynb"
+        html_path = out_dir / f"{spec.name}.html"
+        thumb = thumbs_dir / f"{spec.name}.png"
+        # stale outputs of an earlier run must not survive a failure
+        for stale in (executed, thumb, claims_dir / f"{spec.name}.claims.json"):
+            stale.unlink(missing_ok=True)
+        t0 = time.perf_counter()
+        error = ""
+        try:
+            _execute(spec, nb_dir / spec.notebook, executed, injected, nb_dir, progress,
+                     cell_timeout)
+        except Exception as exc:  # noqa: BLE001 - one failure must not stop the others
+            error = _error_line(exc)
+        seconds = time.perf_counter() - t0
+        status = "failed" if error else "ok"
+        res = ReportResult(name=spec.name, title=spec.title or spec.name,
+                           notebook=spec.notebook, parameters=params, quick=quick,
+                           status=status, seconds=seconds, error=error,
+                           finished=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
+        if executed.exists():
+            res.executed = executed.relative_to(out_dir).as_posix()
+            try:
+                import nbformat
+
+                nb = nbformat.read(executed, as_version=4)
+                banner = (f"<strong>{html.escape(res.title)}</strong> &middot; "
+                          f"<code>{html.escape(spec.notebook)}</code> &middot; parameters: "
+                          f"{_params_html(params)} &middot; {seconds:.1f} s &middot; "
+                          f"{'quick' if quick else 'full'} mode &middot; "
+                          f'<a href="index.html">all reports</a>')
+                if error:
+                    banner += f"<br><strong>failed</strong>: {html.escape(error)}"
+                _write_html(nb, html_path, res.title, banner, bool(error))
+                res.html = html_path.name
+                png = _first_png(nb)
+                if png:
+                    _write_thumbnail(png, thumb)
+                    res.thumbnail = thumb.relative_to(out_dir).as_posix()
+            except Exception as exc:  # noqa: BLE001
+                if not error:
+                    res.status, res.error = "failed", "HTML export: " + _error_line(exc)
+                traceback.print_exc(file=sys.stderr)
+        else:
+            html_path.unlink(missing_ok=True)
+        results.append(res)
+        if on_result:
+            on_result(res)
+
+    # cards: this run's reports plus, after a partial run, the earlier ones still on disk
+    ran = {r.name for r in results}
+    order = [s.name for s in (REPORTS if specs is None else specs)]
+    cards = list(results)
+    if only:
+        for old in _load_manifest(out_dir):
+            if old.name not in ran and old.name in order and old.html \
+                    and (out_dir / old.html).exists():
+                cards.append(old)
+    cards.sort(key=lambda r: order.index(r.name) if r.name in order else len(order))
+
+    from .claims import collect_claims
+    from . import __version__
+
+    claims_path = out_dir / "claims.html"
+    try:
+        claims = collect_claims(claims_dir, claims_path,
+                                subtitle=f"tongue_ti {__version__}, "
+                                         f"{'quick' if quick else 'full'} mode")
+    except Exception:  # noqa: BLE001
+        traceback.print_exc(file=sys.stderr)
+        claims = None
+    if claims is None:
+        claims_path.unlink(missing_ok=True)
+    _write_manifest(out_dir, cards, quick)
+    index = write_index(out_dir, cards, quick, claims)
+    return RunSummary(out_dir=out_dir, quick=quick, results=results, index=index, claims=claims,
+                      seconds=time.perf_counter() - t_run, cards=cards)
+
+
+def run_reports(out_dir="reports", only=None, quick: bool = False, progress: bool | None = None,
+                *, specs: Sequence[ReportSpec] | None = None, notebooks_dir=None,
+                cell_timeout: float | None = None) -> int:
+    """Execute the reports into ``out_dir``; returns the number of failed reports (0 = all ok).
+
+    See :func:`build_reports` for the arguments and :class:`RunSummary` for the details.
+    """
+    return build_reports(out_dir, only, quick, progress, specs=specs,
+                         notebooks_dir=notebooks_dir, cell_timeout=cell_timeout).failures
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m tongue_ti.report",
+                                 description="Execute the report notebooks into HTML pages.")
+    ap.add_argument("--out", default="reports", help="output folder (default: reports)")
+    ap.add_argument("--only", action="append", metavar="NAME",
+                    help="run only this report (name or prefix, e.g. fig06); repeatable")
+    ap.add_argument("--quick", action="store_true", help="quick mode: small, fast runs")
+    ap.add_argument("--quiet", action="store_true", help="print only the summary line")
+    ap.add_argument("--list", action="store_true", help="list the registered reports and exit")
+    args = ap.parse_args(argv)
+
+    if args.list:
+        for s in REPORTS:
+            print(f"{s.name:<16} {s.notebook:<28} {s.parameters or ''}  {s.title}")
+        return 0
+
+    def on_start(spec):
+        if not args.quiet and sys.stdout.isatty():
+            print(f"{spec.name:<16} running…", end="\r", flush=True)
+
+    def on_result(r):
+        if not args.quiet:
+            line = f"{r.name:<16} {r.status:<6} {r.seconds:7.1f} s"
+            if r.error:
+                line += f"  {r.error}"
+            print(line, flush=True)
+
+    try:
+        summary = build_reports(args.out, args.only, args.quick,
+                                progress=None if not args.quiet else False,
+                                on_start=on_start, on_result=on_result)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    cwd = Path.cwd()
+
+    def rel(p: Path) -> str:
+        try:
+            return str(p.relative_to(cwd))
+        except ValueError:
+            return str(p)
+
+    produced = ", ".join(rel(p) for p in summary.produced())
+    n = len(summary.results)
+    print(f"{n - summary.failures}/{n} reports ok in {summary.seconds:.1f} s "
+          f"({'quick' if summary.quick else 'full'}); wrote {produced}", flush=True)
+    return 1 if summary.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
