@@ -68,7 +68,7 @@ def test_jacobian_positive_at_gauss_points(mesh):
 
 
 def test_aspect_ratio_bounded(mesh):
-    assert G.element_aspect_ratios(mesh.nodes, mesh.quads).max() < 6.0
+    assert G.element_aspect_ratios(mesh.nodes, mesh.quads).max() < 7.0  # thin dorsal row (grading)
 
 
 def test_area_in_range(mesh):
@@ -85,7 +85,8 @@ def test_node_sets(mesh):
     assert mesh.mandible_nodes.tolist() == sorted(row0)
     col0 = mesh.column_nodes(0)
     assert set(mesh.hyoid_nodes) <= set(col0[-3:].tolist()) and len(mesh.hyoid_nodes) >= 2
-    assert mesh.floor_nodes.tolist() == list(range(1, 13 - len(mesh.hyoid_nodes)))
+    # mouth floor (column 0 between tubercle and hyoid) and sublingual floor (column 16, rows 1-4)
+    assert mesh.floor_nodes.tolist() == list(range(1, 13 - len(mesh.hyoid_nodes))) + [209, 210, 211, 212]
     assert np.intersect1d(mesh.floor_nodes, mesh.fixed_nodes).size == 0
     assert mesh.fixed_nodes.tolist() == sorted(set(row0) | set(mesh.hyoid_nodes.tolist()))
     for arr in (mesh.mandible_nodes, mesh.hyoid_nodes, mesh.fixed_nodes, mesh.floor_nodes):
@@ -98,7 +99,7 @@ def test_dorsal_nodes_back_to_front(mesh):
     assert d.shape == (17, 2)
     assert d[0, 0] > 95 and d[-1, 0] < 52  # column 0 at the back, column 16 at the tip
     assert 49.0 <= d[-1, 0] <= 51.0 and 85.0 <= d[-1, 1] <= 90.0  # tongue tip
-    assert 104.0 <= d[:, 1].max() <= 106.0  # top of the dorsum
+    assert 110.0 <= d[:, 1].max() <= 112.5  # top of the dorsum, 6-8 mm below the palate
     assert 78.0 <= d[np.argmax(d[:, 1]), 0] <= 92.0
 
 
@@ -118,10 +119,10 @@ def test_layout_positions(mesh, vt):
     assert np.all(np.diff(row0[:, 1]) > 0)  # column 0 at the low end
     hy = n[mesh.hyoid_nodes]
     assert np.all((hy[:, 0] >= 87) & (hy[:, 0] <= 105) & (hy[:, 1] >= 49) & (hy[:, 1] <= 58))
-    fl = n[mesh.floor_nodes]
+    fl = n[[i for i in mesh.floor_nodes if i < 13]]  # the mouth floor proper (column 0)
     assert np.all(np.diff(fl[:, 0]) > 0)  # genial tubercle -> hyoid, backwards
     lo, hi = n.min(axis=0), n.max(axis=0)
-    assert 48.5 <= lo[0] and hi[0] <= 110 and 50 <= lo[1] and hi[1] <= 106.5
+    assert 48.5 <= lo[0] and hi[0] <= 110 and 50 <= lo[1] and hi[1] <= 112.5  # dorsum 6-8 mm below the palate
     # mesh nodes lie inside the fan: every node is behind the genial tubercle line or above it
     assert np.all(n[:, 1] >= 50)
 

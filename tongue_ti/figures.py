@@ -18,6 +18,11 @@ __all__ = [
     "draw_mesh",
     "draw_contour",
     "figure1_mesh",
+    "figure2_muscles",
+    "figure_shapes",
+    "figure5_consonant_targets",
+    "figure_vcv_trajectories",
+    "figure11_closure_vs_target",
 ]
 
 # colour / line style per vocal-tract part
@@ -146,5 +151,165 @@ def figure1_mesh(model=None) -> Figure:
     ax.legend(loc="lower left", fontsize=7.5, framealpha=0.9)
     ax.set_title(f"Rest mesh: {mesh.n_nodes} nodes, {mesh.n_elements} quadrilaterals", fontsize=10)
     ax.grid(True, lw=0.3, alpha=0.5)
+    fig.tight_layout()
+    return fig
+
+
+# ============================================================================================
+# Figures 2–9 and 11 (they take computed results; computing them is the package's job)
+# ============================================================================================
+MUSCLE_COLOURS = {"GGp": "#1f77b4", "GGa": "#17becf", "HG": "#d62728", "STY": "#2ca02c",
+                  "SL": "#9467bd", "IL": "#8c564b", "VERT": "#e377c2"}
+TRACKED_MARKERS = ("o", "s", "^", "D")
+PALATAL_VIEW = dict(xlim=(60, 120), ylim=(90, 125))
+SAGITTAL_VIEW = dict(xlim=(30, 150), ylim=(40, 135))
+
+
+def _model(model):
+    if model is None:
+        from .model import TongueModel
+
+        model = TongueModel.default()
+    return model
+
+
+def figure2_muscles(model=None) -> Figure:
+    """Figure 2: each muscle's macro-fibres (bold) and its stiffening elements (shaded)."""
+    from matplotlib.patches import Polygon
+
+    from .muscles import MUSCLE_NAMES, MUSCLES
+
+    model = _model(model)
+    mesh, X = model.mesh, model.mesh.nodes
+    fig = Figure(figsize=(14, 7.5))
+    for k, m in enumerate(MUSCLES):
+        ax = fig.add_subplot(2, 4, k + 1)
+        for e in model.muscles.elements[m]:
+            ax.add_patch(Polygon(X[mesh.quads[e]], closed=True, fc="0.75", ec="none"))
+        draw_mesh(ax, X, mesh.quads, edgecolors="0.55", linewidths=0.3)
+        for fib in model.muscles.fibres_of(m):
+            p = fib.points_mm(X)
+            ax.plot(p[:, 0], p[:, 1], "-", color=MUSCLE_COLOURS[m], lw=2.4)
+            bony = fib.nodes < 0
+            ax.plot(p[bony, 0], p[bony, 1], "o", color="k", ms=4)
+        ax.set_title(f"{m}: {MUSCLE_NAMES[m]}", fontsize=9)
+        set_sagittal_axes(ax, xlim=(45, 145), ylim=(45, 130), anterior_marker=(k == 0))
+    ax = fig.add_subplot(2, 4, 8)
+    draw_vocal_tract(ax, model.vocal_tract)
+    draw_mesh(ax, X, mesh.quads, color="0.6", lw=0.3)
+    for fib in model.muscles.fibres:
+        p = fib.points_mm(X)
+        ax.plot(p[:, 0], p[:, 1], "-", color=MUSCLE_COLOURS[fib.muscle], lw=1.6, label=fib.muscle)
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=7, loc="lower right")
+    ax.set_title("all macro-fibres", fontsize=9)
+    set_sagittal_axes(ax, **SAGITTAL_VIEW, anterior_marker=False)
+    fig.suptitle("Figure 2 — muscles: macro-fibres (bold) and stiffening elements (grey)")
+    fig.tight_layout()
+    return fig
+
+
+def figure_shapes(shapes, model=None, *, title="", rest=True, palate_view=False, ncols=None,
+                  labels=None) -> Figure:
+    """One panel per tongue shape (list of (N, 2) node arrays) over the vocal tract, the rest
+    contour dotted (Figures 3–5)."""
+    model = _model(model)
+    n = len(shapes)
+    ncols = ncols or min(n, 4)
+    nrows = int(np.ceil(n / ncols))
+    fig = Figure(figsize=(3.8 * ncols, 3.5 * nrows))
+    view = PALATAL_VIEW if palate_view else dict(xlim=(35, 135), ylim=(45, 130))
+    for k, nodes in enumerate(shapes):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract)
+        if rest:
+            draw_contour(ax, model.mesh.nodes, model.mesh, color="k", ls=":", lw=1.0)
+        draw_contour(ax, nodes, model.mesh, color="#c0392b", lw=1.8)
+        if labels:
+            ax.set_title(labels[k], fontsize=10)
+        set_sagittal_axes(ax, **view, anterior_marker=(k == 0))
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def figure5_consonant_targets(k_back_nodes, k_front_nodes, model=None) -> Figure:
+    """Figure 5: posterior and anterior virtual [k] targets and their palatal close-up."""
+    model = _model(model)
+    fig = Figure(figsize=(6, 11))
+    for k, (nodes, name) in enumerate(((k_back_nodes, "posterior (back) [k] target"),
+                                       (k_front_nodes, "anterior (front) [k] target"))):
+        ax = fig.add_subplot(3, 1, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract)
+        draw_contour(ax, model.mesh.nodes, model.mesh, color="k", ls=":", lw=1.0)
+        draw_contour(ax, nodes, model.mesh, color="#c0392b", lw=1.8)
+        ax.set_title(name)
+        set_sagittal_axes(ax, xlim=(35, 135), ylim=(45, 130), anterior_marker=(k == 0))
+    ax = fig.add_subplot(3, 1, 3)
+    draw_vocal_tract(ax, model.vocal_tract)
+    d = model.mesh.dorsal_nodes
+    ax.plot(k_back_nodes[d, 0], k_back_nodes[d, 1], "k:", lw=1.6, label="posterior target")
+    ax.plot(k_front_nodes[d, 0], k_front_nodes[d, 1], "k-", lw=2.4, label="anterior target")
+    ax.legend(fontsize=8)
+    ax.set_title("palatal region")
+    set_sagittal_axes(ax, **PALATAL_VIEW, anterior_marker=False)
+    fig.tight_layout()
+    return fig
+
+
+def _draw_tracked(ax, result, *, style="-", colours=None, start_markers=True, label=True,
+                  until=None):
+    p = result.tracked_path_mm()
+    if until is not None:
+        p = p[:until]
+    colours = colours or ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"]
+    for j in range(p.shape[1]):
+        ax.plot(p[:, j, 0], p[:, j, 1], style, color=colours[j], lw=1.4,
+                label=f"node {j + 1}" if label else None)
+        if start_markers:
+            ax.plot(p[0, j, 0], p[0, j, 1], "o", mfc="white", mec=colours[j], ms=6)
+
+
+def figure_vcv_trajectories(result, model=None, *, title=None) -> Figure:
+    """Figures 6–9: the four tracked nodes in one V1-[k]-V2 run, sagittal view (top) and palatal
+    close-up (bottom); solid: initial vowel contour; dotted: contour just before release."""
+    model = _model(model)
+    fig = Figure(figsize=(7, 10))
+    idx = result.closure_index
+    release = idx[1] if idx is not None else len(result.time_s) - 1
+    for k, view in enumerate((dict(xlim=(35, 135), ylim=(45, 130)), PALATAL_VIEW)):
+        ax = fig.add_subplot(2, 1, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract, palate=result.palate or True)
+        draw_contour(ax, result.nodes_mm[0], model.mesh, color="k", lw=1.4)
+        draw_contour(ax, result.nodes_mm[max(0, release - 1)], model.mesh, color="k", ls=":", lw=1.2)
+        _draw_tracked(ax, result)
+        set_sagittal_axes(ax, **view, anterior_marker=(k == 0))
+        if k == 0:
+            ax.legend(fontsize=8, loc="lower right")
+    on, off = result.closure_s
+    fig.suptitle(title or f"[{result.sequence}] tracked nodes; closure {1e3 * on:.0f}–{1e3 * off:.0f} ms")
+    fig.tight_layout()
+    return fig
+
+
+def figure11_closure_vs_target(results, virtual_targets, model=None) -> Figure:
+    """Figure 11: for each run, the tongue at closure onset (C) against the consonant's virtual
+    target (V), palatal region."""
+    model = _model(model)
+    fig = Figure(figsize=(6, 3.2 * len(results)))
+    d = model.mesh.dorsal_nodes
+    for k, (res, target_nodes) in enumerate(zip(results, virtual_targets)):
+        ax = fig.add_subplot(len(results), 1, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract)
+        idx = res.closure_index
+        if idx is not None:
+            c = res.nodes_mm[idx[0]]
+            ax.plot(c[d, 0], c[d, 1], "k-", lw=2, label="C: closure onset")
+        ax.plot(target_nodes[d, 0], target_nodes[d, 1], "k--", lw=1.5, label="V: virtual target")
+        ax.set_title(f"[{res.sequence}]")
+        ax.legend(fontsize=8, loc="lower left")
+        set_sagittal_axes(ax, xlim=(55, 125), ylim=(85, 130), anterior_marker=(k == 0))
     fig.tight_layout()
     return fig

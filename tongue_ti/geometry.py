@@ -18,7 +18,8 @@ The mesh is a fan radiating from the mandible insertion, like the genioglossus f
 * column 0 is the lower/posterior edge of the fan: from the genial tubercle back along the mouth
   floor (rows 1..9: ``floor_nodes``, one-sided support, they cannot move down) to the hyoid bone
   (rows 10..12: ``hyoid_nodes``, fixed);
-* column 16 is the anterior edge, from the top of the genial tubercle to the tongue tip;
+* column 16 is the anterior edge, from the top of the genial tubercle to the tongue tip; its
+  rows 1..4 rest on the sublingual floor and are ``floor_nodes`` too (one-sided);
 * row 12 is the free dorsal surface, from the root by the hyoid (column 0) up the root facing
   the pharynx, over the dorsum and down the blade to the tip (column 16): ``dorsal_nodes``.
 """
@@ -107,15 +108,16 @@ class GeometryParams:
     # upper surface of the hyoid where column 0's last rows lie (front -> back)
     hyoid_top_ctrl_mm: tuple = _pts((88.6, 56.2), (94.0, 57.4), (100.0, 57.4))
     n_hyoid_rows: int = 3  # column-0 nodes on the hyoid: rows 10, 11, 12
+    n_sublingual_rows: int = 4  # column-16 nodes resting on the sublingual floor: rows 1..4
     # --- mesh: dorsal surface (row 12), from the hyoid/root bottom to the tip, control points ---
     dorsum_ctrl_mm: tuple = _pts(
-        (100.0, 57.4), (104.2, 59.8), (107.0, 64.0), (108.6, 71.0), (108.8, 79.0),
-        (107.6, 86.5), (105.0, 93.0), (100.5, 98.8), (94.5, 102.8), (87.0, 104.9),
-        (80.0, 105.4), (73.0, 104.8), (66.5, 103.4), (60.5, 101.6), (55.6, 99.2),
-        (52.3, 96.4), (50.3, 93.2), (49.5, 89.5),
+        (100.0, 57.4), (104.2, 59.8), (107.0, 64.0), (108.6, 71.0), (109.2, 79.0),
+        (109.2, 89.0), (107.2, 98.5), (103.2, 105.5), (96.5, 110.0), (88.0, 111.6),
+        (80.0, 111.7), (73.0, 110.8), (66.5, 108.8), (60.5, 105.8), (55.5, 102.5),
+        (52.0, 98.8), (50.2, 94.5), (49.5, 89.5),
     )
     # --- mesh: radial grading g(t) = (exp(k t) - 1) / (exp(k) - 1), t = row / 12 ---
-    grading_k: float = 1.0
+    grading_k: float = -1.0
     # columns 1..n_floor_blend-1 partly follow the sag of the mouth floor (weight (1-j/n)^p)
     n_floor_blend: int = 6
     floor_blend_power: float = 2.0
@@ -534,7 +536,11 @@ def generate_mesh(params: GeometryParams | None = None) -> Mesh:
 
     mandible_nodes = np.array([nid(j, 0) for j in range(nc)], dtype=np.int64)
     hyoid_nodes = np.array([nid(0, r) for r in range(h0, nr)], dtype=np.int64)
-    floor_nodes = np.array([nid(0, r) for r in range(1, h0)], dtype=np.int64)
+    # mouth floor behind the tubercle (column 0) and the sublingual floor under the front of the
+    # tongue, just above the tubercle (column 16, lowest rows): neither can move down into bone
+    floor_nodes = np.array([nid(0, r) for r in range(1, h0)]
+                           + [nid(p.n_columns - 1, r) for r in range(1, p.n_sublingual_rows + 1)],
+                           dtype=np.int64)
     fixed = np.union1d(mandible_nodes, hyoid_nodes)
     dorsal = np.array([nid(j, last) for j in range(nc)], dtype=np.int64)
     boundary = ([nid(0, r) for r in range(nr)] + [nid(j, last) for j in range(1, nc)]

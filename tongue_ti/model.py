@@ -28,7 +28,7 @@ class ModelParams:
     E_passive_pa: float = 12250.0  # paper §2.2.3
     E_max_pa: float = 100000.0  # paper §2.2.3
     nu: float = 0.49  # quasi-incompressible tissue (plane strain)
-    thickness_mm: float = 30.0  # out-of-plane thickness (see README: calibration)
+    thickness_mm: float = 1.0  # out-of-plane thickness (see README: calibration)
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3
     rayleigh_alpha_per_s: float = 5.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
@@ -37,7 +37,7 @@ class ModelParams:
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
-    rho_n_per_mm2: float = 0.004  # force capacity ρ per mm² of muscle cross-section (calibrated)
+    rho_n_per_mm2: float = 0.01  # force capacity ρ per mm² of muscle cross-section (calibrated)
     force_cap_n_per_mm2: float = 0.22  # maximal muscle stress: cap of each muscle's force
     F_sat_n: tuple = (2.8, 2.4, 0.8, 0.68, 1.1, 1.49, 1.11)  # force at which E reaches E_max
     # tongue-palate contact, paper eq. 1 (N, mm, s)
@@ -46,10 +46,10 @@ class ModelParams:
     contact_n: float = 0.8
     # integration
     dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
-    cg_tol: float = 1e-7  # relative residual of each CG solve
+    cg_tol: float = 1e-6  # relative residual of each CG solve
     max_cg_iterations: int = 400
-    newton_iterations: int = 4  # Newton iterations of each backward-Euler step (1 = linearly implicit)
-    newton_tol_mm: float = 1e-5  # stop when the position correction is below this
+    newton_iterations: int = 3  # Newton iterations of each backward-Euler step (1 = linearly implicit)
+    newton_tol_mm: float = 1e-4  # stop when the position correction is below this
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
 
     def __post_init__(self):

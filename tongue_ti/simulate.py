@@ -6,6 +6,8 @@ sequence strings (``tongue_ti.control``) and wrap the records in ``SimulationRes
 """
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, replace
+
 import numpy as np
 
 from .muscles import MUSCLES, to_kernel_arrays
@@ -151,9 +153,11 @@ class Simulator:
             raise SimulationDiverged(msg)
 
     def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
-               check_every_s=0.05):
+               check_every_s=0.05, raise_on_failure=True):
         """Hold constant λ (B, 7) from the current state until every node is slower than
-        ``tol_mm_s``; returns (time used s, final max speed mm/s) per simulation."""
+        ``tol_mm_s``; returns (time used s, final max speed mm/s) per simulation.  With
+        ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] != 0``)
+        while the others go on."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
         saved_alpha = s.par[:, 0].copy()
@@ -166,15 +170,17 @@ class Simulator:
         t = 0.0
         step = 0
         speed = np.full(self.batch, np.inf)
+        s.status[:] = 0.0
         try:
             while t < max_time_s:
-                s.status[:] = 0.0
                 s.run(step, n_chunk, dt_s, rec_every=1 << 30)
-                self.raise_on_failure(dt_s)
+                if raise_on_failure:
+                    self.raise_on_failure(dt_s)
                 step += n_chunk
                 t += n_chunk * dt_s
                 speed = np.abs(s.v).max(axis=(1, 2))
-                if np.all(speed < tol_mm_s):
+                ok = s.status[:, 0] == 0
+                if np.all((speed < tol_mm_s) | ~ok):
                     break
         finally:
             s.par[:, 0] = saved_alpha
@@ -183,3 +189,202 @@ class Simulator:
 
     def muscle_forces_now(self):
         return self.state.mforce.copy()
+
+
+# ============================================================================================
+# User-facing API
+# ============================================================================================
+DT_RANGE_S = (1e-5, 2e-3)  # steps the integrator is validated for
+RECORD_INTERVAL_S = 1e-3
+EQUILIBRIUM_DT_S = 1e-3
+EQUILIBRIUM_TOL_MM_S = 0.05
+_equilibrium_cache: dict = {}
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A settled posture: nodes (221, 2) mm, muscle forces (7,) N, moduli (192,) Pa, the time it
+    took to settle (s) and the largest remaining nodal speed (mm/s)."""
+
+    target: str
+    lambda_mm: np.ndarray
+    nodes_mm: np.ndarray
+    muscle_force_n: np.ndarray
+    youngs_modulus_pa: np.ndarray
+    penetration_mm: np.ndarray
+    settle_time_s: float
+    residual_speed_mm_s: float
+    palate: bool
+
+
+def _model_with(model, overrides):
+    from .model import TongueModel
+
+    model = model or TongueModel.default()
+    return model.with_params(**overrides) if overrides else model
+
+
+def _check_dt(dt_s):
+    lo, hi = DT_RANGE_S
+    if not isinstance(dt_s, (int, float)) or not np.isfinite(dt_s) or not lo <= dt_s <= hi:
+        raise ValueError(f"dt_s={dt_s!r} is outside the range the integrator handles: "
+                         f"{lo:g}–{hi:g} s")
+    return float(dt_s)
+
+
+def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None):
+    """Settled postures of several λ vectors at once (one batch)."""
+    from .model import TongueModel
+
+    model = model or TongueModel.default()
+    lambdas_mm = np.atleast_2d(np.asarray(lambdas_mm, float))
+    models = models or [model] * len(lambdas_mm)
+    names = names or [""] * len(lambdas_mm)
+    out = [None] * len(lambdas_mm)
+    todo = []
+    for i, (lam, m) in enumerate(zip(lambdas_mm, models)):
+        key = (tuple(np.round(lam, 9)), m.params, bool(palate), id(m.mesh), id(m.muscles))
+        if key in _equilibrium_cache:
+            out[i] = replace(_equilibrium_cache[key], target=names[i])
+        else:
+            todo.append((i, key))
+    if todo:
+        sim = Simulator(model, batch=len(todo), palate=palate, models=[models[i] for i, _ in todo])
+        lam = np.array([lambdas_mm[i] for i, _ in todo])
+        t, speed = sim.settle(lam, dt_s=EQUILIBRIUM_DT_S, tol_mm_s=EQUILIBRIUM_TOL_MM_S)
+        for j, (i, key) in enumerate(todo):
+            eq = Equilibrium(target=names[i], lambda_mm=lam[j].copy(), nodes_mm=sim.state.x[j].copy(),
+                             muscle_force_n=sim.state.mforce[j].copy(),
+                             youngs_modulus_pa=sim.state.E[j].copy(),
+                             penetration_mm=_full_penetration(sim, j),
+                             settle_time_s=float(t), residual_speed_mm_s=float(speed[j]),
+                             palate=bool(palate))
+            _equilibrium_cache[key] = eq
+            out[i] = eq
+    return out
+
+
+def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -> Equilibrium:
+    """The settled posture for a target name (``"a"``, ``"k_back"``, …) or a λ vector (mm)."""
+    from .control import as_lambda_vector, check_lambda, resolve_targets
+
+    model = _model_with(model, overrides)
+    rest = model.muscles.rest_lambda_mm()
+    if isinstance(target, str):
+        table = resolve_targets(targets, rest)
+        if target not in table:
+            raise KeyError(f"unknown target {target!r}; known: {sorted(table)}")
+        lam, name = table[target], target
+    else:
+        lam, name = check_lambda(as_lambda_vector(target), rest), "custom"
+    return equilibria([lam], palate=palate, model=model, names=[name])[0]
+
+
+def _full_penetration(sim, b, rec=None):
+    n = sim.model.mesh.n_nodes
+    out = np.zeros(n) if rec is None else np.zeros((rec.shape[0], n))
+    if sim.palate:
+        dors = sim.state.contact.con_node
+        if rec is None:
+            out[dors] = sim.state.pen[b]
+        else:
+            out[:, dors] = rec
+    return out
+
+
+def _spec_kwargs(spec):
+    if isinstance(spec, str):
+        return {"sequence": spec}
+    if isinstance(spec, dict):
+        if "sequence" not in spec:
+            raise KeyError("a batch spec dict needs a 'sequence' key")
+        return dict(spec)
+    raise TypeError(f"a batch spec is a sequence string or a dict, got {type(spec).__name__}")
+
+
+def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, model=None,
+             k_target=None, **overrides):
+    """Simulate one V1-[k]-V2 sequence from the settled V1 posture.
+
+    ``sequence`` e.g. ``"aka"``; ``dt_s`` the time step (default ``model.params.dt_s``);
+    ``palate`` False removes the palate (Figure 14); ``targets`` {name: λ} overrides;
+    ``timing_ms`` a :class:`~tongue_ti.control.Timing` or dict of its fields; ``k_target``
+    forces ``"k_front"``/``"k_back"``; any other keyword is a :class:`ModelParams` field.
+    Returns a :class:`~tongue_ti.results.SimulationResult`.
+    """
+    return simulate_batch([dict(sequence=sequence, dt_s=dt_s, palate=palate, targets=targets,
+                                timing_ms=timing_ms, model=model, k_target=k_target, **overrides)])[0]
+
+
+def simulate_batch(specs, *, model=None):
+    """Run several simulations in one batched launch; returns one SimulationResult each.
+
+    Each spec is a sequence string or a dict of :func:`simulate` keyword arguments.  Specs that
+    share time step, palate switch, mesh thickness, Poisson ratio and density run together.
+    """
+    from .control import Timing, parse_sequence, resolve_targets, sequence_schedule
+    from .results import SimulationResult
+
+    prepared = []
+    for spec in specs:
+        kw = _spec_kwargs(spec)
+        sequence = kw.pop("sequence")
+        m = kw.pop("model", None) or model
+        dt = kw.pop("dt_s", None)
+        pal = bool(kw.pop("palate", True))
+        targets = kw.pop("targets", None)
+        timing = Timing.from_any(kw.pop("timing_ms", None))
+        k_target = kw.pop("k_target", None)
+        m = _model_with(m, kw)
+        dt = _check_dt(m.params.dt_s if dt is None else dt)
+        seq = parse_sequence(sequence, k_target)
+        table = resolve_targets(targets, m.muscles.rest_lambda_mm())
+        knots, lam = sequence_schedule(seq, table, timing)
+        prepared.append(dict(model=m, dt=dt, palate=pal, seq=seq, knots=knots, lam=lam,
+                             timing=timing, targets=table))
+    results = [None] * len(prepared)
+    groups: dict = {}
+    for i, p in enumerate(prepared):
+        par = p["model"].params
+        key = (p["dt"], p["palate"], par.thickness_mm, par.nu, par.density_kg_m3, id(p["model"].mesh))
+        groups.setdefault(key, []).append(i)
+    for key, idx in groups.items():
+        dt, pal = key[0], key[1]
+        models = [prepared[i]["model"] for i in idx]
+        starts = equilibria([prepared[i]["lam"][0] for i in idx], palate=pal, model=models[0],
+                            names=[prepared[i]["seq"].v1 for i in idx], models=models)
+        t_end = max(prepared[i]["knots"][-1] for i in idx)
+        n_steps = int(round(t_end / dt))
+        rec_every = max(1, int(round(RECORD_INTERVAL_S / dt)))
+        n_rec = n_steps // rec_every + 1
+        sim = Simulator(models[0], batch=len(idx), palate=pal, n_records=n_rec, models=models)
+        for b, i in enumerate(idx):
+            sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
+            sim.set_positions(b, starts[b].nodes_mm)
+        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(0.02 / dt)))
+        time_s = np.arange(n_rec) * rec_every * dt
+        for b, i in enumerate(idx):
+            p = prepared[i]
+            lam_t = np.array([np.interp(time_s, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
+            cf = _full_penetration(sim, b, sim.state.rec_cf[b]) if pal else np.zeros((n_rec, sim.model.mesh.n_nodes))
+            pen = _full_penetration(sim, b, sim.state.rec_pen[b]) if pal else np.zeros_like(cf)
+            config = {"sequence": p["seq"].text, "k_target": p["seq"].consonant_target,
+                      "dt_s": dt, "palate": pal, "timing_ms": asdict(p["timing"]),
+                      "targets": {k: v.tolist() for k, v in p["targets"].items()},
+                      "params": _params_dict(p["model"].params)}
+            stats = {"steps": int(sim.state.stats[b, 0]), "cg_iterations": int(sim.state.stats[b, 1]),
+                     "newton_iterations": int(sim.state.stats[b, 4]),
+                     "worst_cg_residual": float(sim.state.stats[b, 2]),
+                     "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
+            results[i] = SimulationResult(
+                time_s=time_s, nodes_mm=sim.state.rec_x[b].copy(), muscle_force_n=sim.state.rec_m[b].copy(),
+                contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=sim.state.rec_E[b].copy(),
+                lambda_mm=lam_t, tracked_nodes=p["model"].tracked_nodes, dt_s=dt,
+                sequence=p["seq"].text, palate=pal, config=config, stats=stats)
+    return results
+
+
+def _params_dict(params):
+    d = asdict(params)
+    d["F_sat_n"] = list(d["F_sat_n"])
+    return d

@@ -1,0 +1,157 @@
+"""Muscle and contact forces of the fused kernel against NumPy references of the same laws."""
+import numpy as np
+import pytest
+
+import tongue_ti
+from tongue_ti import muscles as mu
+from tongue_ti.kernels import step as st
+from tongue_ti.simulate import Simulator
+
+
+@pytest.fixture(scope="module")
+def model():
+    return tongue_ti.TongueModel.default()
+
+
+def force_after_one_explicit_step(sim, dt=1e-7):
+    """Total nodal force at the current state: one explicit step from v = 0 gives dt·f/m."""
+    s = sim.state
+    s.v[:] = 0.0
+    x0 = s.x.copy()
+    s.run(0, 1, dt, rec_every=1, implicit=False)
+    f = s.v * sim.mesh_arrays.mass[None, :, None] / dt
+    s.x[:] = x0
+    return f
+
+
+def test_layout_matches_design(model):
+    lay = model.muscles
+    counts = {m: len(lay.fibres_of(m)) for m in mu.MUSCLES}
+    assert counts == {"GGp": 7, "GGa": 6, "HG": 3, "STY": 2, "SL": 1, "IL": 1, "VERT": 6}
+    # bony origins: STY at the styloid process, HG and IL at the hyoid
+    for f in lay.fibres_of("STY"):
+        assert f.nodes[0] == -1 and np.allclose(f.bony_mm[0], model.vocal_tract.styloid_mm)
+    for m in ("HG", "IL"):
+        for f in lay.fibres_of(m):
+            assert f.nodes[0] == -1 and 85 <= f.bony_mm[0, 0] <= 106
+    # genioglossus fibres start on the fixed mandible insertion (row 0)
+    for m in ("GGp", "GGa"):
+        for f in lay.fibres_of(m):
+            assert f.nodes[0] in set(model.mesh.mandible_nodes.tolist())
+    # GGp reaches further back than GGa
+    back = lambda m: np.mean([model.mesh.nodes[f.nodes[-1], 0] for f in lay.fibres_of(m)])
+    assert back("GGp") > back("GGa") + 15
+    assert np.allclose(lay.fibre_scale().max(), 1.0)
+    for m in mu.MUSCLES:
+        assert len(lay.elements[m]) > 0
+
+
+def test_no_force_at_rest(model):
+    sim = Simulator(model, palate=True)
+    sim.set_schedule(0, [0.0], model.muscles.rest_lambda_mm()[None])
+    f = force_after_one_explicit_step(sim)
+    assert np.abs(sim.state.rec_m[0, 0]).max() < 1e-12
+    assert np.abs(f).max() < 1e-12
+
+
+def test_muscle_forces_match_numpy_reference(model):
+    rest = model.muscles.rest_lambda_mm()
+    lam = rest * np.array([0.9, 0.95, 0.92, 0.9, 0.97, 0.93, 0.9])
+    sim = Simulator(model, palate=False)
+    sim.set_schedule(0, [0.0], lam[None])
+    f = force_after_one_explicit_step(sim)
+    forces, f_ref = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
+                                               np.zeros_like(model.mesh.nodes), lam,
+                                               np.array(model.rho_n()), np.array(model.force_cap_n()))
+    assert np.allclose(sim.state.rec_m[0, 0], forces, rtol=1e-12, atol=1e-14)  # state at step 0
+    free = sim.mesh_arrays.free > 0
+    assert np.allclose(f[0][free], f_ref[free], rtol=1e-9, atol=1e-12)
+    assert forces.min() > 0  # every muscle is active at these commands
+
+
+def test_muscle_force_is_gradient_of_potential(model):
+    """f = −T(l)∇l is conservative: compare with a finite difference of Φ = Σ ∫ T dl."""
+    rest = model.muscles.rest_lambda_mm()
+    lam = rest * 0.9
+    rho, cap = np.array(model.rho_n()), np.array(model.force_cap_n()) * 100
+    rng = np.random.default_rng(0)
+    x = model.mesh.nodes + rng.normal(0, 0.3, model.mesh.nodes.shape)
+    scale, share = model.muscles.fibre_scale(), model.muscles.fibre_share()
+
+    def potential(nodes):
+        total = 0.0
+        for i, fib in enumerate(model.muscles.fibres):
+            k = mu.MUSCLES.index(fib.muscle)
+            A = max(fib.length_mm(nodes) - lam[k] * scale[i], 0.0)
+            r = rho[k] * share[i]
+            total += r * (np.expm1(0.112 * A) / 0.112 - A)
+        return total
+
+    _, f = mu.muscle_forces_reference(model.muscles, x, np.zeros_like(x), lam, rho, cap)
+    for node in (model.mesh.node_id(5, 10), model.mesh.node_id(9, 6), model.mesh.node_id(12, 12)):
+        for k in range(2):
+            xp, xm = x.copy(), x.copy()
+            xp[node, k] += 1e-6
+            xm[node, k] -= 1e-6
+            fd = -(potential(xp) - potential(xm)) / 2e-6
+            assert abs(fd - f[node, k]) < 1e-6 * max(1.0, abs(fd))
+
+
+def test_activation_stiffening(model):
+    rest = model.muscles.rest_lambda_mm()
+    lam = rest.copy()
+    lam[0] *= 0.85  # GGp only
+    sim = Simulator(model, palate=False)
+    sim.set_schedule(0, [0.0], lam[None])
+    sim.state.run(0, 0, 1e-4, rec_every=1)
+    F = sim.state.mforce[0, 0]
+    p = model.params
+    expected = p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * min(1.0, F / p.F_sat_n[0])
+    E = sim.state.E[0]
+    ggp = model.muscles.elements["GGp"]
+    others = np.setdiff1d(np.arange(len(E)), np.concatenate([model.muscles.elements[m] for m in mu.MUSCLES]))
+    assert np.allclose(E[ggp], expected)
+    assert np.allclose(E[others], p.E_passive_pa)
+    assert expected > p.E_passive_pa
+
+
+def test_contact_force_matches_paper_equation(model):
+    """Lift the whole tongue rigidly into the palate: only contact forces act, F = α p^n."""
+    lift = 9.0
+    sim = Simulator(model, palate=True)
+    sim.set_schedule(0, [0.0], (model.muscles.rest_lambda_mm() * 1.5)[None])
+    sim.state.x[0] = model.mesh.nodes + [0.0, lift]
+    f = force_after_one_explicit_step(sim)
+    pen = sim.state.pen[0]
+    assert pen.max() > 0.5  # some dorsal nodes are inside the palate
+    palate = model.vocal_tract.palate
+    p = model.params
+    for d, node in enumerate(model.mesh.dorsal_nodes):
+        x = model.mesh.nodes[node] + [0.0, lift]
+        # NumPy: nearest point on the palate polyline, penetration along the segment normal
+        best = (np.inf, None)
+        for a, b in zip(palate[:-1], palate[1:]):
+            e = b - a
+            u = np.clip(np.dot(x - a, e) / np.dot(e, e), 0, 1)
+            q = a + u * e
+            if np.linalg.norm(x - q) < best[0]:
+                best = (np.linalg.norm(x - q), (q, np.array([e[1], -e[0]]) / np.linalg.norm(e)))
+        q, n = best[1]
+        depth = max(0.0, -np.dot(x - q, n))
+        assert pen[d] == pytest.approx(depth, abs=1e-9)
+        if depth > 0 and node not in set(model.mesh.fixed_nodes.tolist()):
+            expected = p.contact_alpha * depth ** p.contact_n * n
+            assert np.allclose(f[0, node], expected, rtol=1e-8, atol=1e-9)
+            assert n[1] < 0  # the palate pushes down, into the mouth
+
+
+def test_contact_is_frictionless_and_one_sided(model):
+    sim = Simulator(model, palate=True)
+    sim.set_schedule(0, [0.0], (model.muscles.rest_lambda_mm() * 1.5)[None])
+    sim.state.x[0] = model.mesh.nodes + [0.0, 9.0]
+    # moving fast away from the palate: the damping term would pull, the clamp keeps F >= 0
+    sim.state.v[0] = [0.0, -1e4]
+    sim.state.run(0, 0, 1e-4, rec_every=1)
+    assert sim.state.cstate[0, :, 2].min() >= 0.0
+    assert sim.state.pen[0].max() > 0
+    assert (sim.state.cstate[0, sim.state.pen[0] > 0, 2] == 0).all()

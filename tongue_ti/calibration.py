@@ -1,0 +1,148 @@
+"""Target calibration: search the λ of a target's recruited muscles for a requested shape.
+
+The paper found its targets by trial and error (§3.1.3).  Here the procedure is code anyone can
+rerun: for each target, the muscles the paper says it recruits get λ on a grid of fractions of
+their rest λ, every other muscle is kept silent (λ = ``SILENT_FRACTION`` × rest, above any length
+it reaches), all grid points settle in one batch, and the point whose dorsal nodes come closest
+to the requested positions wins; a finer grid around it refines the answer.  Vowels settle with
+the palate, consonant targets without it (they are virtual).
+
+Run ``python -m tongue_ti.calibration`` to recompute ``data/targets.json``.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from .muscles import MUSCLES
+
+SILENT_FRACTION = 1.1
+
+
+@dataclass(frozen=True)
+class ShapeGoal:
+    """Requested equilibrium positions (mm) of dorsal nodes, given by mesh column."""
+
+    target: str
+    recruits: tuple  # muscles whose λ is searched
+    goals: dict  # column -> (x, y) requested position of that column's dorsal node
+    palate: bool
+    grid: tuple = (0.70, 0.76, 0.82, 0.88, 0.94)  # λ / rest λ of each recruited muscle
+    fixed: dict = None  # muscle -> fixed fraction of rest λ (e.g. a little IL)
+    description: str = ""
+
+
+# Requested shapes: DESIGN.md §4 and the paper's Figures 4-5 (palate at y ≈ 119 mm at x 75,
+# 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).
+DEFAULT_GOALS = (
+    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.0), 12: (59.0, 110.0), 6: (100.0, 103.0)},
+              palate=True, description="[i]: high and front, close under the hard palate"),
+    ShapeGoal("a", ("HG", "GGa"), {8: (90.0, 101.0), 3: (113.0, 80.0)}, palate=True,
+              description="[a]: low, the root pushed towards the pharynx"),
+    ShapeGoal("u", ("STY", "GGp"), {7: (102.0, 110.0), 10: (80.0, 106.0)}, palate=True,
+              description="[u]: high and back, under the velum"),
+    ShapeGoal("k_back", ("STY", "GGp"), {7: (98.0, 119.0), 8: (91.0, 120.0)}, palate=False,
+              fixed={"IL": 0.95},
+              description="back [k]: virtual target beyond the velo-palatal junction"),
+    ShapeGoal("k_front", ("STY", "GGp"), {9: (82.0, 123.0), 8: (89.0, 122.0)}, palate=False,
+              fixed={"IL": 0.95},
+              description="front [k]: virtual, higher and more anterior than the back one"),
+)
+
+
+def _lambda_for(rest, fractions: dict):
+    lam = rest * SILENT_FRACTION
+    for m, f in fractions.items():
+        lam[MUSCLES.index(m)] = rest[MUSCLES.index(m)] * f
+    return lam
+
+
+def _cost(nodes, mesh, goals):
+    c = 0.0
+    for col, xy in goals.items():
+        c += float(np.sum((nodes[mesh.node_id(col, 12)] - np.asarray(xy)) ** 2))
+    return c
+
+
+def evaluate(goal: ShapeGoal, fractions_list, model):
+    """Settle every candidate (list of {muscle: fraction}) in one batch; returns costs
+    (inf where the run failed) and the settled nodes."""
+    from .simulate import Simulator
+
+    rest = model.muscles.rest_lambda_mm()
+    lams = np.array([_lambda_for(rest, {**(goal.fixed or {}), **f}) for f in fractions_list])
+    sim = Simulator(model, batch=len(lams), palate=goal.palate)
+    sim.settle(lams, dt_s=1e-3, tol_mm_s=0.1, max_time_s=1.5, raise_on_failure=False)
+    ok = sim.state.status[:, 0] == 0
+    costs = np.array([_cost(sim.state.x[b], model.mesh, goal.goals) if ok[b] else np.inf
+                      for b in range(len(lams))])
+    return costs, sim.state.x.copy(), lams
+
+
+def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False):
+    """(best λ (7,), cost mm², fractions) for one goal."""
+    from .model import TongueModel
+
+    model = model or TongueModel.default()
+    grid = [dict(zip(goal.recruits, v)) for v in itertools.product(goal.grid, repeat=len(goal.recruits))]
+    costs, _, lams = evaluate(goal, grid, model)
+    k = int(np.argmin(costs))
+    best, best_cost, best_lam = grid[k], costs[k], lams[k]
+    if verbose:
+        print(goal.target, "coarse", best, round(float(best_cost), 2))
+    if refine and np.isfinite(best_cost):
+        step = float(np.min(np.diff(goal.grid))) / 2.0
+        fine = [dict(zip(goal.recruits, [best[m] + d for m, d in zip(goal.recruits, v)]))
+                for v in itertools.product((-step, 0.0, step), repeat=len(goal.recruits))]
+        costs, _, lams = evaluate(goal, fine, model)
+        k = int(np.argmin(costs))
+        if costs[k] < best_cost:
+            best, best_cost, best_lam = fine[k], costs[k], lams[k]
+        if verbose:
+            print(goal.target, "fine", best, round(float(best_cost), 2))
+    return best_lam, float(best_cost), best
+
+
+def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True):
+    """Recompute every target and write ``data/targets.json`` with its provenance."""
+    from .control import TARGETS_PATH
+    from .model import TongueModel
+
+    model = model or TongueModel.default()
+    rest = model.muscles.rest_lambda_mm()
+    doc = {
+        "description": "Targets: central commands λ (mm) per muscle (GGp, GGa, HG, STY, SL, IL, "
+                       "VERT). A muscle at its rest λ (longest fibre at rest) makes force only "
+                       "when stretched; 'silent' muscles sit at 1.1 × rest.",
+        "provenance": {
+            "procedure": "tongue_ti.calibration.calibrate_targets(): batched grid search over the "
+                         "recruited muscles' λ (fractions of rest λ), then a finer grid; cost = "
+                         "squared distance of the requested dorsal nodes to their goals",
+            "silent_fraction": SILENT_FRACTION,
+            "model_params": {k: v for k, v in model.params.__dict__.items()
+                             if isinstance(v, (int, float, str))},
+        },
+        "rest_lambda_mm": {m: round(float(rest[i]), 4) for i, m in enumerate(MUSCLES)},
+        "targets": {},
+    }
+    for goal in goals:
+        lam, cost, fractions = calibrate(goal, model, verbose=verbose)
+        doc["targets"][goal.target] = {
+            "lambda_mm": {m: round(float(lam[i]), 4) for i, m in enumerate(MUSCLES)},
+            "recruits": list(goal.recruits) + list((goal.fixed or {}).keys()),
+            "fractions_of_rest": {**(goal.fixed or {}), **{m: round(v, 4) for m, v in fractions.items()}},
+            "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},
+            "goal_cost_mm2": round(cost, 3),
+            "settled_with_palate": goal.palate,
+            "description": goal.description,
+        }
+    with open(path or TARGETS_PATH, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    return doc
+
+
+if __name__ == "__main__":  # pragma: no cover - a maintenance command
+    calibrate_targets()

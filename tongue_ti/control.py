@@ -1,0 +1,172 @@
+"""Target-based control (paper §3.1): targets as λ vectors, sequence strings, Table I timing.
+
+A *target* is one central command λ (mm) per muscle, in the order ``MUSCLES``.  Vowel targets
+have equilibria below the palate; consonant targets are *virtual*: without a palate their
+equilibrium lies beyond it.  A sequence ``"aka"`` is V1, [k], V2; λ moves at constant rate
+between targets, all muscles synchronously, with Table I's timing.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from .muscles import MUSCLES
+
+TARGETS_PATH = Path(__file__).with_name("data") / "targets.json"
+VOWELS = ("a", "i", "u")
+CONSONANTS = ("k",)
+TARGET_NAMES = ("a", "i", "u", "k_front", "k_back")
+# λ must stay within this fraction of each muscle's rest λ (outside, the model is meaningless)
+LAMBDA_RANGE_OF_REST = (0.4, 1.6)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Table I of the paper (ms): V1 hold, V1→[k] transition, [k] hold, [k]→V2, V2 hold."""
+
+    v1_hold_ms: float = 150.0
+    vc_transition_ms: float = 30.0
+    k_hold_ms: float = 100.0
+    cv_transition_ms: float = 30.0
+    v2_hold_ms: float = 150.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"timing {f.name}={value!r} must be a finite duration >= 0 ms")
+        if self.total_ms <= 0:
+            raise ValueError("timing: the total duration must be > 0 ms")
+
+    @property
+    def total_ms(self) -> float:
+        return (self.v1_hold_ms + self.vc_transition_ms + self.k_hold_ms
+                + self.cv_transition_ms + self.v2_hold_ms)
+
+    def knots_s(self):
+        """Times (s) of the six λ knots: V1, V1, k, k, V2, V2."""
+        edges = np.cumsum([0.0, self.v1_hold_ms, self.vc_transition_ms, self.k_hold_ms,
+                           self.cv_transition_ms, self.v2_hold_ms])
+        return edges * 1e-3
+
+    @staticmethod
+    def from_any(timing) -> "Timing":
+        """``None`` (Table I), a Timing, or a dict of Timing fields (short keys ``hold``/``trans``
+        set both vowel holds / both transitions; ``k_hold`` the consonant hold)."""
+        if timing is None:
+            return Timing()
+        if isinstance(timing, Timing):
+            return timing
+        if not isinstance(timing, dict):
+            raise TypeError(f"timing_ms must be None, a Timing or a dict, got {type(timing).__name__}")
+        aliases = {"hold": ("v1_hold_ms", "v2_hold_ms"), "trans": ("vc_transition_ms", "cv_transition_ms"),
+                   "k_hold": ("k_hold_ms",)}
+        valid = [f.name for f in fields(Timing)]
+        changes = {}
+        for key, value in timing.items():
+            if key in aliases:
+                for name in aliases[key]:
+                    changes[name] = float(value)
+            elif key in valid:
+                changes[key] = float(value)
+            else:
+                raise KeyError(f"unknown timing key {key!r}; valid: {valid + sorted(aliases)}")
+        return replace(Timing(), **changes)
+
+
+@dataclass(frozen=True)
+class Sequence:
+    v1: str
+    consonant_target: str
+    v2: str
+    text: str
+
+
+def parse_sequence(sequence: str, k_target: str | None = None) -> Sequence:
+    """``"aka"`` → Sequence(v1="a", consonant_target="k_back", v2="a").
+
+    The front [k] target follows V1 = [i], the back one any other V1, unless ``k_target``
+    ("k_front" or "k_back") says otherwise.
+    """
+    if not isinstance(sequence, str):
+        raise TypeError(f"sequence must be a string like 'aka', got {type(sequence).__name__}")
+    s = sequence.strip().lower()
+    if len(s) != 3 or s[0] not in VOWELS or s[1] not in CONSONANTS or s[2] not in VOWELS:
+        bad = [c for c in s if c not in VOWELS + CONSONANTS]
+        hint = f" (unknown phoneme {bad[0]!r})" if bad else ""
+        raise ValueError(
+            f"sequence {sequence!r}{hint}: expected V1-k-V2 with vowels {list(VOWELS)}, "
+            "e.g. 'aka', 'iki', 'uka'")
+    if k_target is None:
+        k_target = "k_front" if s[0] == "i" else "k_back"
+    if k_target not in ("k_front", "k_back"):
+        raise ValueError(f"k_target={k_target!r}: allowed 'k_front', 'k_back'")
+    return Sequence(v1=s[0], consonant_target=k_target, v2=s[2], text=s)
+
+
+# --------------------------------------------------------------------------------------------
+# Targets
+# --------------------------------------------------------------------------------------------
+def load_targets(path=None) -> dict:
+    """{name: λ (7,) mm} from ``data/targets.json``."""
+    doc = json.loads(Path(path or TARGETS_PATH).read_text())
+    return {name: np.array([entry["lambda_mm"][m] for m in MUSCLES], float)
+            for name, entry in doc["targets"].items()}
+
+
+def target_document(path=None) -> dict:
+    return json.loads(Path(path or TARGETS_PATH).read_text())
+
+
+def as_lambda_vector(value, name="target") -> np.ndarray:
+    """A λ vector from an array of 7 or a {muscle: λ} dict (missing muscles are an error)."""
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(MUSCLES))
+        if unknown:
+            raise KeyError(f"{name}: unknown muscle(s) {unknown}; valid: {list(MUSCLES)}")
+        missing = [m for m in MUSCLES if m not in value]
+        if missing:
+            raise KeyError(f"{name}: λ missing for {missing}")
+        value = [value[m] for m in MUSCLES]
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (len(MUSCLES),):
+        raise ValueError(f"{name}: λ needs {len(MUSCLES)} values ({', '.join(MUSCLES)}), got {arr.size}")
+    return arr
+
+
+def check_lambda(lam, rest_lambda_mm, name="target"):
+    lam = as_lambda_vector(lam, name)
+    if not np.all(np.isfinite(lam)):
+        bad = [MUSCLES[i] for i in np.nonzero(~np.isfinite(lam))[0]]
+        raise ValueError(f"{name}: λ of {bad} is not a finite number")
+    lo, hi = (np.asarray(rest_lambda_mm) * f for f in LAMBDA_RANGE_OF_REST)
+    for i, m in enumerate(MUSCLES):
+        if not lo[i] <= lam[i] <= hi[i]:
+            raise ValueError(f"{name}: λ_{m} = {lam[i]:.2f} mm is outside the allowed range "
+                             f"[{lo[i]:.2f}, {hi[i]:.2f}] mm ({LAMBDA_RANGE_OF_REST[0]:g}–"
+                             f"{LAMBDA_RANGE_OF_REST[1]:g} × its rest length)")
+    return lam
+
+
+def resolve_targets(targets, rest_lambda_mm) -> dict:
+    """Default targets updated with ``targets`` ({name: λ vector or {muscle: λ}}), checked."""
+    out = load_targets()
+    for name, value in (targets or {}).items():
+        out[name] = as_lambda_vector(value, f"target {name!r}")
+    for name, lam in out.items():
+        out[name] = check_lambda(lam, rest_lambda_mm, f"target {name!r}")
+    return out
+
+
+def sequence_schedule(seq: Sequence, targets: dict, timing: Timing):
+    """(knot times s (6,), λ at the knots (6, 7)) for a V1-[k]-V2 sequence."""
+    for name in (seq.v1, seq.consonant_target, seq.v2):
+        if name not in targets:
+            raise KeyError(f"no target {name!r}; known: {sorted(targets)}")
+    lam = np.array([targets[seq.v1], targets[seq.v1], targets[seq.consonant_target],
+                    targets[seq.consonant_target], targets[seq.v2], targets[seq.v2]])
+    return timing.knots_s(), lam

@@ -1,0 +1,172 @@
+"""SimulationResult: recorded arrays of one run and the measures of DESIGN.md §5.
+
+Definitions shared by tests, notebooks and reports:
+
+* *closure*: the interval during which at least one dorsal node touches the palate (p > 0);
+* *slide*: a tracked node's displacement between closure onset and release; *forward slide*
+  is its −Δx component (x grows posteriorly);
+* *loop orientation*: the sign of the signed (shoelace) area of the node's path; positive is
+  counter-clockwise in the figure frame, the paper's "forward loop".
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .muscles import MUSCLES
+
+TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """Arrays of one simulation (T records).
+
+    ``time_s`` (T,); ``nodes_mm`` (T, 221, 2); ``muscle_force_n`` (T, 7) in the order
+    GGp, GGa, HG, STY, SL, IL, VERT; ``contact_force_n`` (T, 221) normal palate force per node
+    (zero off the dorsum); ``penetration_mm`` (T, 221); ``youngs_modulus_pa`` (T, 192);
+    ``tracked_nodes`` the four node ids front to back; ``dt_s`` the integration step;
+    ``lambda_mm`` (T, 7) the command; ``closure_s`` (onset, release) or (nan, nan).
+    """
+
+    time_s: np.ndarray
+    nodes_mm: np.ndarray
+    muscle_force_n: np.ndarray
+    contact_force_n: np.ndarray
+    penetration_mm: np.ndarray
+    youngs_modulus_pa: np.ndarray
+    lambda_mm: np.ndarray
+    tracked_nodes: tuple
+    dt_s: float
+    sequence: str = ""
+    palate: bool = True
+    config: dict = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+
+    # -- closure and slides -------------------------------------------------------------------
+    @property
+    def in_contact(self) -> np.ndarray:
+        """(T,) True where at least one dorsal node penetrates the palate."""
+        return (self.penetration_mm > 0).any(axis=1)
+
+    @property
+    def closure_index(self):
+        """(onset, release) record indices of the longest contact interval, or None."""
+        c = self.in_contact
+        if not c.any():
+            return None
+        edges = np.diff(np.concatenate([[0], c.astype(int), [0]]))
+        starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+        k = int(np.argmax(ends - starts))
+        return int(starts[k]), int(ends[k])
+
+    @property
+    def closure_s(self):
+        idx = self.closure_index
+        if idx is None:
+            return (float("nan"), float("nan"))
+        return (float(self.time_s[idx[0]]), float(self.time_s[idx[1]]))
+
+    def tracked_path_mm(self, node=None) -> np.ndarray:
+        """(T, 4, 2) positions of the tracked nodes, or (T, 2) of one node id."""
+        ids = list(self.tracked_nodes) if node is None else node
+        return self.nodes_mm[:, ids]
+
+    def slide_mm(self) -> np.ndarray:
+        """(4, 2) displacement of each tracked node from closure onset to release (NaN without
+        closure)."""
+        idx = self.closure_index
+        if idx is None:
+            return np.full((len(self.tracked_nodes), 2), np.nan)
+        p = self.tracked_path_mm()
+        return p[idx[1]] - p[idx[0]]
+
+    def slide_length_mm(self) -> np.ndarray:
+        """(4,) distance travelled along the palate during closure by each tracked node."""
+        idx = self.closure_index
+        if idx is None:
+            return np.full(len(self.tracked_nodes), np.nan)
+        p = self.tracked_path_mm()[idx[0]: idx[1] + 1]
+        return np.linalg.norm(np.diff(p, axis=0), axis=2).sum(axis=0)
+
+    def forward_slide_mm(self) -> np.ndarray:
+        """(4,) forward (−x) component of each tracked node's slide during closure."""
+        return -self.slide_mm()[:, 0]
+
+    def signed_loop_area_mm2(self) -> np.ndarray:
+        """(4,) shoelace area of each tracked node's whole path (closed back to its start);
+        positive = counter-clockwise = forward loop in this frame."""
+        p = self.tracked_path_mm()
+        x, y = p[..., 0], p[..., 1]
+        return 0.5 * np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0)
+
+    def loop_orientation(self) -> list:
+        """'counter-clockwise' (forward loop) or 'clockwise' per tracked node."""
+        return ["counter-clockwise" if a > 0 else "clockwise" for a in self.signed_loop_area_mm2()]
+
+    def first_move_after_release_mm(self, window_s=0.02) -> np.ndarray:
+        """(4, 2) displacement of each tracked node during ``window_s`` after release."""
+        idx = self.closure_index
+        if idx is None:
+            return np.full((len(self.tracked_nodes), 2), np.nan)
+        j = min(len(self.time_s) - 1, int(np.searchsorted(self.time_s, self.time_s[idx[1]] + window_s)))
+        p = self.tracked_path_mm()
+        return p[j] - p[idx[1]]
+
+    def max_penetration_mm(self) -> float:
+        return float(self.penetration_mm.max())
+
+    def penetration_oscillation_mm(self) -> float:
+        """Largest peak-to-peak swing of a contacting node's penetration over 5 ms windows
+        during closure (the contact 'oscillation' of paper §2.2.4)."""
+        idx = self.closure_index
+        if idx is None:
+            return 0.0
+        pen = self.penetration_mm[idx[0]: idx[1] + 1]
+        dt = float(np.median(np.diff(self.time_s)))
+        w = max(2, int(round(0.005 / dt)))
+        worst = 0.0
+        for k in range(0, max(1, len(pen) - w + 1)):
+            seg = pen[k: k + w]
+            active = (seg > 0).all(axis=0)
+            if active.any():
+                worst = max(worst, float(np.ptp(seg[:, active], axis=0).max()))
+        return worst
+
+    def peak_muscle_force_n(self) -> dict:
+        return {m: float(self.muscle_force_n[:, k].max()) for k, m in enumerate(MUSCLES)}
+
+    def summary(self) -> dict:
+        on, off = self.closure_s
+        return {
+            "sequence": self.sequence, "palate": self.palate, "dt_s": self.dt_s,
+            "closure_onset_ms": 1e3 * on, "closure_release_ms": 1e3 * off,
+            "slide_mm": self.slide_mm().tolist(), "forward_slide_mm": self.forward_slide_mm().tolist(),
+            "loop_orientation": self.loop_orientation(),
+            "peak_muscle_force_n": self.peak_muscle_force_n(),
+            "max_penetration_mm": self.max_penetration_mm(),
+        }
+
+    # -- persistence --------------------------------------------------------------------------
+    def save(self, path):
+        """Write a .npz (arrays exact, metadata as JSON)."""
+        meta = {"tracked_nodes": list(map(int, self.tracked_nodes)), "dt_s": self.dt_s,
+                "sequence": self.sequence, "palate": self.palate, "config": self.config,
+                "stats": self.stats}
+        np.savez_compressed(path, time_s=self.time_s, nodes_mm=self.nodes_mm,
+                            muscle_force_n=self.muscle_force_n, contact_force_n=self.contact_force_n,
+                            penetration_mm=self.penetration_mm,
+                            youngs_modulus_pa=self.youngs_modulus_pa, lambda_mm=self.lambda_mm,
+                            meta=np.array(json.dumps(meta)))
+
+    @staticmethod
+    def load(path) -> "SimulationResult":
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {k: z[k] for k in ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n",
+                                        "penetration_mm", "youngs_modulus_pa", "lambda_mm")}
+        return SimulationResult(tracked_nodes=tuple(meta["tracked_nodes"]), dt_s=meta["dt_s"],
+                                sequence=meta["sequence"], palate=meta["palate"],
+                                config=meta["config"], stats=meta["stats"], **arrays)
