@@ -52,11 +52,10 @@ def test_uniform_stress_under_affine_displacement():
 def test_force_is_finite_difference_gradient_of_energy(formulation):
     rng = np.random.default_rng(1)
     X = distorted_element()
-    K0 = fem.element_stiffness(X, E_PA, NU, T_MM)
     theta = 0.7
     R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
     x = X @ R.T + rng.normal(0, 0.15, X.shape) + [3.0, -1.0]
-    f = fem.element_force(X, x, K0, formulation)
+    f = fem.element_force(X, x, E_PA, NU, T_MM, formulation)
     h = 1e-6
     fd = np.zeros_like(x)
     for i in range(4):
@@ -64,8 +63,8 @@ def test_force_is_finite_difference_gradient_of_energy(formulation):
             xp, xm = x.copy(), x.copy()
             xp[i, k] += h
             xm[i, k] -= h
-            fd[i, k] = (fem.element_energy(X, xp, K0, formulation)
-                        - fem.element_energy(X, xm, K0, formulation)) / (2 * h)
+            fd[i, k] = (fem.element_energy(X, xp, E_PA, NU, T_MM, formulation)
+                        - fem.element_energy(X, xm, E_PA, NU, T_MM, formulation)) / (2 * h)
     assert np.allclose(f, fd, rtol=1e-6, atol=1e-9 * np.abs(f).max())
 
 
@@ -80,10 +79,12 @@ def test_kernel_element_matrices_match_numpy(integration):
     nodes, quads, mesh = _mesh_arrays(integration)
     for e, q in enumerate(quads):
         ref = fem.element_stiffness(nodes[q], 1.0, NU, T_MM, integration)
-        assert np.allclose(mesh.khat[e], ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+        b = mesh.grad0[e, :4].reshape(8)
+        K = mesh.khat[e] + mesh.grad0[e, 4, 0] * np.outer(b, b)  # shear part + volumetric
+        assert np.allclose(K, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
         dets = [fem.shape_gradients(nodes[q], xi, eta)[1] for xi, eta in fem.GAUSS_2X2]
         assert np.allclose(mesh.detj_gauss[e], dets, rtol=1e-12)
-        assert np.allclose(mesh.grad0[e], fem.shape_gradients(nodes[q], 0, 0)[0], rtol=1e-12)
+        assert np.allclose(mesh.grad0[e, :4], fem.shape_gradients(nodes[q], 0, 0)[0], rtol=1e-12)
 
 
 @pytest.mark.parametrize("formulation", ["linear", "corotational"])
@@ -94,23 +95,29 @@ def test_kernel_internal_force_matches_numpy(formulation):
     R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
     x = (nodes @ R.T + rng.normal(0, 0.5, nodes.shape))[None].copy()
     E = rng.uniform(12e3, 100e3, (1, len(quads)))
-    rot = np.zeros((1, len(quads), 2))
+    rot = np.zeros((1, len(quads), 11))
     out = np.zeros((1, 1, len(nodes), 2))
     fe.internal_force(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot,
                       int(formulation == "corotational"), out)
     ref = np.zeros_like(nodes)
     for e, q in enumerate(quads):
-        ref[q] += fem.element_force(nodes[q], x[0, q], mesh.khat[e] * E[0, e], formulation)
+        ref[q] += fem.element_force(nodes[q], x[0, q], E[0, e], NU, T_MM, formulation)
     assert np.allclose(out[0, 0], ref, rtol=1e-11, atol=1e-11 * np.abs(ref).max())
-    # the tangent action with these rotations is the warped stiffness R K Rᵀ
+    # the tangent action is the warped shear stiffness R K Rᵀ plus k_v q qᵀ, q = ∂(det F)/∂x
     p = rng.normal(size=(1, 1, len(nodes), 2))
     act = np.zeros_like(p)
     fe.stiffness_action(p, mesh.quads, mesh.khat, E, rot, act)
     ref_act = np.zeros_like(nodes)
     for e, q in enumerate(quads):
-        c, s = rot[0, e]
+        c, s = rot[0, e, :2]
         Rb = np.kron(np.eye(4), np.array([[c, -s], [s, c]]))
-        Ke = Rb @ (mesh.khat[e] * E[0, e]) @ Rb.T
+        K_shear, kv, g = fem.element_parts(nodes[q], E[0, e], NU, T_MM)
+        if formulation == "linear":
+            qv = g.reshape(8)
+        else:
+            F = x[0, q].T @ g
+            qv = (g @ np.array([[F[1, 1], -F[1, 0]], [-F[0, 1], F[0, 0]]]).T).reshape(8)
+        Ke = Rb @ K_shear @ Rb.T + kv * np.outer(qv, qv)
         ref_act[q] += (Ke @ p[0, 0, q].reshape(8)).reshape(4, 2)
     assert np.allclose(act[0, 0], ref_act, rtol=1e-11, atol=1e-11 * np.abs(ref_act).max())
 
@@ -118,7 +125,7 @@ def test_kernel_internal_force_matches_numpy(formulation):
 def _kernel_force(mesh, x, formulation, E=E_PA):
     n_el = mesh.n_elements
     Eb = np.full((1, n_el), E)
-    rot = np.zeros((1, n_el, 2))
+    rot = np.zeros((1, n_el, 11))
     out = np.zeros((1, 1, mesh.n_nodes, 2))
     fe.internal_force(x[None].copy(), mesh.X, mesh.quads, mesh.khat, mesh.grad0, Eb, rot,
                       int(formulation == "corotational"), out)

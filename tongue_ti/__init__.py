@@ -2,17 +2,24 @@
 
 Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
 """
+from .control import Timing, parse_sequence
 from .model import ModelParams, TongueModel
+from .results import SimulationResult
 from .runtime import init, reset
+from .simulate import (Equilibrium, SimulationDiverged, Simulator, equilibrium, simulate,
+                       simulate_batch)
 
 __version__ = "0.1.0"
 
-__all__ = ["ModelParams", "TongueModel", "init", "reset", "__version__"]
+__all__ = ["ModelParams", "TongueModel", "SimulationResult", "Simulator", "SimulationDiverged",
+           "Equilibrium", "Timing", "equilibrium", "init", "parse_sequence", "reset", "simulate",
+           "simulate_batch", "__version__"]
 
 
 def __getattr__(name):  # lazy submodules, so `import tongue_ti` stays light
     import importlib
 
-    if name in ("fem", "geometry", "figures", "kernels"):
+    if name in ("fem", "geometry", "figures", "kernels", "muscles", "control", "calibration",
+                "report", "claims"):
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'tongue_ti' has no attribute {name!r}")

@@ -45,10 +45,10 @@ DEFAULT_GOALS = (
     ShapeGoal("u", ("STY", "GGp"), {7: (102.0, 110.0), 10: (80.0, 106.0)}, palate=True,
               description="[u]: high and back, under the velum"),
     ShapeGoal("k_back", ("STY", "GGp"), {7: (98.0, 119.0), 8: (91.0, 120.0)}, palate=False,
-              fixed={"IL": 0.95},
+              fixed={"IL": 0.95}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (82.0, 123.0), 8: (89.0, 122.0)}, palate=False,
-              fixed={"IL": 0.95},
+              fixed={"IL": 0.95}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
               description="front [k]: virtual, higher and more anterior than the back one"),
 )
 

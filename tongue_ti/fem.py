@@ -106,35 +106,46 @@ def _rot(theta):
     return np.array([[c, -s], [s, c]])
 
 
-def element_energy(X, x, K0, formulation="corotational"):
-    """Strain energy (N·mm) of one element with rest corners X (4,2), current corners x (4,2).
+def element_parts(xy, E_pa, nu, thickness_mm):
+    """Selective-reduced element split: (K_shear (8, 8) from 2×2 Gauss, k_v = λ·t·A0 (N/mm),
+    centre gradients g (4, 2)), so that K = K_shear + k_v b bᵀ with b = vec(g)."""
+    lam, mu = lame_parameters(E_pa * PA_TO_N_PER_MM2, nu)
+    K = np.zeros((8, 8))
+    for xi, eta in GAUSS_2X2:
+        dN, detJ = shape_gradients(xy, xi, eta)
+        B = strain_displacement(dN)
+        K += thickness_mm * detJ * B.T @ (mu * np.diag([2.0, 2.0, 1.0])) @ B
+    g, det0 = shape_gradients(xy, 0.0, 0.0)
+    return K, float(lam * thickness_mm * 4.0 * det0), g
 
-    Corotational: W = ½ u_lᵀ K0 u_l with u_l = Rᵀx − X and R the polar rotation of the
-    deformation gradient at the element centre.  Linear: u_l = x − X.
+
+def element_energy(X, x, E_pa, nu, thickness_mm, formulation="corotational"):
+    """Strain energy (N·mm) of one selective-reduced element, rest corners X (4, 2), current x.
+
+    Corotational: W = ½ u_lᵀ K_shear u_l + ½ k_v (det F − 1)², u_l = Rᵀx − X, R the polar
+    rotation of F at the centre.  Linear: W = ½ uᵀ K u with the small-strain matrix.
     """
-    u_l = _local_displacement(X, x, formulation)
-    return 0.5 * u_l @ K0 @ u_l
-
-
-def _local_displacement(X, x, formulation):
+    X, x = np.asarray(X, float), np.asarray(x, float)
     if formulation == "linear":
-        return (x - X).reshape(8)
-    g, _ = shape_gradients(X, 0.0, 0.0)
+        u = (x - X).reshape(8)
+        return 0.5 * u @ element_stiffness(X, E_pa, nu, thickness_mm) @ u
+    K, kv, g = element_parts(X, E_pa, nu, thickness_mm)
     F = x.T @ g
-    R = _rot(polar_rotation_angle(F))
-    return (x @ R - X).reshape(8)  # rows: Rᵀ x_i
+    u_l = (x @ _rot(polar_rotation_angle(F)) - X).reshape(8)
+    return 0.5 * u_l @ K @ u_l + 0.5 * kv * (np.linalg.det(F) - 1.0) ** 2
 
 
-def element_force(X, x, K0, formulation="corotational"):
-    """Internal force (4,2) N, the exact gradient of :func:`element_energy`."""
+def element_force(X, x, E_pa, nu, thickness_mm, formulation="corotational"):
+    """Internal force (4, 2) N, the exact gradient of :func:`element_energy`."""
+    X, x = np.asarray(X, float), np.asarray(x, float)
     if formulation == "linear":
-        return (K0 @ (x - X).reshape(8)).reshape(4, 2)
-    g, _ = shape_gradients(X, 0.0, 0.0)
+        return (element_stiffness(X, E_pa, nu, thickness_mm) @ (x - X).reshape(8)).reshape(4, 2)
+    K, kv, g = element_parts(X, E_pa, nu, thickness_mm)
     F = x.T @ g
     theta = polar_rotation_angle(F)
     R = _rot(theta)
     u_l = (x @ R - X).reshape(8)
-    f_l = (K0 @ u_l).reshape(4, 2)
+    f_l = (K @ u_l).reshape(4, 2)
     f = f_l @ R.T  # rows: R f_l,i
     # dW/dθ · dθ/dx: the rotation depends on x through F.
     c, s = np.cos(theta), np.sin(theta)
@@ -144,7 +155,8 @@ def element_force(X, x, K0, formulation="corotational"):
     dtheta = np.stack([b * (-g[:, 1]) - a * g[:, 0], b * g[:, 0] - a * g[:, 1]], axis=1) / (
         a * a + b * b
     )
-    return f + moment * dtheta
+    cof = np.array([[F[1, 1], -F[1, 0]], [-F[0, 1], F[0, 0]]])  # ∂det F / ∂F
+    return f + moment * dtheta + kv * (np.linalg.det(F) - 1.0) * (g @ cof.T)
 
 
 def assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm, integration="selective"):
@@ -287,12 +299,14 @@ class PassiveBody:
                      E_passive_pa=1.0, E_max_pa=1.0)
         # E = E_passive when no muscle is active; scale khat per element instead
         mesh = self.mesh
-        khat = mesh.khat
+        khat, grad0 = mesh.khat, mesh.grad0
         mesh.khat = khat * self._E[:, None, None]
+        mesh.grad0 = grad0.copy()
+        mesh.grad0[:, 4, 0] *= self._E
         try:
             s.run(self._step, int(n_steps), float(dt_s), rec_every=1 << 30, implicit=implicit)
         finally:
-            mesh.khat = khat
+            mesh.khat, mesh.grad0 = khat, grad0
         self._step += int(n_steps)
         self.time_s += n_steps * dt_s
         if s.status[:, 0].any():
@@ -314,8 +328,9 @@ class PassiveBody:
         rng = np.random.default_rng(0)
         p = rng.normal(size=(1, 1, m.n_nodes, 2)) * m.free
         out = np.zeros_like(p)
-        rot = np.zeros((1, m.n_elements, 2))
-        rot[..., 0] = 1.0
+        rot = np.zeros((1, m.n_elements, 11))
+        fe.internal_force(m.X[None].copy(), m.X, m.quads, m.khat, m.grad0, self._E[None], rot,
+                          int(self.corotational), out)  # fills the rest linearisation
         lam = 0.0
         for _ in range(iterations):
             fe.stiffness_action(p, m.quads, m.khat, self._E[None], rot, out)

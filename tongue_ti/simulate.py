@@ -388,3 +388,20 @@ def _params_dict(params):
     d = asdict(params)
     d["F_sat_n"] = list(d["F_sat_n"])
     return d
+
+
+def single_muscle_equilibria(fraction=0.85, *, model=None, palate=False):
+    """Figure 3: the settled tongue with each muscle alone recruited (λ = fraction × rest λ,
+    every other muscle silent at 1.1 × rest).  Returns {muscle: Equilibrium}; a muscle whose run
+    fails is reported as the exception instead."""
+    from .calibration import SILENT_FRACTION
+    from .model import TongueModel
+
+    model = model or TongueModel.default()
+    rest = model.muscles.rest_lambda_mm()
+    lams = []
+    for k in range(N_MUSCLES):
+        lam = rest * SILENT_FRACTION
+        lam[k] = rest[k] * fraction
+        lams.append(lam)
+    return dict(zip(MUSCLES, equilibria(lams, palate=palate, model=model, names=list(MUSCLES))))

@@ -4,11 +4,12 @@ Every function sees only its arguments.  Arrays are Taichi ndarrays (or NumPy ar
 with a leading batch index ``b`` wherever a quantity differs between simulations:
 
 * mesh (shared): ``X`` (N, 2) rest positions mm; ``quads`` (E, 4) i32; ``khat`` (E, 8, 8)
-  element stiffness for E = 1 Pa (N/mm per Pa); ``grad0`` (E, 4, 2) shape-function gradients at
-  the element centre; ``mass`` (N,) lumped nodal mass in N·s²/mm (= tonnes); ``free`` (N, 2)
+  2×2-Gauss element stiffness for E = 1 Pa (N/mm per Pa; the shear part only under selective
+  integration); ``grad0`` (E, 5, 2): rows 0–3 the shape-function gradients at the element
+  centre, row 4 = (centre-point volumetric coefficient λ·t·A0 per Pa, 0); ``mass`` (N,) lumped nodal mass in N·s²/mm (= tonnes); ``free`` (N, 2)
   1.0 for a free DOF, 0.0 for a fixed one.
-* state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``rot`` (B, E, 2)
-  cos/sin of each element's corotation.  Force and vector arguments carry a slot index after
+* state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``rot`` (B, E, 11)
+  each element's linearisation: cos/sin of its corotation, q = ∂e_v/∂x (8), E·k_v.  Force and vector arguments carry a slot index after
   the batch index (see ``tongue_ti.kernels.step``).
 
 Loops inside a ``@ti.func`` run serially for one simulation ``b``; the kernels put the batch
@@ -70,7 +71,10 @@ def _add_btdb(K: ti.template(), G, c_mu, c_lam):
 @ti.kernel
 def element_setup(X: NDF, quads: NDI, nu: ti.f64, thickness_mm: ti.f64, selective: ti.i32,
                   khat: NDF, grad0: NDF, detj_gauss: NDF):
-    """Unit-modulus element stiffness (E = 1 Pa), centre gradients and Gauss-point Jacobians."""
+    """Unit-modulus (E = 1 Pa) element matrices: ``khat`` the 2×2-Gauss part (shear only when
+    ``selective``, everything when fully integrated), ``grad0[e, 0:4]`` the centre gradients,
+    ``grad0[e, 4, 0]`` the centre-point volumetric coefficient λ·t·A0 (0 when fully integrated),
+    and the Gauss-point Jacobians."""
     lam = nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) * 1.0e-6  # N/mm² per Pa
     mu = 1.0 / (2.0 * (1.0 + nu)) * 1.0e-6
     gp = 1.0 / ti.sqrt(3.0)
@@ -86,14 +90,17 @@ def element_setup(X: NDF, quads: NDI, nu: ti.f64, thickness_mm: ti.f64, selectiv
                 c_lam = thickness_mm * det * lam
             _add_btdb(K, G, thickness_mm * det * mu, c_lam)
         G0, det0 = _shape_grad_xy(X, quads, e, 0.0, 0.0)
-        if selective != 0:
-            _add_btdb(K, G0, 0.0, thickness_mm * 4.0 * det0 * lam)
         for i in ti.static(range(8)):
             for j in ti.static(range(8)):
                 khat[e, i, j] = K[i, j]
         for i in ti.static(range(4)):
             for l in ti.static(range(2)):
                 grad0[e, i, l] = G0[i, l]
+        # selective: the volumetric part is the centre-point term λ·t·A0·(e_v)², kept apart
+        grad0[e, 4, 0] = 0.0
+        grad0[e, 4, 1] = 0.0
+        if selective != 0:
+            grad0[e, 4, 0] = thickness_mm * 4.0 * det0 * lam
 
 
 # --------------------------------------------------------------------------------------------
@@ -101,7 +108,7 @@ def element_setup(X: NDF, quads: NDI, nu: ti.f64, thickness_mm: ti.f64, selectiv
 # --------------------------------------------------------------------------------------------
 @ti.func
 def element_rotation(x: ti.template(), quads: ti.template(), grad0: ti.template(), b, e):
-    """(cos θ, sin θ, a, b) with θ the polar rotation of F at the element centre."""
+    """(cos θ, sin θ, a, b, F) with θ the polar rotation of F at the element centre."""
     F = ti.Matrix.zero(ti.f64, 2, 2)
     for i in ti.static(range(4)):
         n = quads[e, i]
@@ -111,22 +118,37 @@ def element_rotation(x: ti.template(), quads: ti.template(), grad0: ti.template(
     fa = F[1, 0] - F[0, 1]
     fb = F[0, 0] + F[1, 1]
     r = ti.sqrt(fa * fa + fb * fb)
-    return fb / r, fa / r, fa, fb
+    return fb / r, fa / r, fa, fb, F
 
 
 @ti.func
 def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.template(),
                        quads: ti.template(), khat: ti.template(), grad0: ti.template(),
                        E: ti.template(), rot: ti.template(), b, corotational: ti.i32, sign):
-    """fout[b, slot] += sign · f_int(x), storing each element's rotation in ``rot``.
+    """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``.
 
-    Corotational: f = R K0 (Rᵀx − X) + (∂W/∂θ)(∂θ/∂x), the exact gradient of
-    W = ½ (Rᵀx − X)ᵀ K0 (Rᵀx − X).  Linear: f = K0 (x − X).
+    Energy per element: W = ½ u_lᵀ (E K̂) u_l + ½ (E k_v) e_v², with
+    corotational: u_l = Rᵀx − X (R the polar rotation of F at the centre) and e_v = det F − 1,
+    the exact area change (so large stretches cannot lose area as they do with tr ε);
+    linear: u_l = x − X and e_v = m·B(0)(x − X).  The force is the exact gradient of W,
+    including the rotation's dependence on x.  ``rot[b, e]`` = (cos θ, sin θ, q (8), E k_v) with
+    q = ∂e_v/∂x, used by the Gauss–Newton tangent.
     """
+    cor = 0.0
+    if corotational != 0:
+        cor = 1.0
     for e in range(quads.shape[0]):
-        c, s, fa, fb = 1.0, 0.0, 0.0, 1.0
-        if corotational != 0:
-            c, s, fa, fb = element_rotation(x, quads, grad0, b, e)
+        F = ti.Matrix.zero(ti.f64, 2, 2)
+        for i in ti.static(range(4)):
+            n = quads[e, i]
+            for k in ti.static(range(2)):
+                for l in ti.static(range(2)):
+                    F[k, l] += x[b, n, k] * grad0[e, i, l]
+        fa = cor * (F[1, 0] - F[0, 1])
+        fb = cor * (F[0, 0] + F[1, 1]) + (1.0 - cor)
+        r = ti.sqrt(fa * fa + fb * fb)
+        c = fb / r
+        s = fa / r
         rot[b, e, 0] = c
         rot[b, e, 1] = s
         ul = ti.Vector.zero(ti.f64, 8)
@@ -142,22 +164,33 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
                 acc += khat[e, i, j] * ul[j]
             fl[i] = Ee * acc
         moment = 0.0
-        if corotational != 0:
-            for i in ti.static(range(4)):
-                n = quads[e, i]
-                # d(Rᵀ)/dθ x = (−s x + c y, −c x − s y)
-                moment += fl[2 * i] * (-s * x[b, n, 0] + c * x[b, n, 1]) + fl[2 * i + 1] * (
-                    -c * x[b, n, 0] - s * x[b, n, 1])
+        for i in ti.static(range(4)):
+            n = quads[e, i]
+            # d(Rᵀ)/dθ x = (−s x + c y, −c x − s y); zero weight in the linear formulation
+            moment += cor * (fl[2 * i] * (-s * x[b, n, 0] + c * x[b, n, 1]) + fl[2 * i + 1] * (
+                -c * x[b, n, 0] - s * x[b, n, 1]))
+        # volumetric (centre point): q_i = ∂e_v/∂x_i
+        kv = Ee * grad0[e, 4, 0]
+        ev_lin = 0.0
+        q = ti.Vector.zero(ti.f64, 8)
+        for i in ti.static(range(4)):
+            n = quads[e, i]
+            g0 = grad0[e, i, 0]
+            g1 = grad0[e, i, 1]
+            q[2 * i] = cor * (F[1, 1] * g0 - F[1, 0] * g1) + (1.0 - cor) * g0  # cofactor(F)·g
+            q[2 * i + 1] = cor * (-F[0, 1] * g0 + F[0, 0] * g1) + (1.0 - cor) * g1
+            ev_lin += g0 * (x[b, n, 0] - X[n, 0]) + g1 * (x[b, n, 1] - X[n, 1])
+        ev = cor * (F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0] - 1.0) + (1.0 - cor) * ev_lin
+        for k in ti.static(range(8)):
+            rot[b, e, 2 + k] = q[k]
+        rot[b, e, 10] = kv
         inv = 1.0 / (fa * fa + fb * fb)
         for i in ti.static(range(4)):
             n = quads[e, i]
-            fx = c * fl[2 * i] - s * fl[2 * i + 1]
-            fy = s * fl[2 * i] + c * fl[2 * i + 1]
-            if corotational != 0:
-                g0 = grad0[e, i, 0]
-                g1 = grad0[e, i, 1]
-                fx += moment * (fb * (-g1) - fa * g0) * inv
-                fy += moment * (fb * g0 - fa * g1) * inv
+            g0 = grad0[e, i, 0]
+            g1 = grad0[e, i, 1]
+            fx = c * fl[2 * i] - s * fl[2 * i + 1] + kv * ev * q[2 * i] + moment * (fb * (-g1) - fa * g0) * inv
+            fy = s * fl[2 * i] + c * fl[2 * i + 1] + kv * ev * q[2 * i + 1] + moment * (fb * g0 - fa * g1) * inv
             fout[b, slot, n, 0] = fout[b, slot, n, 0] + sign * fx
             fout[b, slot, n, 1] = fout[b, slot, n, 1] + sign * fy
 
@@ -166,7 +199,8 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
 def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
                          quads: ti.template(), khat: ti.template(), E: ti.template(),
                          rot: ti.template(), b, scale):
-    """yout[b, yslot] += scale · K_t p with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ (warped stiffness)."""
+    """yout[b, yslot] += scale · K_t p with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (warped
+    shear stiffness plus the Gauss–Newton volumetric term; ``rot`` from add_internal_force)."""
     for e in range(quads.shape[0]):
         c = rot[b, e, 0]
         s = rot[b, e, 1]
@@ -176,6 +210,11 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
             pl[2 * i] = c * p[b, pslot, n, 0] + s * p[b, pslot, n, 1]
             pl[2 * i + 1] = -s * p[b, pslot, n, 0] + c * p[b, pslot, n, 1]
         w = scale * E[b, e]
+        sv = 0.0
+        for i in ti.static(range(4)):
+            n = quads[e, i]
+            sv += rot[b, e, 2 + 2 * i] * p[b, pslot, n, 0] + rot[b, e, 3 + 2 * i] * p[b, pslot, n, 1]
+        sv *= scale * rot[b, e, 10]
         for i in ti.static(range(4)):
             n = quads[e, i]
             ax = 0.0
@@ -183,8 +222,8 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
             for j in ti.static(range(8)):
                 ax += khat[e, 2 * i, j] * pl[j]
                 ay += khat[e, 2 * i + 1, j] * pl[j]
-            yout[b, yslot, n, 0] = yout[b, yslot, n, 0] + w * (c * ax - s * ay)
-            yout[b, yslot, n, 1] = yout[b, yslot, n, 1] + w * (s * ax + c * ay)
+            yout[b, yslot, n, 0] = yout[b, yslot, n, 0] + w * (c * ax - s * ay) + sv * rot[b, e, 2 + 2 * i]
+            yout[b, yslot, n, 1] = yout[b, yslot, n, 1] + w * (s * ax + c * ay) + sv * rot[b, e, 3 + 2 * i]
 
 
 @ti.func
@@ -201,8 +240,11 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
             kxy = khat[e, 2 * i, 2 * i + 1]
             kyy = khat[e, 2 * i + 1, 2 * i + 1]
             # (R k Rᵀ) diagonal of the 2×2 nodal block
-            dout[b, dslot, n, 0] = dout[b, dslot, n, 0] + w * (c * c * kxx - 2 * c * s * kxy + s * s * kyy)
-            dout[b, dslot, n, 1] = dout[b, dslot, n, 1] + w * (s * s * kxx + 2 * c * s * kxy + c * c * kyy)
+            kv = scale * rot[b, e, 10]
+            qx = rot[b, e, 2 + 2 * i]
+            qy = rot[b, e, 3 + 2 * i]
+            dout[b, dslot, n, 0] = dout[b, dslot, n, 0] + w * (c * c * kxx - 2 * c * s * kxy + s * s * kyy) + kv * qx * qx
+            dout[b, dslot, n, 1] = dout[b, dslot, n, 1] + w * (s * s * kxx + 2 * c * s * kxy + c * c * kyy) + kv * qy * qy
 
 
 # --------------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ class MeshArrays:
     X: np.ndarray  # (N, 2) rest positions, mm
     quads: np.ndarray  # (E, 4) int32
     khat: np.ndarray  # (E, 8, 8) stiffness per Pa of Young's modulus, N/mm/Pa
-    grad0: np.ndarray  # (E, 4, 2) centre shape gradients, 1/mm
+    grad0: np.ndarray  # (E, 5, 2) centre shape gradients 1/mm; [e, 4, 0] volumetric coef
     detj_gauss: np.ndarray  # (E, 4) Jacobian determinants at the 2x2 Gauss points, mm²
     mass: np.ndarray  # (N,) lumped mass, N·s²/mm
     free: np.ndarray  # (N, 2) 1 free / 0 fixed
@@ -45,7 +45,7 @@ def prepare_mesh(nodes_mm, quads, nu, thickness_mm, *, fixed_nodes=(), floor_nod
     q = np.ascontiguousarray(quads, dtype=np.int32)
     n_el = len(q)
     khat = np.zeros((n_el, 8, 8))
-    grad0 = np.zeros((n_el, 4, 2))
+    grad0 = np.zeros((n_el, 5, 2))
     detj = np.zeros((n_el, 4))
     if integration not in ("selective", "full"):
         raise ValueError(f"integration={integration!r}: allowed 'selective', 'full'")

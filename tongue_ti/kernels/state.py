@@ -74,7 +74,7 @@ class BatchState:
         self.xo = np.zeros((B, N, 2))
         self.vo = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
-        self.rot = np.zeros((B, n_el, 2))
+        self.rot = np.zeros((B, n_el, 11))
         self.rot[..., 0] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))

@@ -16,7 +16,7 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     n, n_el = mesh.n_nodes, mesh.n_elements
     x = mesh.X[None].copy()
     E = np.asarray(E_pa, float).reshape(1, n_el).copy()
-    rot = np.zeros((1, n_el, 2))
+    rot = np.zeros((1, n_el, 11))
     rot[..., 0] = 1.0
     work = np.zeros((1, 6, n, 2))
     du = np.zeros((1, n, 2))

@@ -1,0 +1,119 @@
+"""Sequence strings, timing, target checks and the result measures (no simulation needed)."""
+import numpy as np
+import pytest
+
+import tongue_ti
+from tongue_ti import control
+from tongue_ti.results import SimulationResult
+
+
+def test_parse_sequence_picks_front_k_after_i():
+    assert control.parse_sequence("aka").consonant_target == "k_back"
+    assert control.parse_sequence("uki").consonant_target == "k_back"
+    assert control.parse_sequence("ika").consonant_target == "k_front"
+    assert control.parse_sequence("IKI").v1 == "i"
+    assert control.parse_sequence("aka", k_target="k_front").consonant_target == "k_front"
+
+
+@pytest.mark.parametrize("bad, match", [("axa", "unknown phoneme 'x'"), ("ak", "V1-k-V2"),
+                                        ("kak", "V1-k-V2"), ("", "V1-k-V2")])
+def test_bad_sequences_name_the_problem(bad, match):
+    with pytest.raises(ValueError, match=match):
+        control.parse_sequence(bad)
+
+
+def test_timing_table_one_and_overrides():
+    t = control.Timing()
+    assert t.total_ms == 460.0
+    assert np.allclose(t.knots_s(), [0, 0.15, 0.18, 0.28, 0.31, 0.46])
+    t2 = control.Timing.from_any({"trans": 60, "k_hold": 50})
+    assert (t2.vc_transition_ms, t2.cv_transition_ms, t2.k_hold_ms) == (60, 60, 50)
+    with pytest.raises(ValueError, match="v1_hold_ms"):
+        control.Timing(v1_hold_ms=-5)
+    with pytest.raises(KeyError, match="unknown timing key 'holdd'"):
+        control.Timing.from_any({"holdd": 3})
+
+
+def test_schedule_is_constant_rate_between_targets():
+    targets = {k: np.full(7, float(i + 30)) for i, k in enumerate(control.TARGET_NAMES)}
+    seq = control.parse_sequence("ika")
+    t, lam = control.sequence_schedule(seq, targets, control.Timing())
+    assert np.allclose(lam[0], targets["i"]) and np.allclose(lam[2], targets["k_front"])
+    assert np.allclose(lam[-1], targets["a"])
+
+
+def test_targets_file_has_every_target_with_provenance():
+    doc = control.target_document()
+    assert set(doc["targets"]) == set(control.TARGET_NAMES)
+    assert "procedure" in doc["provenance"]
+    model = tongue_ti.TongueModel.default()
+    resolved = control.resolve_targets(None, model.muscles.rest_lambda_mm())
+    assert all(v.shape == (7,) for v in resolved.values())
+
+
+def test_bad_targets_are_rejected():
+    rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
+    bad = rest.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="λ of \\['STY'\\] is not a finite number"):
+        control.resolve_targets({"a": bad}, rest)
+    bad = rest.copy()
+    bad[0] = 0.1
+    with pytest.raises(ValueError, match="λ_GGp = 0.10 mm is outside the allowed range"):
+        control.resolve_targets({"a": bad}, rest)
+    with pytest.raises(KeyError, match="unknown muscle"):
+        control.as_lambda_vector({"GG": 1.0})
+    with pytest.raises(ValueError, match="needs 7 values"):
+        control.as_lambda_vector([1.0, 2.0])
+
+
+def test_simulate_rejects_bad_arguments_before_running():
+    with pytest.raises(ValueError, match="dt_s=0.01 is outside"):
+        tongue_ti.simulate("aka", dt_s=0.01)
+    with pytest.raises(ValueError, match="dt_s=-1"):
+        tongue_ti.simulate("aka", dt_s=-1)
+    with pytest.raises(ValueError, match="unknown phoneme 'o'"):
+        tongue_ti.simulate("oko")
+    with pytest.raises(KeyError, match="unknown model parameter"):
+        tongue_ti.simulate("aka", stiffness=3)
+    with pytest.raises(ValueError, match="k_hold_ms"):
+        tongue_ti.simulate("aka", timing_ms={"k_hold_ms": float("nan")})
+
+
+def synthetic_result(loop_sign=+1):
+    """A hand-made trajectory: a forward (counter-clockwise) loop with a contact interval."""
+    T, n = 101, 221
+    t = np.linspace(0, 0.46, T)
+    th = np.linspace(0, 2 * np.pi, T)
+    nodes = np.zeros((T, n, 2))
+    tracked = (129, 116, 103, 90)
+    for j, node in enumerate(tracked):
+        nodes[:, node, 0] = 90 + j * 7 + 3 * np.cos(th)
+        nodes[:, node, 1] = 110 + loop_sign * 3 * np.sin(th)
+    pen = np.zeros((T, n))
+    pen[30:60, 116] = 0.05
+    return SimulationResult(time_s=t, nodes_mm=nodes, muscle_force_n=np.zeros((T, 7)),
+                            contact_force_n=pen * 10, penetration_mm=pen,
+                            youngs_modulus_pa=np.full((T, 192), 12250.0), lambda_mm=np.zeros((T, 7)),
+                            tracked_nodes=tracked, dt_s=1e-3, sequence="aka")
+
+
+def test_result_measures_on_known_path(tmp_path):
+    r = synthetic_result(+1)
+    assert r.closure_index == (30, 59)
+    assert r.closure_s == (r.time_s[30], r.time_s[59])
+    slide = r.slide_mm()
+    p = r.tracked_path_mm()
+    assert np.allclose(slide, p[59] - p[30])
+    assert np.allclose(r.forward_slide_mm(), -(p[59, :, 0] - p[30, :, 0]))
+    assert np.allclose(r.signed_loop_area_mm2(), np.pi * 9, rtol=1e-2)  # circle r = 3
+    assert r.loop_orientation() == ["counter-clockwise"] * 4
+    assert synthetic_result(-1).loop_orientation() == ["clockwise"] * 4
+    assert r.max_penetration_mm() == pytest.approx(0.05)
+    assert r.penetration_oscillation_mm() == pytest.approx(0.0)
+    path = tmp_path / "r.npz"
+    r.save(path)
+    back = SimulationResult.load(path)
+    for name in ("time_s", "nodes_mm", "penetration_mm", "youngs_modulus_pa"):
+        assert np.array_equal(getattr(back, name), getattr(r, name))
+    assert back.tracked_nodes == r.tracked_nodes and back.sequence == "aka"
