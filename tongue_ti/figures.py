@@ -313,3 +313,313 @@ def figure11_closure_vs_target(results, virtual_targets, model=None) -> Figure:
         set_sagittal_axes(ax, xlim=(55, 125), ylim=(85, 130), anterior_marker=(k == 0))
     fig.tight_layout()
     return fig
+
+
+# ============================================================================================
+# Figures 3, 4, 10, 12–14 and the sequence animation (issue 4)
+# ============================================================================================
+__all__ += ["figure3_muscle_actions", "figure4_vowel_targets", "figure10_node3_all_sequences",
+            "figure12_13_reversal", "figure14_no_palate", "figure_timing",
+            "sequence_animation", "sequence_animation_html", "animate_sequence"]
+
+V2_STYLES = {"i": dict(ls="-.", lw=1.4), "a": dict(ls="-", lw=1.6), "u": dict(ls=":", lw=1.8)}
+TRACKED_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
+
+
+def figure3_muscle_actions(equilibria, model=None, *, actions=None) -> Figure:
+    """Figure 3: the settled tongue with each muscle recruited alone (seven panels, rest contour
+    dotted, no palate).  ``equilibria`` {muscle: Equilibrium or exception} from
+    :func:`tongue_ti.simulate.single_muscle_equilibria`; ``actions`` (optional) the descriptors of
+    :func:`tongue_ti.paper.muscle_actions`, printed in each panel."""
+    from .muscles import MUSCLE_NAMES, MUSCLES
+
+    model = _model(model)
+    fig = Figure(figsize=(15, 7.2))
+    for k, m in enumerate(MUSCLES):
+        ax = fig.add_subplot(2, 4, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract, palate=True)
+        draw_contour(ax, model.mesh.nodes, model.mesh, color="k", ls=":", lw=1.0)
+        eq = equilibria.get(m)
+        if eq is None or isinstance(eq, BaseException):
+            ax.text(0.5, 0.5, f"no equilibrium\n{type(eq).__name__}", transform=ax.transAxes,
+                    ha="center", va="center", color="#9b1c1c", fontsize=9)
+        else:
+            draw_contour(ax, eq.nodes_mm, model.mesh, color=MUSCLE_COLOURS[m], lw=2.0)
+            F = float(np.asarray(eq.muscle_force_n)[k])
+            txt = f"F = {F:.2f} N"
+            if actions and m in actions and actions[m].get("holds") is not None:
+                a = actions[m]
+                txt += f"\nbody dx {a['body_dx']:+.1f}, dorsum dy {a['dorsum_dy']:+.1f} mm"
+            ax.text(0.97, 0.04, txt, transform=ax.transAxes, ha="right", va="bottom", fontsize=7.5,
+                    bbox=dict(fc="white", ec="0.7", lw=0.5, alpha=0.9))
+        ax.set_title(f"{m}: {MUSCLE_NAMES[m]}", fontsize=9)
+        set_sagittal_axes(ax, xlim=(35, 140), ylim=(45, 130), anterior_marker=(k == 0))
+    ax = fig.add_subplot(2, 4, 8)
+    ax.set_axis_off()
+    ax.text(0.02, 0.95, "dotted: rest contour\ncoloured: the muscle alone recruited\n"
+                        "(other muscles silent, no palate)", va="top", fontsize=9,
+            transform=ax.transAxes)
+    fig.suptitle("Figure 3 — tongue deformation by each muscle alone")
+    fig.tight_layout()
+    return fig
+
+
+def figure4_vowel_targets(vowel_equilibria, model=None) -> Figure:
+    """Figure 4: the vowel targets [i], [a], [u] (equilibria with the palate), one panel each,
+    rest contour dotted. ``vowel_equilibria`` {name: Equilibrium}."""
+    names = [n for n in ("i", "a", "u") if n in vowel_equilibria] or list(vowel_equilibria)
+    fig = figure_shapes([vowel_equilibria[n].nodes_mm for n in names], model,
+                        labels=[f"[{n}] target" for n in names], ncols=len(names),
+                        title="Figure 4 — vowel targets (with palate)")
+    return fig
+
+
+def _closing_arrow(ax, path, i0, i1, colour):
+    """An arrow along ``path`` (T, 2) in the middle of the closing phase [i0, i1]."""
+    i1 = min(i1, len(path) - 1)
+    if i1 - i0 < 2:
+        return
+    a = i0 + (i1 - i0) // 2
+    b = min(i1, a + max(1, (i1 - i0) // 4))
+    if np.linalg.norm(path[b] - path[a]) < 1e-6:
+        return
+    ax.annotate("", xy=tuple(path[b]), xytext=tuple(path[a]),
+                arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.4, mutation_scale=14))
+
+
+def figure10_node3_all_sequences(results, model=None, *, node=2) -> Figure:
+    """Figure 10: node 3 ("second from the back") in all V1-[k]-V2 sequences; one panel per V1
+    ([ik]-V2, [ak]-V2, [uk]-V2 from top), V2 by line style ([i] dash-dot, [a] solid, [u] dotted),
+    arrows on the closing phase.  ``results`` {sequence: SimulationResult}."""
+    from .paper import V1_ORDER, closing_phase_index
+
+    model = _model(model)
+    fig = Figure(figsize=(6.5, 11))
+    colours = {"i": "#1f77b4", "a": "#d62728", "u": "#2ca02c"}
+    for k, v1 in enumerate(V1_ORDER):
+        ax = fig.add_subplot(3, 1, k + 1)
+        draw_vocal_tract(ax, model.vocal_tract)
+        pts = []
+        for s, r in results.items():
+            if s[0] != v1 or r is None:
+                continue
+            p = r.tracked_path_mm()[:, node]
+            pts.append(p)
+            ax.plot(p[:, 0], p[:, 1], color=colours[s[2]], label=f"[{s}]", **V2_STYLES[s[2]])
+            ax.plot(p[0, 0], p[0, 1], "o", mfc="white", mec=colours[s[2]], ms=5)
+            i0, i1 = closing_phase_index(r)
+            _closing_arrow(ax, p, i0, i1, "k")
+            idx = r.closure_index
+            if idx is not None:
+                ax.plot(*p[idx[0]], "|", color=colours[s[2]], ms=9, mew=2)
+        if pts:
+            allp = np.vstack(pts)
+            cx, cy = allp.mean(axis=0)
+            half = max(6.0, 0.6 * np.ptp(allp, axis=0).max())
+            set_sagittal_axes(ax, xlim=(cx - 1.6 * half, cx + 1.6 * half),
+                              ylim=(cy - half, cy + half), anterior_marker=(k == 0))
+            ax.legend(fontsize=8, loc="lower right")
+        else:
+            set_sagittal_axes(ax, **PALATAL_VIEW, anterior_marker=(k == 0))
+        ax.set_title(f"[{v1}k]-V2: node 3 (| closure onset, arrow: closing phase)", fontsize=9)
+    fig.suptitle("Figure 10 — node 3 in all sequences, grouped by V1")
+    fig.tight_layout()
+    return fig
+
+
+def _trajectory_panel(ax, result, model, *, view=PALATAL_VIEW, palate=True, marker_start=True,
+                      style="-", label=True):
+    draw_vocal_tract(ax, model.vocal_tract, palate=palate)
+    idx = result.closure_index
+    release = idx[1] if idx is not None else len(result.time_s) - 1
+    draw_contour(ax, result.nodes_mm[0], model.mesh, color="k", lw=1.4)
+    draw_contour(ax, result.nodes_mm[max(0, release - 1)], model.mesh, color="k", ls=":", lw=1.2)
+    p = result.tracked_path_mm()
+    for j in range(p.shape[1]):
+        ax.plot(p[:, j, 0], p[:, j, 1], style, color=TRACKED_COLOURS[j], lw=1.4,
+                label=f"node {j + 1}" if label else None)
+        if marker_start:
+            ax.plot(p[0, j, 0], p[0, j, 1], "o", mfc="white", mec=TRACKED_COLOURS[j], ms=5)
+    set_sagittal_axes(ax, **view, anterior_marker=False)
+
+
+def figure12_13_reversal(search, model=None) -> Figure:
+    """Figures 12–13: top, the original (dotted) and boundary (bold) virtual [k] targets; bottom,
+    the four tracked nodes in the sequence with the boundary target (palatal close-up; solid:
+    initial vowel contour, dotted: just before release, open circles: starting points).
+    ``search`` a :class:`tongue_ti.paper.ReversalSearch`; without a boundary, the bottom panel
+    shows the run with the largest shift."""
+    model = _model(model)
+    fig = Figure(figsize=(7, 10))
+    ax = fig.add_subplot(2, 1, 1)
+    draw_vocal_tract(ax, model.vocal_tract)
+    orig, bound = search.target_nodes
+    if orig is not None:
+        draw_contour(ax, orig, model.mesh, color="k", ls=":", lw=1.4, label="original target")
+    if bound is not None:
+        draw_contour(ax, bound, model.mesh, color="k", lw=2.4, label="boundary target")
+    ax.axvline(search.pns_x_mm, color="0.6", lw=0.8, ls="--")
+    ax.text(search.pns_x_mm + 0.5, 126, "PNS", fontsize=8, color="0.4")
+    set_sagittal_axes(ax, xlim=(35, 135), ylim=(45, 130))
+    ax.legend(fontsize=8, loc="lower right")
+    if search.found:
+        ax.set_title(f"[{search.sequence}]: {search.direction} shift of λ by "
+                     f"{search.boundary_shift_mm:.2f} mm (GGp/STY) reverses node 3", fontsize=9)
+        run = search.boundary
+    else:
+        ax.set_title(f"[{search.sequence}]: no reversal up to a {search.direction} shift of "
+                     f"{search.shifts_mm.max():.1f} mm", fontsize=9)
+        ok = [j for j in np.argsort(search.shifts_mm) if search.results[j] is not None]
+        run = search.results[ok[-1]]
+    ax = fig.add_subplot(2, 1, 2)
+    _trajectory_panel(ax, run, model)
+    ax.legend(fontsize=8, loc="lower right")
+    on, off = run.closure_s
+    when = f"closure {1e3 * on:.0f}–{1e3 * off:.0f} ms" if run.closure_index else "no palatal contact"
+    ax.set_title(f"tracked nodes with the {'boundary' if search.found else 'most shifted'} "
+                 f"target; {when}", fontsize=9)
+    n = "12" if search.direction == "backward" else "13"
+    fig.suptitle(f"Figure {n} — [{search.sequence}] loop reversal by [k] target shift")
+    fig.tight_layout()
+    return fig
+
+
+def figure14_no_palate(comparison, model=None) -> Figure:
+    """Figure 14: top, [aka] without palate (palatal contour as reference), the virtual [k]
+    target dotted, the initial contour solid and the node positions at the three instants
+    (circles: node 3 passes up through the palate line, squares: node 2 does, triangles: just
+    before node 3 passes down); bottom, the trajectories with (dashed) and without (solid)
+    palate.  ``comparison`` a :class:`tongue_ti.paper.PalateComparison`."""
+    model = _model(model)
+    fig = Figure(figsize=(7, 10))
+    res = comparison.without_palate
+    ax = fig.add_subplot(2, 1, 1)
+    draw_vocal_tract(ax, model.vocal_tract, palate=True)
+    draw_contour(ax, res.nodes_mm[0], model.mesh, color="k", lw=1.4)
+    draw_contour(ax, comparison.target_nodes, model.mesh, color="k", ls=":", lw=1.2)
+    p = res.tracked_path_mm()
+    for j in range(p.shape[1]):
+        ax.plot(p[:, j, 0], p[:, j, 1], "-", color=TRACKED_COLOURS[j], lw=1.3, label=f"node {j + 1}")
+    marks = (("node3_up", "o", "node 3 passes up"), ("node2_up", "s", "node 2 passes up"),
+             ("node3_down", "^", "before node 3 passes down"))
+    for key, mk, lab in marks:
+        i = comparison.instants.get(key)
+        if i is None:
+            ax.plot([], [], mk, mfc="white", mec="k", ls="none", label=f"{lab}: not reached")
+            continue
+        ax.plot(p[i, :, 0], p[i, :, 1], mk, mfc="white", mec="k", ms=7, ls="none",
+                label=f"{lab} ({1e3 * res.time_s[i]:.0f} ms)")
+    set_sagittal_axes(ax, xlim=(60, 125), ylim=(85, 130))
+    ax.legend(fontsize=7.5, loc="lower left")
+    ax.set_title(f"[{comparison.sequence}] without palate (palatal contour for reference)", fontsize=9)
+    ax = fig.add_subplot(2, 1, 2)
+    draw_vocal_tract(ax, model.vocal_tract, palate=True)
+    q = comparison.with_palate.tracked_path_mm()
+    for j in range(p.shape[1]):
+        ax.plot(p[:, j, 0], p[:, j, 1], "-", color=TRACKED_COLOURS[j], lw=1.3,
+                label="without palate" if j == 0 else None)
+        ax.plot(q[:, j, 0], q[:, j, 1], "--", color=TRACKED_COLOURS[j], lw=1.3,
+                label="with palate" if j == 0 else None)
+    set_sagittal_axes(ax, xlim=(60, 125), ylim=(85, 130), anterior_marker=False)
+    ax.legend(fontsize=8, loc="lower left")
+    ax.set_title("with (dashed) and without (solid) palate, same commands", fontsize=9)
+    fig.suptitle("Figure 14 — the palate's influence on [aka]")
+    fig.tight_layout()
+    return fig
+
+
+def figure_timing(timing=None, targets=None, sequence="aka") -> Figure:
+    """Table I as a picture: λ(t) of each muscle for ``sequence`` with Table I's timing
+    (phases shaded)."""
+    from .control import Timing, load_targets, parse_sequence, sequence_schedule
+    from .muscles import MUSCLES
+
+    timing = Timing.from_any(timing)
+    table = load_targets()
+    table.update(targets or {})
+    seq = parse_sequence(sequence)
+    knots, lam = sequence_schedule(seq, table, timing)
+    fig = Figure(figsize=(8, 4.2))
+    ax = fig.add_subplot(1, 1, 1)
+    for k, m in enumerate(MUSCLES):
+        ax.plot(1e3 * knots, lam[:, k], "-o", ms=3, color=MUSCLE_COLOURS[m], label=m)
+    names = ("V1 hold", "V1→[k]", "[k] hold", "[k]→V2", "V2 hold")
+    for j in range(5):
+        if j % 2 == 1:
+            ax.axvspan(1e3 * knots[j], 1e3 * knots[j + 1], color="0.92", zorder=0)
+        ax.text(1e3 * (knots[j] + knots[j + 1]) / 2, 1.0, names[j], transform=ax.get_xaxis_transform(),
+                ha="center", va="bottom", fontsize=8)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("λ (mm)")
+    ax.legend(fontsize=7, ncol=4, loc="upper right")
+    ax.set_title(f"Table I timing, λ commands of [{seq.text}]", fontsize=10, pad=16)
+    fig.tight_layout()
+    return fig
+
+
+def sequence_animation(result, model=None, *, max_frames=60, interval_ms=80, view=None):
+    """A matplotlib FuncAnimation of a run: tongue contour, tracked-node trails and time, at most
+    ``max_frames`` frames evenly spaced over the run.  Returns (animation, figure)."""
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    model = _model(model)
+    T = len(result.time_s)
+    frames = np.unique(np.linspace(0, T - 1, max(2, min(max_frames, T))).round().astype(int))
+    fig = Figure(figsize=(5.0, 4.2), dpi=72)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_vocal_tract(ax, model.vocal_tract, palate=result.palate)
+    draw_contour(ax, result.nodes_mm[0], model.mesh, color="0.6", ls=":", lw=1.0)
+    (contour,) = ax.plot([], [], color="#c0392b", lw=1.8)
+    p = result.tracked_path_mm()
+    trails = [ax.plot([], [], "-", color=TRACKED_COLOURS[j], lw=1.2)[0] for j in range(p.shape[1])]
+    heads = [ax.plot([], [], "o", color=TRACKED_COLOURS[j], ms=4)[0] for j in range(p.shape[1])]
+    label = ax.text(0.98, 0.97, "", transform=ax.transAxes, ha="right", va="top", fontsize=9)
+    set_sagittal_axes(ax, **(view or dict(xlim=(40, 135), ylim=(50, 130))))
+    contact = result.in_contact
+
+    def update(i):
+        xy = geometry.outline(result.nodes_mm[i], model.mesh)
+        contour.set_data(xy[:, 0], xy[:, 1])
+        for j in range(p.shape[1]):
+            trails[j].set_data(p[: i + 1, j, 0], p[: i + 1, j, 1])
+            heads[j].set_data([p[i, j, 0]], [p[i, j, 1]])
+        label.set_text(f"[{result.sequence}] t = {1e3 * result.time_s[i]:.0f} ms"
+                       + ("  contact" if contact[i] else ""))
+        return [contour, label, *trails, *heads]
+
+    anim = FuncAnimation(fig, update, frames=list(frames), interval=interval_ms, blit=False)
+    return anim, fig
+
+
+def sequence_animation_html(result, model=None, *, max_frames=60, interval_ms=80, view=None) -> str:
+    """The run as a self-contained HTML/JavaScript animation (``FuncAnimation.to_jshtml``), for
+    ``IPython.display.HTML`` in a notebook."""
+    import matplotlib
+
+    anim, _ = sequence_animation(result, model, max_frames=max_frames, interval_ms=interval_ms,
+                                 view=view)
+    with matplotlib.rc_context({"animation.frame_format": "jpeg"}):  # ~5x smaller than PNG
+        return anim.to_jshtml(default_mode="once")
+
+
+def animate_sequence(result, path, model=None, *, max_frames=60, interval_ms=80, view=None):
+    """Write the run's animation to ``path``: ``.html`` (JavaScript player) or ``.gif``
+    (Pillow writer). Returns the path."""
+    from pathlib import Path
+
+    path = Path(path)
+    if path.suffix.lower() in (".html", ".htm"):
+        path.write_text(sequence_animation_html(result, model, max_frames=max_frames,
+                                                interval_ms=interval_ms, view=view),
+                        encoding="utf-8")
+        return path
+    if path.suffix.lower() == ".gif":
+        from matplotlib.animation import PillowWriter
+
+        anim, _ = sequence_animation(result, model, max_frames=max_frames,
+                                     interval_ms=interval_ms, view=view)
+        anim.save(str(path), writer=PillowWriter(fps=max(1, int(round(1000 / interval_ms)))))
+        return path
+    raise ValueError(f"animate_sequence: unsupported file type {path.suffix!r} (use .html or .gif)")

@@ -63,9 +63,9 @@ LANDMARKS_MM: dict[str, tuple[float, float]] = {
     "lower_incisor": (40.5, 99.5),  # lower incisor edge (2.5 mm overjet, 3.5 mm overbite)
     "alveolar_ridge": (47.0, 111.8),
     "ans": (48.0, 127.0),  # anterior nasal spine
-    "palate_top": (75.0, 119.2),  # highest point of the hard palate vault
-    "pns": (93.0, 117.0),  # posterior nasal spine, end of the hard palate
-    "uvula": (116.0, 102.0),  # velum end
+    "palate_top": (75.0, 118.9),  # highest point of the hard palate vault
+    "pns": (93.0, 115.2),  # posterior nasal spine, end of the hard palate
+    "uvula": (116.0, 100.0),  # velum end
     "pharynx_wall_mid": (124.5, 85.0),  # back pharyngeal wall
     "epiglottis_tip": (115.2, 76.5),
     "styloid": (140.0, 125.0),  # styloid process tip (STY origin)
@@ -112,7 +112,7 @@ class GeometryParams:
     # --- mesh: dorsal surface (row 12), from the hyoid/root bottom to the tip, control points ---
     dorsum_ctrl_mm: tuple = _pts(
         (100.0, 57.4), (104.2, 59.8), (107.0, 64.0), (108.6, 71.0), (109.2, 79.0),
-        (109.2, 89.0), (107.2, 98.5), (103.2, 105.5), (96.5, 110.0), (88.0, 111.6),
+        (109.2, 89.0), (107.4, 99.2), (103.6, 106.6), (96.8, 110.8), (88.0, 111.8),
         (80.0, 111.7), (73.0, 110.8), (66.5, 108.8), (60.5, 105.8), (55.5, 102.5),
         (52.0, 98.8), (50.2, 94.5), (49.5, 89.5),
     )
@@ -127,12 +127,12 @@ class GeometryParams:
     # --- vocal tract control points (front -> back, or top -> bottom) ---
     hard_palate_ctrl_mm: tuple = _pts(
         (38.0, 103.0), (40.0, 106.5), (43.0, 109.6), (47.0, 111.8), (52.0, 114.6),
-        (58.0, 117.2), (66.0, 118.7), (75.0, 119.2), (84.0, 118.7), (93.0, 117.0),
+        (58.0, 117.2), (66.0, 118.6), (75.0, 118.9), (84.0, 117.6), (93.0, 115.2),
     )
-    velum_ctrl_mm: tuple = _pts((93.0, 117.0), (100.0, 116.0), (106.5, 113.4), (111.5, 109.5),
-                                (114.6, 105.5), (116.0, 102.0))
-    velum_nasal_ctrl_mm: tuple = _pts((93.0, 119.5), (101.0, 120.2), (108.5, 118.2),
-                                      (114.0, 113.0), (117.4, 106.5), (116.0, 102.0))
+    velum_ctrl_mm: tuple = _pts((93.0, 115.2), (100.0, 112.8), (106.5, 109.8), (111.5, 106.2),
+                                (114.6, 103.0), (116.0, 100.0))
+    velum_nasal_ctrl_mm: tuple = _pts((93.0, 117.7), (101.0, 117.4), (108.5, 115.0),
+                                      (114.0, 110.4), (117.4, 104.6), (116.0, 100.0))
     n_hard_palate: int = 36
     n_velum: int = 20
     pharynx_ctrl_mm: tuple = _pts((108.0, 131.0), (116.0, 127.5), (121.5, 119.0), (123.8, 108.0),

@@ -39,7 +39,9 @@ class ModelParams:
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
     rho_n_per_mm2: float = 0.01  # force capacity ρ per mm² of muscle cross-section (calibrated)
     force_cap_n_per_mm2: float = 0.22  # maximal muscle stress: cap of each muscle's force
-    F_sat_n: tuple = (2.8, 2.4, 0.8, 0.68, 1.1, 1.49, 1.11)  # force at which E reaches E_max
+    # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N, so
+    # that 0.5–1.5 N gives the paper's 40–75 kPa band; the thin intrinsic muscles 1 N
+    F_sat_n: tuple = (2.8, 2.0, 0.8, 2.0, 1.0, 1.0, 1.0)
     # tongue-palate contact, paper eq. 1 (N, mm, s)
     contact_alpha: float = 60.0
     contact_mu: float = 0.5

@@ -66,6 +66,24 @@ class ReportSpec:
 # The registry: one line per report.
 REPORTS: list[ReportSpec] = [
     ReportSpec("fig01", "fig01_mesh.ipynb", {}, "Figure 1 — mesh and vocal tract", {}),
+    ReportSpec("fig02", "fig02_muscles.ipynb", {}, "Figure 2 — muscles and macro-fibres", {}),
+    ReportSpec("fig03", "fig03_muscle_actions.ipynb", {}, "Figure 3 — each muscle alone", {}),
+    ReportSpec("fig04_05", "fig04_05_targets.ipynb", {}, "Figures 4–5 — vowel and [k] targets", {}),
+    ReportSpec("table1", "table1_timing.ipynb", {}, "Table I — command timing", {}),
+    ReportSpec("fig06_aka", "fig06_09_vcv.ipynb", {"sequence": "aka", "animation": True},
+               "Figure 6 — [aka] (with animation)", {}),
+    ReportSpec("fig07_uku", "fig06_09_vcv.ipynb", {"sequence": "uku"}, "Figure 7 — [uku]", {}),
+    ReportSpec("fig08_iki", "fig06_09_vcv.ipynb", {"sequence": "iki"}, "Figure 8 — [iki]", {}),
+    ReportSpec("fig09_ika", "fig06_09_vcv.ipynb", {"sequence": "ika"}, "Figure 9 — [ika]", {}),
+    ReportSpec("fig10", "fig10_all_sequences.ipynb", {}, "Figure 10 — node 3 in all nine sequences", {}),
+    ReportSpec("fig11", "fig11_closure_vs_target.ipynb", {}, "Figure 11 — closure onset vs. virtual target", {}),
+    ReportSpec("fig12_aka", "fig12_13_reversal.ipynb", {"sequence": "aka"},
+               "Figure 12 — [aka] loop reversal by target shift", {"n_shifts": 3}),
+    ReportSpec("fig13_iki", "fig12_13_reversal.ipynb", {"sequence": "iki"},
+               "Figure 13 — [iki] loop reversal by target shift", {"n_shifts": 3}),
+    ReportSpec("fig14", "fig14_no_palate.ipynb", {}, "Figure 14 — [aka] with and without palate", {}),
+    # last: summarises the claims the reports above wrote
+    ReportSpec("claims", "claims.ipynb", {}, "Paper claims — summary table", {}),
 ]
 
 

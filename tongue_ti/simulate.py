@@ -127,14 +127,15 @@ class Simulator:
         self.step_index = start_step + n_steps
         self.raise_on_failure(dt_s)
 
-    def raise_on_failure(self, dt_s):
+    def failures(self, dt_s) -> dict:
+        """{simulation index: SimulationDiverged} for every failed simulation of the batch."""
         s = self.state
-        bad = np.nonzero(s.status[:, 0])[0]
-        if len(bad):
-            b = int(bad[0])
+        out = {}
+        mesh = self.model.mesh
+        for b in np.nonzero(s.status[:, 0])[0]:
+            b = int(b)
             code, step, node, value = s.status[b]
             t = s.par[b, 14] + step * dt_s
-            mesh = self.model.mesh
             col, row = divmod(int(node), mesh.n_rows)
             where = f"node {int(node)} (column {col}, row {row})"
             if code == 1:
@@ -150,12 +151,19 @@ class Simulator:
                 msg = (f"simulation {b}: palate penetration ran away at t = {1e3 * t:.2f} ms: "
                        f"{value:.3f} mm at {where} (limit max_penetration_mm); "
                        f"try a smaller dt_s (now {dt_s:g} s)")
-            raise SimulationDiverged(msg)
+            out[b] = SimulationDiverged(msg)
+        return out
+
+    def raise_on_failure(self, dt_s):
+        failed = self.failures(dt_s)
+        if failed:
+            raise failed[min(failed)]
 
     def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
-               check_every_s=0.05, raise_on_failure=True):
+               check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None):
         """Hold constant λ (B, 7) from the current state until every node is slower than
-        ``tol_mm_s``; returns (time used s, final max speed mm/s) per simulation.  With
+        ``tol_mm_s``; returns (time used s, final max speed mm/s) per simulation.  The command
+        ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
         ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] != 0``)
         while the others go on."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
@@ -164,8 +172,17 @@ class Simulator:
         s.par[:, 0] += extra_alpha
         saved_t0 = s.par[:, 14].copy()
         s.par[:, 14] = 0.0
-        for b in range(self.batch):
-            self.set_schedule(b, [0.0], lambdas_mm[b][None])
+        if ramp_s > 0:
+            # ramp the command from λ = rest (no force at the rest shape) to the target: a
+            # sudden jump of an exponential force law would tear the mesh in the first steps
+            rest = self.model.muscles.rest_lambda_mm()
+            for b in range(self.batch):
+                start = (np.maximum(rest, lambdas_mm[b]) if start_lambdas_mm is None
+                         else start_lambdas_mm[b])
+                self.set_schedule(b, [0.0, ramp_s], np.array([start, lambdas_mm[b]]))
+        else:
+            for b in range(self.batch):
+                self.set_schedule(b, [0.0], lambdas_mm[b][None])
         n_chunk = max(1, int(round(check_every_s / dt_s)))
         t = 0.0
         step = 0
@@ -180,7 +197,7 @@ class Simulator:
                 t += n_chunk * dt_s
                 speed = np.abs(s.v).max(axis=(1, 2))
                 ok = s.status[:, 0] == 0
-                if np.all((speed < tol_mm_s) | ~ok):
+                if t > ramp_s and np.all((speed < tol_mm_s) | ~ok):
                     break
         finally:
             s.par[:, 0] = saved_alpha
@@ -232,8 +249,10 @@ def _check_dt(dt_s):
     return float(dt_s)
 
 
-def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None):
-    """Settled postures of several λ vectors at once (one batch)."""
+def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
+               raise_on_failure=True):
+    """Settled postures of several λ vectors at once (one batch).  With
+    ``raise_on_failure=False`` a failed settle gives a :class:`SimulationDiverged` in its place."""
     from .model import TongueModel
 
     model = model or TongueModel.default()
@@ -251,8 +270,13 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None):
     if todo:
         sim = Simulator(model, batch=len(todo), palate=palate, models=[models[i] for i, _ in todo])
         lam = np.array([lambdas_mm[i] for i, _ in todo])
-        t, speed = sim.settle(lam, dt_s=EQUILIBRIUM_DT_S, tol_mm_s=EQUILIBRIUM_TOL_MM_S)
+        t, speed = sim.settle(lam, dt_s=EQUILIBRIUM_DT_S, tol_mm_s=EQUILIBRIUM_TOL_MM_S,
+                              raise_on_failure=raise_on_failure)
+        failed = sim.failures(EQUILIBRIUM_DT_S)
         for j, (i, key) in enumerate(todo):
+            if j in failed:
+                out[i] = failed[j]
+                continue
             eq = Equilibrium(target=names[i], lambda_mm=lam[j].copy(), nodes_mm=sim.state.x[j].copy(),
                              muscle_force_n=sim.state.mforce[j].copy(),
                              youngs_modulus_pa=sim.state.E[j].copy(),
@@ -404,4 +428,5 @@ def single_muscle_equilibria(fraction=0.85, *, model=None, palate=False):
         lam = rest * SILENT_FRACTION
         lam[k] = rest[k] * fraction
         lams.append(lam)
-    return dict(zip(MUSCLES, equilibria(lams, palate=palate, model=model, names=list(MUSCLES))))
+    return dict(zip(MUSCLES, equilibria(lams, palate=palate, model=model, names=list(MUSCLES),
+                                        raise_on_failure=False)))

@@ -107,18 +107,15 @@ def element_setup(X: NDF, quads: NDI, nu: ti.f64, thickness_mm: ti.f64, selectiv
 # Element force and tangent action (per simulation b, called serially)
 # --------------------------------------------------------------------------------------------
 @ti.func
-def element_rotation(x: ti.template(), quads: ti.template(), grad0: ti.template(), b, e):
-    """(cos θ, sin θ, a, b, F) with θ the polar rotation of F at the element centre."""
+def deformation_gradient(x: ti.template(), quads: ti.template(), grad0: ti.template(), b, e):
+    """F = Σ_i x_i ⊗ ∇N_i at the centre of element e of simulation b."""
     F = ti.Matrix.zero(ti.f64, 2, 2)
     for i in ti.static(range(4)):
         n = quads[e, i]
         for k in ti.static(range(2)):
             for l in ti.static(range(2)):
                 F[k, l] += x[b, n, k] * grad0[e, i, l]
-    fa = F[1, 0] - F[0, 1]
-    fb = F[0, 0] + F[1, 1]
-    r = ti.sqrt(fa * fa + fb * fb)
-    return fb / r, fa / r, fa, fb, F
+    return F
 
 
 @ti.func
@@ -138,12 +135,7 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
     if corotational != 0:
         cor = 1.0
     for e in range(quads.shape[0]):
-        F = ti.Matrix.zero(ti.f64, 2, 2)
-        for i in ti.static(range(4)):
-            n = quads[e, i]
-            for k in ti.static(range(2)):
-                for l in ti.static(range(2)):
-                    F[k, l] += x[b, n, k] * grad0[e, i, l]
+        F = deformation_gradient(x, quads, grad0, b, e)
         fa = cor * (F[1, 0] - F[0, 1])
         fb = cor * (F[0, 0] + F[1, 1]) + (1.0 - cor)
         r = ti.sqrt(fa * fa + fb * fb)

@@ -35,7 +35,8 @@ Array arguments (internal units N, mm, s):
 """
 import taichi as ti
 
-from .fe import NDF, NDI, add_internal_force, add_stiffness_action, add_stiffness_diagonal
+from .fe import (NDF, NDI, add_internal_force, add_stiffness_action, add_stiffness_diagonal,
+                 deformation_gradient)
 
 W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 
@@ -606,12 +607,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         status[b, 2] = n
                         status[b, 3] = val
             for e in range(quads.shape[0]):
-                J = ti.Matrix.zero(ti.f64, 2, 2)
-                for i in ti.static(range(4)):
-                    nn = quads[e, i]
-                    for kk in ti.static(range(2)):
-                        for ll in ti.static(range(2)):
-                            J[kk, ll] += x[b, nn, kk] * grad0[e, i, ll]
+                J = deformation_gradient(x, quads, grad0, b, e)
                 detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
                 if detj <= 0.05 and status[b, 0] == 0:
                     status[b, 0] = 3

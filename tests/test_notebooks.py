@@ -1,0 +1,36 @@
+"""Every registered report notebook executes in quick mode (papermill) without failure.
+
+Slow (several minutes on 2 CPU cores: about 30 short simulations): marked ``slow``, so the
+default ``pytest`` run (``-m 'not slow'``) skips it; run it with ``pytest -m slow``.
+"""
+import json
+
+import pytest
+
+pytest.importorskip("papermill")
+pytest.importorskip("nbconvert")
+
+from tongue_ti.report import REPORTS, NOTEBOOKS_DIR, build_reports  # noqa: E402
+
+
+def test_every_registered_notebook_exists():
+    names = [s.name for s in REPORTS]
+    assert len(names) == len(set(names))
+    for spec in REPORTS:
+        assert (NOTEBOOKS_DIR / spec.notebook).is_file(), spec.notebook
+        nb = json.loads((NOTEBOOKS_DIR / spec.notebook).read_text(encoding="utf-8"))
+        tagged = [c for c in nb["cells"] if "parameters" in c.get("metadata", {}).get("tags", [])]
+        assert len(tagged) == 1, spec.notebook
+        src = "".join(tagged[0]["source"])
+        for p in ("quick", "claims_dir", "report_name", *spec.parameters, *spec.quick_parameters):
+            assert f"{p} =" in src, (spec.notebook, p)
+        assert all(not c.get("outputs") for c in nb["cells"] if c["cell_type"] == "code")
+
+
+@pytest.mark.slow
+def test_all_notebooks_run_quick(tmp_path):
+    summary = build_reports(out_dir=tmp_path, quick=True, progress=False)
+    failed = [(r.name, r.error) for r in summary.results if not r.ok]
+    assert summary.failures == 0, failed
+    assert len(summary.results) == len(REPORTS)
+    assert summary.claims is not None and summary.claims.exists()

@@ -1,0 +1,226 @@
+"""tongue_ti.paper: the pure measures on fabricated SimulationResults (no simulation runs)."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from tongue_ti import figures, paper
+from tongue_ti.claims import Claim
+from tongue_ti.model import TongueModel
+from tongue_ti.muscles import MUSCLES
+from tongue_ti.results import SimulationResult
+
+T = 461  # records of a Table I run at 1 ms
+
+
+def fabricated(paths, *, closure=None, sequence="aka", palate=True, penetration=0.02):
+    """A SimulationResult at rest except the four tracked nodes, which follow ``paths``
+    (T, 4, 2) (or (T, 2) for all four, offset); ``closure`` (i0, i1) record indices of contact."""
+    model = TongueModel.default()
+    nodes = np.repeat(model.mesh.nodes[None], T, axis=0).copy()
+    paths = np.asarray(paths, float)
+    if paths.ndim == 2:
+        paths = np.stack([paths + [-8.0 * j, 0.0] for j in range(4)], axis=1)
+    nodes[:, list(model.tracked_nodes)] = paths
+    pen = np.zeros((T, model.mesh.n_nodes))
+    if closure is not None:
+        pen[closure[0]: closure[1] + 1, model.tracked_nodes[2]] = penetration
+    forces = np.zeros((T, 7))
+    return SimulationResult(
+        time_s=np.arange(T) * 1e-3, nodes_mm=nodes, muscle_force_n=forces,
+        contact_force_n=np.zeros_like(pen), penetration_mm=pen,
+        youngs_modulus_pa=np.full((T, model.mesh.n_elements), 12250.0),
+        lambda_mm=np.zeros((T, 7)), tracked_nodes=model.tracked_nodes, dt_s=1e-3,
+        sequence=sequence, palate=palate, config={}, stats={})
+
+
+def loop_path(direction="ccw", x0=90.0, y0=100.0, r=3.0):
+    """A closed loop over the run: counter-clockwise = up at the back, forward along the top."""
+    th = np.linspace(0, 2 * np.pi, T)
+    sgn = 1.0 if direction == "ccw" else -1.0
+    return np.stack([x0 + r * np.cos(th), y0 + sgn * r * np.sin(th)], axis=1)
+
+
+# ---------------------------------------------------------------------------------------------
+def test_detect_reversal():
+    assert paper.detect_reversal([1.0, 0.5, -0.2, -1.0]) == 2
+    assert paper.detect_reversal([-1.0, -0.5, 0.3]) == 2
+    assert paper.detect_reversal([1.0, 0.5, 0.1]) is None
+    assert paper.detect_reversal([np.nan, -1.0]) is None
+    assert paper.detect_reversal([0.0, -1.0]) is None
+    assert paper.detect_reversal([1.0, np.nan, -0.5]) == 2  # a failed run is skipped
+    assert paper.detect_reversal([1.0, -0.01, -0.5], tol_mm=0.05) == 2
+    assert paper.detect_reversal([np.nan, -1.0, 1.0], baseline_sign=1) == 1
+
+
+def test_shifted_target_and_range():
+    lam = np.arange(1.0, 8.0) * 10
+    b = paper.shifted_target(lam, 2.0, "backward")
+    d = b - lam
+    assert d[MUSCLES.index("STY")] == -2.0 and d[MUSCLES.index("GGp")] == 2.0
+    assert np.count_nonzero(d) == 2
+    f = paper.shifted_target(lam, 2.0, "forward") - lam
+    assert np.allclose(f, -d)
+    with pytest.raises(ValueError):
+        paper.shifted_target(lam, 1.0, "sideways")
+    rest = np.full(7, 50.0)
+    lam = np.full(7, 50.0)
+    # backward: STY down to 0.42*50 = 21 (room 29), GGp up to 1.58*50 = 79 (room 29)
+    assert paper.max_shift_mm(lam, rest, "backward") == pytest.approx(29.0)
+    lam[MUSCLES.index("STY")] = 25.0
+    assert paper.max_shift_mm(lam, rest, "backward") == pytest.approx(4.0)
+
+
+def test_horizontal_direction_closure_and_fallback():
+    p = np.zeros((T, 2))
+    p[:, 0] = 100.0 - np.linspace(0, 4, T)  # steadily forward (−x)
+    p[:, 1] = 100.0
+    r = fabricated(p, closure=(200, 300))
+    f, basis = paper.horizontal_direction_mm(r)
+    assert basis == "closure" and f == pytest.approx(4 * 100 / (T - 1), rel=1e-6)
+    r0 = fabricated(p)  # no contact: the [k] hold of Table I (180–280 ms)
+    f0, basis0 = paper.horizontal_direction_mm(r0)
+    assert basis0 == "k_hold" and f0 == pytest.approx(4 * 100 / (T - 1), rel=1e-6)
+    assert np.isnan(paper.horizontal_direction_mm(r0, fallback=False)[0])
+    i0, i1 = paper.closing_phase_index(r)
+    assert i0 == 150 and i1 == 200
+    assert paper.closing_phase_index(r0) == (150, 180)
+
+
+def test_palate_crossings_and_figure14_instants():
+    g = np.array([2.0, 1.0, 0.0, -1.0, -0.5, 0.5, 1.0, np.nan, -1.0])
+    up, down = paper.palate_crossings(g)
+    assert up.tolist() == [2] and down.tolist() == [5]
+    # a flat palate at y = 110 and node 3 rising through it at record 100, node 2 at 120,
+    # node 3 coming down again at record 300
+    palate = np.array([[0.0, 110.0], [200.0, 110.0]])
+    t = np.arange(T)
+    y3 = np.where(t < 100, 105 + 0.05 * t, np.where(t < 300, 110.5, 105.0))
+    y3[100] = 110.0
+    y2 = np.where(t < 120, 105.0, 111.0)
+    paths = np.zeros((T, 4, 2))
+    paths[..., 0] = [70.0, 80.0, 90.0, 100.0]
+    paths[:, :, 1] = 100.0
+    paths[:, 2, 1] = y3
+    paths[:, 1, 1] = y2
+    r = fabricated(paths, palate=False)
+    inst = paper.figure14_instants(r, palate)
+    assert inst == {"node3_up": 100, "node2_up": 120, "node3_down": 299}
+    r_low = fabricated(np.stack([paths[:, :, 0], np.full((T, 4), 100.0)], axis=2), palate=False)
+    assert paper.figure14_instants(r_low, palate) == {"node3_up": None, "node2_up": None,
+                                                      "node3_down": None}
+
+
+def test_palate_gap_series_uses_model_palate():
+    model = TongueModel.default()
+    pal = model.vocal_tract.palate
+    x = 0.5 * (pal[10, 0] + pal[11, 0])
+    path = np.array([[x, 0.0], [x, 500.0]])
+    g = paper.palate_gap_series_mm(path, pal)
+    assert g[0] > 0 > g[1]
+
+
+def test_claims_without_closure_are_not_measured():
+    r = fabricated(loop_path("ccw"))
+    runs = {s: replace(r, sequence=s) for s in paper.SEQUENCES}
+    cl = paper.claims(runs, groups=["vcv_loops", "ika", "slide_by_v1", "release", "contact",
+                                    "fig11"])
+    by_id = {c.id: c for c in cl}
+    for cid in ("fig8_iki_backward", "fig9_ika_backward_2mm", "slide_v1_a", "slide_v1_u",
+                "slide_v1_i", "slide_order_a_u_i", "release_forward", "contact_penetration",
+                "fig11_distance_vs_slide"):
+        assert by_id[cid].holds is None, cid
+        assert by_id[cid].measured, cid
+    # loops are measured without contact: the fabricated loops are counter-clockwise
+    assert by_id["fig6_7_forward_loops"].holds is True
+
+
+def test_claims_cover_every_design_row_when_nothing_ran():
+    cl = paper.claims()
+    assert all(isinstance(c, Claim) and c.holds is None and c.measured for c in cl)
+    sections = " ".join(c.section for c in cl)
+    for sec in ("§3.2.1", "§3.2.2", "§3.3.1.3", "§3.3.1.2", "Fig 12", "Fig 13", "§3.4", "§2.2.4",
+                "§2.2.3", "Fig 3"):
+        assert sec in sections, sec
+    ids = [c.id for c in cl]
+    assert len(ids) == len(set(ids))
+    with pytest.raises(ValueError):
+        paper.claims(groups=["nope"])
+    assert all(c.id.endswith("_x") for c in paper.claims(groups=["contact"], suffix="x"))
+
+
+def test_claims_measured_on_fabricated_runs():
+    fwd = fabricated(loop_path("ccw", r=4.0), closure=(200, 300))
+    small = fabricated(loop_path("ccw", r=2.0), closure=(200, 300))
+    p = np.zeros((T, 2))
+    p[:, 0] = 90.0 + np.linspace(0, 3, T)  # backward throughout
+    p[:, 1] = 100.0 + np.sin(np.linspace(0, np.pi, T))
+    back = fabricated(p, closure=(200, 300), sequence="iki")
+    runs = {"aka": fwd, "uku": small, "iki": back}
+    by_id = {c.id: c for c in paper.claims(runs, groups=["vcv_loops", "release", "contact"])}
+    assert by_id["fig6_7_forward_loops"].holds is True
+    assert by_id["fig6_7_a_larger_than_u"].holds is True
+    assert by_id["fig8_iki_backward"].holds is True
+    assert by_id["contact_penetration"].holds is True  # 0.02 mm, constant
+    assert by_id["release_forward"].holds is False  # iki keeps moving backward
+    deep = fabricated(loop_path("ccw"), closure=(200, 300), penetration=0.3)
+    c = paper.claims({"aka": deep}, groups=["contact"])[0]
+    assert c.holds is False and "0.300" in c.measured
+
+
+def test_slide_amplitudes_by_v1():
+    p = np.zeros((T, 2))
+    p[:, 0] = 100.0 - np.linspace(0, 4.6, T)
+    p[:, 1] = 100.0
+    a = fabricated(p, closure=(0, 100))  # node 3 moves 1 mm
+    b = fabricated(p, closure=(0, 200))  # 2 mm
+    n = fabricated(p)
+    amp = paper.slide_amplitudes_mm({"aka": a, "aki": b, "iki": n})
+    assert amp["aka"] == pytest.approx(1.0) and amp["aki"] == pytest.approx(2.0)
+    assert np.isnan(amp["iki"])
+    by = paper.slide_amplitude_by_v1_mm({"aka": a, "aki": b, "iki": n})
+    assert by["a"] == pytest.approx(1.5) and np.isnan(by["i"]) and "u" not in by
+
+
+def test_constriction_x_and_muscle_actions_on_shapes():
+    model = TongueModel.default()
+    X = model.mesh.nodes.copy()
+    d = model.mesh.dorsal_nodes
+    X[d[7], 1] += 40.0  # one dorsal node pushed far beyond the palate
+    assert paper.constriction_x_mm(X, model) == pytest.approx(X[d[7], 0])
+
+    class Eq:
+        def __init__(self, nodes):
+            self.nodes_mm = nodes
+    shift = model.mesh.nodes.copy()
+    free = np.setdiff1d(np.arange(model.mesh.n_nodes), model.mesh.fixed_nodes)
+    shift[free] += [-2.0, 1.0]  # forward and up: GGp's action
+    acts = paper.muscle_actions({"GGp": Eq(shift), "HG": Eq(shift), "SL": RuntimeError("x")}, model)
+    assert acts["GGp"]["holds"] is True and acts["HG"]["holds"] is False
+    assert acts["SL"]["holds"] is None and acts["VERT"]["holds"] is None
+    cl = {c.id: c for c in paper.claims(muscle_actions_=acts, groups=["fig3"])}
+    assert cl["fig3_GGp"].holds is True and cl["fig3_HG"].holds is False
+    assert cl["fig3_SL"].holds is None
+
+
+def test_figures_on_fabricated_results(tmp_path):
+    runs = {s: replace(fabricated(loop_path("ccw" if s[0] != "i" else "cw"),
+                                  closure=(200, 300)), sequence=s) for s in paper.SEQUENCES}
+    fig = figures.figure10_node3_all_sequences(runs)
+    assert isinstance(fig, Figure) and len(fig.axes) == 3
+    model = TongueModel.default()
+    cmp = paper.PalateComparison(
+        sequence="aka", with_palate=runs["aka"], without_palate=replace(runs["aka"], palate=False),
+        instants={"node3_up": 210, "node2_up": None, "node3_down": 290},
+        target_nodes=model.mesh.nodes, first_contact_index=200, max_gap_before_mm=0.0,
+        max_gap_after_mm=1.0, target_distance_mm=0.5, loop_area_mm2=(1.0, 2.0))
+    assert isinstance(figures.figure14_no_palate(cmp), Figure)
+    assert cmp.instant_times_ms()["node2_up"] is None
+    html = figures.sequence_animation_html(runs["aka"], max_frames=4)
+    assert "<script" in html and "animation" in html.lower()
+    out = figures.animate_sequence(runs["aka"], tmp_path / "a.html", max_frames=3)
+    assert out.stat().st_size > 1000
+    with pytest.raises(ValueError):
+        figures.animate_sequence(runs["aka"], tmp_path / "a.mp3")
+    assert isinstance(figures.figure_timing(), Figure)
