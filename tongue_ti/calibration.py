@@ -7,7 +7,9 @@ it reaches), all grid points settle in one batch, and the point whose dorsal nod
 to the requested positions wins; a finer grid around it refines the answer.  Vowels settle with
 the palate, consonant targets without it (they are virtual).
 
-Run ``python -m tongue_ti.calibration`` to recompute ``data/targets.json``.
+Run ``python -m tongue_ti.calibration [names...]`` to recompute ``data/targets.json`` (all
+targets, or only the named ones).  The [k] targets keep IL at its rest λ ("a little IL": it
+reacts when the raised tongue stretches it).
 """
 from __future__ import annotations
 
@@ -45,10 +47,10 @@ DEFAULT_GOALS = (
     ShapeGoal("u", ("STY", "GGp"), {7: (102.0, 110.0), 10: (80.0, 106.0)}, palate=True,
               description="[u]: high and back, under the velum"),
     ShapeGoal("k_back", ("STY", "GGp"), {7: (98.0, 119.0), 8: (91.0, 120.0)}, palate=False,
-              fixed={"IL": 0.95}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
+              fixed={"IL": 1.0}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (82.0, 123.0), 8: (89.0, 122.0)}, palate=False,
-              fixed={"IL": 0.95}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
+              fixed={"IL": 1.0}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
               description="front [k]: virtual, higher and more anterior than the back one"),
 )
 
@@ -106,8 +108,9 @@ def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False):
     return best_lam, float(best_cost), best
 
 
-def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True):
-    """Recompute every target and write ``data/targets.json`` with its provenance."""
+def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, only=None):
+    """Recompute the targets (all, or the names in ``only``, keeping the others) and write
+    ``data/targets.json`` with its provenance."""
     from .control import TARGETS_PATH
     from .model import TongueModel
 
@@ -128,6 +131,10 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True):
         "rest_lambda_mm": {m: round(float(rest[i]), 4) for i, m in enumerate(MUSCLES)},
         "targets": {},
     }
+    if only is not None:
+        previous = json.loads(open(path or TARGETS_PATH).read())["targets"]
+        doc["targets"].update({k: v for k, v in previous.items() if k not in only})
+        goals = [g for g in goals if g.target in only]
     for goal in goals:
         lam, cost, fractions = calibrate(goal, model, verbose=verbose)
         doc["targets"][goal.target] = {
@@ -145,4 +152,6 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True):
 
 
 if __name__ == "__main__":  # pragma: no cover - a maintenance command
-    calibrate_targets()
+    import sys
+
+    calibrate_targets(only=sys.argv[1:] or None)
