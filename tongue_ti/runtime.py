@@ -45,10 +45,12 @@ def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, 
     path = cache_dir()
     path.mkdir(parents=True, exist_ok=True)
     ti_arch = ti.cpu if arch == "cpu" else ti.gpu
+    extra = dict(kwargs)
+    if "TI_LOG_LEVEL" not in os.environ:  # an explicit environment setting wins
+        extra.setdefault("log_level", ti.WARN)
     with contextlib.redirect_stdout(io.StringIO()):
         ti.init(arch=ti_arch, default_fp=ti.f64, default_ip=ti.i32, debug=debug,
-                offline_cache=offline_cache, offline_cache_file_path=str(path),
-                log_level=kwargs.pop("log_level", ti.WARN), **kwargs)
+                offline_cache=offline_cache, offline_cache_file_path=str(path), **extra)
     _state.update(initialized=True, arch=arch, options=options, ti_arch=ti.lang.impl.current_cfg().arch)
     return _state["ti_arch"]
 
