@@ -24,7 +24,7 @@ $(STAMP_NB): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev,notebooks]"
 	touch $@
 
-test: $(STAMP_DEV)
+test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
 	$(PY) -m pytest -q
 
 report: $(STAMP_NB)

@@ -1,7 +1,7 @@
 """Every registered report notebook executes in quick mode (papermill) without failure.
 
-Slow (several minutes on 2 CPU cores: about 30 short simulations): marked ``slow``, so the
-default ``pytest`` run (``-m 'not slow'``) skips it; run it with ``pytest -m slow``.
+Part of ``make test`` (about 5 minutes on 2 CPU cores: some 30 short simulations), so a broken
+notebook fails CI.
 """
 import json
 
@@ -27,7 +27,6 @@ def test_every_registered_notebook_exists():
         assert all(not c.get("outputs") for c in nb["cells"] if c["cell_type"] == "code")
 
 
-@pytest.mark.slow
 def test_all_notebooks_run_quick(tmp_path):
     summary = build_reports(out_dir=tmp_path, quick=True, progress=False)
     failed = [(r.name, r.error) for r in summary.results if not r.ok]
