@@ -467,17 +467,25 @@ def figure12_13_reversal(search, model=None) -> Figure:
                      f"{search.boundary_shift_mm:.2f} mm (GGp/STY) reverses node 3", fontsize=9)
         run = search.boundary
     else:
-        ax.set_title(f"[{search.sequence}]: no reversal up to a {search.direction} shift of "
-                     f"{search.shifts_mm.max():.1f} mm", fontsize=9)
         ok = [j for j in np.argsort(search.shifts_mm) if search.results[j] is not None]
+        n_failed = len(search.results) - len(ok)
+        reached = max(search.shifts_mm[j] for j in ok)
+        note = f"; {n_failed} shifted run(s) failed" if n_failed else ""
+        ax.set_title(f"[{search.sequence}]: no reversal found; largest {search.direction} shift "
+                     f"that ran {reached:.1f} mm{note}", fontsize=9)
         run = search.results[ok[-1]]
     ax = fig.add_subplot(2, 1, 2)
     _trajectory_panel(ax, run, model)
     ax.legend(fontsize=8, loc="lower right")
     on, off = run.closure_s
     when = f"closure {1e3 * on:.0f}–{1e3 * off:.0f} ms" if run.closure_index else "no palatal contact"
-    ax.set_title(f"tracked nodes with the {'boundary' if search.found else 'most shifted'} "
-                 f"target; {when}", fontsize=9)
+    if search.found:
+        which = "the boundary target"
+    else:
+        j = int(np.argmax([search.shifts_mm[k] if search.results[k] is not None else -1
+                           for k in range(len(search.results))]))
+        which = f"the largest shift that ran ({search.shifts_mm[j]:.1f} mm)"
+    ax.set_title(f"tracked nodes with {which}; {when}", fontsize=9)
     n = "12" if search.direction == "backward" else "13"
     fig.suptitle(f"Figure {n} — [{search.sequence}] loop reversal by [k] target shift")
     fig.tight_layout()
