@@ -10,7 +10,7 @@ export ENABLE_TAICHI_HEADER_PRINT := 0
 export TI_SKIP_VERSION_CHECK := on
 export MPLBACKEND := Agg
 
-.PHONY: test report bench clean
+.PHONY: test report clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -29,9 +29,6 @@ test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
 
 report: $(STAMP_NB)
 	$(PY) -m tongue_ti.report
-
-bench: $(STAMP_DEV)
-	$(PY) benchmarks/bench.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info
