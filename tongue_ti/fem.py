@@ -268,7 +268,6 @@ class PassiveBody:
                               k_floor_n_per_mm=k_floor_n_per_mm, corotational=self.corotational)
         # without muscles the moduli stay at E_passive: give every element its own E_pa
         self._E = np.broadcast_to(np.asarray(E_pa, float), (self.mesh.n_elements,)).copy()
-        self.state.elem_muscle_override = None
         self.time_s = 0.0
         self._step = 0
 
