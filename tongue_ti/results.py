@@ -149,6 +149,37 @@ class SimulationResult:
             "max_penetration_mm": self.max_penetration_mm(),
         }
 
+    # -- exports (tongue_ti.export) -----------------------------------------------------------
+    def summary_row(self) -> dict:
+        """The summary measures as one flat {column: value} row (units in the names)."""
+        from .export import summary_row
+
+        return summary_row(self)
+
+    def to_csv(self, path):
+        """Time series CSV: time, tracked nodes x/y (mm), muscle forces (N) and λ (mm), contact."""
+        from .export import write_csv
+
+        return write_csv(self, path)
+
+    def to_ema_csv(self, path, sample_rate_hz=None):
+        """The tracked nodes as virtual EMA sensors T1–T4 (front to back), optionally resampled."""
+        from .export import write_ema_csv
+
+        return write_ema_csv(self, path, sample_rate_hz=sample_rate_hz)
+
+    def to_vtk(self, directory, every=1):
+        """A ParaView time series (``.pvd`` + ``.vtu`` frames) in ``directory``; needs meshio."""
+        from .export import write_vtk
+
+        return write_vtk(self, directory, every=every)
+
+    def to_xdmf(self, path, every=1):
+        """One XDMF file for ParaView (first-frame geometry + displacement); needs meshio."""
+        from .export import write_xdmf
+
+        return write_xdmf(self, path, every=every)
+
     # -- persistence --------------------------------------------------------------------------
     def save(self, path):
         """Write a .npz (arrays exact, metadata as JSON)."""

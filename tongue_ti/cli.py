@@ -1,0 +1,651 @@
+"""The ``tongue-ti`` command: simulate, sweep, report and targets.
+
+``tongue-ti simulate aka --out aka.npz --csv out/ --plot aka.png`` runs one V1-[k]-V2 sequence
+and prints its measures; ``tongue-ti sweep aka --param k_back.GGp=-4:4:9`` runs a batched
+parameter study into one CSV row per run; ``tongue-ti report`` renders the reports (what
+``make report`` runs); ``tongue-ti targets`` lists the targets' λ and their equilibria.
+
+Every input is checked before anything runs; a bad one gives one line on stderr that names the
+problem and the fix, exit code 2, and no file.  Results are written under temporary names and
+moved into place only when all of them are complete; each gets its effective configuration
+beside it (``<name>.config.toml``, which ``--config`` reads back).  Set ``TONGUE_TI_DEBUG=1`` to
+get the traceback instead of the one-line message.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from .config import (SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, _check_param,
+                     config_from_result, read_target_file, sweep_runs, validate_simulate_kwargs)
+from .export import MissingDependency, OutputStage
+from .simulate import DT_RANGE_S, SimulationDiverged
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+ANIMATION_SUFFIXES = (".gif", ".html", ".htm")
+USER_ERRORS = (ConfigError, ValueError, KeyError, FileNotFoundError, SimulationDiverged,
+               MissingDependency)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (argparse prints the usage first by default)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _finite_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite; give a finite number")
+    return value
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+# ============================================================================================
+# progress on a terminal
+# ============================================================================================
+class Progress:
+    """A one-line bar on stderr, drawn only when ``enabled`` (stderr is a terminal, no --quiet)."""
+
+    def __init__(self, total, label, enabled, stream=None, width=24):
+        self.total, self.label, self.enabled = max(1, total or 0), label, enabled
+        self.total_unknown = not total
+        self.stream = stream or sys.stderr
+        self.width, self.t0, self.done, self._shown = width, time.perf_counter(), 0, 0
+
+    def update(self, done, note=""):
+        self.done = done
+        if not self.enabled:
+            return
+        if self.total_unknown:  # one long call: a status line, no bar
+            line = f"{self.label} …"
+            self.stream.write("\r" + line.ljust(self._shown))
+            self.stream.flush()
+            self._shown = len(line)
+            return
+        frac = min(1.0, done / self.total)
+        fill = int(round(frac * self.width))
+        elapsed = time.perf_counter() - self.t0
+        left = f", ~{elapsed / done * (self.total - done):.0f} s left" if 0 < done < self.total else ""
+        line = (f"{self.label} [{'#' * fill}{'-' * (self.width - fill)}] {done}/{self.total} "
+                f"{elapsed:.0f} s{left} {note}").rstrip()
+        self.stream.write("\r" + line.ljust(self._shown))
+        self.stream.flush()
+        self._shown = len(line)
+
+    def write(self, line, stream=None):
+        """Print a line above the bar."""
+        self.clear()
+        print(line, file=stream or sys.stdout, flush=True)
+        if self.enabled and self.done:
+            self.update(self.done)
+
+    def clear(self):
+        if self.enabled and self._shown:
+            self.stream.write("\r" + " " * self._shown + "\r")
+            self.stream.flush()
+            self._shown = 0
+
+
+def _progress_enabled(args) -> bool:
+    return not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+# ============================================================================================
+# options shared by simulate, sweep and targets
+# ============================================================================================
+def _add_model_options(p, *, sequence=True):
+    if sequence:
+        p.add_argument("sequence", nargs="?",
+                       help="V1-k-V2 sequence, e.g. aka, iki, uka (default: the configuration's)")
+    p.add_argument("--config", metavar="STUDY.toml",
+                   help="study file: [timing], [targets.NAME], [model], [solver] (see "
+                        "tongue_ti.config); command-line options override it")
+    p.add_argument("--palate", action=argparse.BooleanOptionalAction, default=None,
+                   help="with or without the palate (default: with; --no-palate is Figure 14)")
+    p.add_argument("--dt-ms", type=_finite_float, metavar="MS",
+                   help=f"time step in ms ({1e3 * DT_RANGE_S[0]:g}–{1e3 * DT_RANGE_S[1]:g}; "
+                        "default 0.5)")
+    p.add_argument("--timing", metavar="KEY=MS,...",
+                   help="Table I timing in ms, e.g. hold=150,trans=30,k_hold=100; keys: "
+                        + ", ".join(TIMING_ALIASES + TIMING_KEYS))
+    p.add_argument("--target", action="append", default=[], metavar="NAME=FILE.toml",
+                   help="replace target NAME's λ (mm) by a TOML file of 'GGp = 30.5' lines "
+                        "(muscles left out keep the shipped λ); repeatable")
+    p.add_argument("--k-target", choices=("k_front", "k_back"),
+                   help="force the [k] target (default: k_front after [i], else k_back)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="any model or solver parameter (tongue_ti.ModelParams field), e.g. "
+                        "E_max_pa=1.2e5 or F_sat_n=2.8,2,0.8,2,1,1,1; repeatable")
+    p.add_argument("--quiet", action="store_true", help="no summary and no progress bar")
+
+
+def _parse_pairs(text, option, example):
+    pairs = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ConfigError(f"{option} {text!r}: expected KEY=VALUE pairs separated by commas, "
+                              f"e.g. {example}")
+        pairs[key.strip()] = value.strip()
+    return pairs
+
+
+def _timing_option(text):
+    if not text:
+        return {}
+    out = {}
+    valid = TIMING_ALIASES + TIMING_KEYS
+    for key, value in _parse_pairs(text, "--timing", "hold=150,trans=30").items():
+        if key not in valid:
+            raise ConfigError(f"--timing: unknown key {key!r}; valid: {', '.join(valid)}")
+        try:
+            number = float(value)
+        except ValueError:
+            raise ConfigError(f"--timing {key}={value!r}: not a number of ms") from None
+        if not math.isfinite(number) or number < 0:
+            raise ConfigError(f"--timing {key}={value}: give a finite duration >= 0 ms")
+        out[key] = number
+    return out
+
+
+def _set_option(items):
+    from .config import PARAM_DEFAULTS
+
+    params = {}
+    for item in items:
+        name, sep, value = (s.strip() for s in item.partition("="))
+        if not sep or not name:
+            raise ConfigError(f"--set {item!r}: expected NAME=VALUE, e.g. --set E_max_pa=1.2e5")
+        if name not in PARAM_DEFAULTS:
+            raise ConfigError(f"--set: unknown model parameter {name!r}; valid: "
+                              + ", ".join(PARAM_DEFAULTS))
+        default = PARAM_DEFAULTS[name]
+        if isinstance(default, (str, bool)):  # booleans as true/false
+            parsed = value
+        else:
+            try:
+                parsed = [float(v) for v in value.split(",")] if isinstance(default, tuple) \
+                    else float(value)
+            except ValueError:
+                raise ConfigError(f"--set {name}={value!r}: not a number") from None
+        params[name] = _check_param(name, parsed, "--set")
+    return params
+
+
+def _target_options(items):
+    targets = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise ConfigError(f"--target {item!r}: expected NAME=FILE.toml, e.g. "
+                              "--target k_back=my_k.toml")
+        targets[name] = read_target_file(path, name)
+    return targets
+
+
+def build_config(args) -> Config:
+    """The study configuration: the --config file, then the command-line options on top."""
+    base = Config.from_file(args.config) if args.config else Config()
+    params = _set_option(args.set)
+    if args.dt_ms is not None:
+        lo, hi = (1e3 * x for x in DT_RANGE_S)
+        if not lo <= args.dt_ms <= hi:
+            raise ConfigError(f"--dt-ms {args.dt_ms:g} is outside the range the integrator "
+                              f"handles: {lo:g}–{hi:g} ms")
+        params["dt_s"] = args.dt_ms * 1e-3
+    return base.merged(sequence=getattr(args, "sequence", None), palate=args.palate,
+                       k_target=args.k_target, timing=_timing_option(args.timing),
+                       targets=_target_options(args.target), params=params)
+
+
+def _check_file_output(path, suffixes, option):
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        raise ConfigError(f"{option} {str(path)!r}: the file name must end in "
+                          f"{' or '.join(suffixes)}")
+    _check_folder(path.parent, option, path)
+    if path.is_dir():
+        raise ConfigError(f"{option} {str(path)!r} is a directory; give a file name")
+    return path
+
+
+def _check_folder(folder, option, path):
+    folder = Path(folder) if str(folder) else Path(".")
+    if not folder.is_dir():
+        raise ConfigError(f"{option} {str(path)!r}: directory {str(folder)!r} does not exist; "
+                          "create it first")
+    if not os.access(folder, os.W_OK):
+        raise ConfigError(f"{option} {str(path)!r}: directory {str(folder)!r} is not writable")
+
+
+def _check_dir_output(path, option):
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{option} {str(path)!r} exists and is not a directory")
+    existing = next((p for p in [path, *path.parents] if p.exists()), Path("."))
+    if not os.access(existing, os.W_OK):
+        raise ConfigError(f"{option} {str(path)!r}: {str(existing)!r} is not writable")
+    return path
+
+
+def _config_header(argv, sequence, command="simulate"):
+    from . import __version__
+
+    cmd = "tongue-ti " + " ".join(argv) if argv is not None else "tongue-ti"
+    return (f"Effective configuration of a tongue_ti {__version__} run of [{sequence}].\n"
+            f"Written by: {cmd}\n"
+            f"Run it again: tongue-ti {command} --config THIS_FILE")
+
+
+def _effective_config(result) -> Config:
+    from dataclasses import replace
+
+    from .control import parse_sequence
+
+    cfg = config_from_result(result.config)
+    if cfg.k_target == parse_sequence(cfg.sequence).consonant_target:
+        cfg = replace(cfg, k_target=None)  # the default: keep the file reusable for other V1
+    return cfg
+
+
+def _config_path(path: Path) -> Path:
+    return path.with_name(path.stem + ".config.toml")
+
+
+# ============================================================================================
+# simulate
+# ============================================================================================
+def _fmt(x, spec="+.2f", unit=""):
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) \
+        else f"{x:{spec}}{unit}"
+
+
+def format_summary(result, wall_s=None) -> str:
+    from .muscles import MUSCLES
+
+    row = result.summary_row()
+    sim_ms = 1e3 * float(result.time_s[-1])
+    head = (f"[{result.sequence}]  palate {'on' if result.palate else 'off'}  "
+            f"dt {1e3 * result.dt_s:g} ms  {sim_ms:.0f} ms simulated")
+    if wall_s is not None:
+        head += f" in {wall_s:.1f} s"
+    lines = [head]
+    if math.isfinite(row["closure_onset_ms"]):
+        lines.append(f"closure            {row['closure_onset_ms']:.1f} – "
+                     f"{row['closure_release_ms']:.1f} ms ({row['closure_duration_ms']:.1f} ms)")
+    else:
+        lines.append("closure            none (no dorsal node touched the palate)")
+    lines.append("slide during closure (x: + is backward)   slide x    slide y    forward   loop")
+    for j, node in enumerate(result.tracked_nodes):
+        k = j + 1
+        lines.append(f"  node {k} (mesh node {int(node):3d})"
+                     f"{'':17}{_fmt(row[f'node{k}_slide_x_mm']):>7} mm "
+                     f"{_fmt(row[f'node{k}_slide_y_mm']):>7} mm "
+                     f"{_fmt(row[f'node{k}_forward_slide_mm']):>7} mm  {row[f'node{k}_loop']}")
+    lines.append("peak muscle force  " + "  ".join(
+        f"{m} {row[f'{m}_peak_force_n']:.2f}" for m in MUSCLES) + " N")
+    lines.append(f"max penetration    {row['max_penetration_mm']:.3f} mm "
+                 f"(oscillation {row['penetration_oscillation_mm']:.3f} mm)")
+    return "\n".join(lines)
+
+
+def cmd_simulate(args) -> int:
+    import tongue_ti
+    from .export import require_meshio
+
+    cfg = build_config(args)
+    kwargs = cfg.simulate_kwargs()
+    validate_simulate_kwargs(kwargs)
+    # outputs are checked before the run, so a bad path costs no simulation
+    out = _check_file_output(args.out, (".npz",), "--out") if args.out else None
+    plot = _check_file_output(args.plot, PLOT_SUFFIXES, "--plot") if args.plot else None
+    anim = _check_file_output(args.animate, ANIMATION_SUFFIXES, "--animate") if args.animate else None
+    csv_dir = _check_dir_output(args.csv, "--csv") if args.csv else None
+    vtk = None
+    if args.vtk:
+        require_meshio()
+        vtk = (_check_file_output(args.vtk, (".xdmf",), "--vtk") if args.vtk.lower().endswith(".xdmf")
+               else _check_dir_output(args.vtk, "--vtk"))
+    if args.ema_rate is not None and args.ema_rate <= 0:
+        raise ConfigError(f"--ema-rate {args.ema_rate:g}: give a sample rate > 0 Hz")
+    if args.vtk_every < 1:
+        raise ConfigError("--vtk-every must be >= 1")
+
+    status = Progress(None, f"simulating [{cfg.sequence}]", _progress_enabled(args))
+    status.update(0)
+    t0 = time.perf_counter()
+    try:
+        result = tongue_ti.simulate(**kwargs)
+    finally:
+        status.clear()
+    wall = time.perf_counter() - t0
+
+    header = _config_header(args.argv, result.sequence)
+    config_text = _effective_config(result).to_toml(header)
+    made = [d for d in (csv_dir, vtk if vtk is not None and vtk.suffix.lower() != ".xdmf" else None)
+            if d is not None and not d.exists()]
+    try:
+        written, n_vtu = _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk,
+                                                 plot, anim)
+    except BaseException:
+        for d in reversed(made):  # folders this run created stay only when filled
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        raise
+    if not args.quiet:
+        print(format_summary(result, wall))
+        if written:
+            extra = f" (+ {n_vtu} .vtu frames)" if n_vtu else ""
+            print("wrote " + ", ".join(str(p) for p in written) + extra)
+    return 0
+
+
+def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, anim):
+    from .export import write_csv, write_ema_csv, write_vtk, write_xdmf
+
+    with OutputStage() as stage:
+        configs = []
+
+        def beside(path):
+            cpath = _config_path(path)
+            if cpath not in configs:
+                configs.append(cpath)
+                stage.path(cpath).write_text(config_text, encoding="utf-8")
+
+        if out:
+            result.save(stage.path(out))
+            beside(out)
+        for folder in (csv_dir, vtk if vtk is not None and vtk.suffix.lower() != ".xdmf" else None):
+            if folder is not None:
+                folder.mkdir(parents=True, exist_ok=True)
+        if csv_dir is not None:
+            write_csv(result, csv_dir / f"{result.sequence}.csv", stage=stage)
+            write_ema_csv(result, csv_dir / f"{result.sequence}_ema.csv",
+                          sample_rate_hz=args.ema_rate, stage=stage)
+            beside(csv_dir / f"{result.sequence}.csv")
+        if vtk is not None:
+            if vtk.suffix.lower() == ".xdmf":
+                write_xdmf(result, vtk, every=args.vtk_every, stage=stage)
+                beside(vtk)
+            else:
+                pvd = write_vtk(result, vtk, every=args.vtk_every, stage=stage)
+                beside(pvd)
+        if plot:
+            from .figures import figure_vcv_trajectories
+
+            figure_vcv_trajectories(result).savefig(stage.path(plot), dpi=120)
+            beside(plot)
+        if anim:
+            from .figures import animate_sequence
+
+            animate_sequence(result, stage.path(anim))
+            beside(anim)
+        written = [p for p in stage.finals if p.suffix != ".vtu"]
+        return written, len(stage.finals) - len(written)
+
+
+# ============================================================================================
+# sweep
+# ============================================================================================
+def cmd_sweep(args) -> int:
+    import csv
+
+    from .export import summary_row
+    from .simulate import simulate_batch
+
+    cfg = build_config(args)
+    if cfg.sequence is None:
+        raise ConfigError("no sequence given: e.g. 'tongue-ti sweep aka --param k_back.GGp=-4:4:9'")
+    runs = sweep_runs(cfg, list(cfg.sweep) + list(args.param))  # checks every point first
+    out = Path(args.out or f"{cfg.sequence}_sweep.csv")
+    _check_file_output(out, (".csv",), "--out")
+
+    bar = Progress(len(runs), f"sweep [{cfg.sequence}]", _progress_enabled(args))
+    bar.update(0)
+    rows, failed = [], 0
+    t0 = time.perf_counter()
+    for start in range(0, len(runs), args.batch_size):
+        chunk = runs[start: start + args.batch_size]
+        try:
+            results = simulate_batch([kw for _, kw in chunk])
+        except SimulationDiverged:
+            # one diverged run stops its batch: run that batch's points one by one
+            results = []
+            for _, kw in chunk:
+                try:
+                    results.append(simulate_batch([kw])[0])
+                except SimulationDiverged as exc:
+                    results.append(exc)
+        for k, ((values, _), res) in enumerate(zip(chunk, results)):
+            row = {"run": start + k, **values}
+            if isinstance(res, Exception):
+                failed += 1
+                row.update(status="failed", error=" ".join(str(res).split()))
+            else:
+                row.update(status="ok", error="", **summary_row(res))
+            rows.append(row)
+        bar.update(len(rows))
+    bar.clear()
+    wall = time.perf_counter() - t0
+
+    columns = []
+    for row in rows:
+        columns += [c for c in row if c not in columns]
+    columns = [c for c in columns if c != "error"] + ["error"]
+    sweep_cfg = cfg.merged(sweep=tuple(args.param))
+    header = (_config_header(args.argv, cfg.sequence, "sweep")
+              + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
+    with OutputStage() as stage:
+        with open(stage.path(out), "w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=columns, restval="")
+            w.writeheader()
+            for row in rows:
+                w.writerow({c: (repr(v) if isinstance(v, float) else v) for c, v in row.items()})
+        stage.path(_config_path(out)).write_text(sweep_cfg.to_toml(header), encoding="utf-8")
+    if not args.quiet:
+        print(f"{len(rows)} runs ({len(rows) - failed} ok, {failed} failed) in {wall:.1f} s; "
+              f"wrote {out} and {_config_path(out)}")
+    return 0
+
+
+# ============================================================================================
+# report
+# ============================================================================================
+def cmd_report(args) -> int:
+    from . import report
+
+    if args.list:
+        return report.main(["--list"])
+    report.select_reports(report.REPORTS, args.only)  # a bad --only fails here, before running
+    try:
+        import nbformat  # noqa: F401
+        import papermill  # noqa: F401
+    except ImportError:
+        raise MissingDependency("the reports need the notebook tools: "
+                                "pip install 'tongue_ti[notebooks]'") from None
+    chosen = report.select_reports(report.REPORTS, args.only)
+    bar = Progress(len(chosen), "reports", _progress_enabled(args))
+    count = {"done": 0}
+
+    def on_start(spec):
+        bar.update(count["done"], spec.name)
+
+    def on_result(r):
+        count["done"] += 1
+        if not args.quiet:
+            bar.write(f"{r.name:<16} {r.status:<6} {r.seconds:7.1f} s"
+                      + (f"  {r.error}" if r.error else ""))
+        bar.update(count["done"])
+
+    summary = report.build_reports(args.out, args.only, args.quick, progress=False,
+                                   on_start=on_start, on_result=on_result)
+    bar.clear()
+    n = len(summary.results)
+    if not args.quiet:
+        print(f"{n - summary.failures}/{n} reports ok in {summary.seconds:.1f} s "
+              f"({'quick' if summary.quick else 'full'}); index: {summary.index}")
+    return 1 if summary.failures else 0
+
+
+# ============================================================================================
+# targets
+# ============================================================================================
+def cmd_targets(args) -> int:
+    import numpy as np
+
+    from .control import TARGET_NAMES, resolve_targets, target_document
+    from .model import TongueModel
+    from .muscles import MUSCLES
+
+    cfg = build_config(args)
+    model = TongueModel.default().with_params(**cfg.params)
+    rest = model.muscles.rest_lambda_mm()
+    table = resolve_targets(cfg.targets, rest)
+    doc = target_document().get("targets", {})
+    names = [n for n in TARGET_NAMES if n in table]
+    print("λ (mm) per muscle; * = below the rest λ (recruited)")
+    print(f"{'target':<9}" + "".join(f"{m:>9}" for m in MUSCLES) + "   description")
+    print(f"{'rest':<9}" + "".join(f"{v:9.2f}" for v in rest))
+    for n in names:
+        cells = "".join(f"{v:8.2f}{'*' if v < rest[k] - 1e-9 else ' '}"
+                        for k, v in enumerate(table[n]))
+        source = " (from --config/--target)" if n in cfg.targets else ""
+        print(f"{n:<9}{cells}  {doc.get(n, {}).get('description', '')}{source}")
+    if args.no_equilibrium:
+        return 0
+
+    from .simulate import EQUILIBRIUM_TOL_MM_S, equilibria
+
+    status = Progress(None, "settling the targets", _progress_enabled(args))
+    status.update(0)
+    try:
+        eqs = equilibria([table[n] for n in names], palate=cfg.palate, model=model, names=names,
+                         raise_on_failure=False)
+    finally:
+        status.clear()
+    mesh = model.mesh
+    dors = np.asarray(mesh.dorsal_nodes)
+    print(f"\nequilibria ({'with' if cfg.palate else 'without'} palate, settled to "
+          f"{EQUILIBRIUM_TOL_MM_S:g} mm/s); positions x, y in mm (x grows backwards)")
+    print(f"{'target':<9}{'dorsum top':>14}" + "".join(f"{f'node {j + 1}':>14}" for j in range(4))
+          + f"{'max pen mm':>12}{'GGp N':>7}{'STY N':>7}{'HG N':>7}")
+    for n, eq in zip(names, eqs):
+        if isinstance(eq, Exception):
+            print(f"{n:<9} failed: {' '.join(str(eq).split())}")
+            continue
+        top = dors[int(np.argmax(eq.nodes_mm[dors, 1]))]
+        cells = [eq.nodes_mm[top]] + [eq.nodes_mm[i] for i in model.tracked_nodes]
+        f = dict(zip(MUSCLES, eq.muscle_force_n))
+        print(f"{n:<9}" + "".join(f"{x:7.1f},{y:6.1f}" for x, y in cells)
+              + f"{float(eq.penetration_mm.max()):12.3f}{f['GGp']:7.2f}{f['STY']:7.2f}{f['HG']:7.2f}")
+    return 0
+
+
+# ============================================================================================
+# the parser
+# ============================================================================================
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    ap = _Parser(prog="tongue-ti", description="2D finite-element tongue model (Perrier et al.): "
+                 "simulate V1-[k]-V2 sequences, sweep parameters, render the reports.")
+    ap.add_argument("--version", action="version", version=f"tongue_ti {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("simulate", help="simulate one sequence and print its measures",
+                       description="Simulate one V1-[k]-V2 sequence from the settled V1 posture; "
+                       "print closure, slides, loop orientation, peak forces and penetration.")
+    _add_model_options(p)
+    p.add_argument("--out", metavar="RESULT.npz", help="save the whole result (exact arrays)")
+    p.add_argument("--csv", metavar="DIR", help="write DIR/<seq>.csv (time series: tracked nodes, "
+                   "muscle forces and λ, contact) and DIR/<seq>_ema.csv (virtual EMA sensors T1–T4)")
+    p.add_argument("--ema-rate", type=_finite_float, metavar="HZ",
+                   help="resample the EMA file to HZ (default: the 1000 Hz record rate)")
+    p.add_argument("--vtk", metavar="DIR|FILE.xdmf", help="ParaView export: DIR/<seq>.pvd + .vtu "
+                   "frames, or one .xdmf file (needs meshio: pip install 'tongue_ti[export]')")
+    p.add_argument("--vtk-every", type=_positive_int, default=1, metavar="N",
+                   help="write every N-th 1 ms record to VTK/XDMF (default 1)")
+    p.add_argument("--plot", metavar="FILE.png", help="Figures 6–9 style trajectory plot "
+                   "(.png, .pdf, .svg)")
+    p.add_argument("--animate", metavar="FILE.gif|FILE.html", help="animation of the run")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="batched parameter sweep, one CSV row per run",
+                       description="Run a grid of simulations (the Cartesian product of the "
+                       "--param axes) in batches; write one CSV row per run with the simulate "
+                       "summary measures. " + "--param: " + SWEEP_HELP + ".")
+    _add_model_options(p)
+    p.add_argument("--param", action="append", default=[], metavar="NAME=START:STOP:COUNT",
+                   help="a swept quantity (repeatable; see above), e.g. k_back.GGp=-4:4:9")
+    p.add_argument("--out", metavar="SWEEP.csv", help="output CSV (default <seq>_sweep.csv)")
+    p.add_argument("--batch-size", type=_positive_int, default=8, metavar="N",
+                   help="simulations per batched launch (default 8; larger on a GPU)")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("report", help="execute the report notebooks (what 'make report' runs)",
+                       description="Execute the report notebooks into HTML pages "
+                       "(tongue_ti.report).")
+    p.add_argument("--out", default="reports", metavar="DIR", help="output folder (default reports)")
+    p.add_argument("--only", action="append", metavar="NAME",
+                   help="only this report (name or prefix, e.g. fig06); repeatable")
+    p.add_argument("--quick", action="store_true", help="quick mode: small, fast runs")
+    p.add_argument("--quiet", action="store_true", help="only errors")
+    p.add_argument("--list", action="store_true", help="list the reports and exit")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("targets", help="list the targets' λ and their equilibrium landmarks",
+                       description="List every target's λ per muscle and, unless "
+                       "--no-equilibrium, the settled posture's landmarks (dorsum top, tracked "
+                       "nodes, penetration, main muscle forces).")
+    _add_model_options(p, sequence=False)
+    p.add_argument("--no-equilibrium", action="store_true",
+                   help="only the λ table (no simulation)")
+    p.set_defaults(func=cmd_targets)
+    return ap
+
+
+def _message(exc) -> str:
+    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+    return " ".join(str(text).split())
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help(sys.stderr)
+        return 2
+    args.argv = argv
+    try:
+        return args.func(args)
+    except USER_ERRORS as exc:
+        if os.environ.get("TONGUE_TI_DEBUG"):
+            raise
+        print(f"tongue-ti {args.command}: error: {_message(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"tongue-ti {args.command}: interrupted; no result written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,576 @@
+"""Study configuration: every model, timing, target and solver setting in one TOML file or dict.
+
+A study file (every section and key optional; unknown keys are errors that list the valid ones)::
+
+    sequence = "aka"          # V1-k-V2
+    palate = true             # false: Figure 14, no palate
+    k_target = "k_back"       # force the [k] target (default: k_front after [i], else k_back)
+
+    [timing]                  # Table I, ms (Timing fields, or the short keys hold / trans / k_hold)
+    trans = 40
+
+    [targets.k_back]          # λ (mm) per muscle; muscles left out keep the shipped target's λ
+    GGp = 30.5
+    STY = 70.0
+
+    [model]                   # ModelParams fields (physics), e.g.
+    E_max_pa = 1.2e5
+    F_sat_n = { GGp = 3.0 }   # or a list of 7 (GGp, GGa, HG, STY, SL, IL, VERT)
+
+    [solver]                  # the numerical ModelParams fields (dt_s and the ones after it)
+    dt_s = 5e-4
+    cg_tol = 1e-6
+
+    [sweep]                   # only used by `tongue-ti sweep` (see parse_sweep_axis)
+    params = ["k_back.GGp=-4:4:9"]
+
+From Python: ``tongue_ti.simulate(**load_config("study.toml"))`` or ``Config`` directly.
+:func:`config_from_result` turns a result's ``config`` dict back into a :class:`Config`, and
+:meth:`Config.to_toml` writes a file this module reads again (the CLI saves one beside every
+result).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+
+from .control import TARGET_NAMES, Timing
+from .model import ModelParams
+from .muscles import MUSCLES
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+TOP_LEVEL_KEYS = ("sequence", "palate", "k_target")
+SECTIONS = ("timing", "targets", "model", "solver", "sweep")
+PARAM_DEFAULTS = {f.name: f.default for f in fields(ModelParams)}
+# the numerical block of ModelParams: every field from dt_s on (time step, CG, Newton, limits)
+SOLVER_KEYS = tuple(list(PARAM_DEFAULTS)[list(PARAM_DEFAULTS).index("dt_s"):])
+MODEL_KEYS = tuple(k for k in PARAM_DEFAULTS if k not in SOLVER_KEYS)
+TIMING_KEYS = tuple(f.name for f in fields(Timing))
+TIMING_ALIASES = ("hold", "trans", "k_hold")
+MAX_SWEEP_RUNS = 5000
+
+
+class ConfigError(ValueError):
+    """A configuration value or key a user can fix (the message says which and how)."""
+
+
+def _valid(keys) -> str:
+    return ", ".join(keys)
+
+
+def _finite_number(value, name) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name} = {value!r} must be a number")
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} = {value!r} is not finite; give a finite number")
+    return float(value)
+
+
+def _check_param(name, value, where="model"):
+    """A ModelParams value of the right type (finite numbers, integers, strings, 7 forces)."""
+    default = PARAM_DEFAULTS[name]
+    label = f"{where} {name}" if where.startswith("-") else f"[{where}] {name}"
+    if isinstance(default, tuple):  # F_sat_n: a list of 7 or a {muscle: N} table
+        if isinstance(value, dict):
+            unknown = sorted(set(value) - set(MUSCLES))
+            if unknown:
+                raise ConfigError(f"{label}: unknown muscle(s) {unknown}; valid: {_valid(MUSCLES)}")
+            merged = dict(zip(MUSCLES, default))
+            merged.update({m: _finite_number(v, f"{label}.{m}") for m, v in value.items()})
+            return tuple(merged[m] for m in MUSCLES)
+        if not isinstance(value, (list, tuple)) or len(value) != len(MUSCLES):
+            raise ConfigError(f"{label} needs {len(MUSCLES)} forces in N ({_valid(MUSCLES)}) "
+                              f"or a table {{GGp = 2.8, ...}}, got {value!r}")
+        return tuple(_finite_number(v, f"{label}[{k}]") for k, v in enumerate(value))
+    if isinstance(default, bool):
+        if isinstance(value, str) and value.lower() in ("true", "false"):
+            return value.lower() == "true"  # from the command line
+        if not isinstance(value, bool):
+            raise ConfigError(f"{label} = {value!r} must be true or false")
+        return value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{label} = {value!r} must be a string")
+        return value
+    if isinstance(default, int):
+        number = _finite_number(value, label)
+        if number != int(number):
+            raise ConfigError(f"{label} = {value!r} must be a whole number")
+        return int(number)
+    return _finite_number(value, label)
+
+
+def _check_keys(table, valid, where):
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} must be a table of key = value pairs, got {table!r}")
+    for key in table:
+        if key not in valid:
+            raise ConfigError(f"unknown key {key!r} in {where}; valid: {_valid(valid)}")
+
+
+def default_target_lambdas() -> dict:
+    """{target: {muscle: λ mm}} as shipped in ``data/targets.json``."""
+    from .control import load_targets
+
+    return {name: dict(zip(MUSCLES, map(float, lam))) for name, lam in load_targets().items()}
+
+
+def check_target_table(name, table, where=None) -> dict:
+    """A full {muscle: λ mm} for target ``name`` from a partial table (missing muscles keep the
+    shipped target's λ)."""
+    where = where or f"[targets.{name}]"
+    if name not in TARGET_NAMES:
+        raise ConfigError(f"unknown target {name!r} in {where}; valid: {_valid(TARGET_NAMES)}")
+    if isinstance(table, (list, tuple)):
+        if len(table) != len(MUSCLES):
+            raise ConfigError(f"{where}: λ needs {len(MUSCLES)} values ({_valid(MUSCLES)})")
+        table = dict(zip(MUSCLES, table))
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} must be a table of muscle = λ (mm) pairs, got {table!r}")
+    for key in table:
+        if key not in MUSCLES:
+            raise ConfigError(f"unknown muscle {key!r} in {where}; valid: {_valid(MUSCLES)}")
+    full = default_target_lambdas()[name]
+    full.update({m: _finite_number(v, f"{where} {m}") for m, v in table.items()})
+    return full
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything a simulation can be given, in the paper's words and units.
+
+    ``timing`` a :class:`~tongue_ti.control.Timing` (ms); ``targets`` {name: {muscle: λ mm}}
+    (full vectors, overriding the shipped ones); ``params`` :class:`ModelParams` overrides
+    (physics and solver); ``sweep`` the sweep axes as strings (see :func:`parse_sweep_axis`).
+    """
+
+    sequence: str | None = None
+    palate: bool = True
+    k_target: str | None = None
+    timing: Timing = field(default_factory=Timing)
+    targets: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    sweep: tuple = ()
+
+    # -- reading --------------------------------------------------------------------------
+    @staticmethod
+    def from_dict(doc: dict, source: str = "configuration") -> "Config":
+        """Check ``doc`` (the TOML layout of this module's docstring) and build a Config."""
+        _check_keys(doc, TOP_LEVEL_KEYS + SECTIONS, f"{source} (top level)")
+        out = {}
+        if "sequence" in doc:
+            if not isinstance(doc["sequence"], str):
+                raise ConfigError(f"sequence = {doc['sequence']!r} must be a string like 'aka'")
+            out["sequence"] = doc["sequence"]
+        if "palate" in doc:
+            if not isinstance(doc["palate"], bool):
+                raise ConfigError(f"palate = {doc['palate']!r} must be true or false")
+            out["palate"] = doc["palate"]
+        if "k_target" in doc:
+            if doc["k_target"] not in ("k_front", "k_back"):
+                raise ConfigError(f"k_target = {doc['k_target']!r}: allowed 'k_front', 'k_back'")
+            out["k_target"] = doc["k_target"]
+        timing = doc.get("timing", {})
+        _check_keys(timing, TIMING_KEYS + TIMING_ALIASES, f"[timing] of {source}")
+        out["timing"] = timing_from_dict(timing, "[timing]")
+        targets = doc.get("targets", {})
+        _check_keys(targets, TARGET_NAMES, f"[targets] of {source}")
+        out["targets"] = {name: check_target_table(name, t) for name, t in targets.items()}
+        params = {}
+        for section, valid in (("model", MODEL_KEYS), ("solver", SOLVER_KEYS)):
+            table = doc.get(section, {})
+            other = "solver" if section == "model" else "model"
+            for key in table if isinstance(table, dict) else ():
+                if key in PARAM_DEFAULTS and key not in valid:
+                    raise ConfigError(f"{key!r} belongs in [{other}], not [{section}] of {source}")
+            _check_keys(table, valid, f"[{section}] of {source}")
+            params.update({k: _check_param(k, v, section) for k, v in table.items()})
+        out["params"] = check_params(params)
+        sweep = doc.get("sweep", {})
+        _check_keys(sweep, ("params",), f"[sweep] of {source}")
+        axes = sweep.get("params", [])
+        if isinstance(axes, str):
+            axes = [axes]
+        if not all(isinstance(a, str) for a in axes):
+            raise ConfigError("[sweep] params must be a list of strings like 'k_back.GGp=-4:4:9'")
+        for a in axes:
+            parse_sweep_axis(a)
+        out["sweep"] = tuple(axes)
+        return Config(**out)
+
+    @staticmethod
+    def from_file(path) -> "Config":
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"configuration file {str(path)!r} not found; check the path")
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{path}: not valid TOML ({exc}); see the layout in "
+                              "tongue_ti.config's docstring") from None
+        return Config.from_dict(doc, source=str(path))
+
+    # -- combining ------------------------------------------------------------------------
+    def merged(self, *, sequence=None, palate=None, k_target=None, timing=None, targets=None,
+               params=None, sweep=()) -> "Config":
+        """A copy with later settings (e.g. command-line options) on top; ``timing`` a dict of
+        Timing keys, ``targets`` {name: partial λ table}, ``params`` ModelParams overrides."""
+        t = timing_from_dict(timing, "timing", base=self.timing) if timing else self.timing
+        new_targets = dict(self.targets)
+        for name, table in (targets or {}).items():
+            base = dict(new_targets.get(name) or default_target_lambdas().get(name, {}))
+            base.update(table)
+            new_targets[name] = check_target_table(name, base)
+        new_params = check_params({**self.params, **(params or {})})
+        return replace(self, sequence=sequence if sequence is not None else self.sequence,
+                       palate=self.palate if palate is None else bool(palate),
+                       k_target=k_target or self.k_target, timing=t, targets=new_targets,
+                       params=new_params, sweep=tuple(self.sweep) + tuple(sweep))
+
+    # -- using ----------------------------------------------------------------------------
+    def simulate_kwargs(self) -> dict:
+        """Keyword arguments of :func:`tongue_ti.simulate` (``sequence`` only when set)."""
+        kw = {}
+        if self.sequence is not None:
+            kw["sequence"] = self.sequence
+        kw.update(palate=self.palate, timing_ms=self.timing)
+        if self.k_target:
+            kw["k_target"] = self.k_target
+        if self.targets:
+            kw["targets"] = {n: dict(t) for n, t in self.targets.items()}
+        kw.update(self.params)
+        return kw
+
+    def to_dict(self) -> dict:
+        """The TOML layout (only what differs from the defaults, plus sequence and palate)."""
+        doc = {}
+        if self.sequence is not None:
+            doc["sequence"] = self.sequence
+        doc["palate"] = self.palate
+        if self.k_target:
+            doc["k_target"] = self.k_target
+        doc["timing"] = asdict(self.timing)
+        model = {k: list(v) if isinstance(v, tuple) else v
+                 for k, v in self.params.items() if k in MODEL_KEYS}
+        solver = {k: v for k, v in self.params.items() if k in SOLVER_KEYS}
+        if model:
+            doc["model"] = model
+        if solver:
+            doc["solver"] = solver
+        if self.targets:
+            doc["targets"] = {n: dict(t) for n, t in self.targets.items()}
+        if self.sweep:
+            doc["sweep"] = {"params": list(self.sweep)}
+        return doc
+
+    def to_toml(self, header: str = "") -> str:
+        lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+        return "\n".join(lines + [dumps_toml(self.to_dict())]) + "\n"
+
+
+def timing_from_dict(table, where="timing", base=None) -> Timing:
+    """A Timing from Timing fields or the short keys (ms), on top of ``base`` (Table I)."""
+    _check_keys(table, TIMING_KEYS + TIMING_ALIASES, where)
+    values = {k: _finite_number(v, f"{where} {k}") for k, v in table.items()}
+    start = asdict(base or Timing())
+    try:
+        return Timing.from_any({**start, **values})
+    except (ValueError, KeyError) as exc:
+        raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
+
+
+def check_params(params: dict) -> dict:
+    """ModelParams overrides checked by ModelParams itself (ranges) and the time-step range."""
+    unknown = sorted(set(params) - set(PARAM_DEFAULTS))
+    if unknown:
+        raise ConfigError(f"unknown model parameter(s) {unknown}; valid: {_valid(PARAM_DEFAULTS)}")
+    checked = {k: _check_param(k, v, "solver" if k in SOLVER_KEYS else "model")
+               for k, v in params.items()}
+    try:
+        ModelParams(**checked)
+        if "dt_s" in checked:
+            from .simulate import _check_dt
+
+            _check_dt(checked["dt_s"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
+    return checked
+
+
+def load_config(path) -> dict:
+    """Keyword arguments of :func:`tongue_ti.simulate` from a study TOML file."""
+    return Config.from_file(path).simulate_kwargs()
+
+
+def read_config(path) -> Config:
+    return Config.from_file(path)
+
+
+def read_target_file(path, name) -> dict:
+    """λ table of target ``name`` from a TOML file: ``GGp = 30.5`` … at the top level or under a
+    ``[lambda_mm]`` table; muscles left out keep the shipped λ."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"target file {str(path)!r} not found; check the path")
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc}); write one 'GGp = 30.5' line per "
+                          "muscle") from None
+    if "lambda_mm" in doc:
+        _check_keys(doc, ("lambda_mm", "description"), str(path))
+        doc = doc["lambda_mm"]
+    return check_target_table(name, doc, where=str(path))
+
+
+def validate_simulate_kwargs(kwargs: dict) -> None:
+    """Every check :func:`tongue_ti.simulate` makes before it starts Taichi (sequence, timing,
+    parameters, time step, target λ ranges), so a bad input fails in well under a second."""
+    from .control import parse_sequence, resolve_targets
+    from .model import TongueModel
+    from .simulate import _check_dt
+
+    kw = dict(kwargs)
+    if "sequence" not in kw:
+        raise ConfigError("no sequence given: name one, e.g. 'tongue-ti simulate aka', or set "
+                          "sequence = \"aka\" in the configuration")
+    seq = kw.pop("sequence")
+    parse_sequence(seq, kw.pop("k_target", None))
+    Timing.from_any(kw.pop("timing_ms", None))
+    kw.pop("palate", None)
+    targets = kw.pop("targets", None)
+    dt = kw.pop("dt_s", None)
+    params = check_params(kw)
+    model = TongueModel.default().with_params(**params)
+    _check_dt(model.params.dt_s if dt is None else dt)
+    resolve_targets(targets, model.muscles.rest_lambda_mm())
+
+
+def config_from_result(config: dict) -> Config:
+    """A :class:`Config` from ``SimulationResult.config`` (the effective settings of a run)."""
+    params = dict(config.get("params", {}))
+    if "dt_s" in config:
+        params["dt_s"] = config["dt_s"]  # the step actually used (simulate's dt_s wins)
+    params = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()
+              if k in PARAM_DEFAULTS}
+    targets = {n: dict(zip(MUSCLES, map(float, lam))) if not isinstance(lam, dict) else dict(lam)
+               for n, lam in config.get("targets", {}).items()}
+    return Config(sequence=config.get("sequence"), palate=bool(config.get("palate", True)),
+                  k_target=config.get("k_target"),
+                  timing=Timing(**config["timing_ms"]) if "timing_ms" in config else Timing(),
+                  targets=targets, params=params)
+
+
+# --------------------------------------------------------------------------------------------
+# TOML writing (the standard library reads TOML but does not write it)
+# --------------------------------------------------------------------------------------------
+def _toml_value(value) -> str:
+    import json
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ConfigError(f"cannot write the non-finite value {value!r}")
+        text = repr(value)
+        return text if any(c in text for c in ".en") else text + ".0"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON string escapes are valid TOML
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    if hasattr(value, "item"):  # numpy scalar
+        return _toml_value(value.item())
+    raise ConfigError(f"cannot write {type(value).__name__} {value!r} to TOML")
+
+
+def _toml_key(key) -> str:
+    import re
+
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_value(str(key))
+
+
+def dumps_toml(doc: dict, prefix: str = "") -> str:
+    """TOML text of nested dicts of numbers, strings, booleans and lists."""
+    plain = [(k, v) for k, v in doc.items() if not isinstance(v, dict)]
+    tables = [(k, v) for k, v in doc.items() if isinstance(v, dict)]
+    out = [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in plain]
+    for k, v in tables:
+        name = f"{prefix}{_toml_key(k)}"
+        sub_plain = any(not isinstance(x, dict) for x in v.values())
+        body = dumps_toml(v, prefix=name + ".")
+        if sub_plain or not v:
+            out.append(f"\n[{name}]")
+        if body:
+            out.append(body)
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------------
+# Sweep axes
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepAxis:
+    """One swept quantity: ``kind`` 'lambda_shift' (target muscle λ + value mm), 'balance_shift'
+    (target moved ``value`` mm along the GGp/STY balance, paper Figures 12–13), 'param'
+    (ModelParams field set to value) or 'timing' (Timing key set to value ms)."""
+
+    text: str
+    name: str
+    kind: str
+    values: tuple
+    target: str = ""
+    muscle: str = ""
+
+    @property
+    def column(self) -> str:
+        """CSV column name, with the unit."""
+        if self.kind in ("lambda_shift", "balance_shift"):
+            return f"{self.name}_shift_mm"
+        if self.kind == "timing" and not self.name.endswith("_ms"):
+            return f"{self.name}_ms"
+        return self.name
+
+
+SWEEP_HELP = ("NAME=START:STOP:COUNT (COUNT evenly spaced values, both ends included), "
+              "NAME=V1,V2,... or NAME=V; NAME is TARGET.MUSCLE (additive shift in mm of that "
+              "target's λ, e.g. k_back.GGp=-4:4:9), TARGET.backward / TARGET.forward (shift in mm "
+              "along the GGp/STY balance: backward = λ_STY − s, λ_GGp + s), a model or solver "
+              "parameter (absolute value, e.g. E_max_pa=8e4:1.2e5:3) or timing.KEY (ms, e.g. "
+              "timing.trans=20:40:3)")
+
+
+def _parse_values(text, label):
+    def number(s):
+        try:
+            v = float(s)
+        except ValueError:
+            raise ConfigError(f"sweep {label}: {s!r} is not a number; expected {SWEEP_HELP}") from None
+        if not math.isfinite(v):
+            raise ConfigError(f"sweep {label}: {s!r} is not finite; give finite numbers")
+        return v
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ConfigError(f"sweep {label}: range {text!r} must be START:STOP:COUNT, "
+                              "e.g. -4:4:9")
+        start, stop = number(parts[0]), number(parts[1])
+        try:
+            count = int(parts[2])
+        except ValueError:
+            raise ConfigError(f"sweep {label}: COUNT {parts[2]!r} of {text!r} must be a whole "
+                              "number >= 1, e.g. -4:4:9") from None
+        if count < 1:
+            raise ConfigError(f"sweep {label}: COUNT {count} of {text!r} must be >= 1")
+        if count == 1 and start != stop:
+            raise ConfigError(f"sweep {label}: {text!r} has COUNT 1 but START != STOP; use "
+                              f"{label}={parts[0]} or a COUNT >= 2")
+        if count == 1:
+            return (start,)
+        step = (stop - start) / (count - 1)
+        return tuple(start + k * step if k < count - 1 else stop for k in range(count))
+    parts = [p for p in text.split(",")]
+    if not text or any(not p.strip() for p in parts):
+        raise ConfigError(f"sweep {label}: no values in {text!r}; expected {SWEEP_HELP}")
+    return tuple(number(p) for p in parts)
+
+
+def parse_sweep_axis(text: str) -> SweepAxis:
+    """``"k_back.GGp=-4:4:9"`` → SweepAxis (see ``SWEEP_HELP`` for the grammar)."""
+    if not isinstance(text, str) or "=" not in text:
+        raise ConfigError(f"sweep parameter {text!r}: expected {SWEEP_HELP}")
+    name, _, spec = (s.strip() for s in text.partition("="))
+    spec = spec.strip()
+    if "." in name:
+        head, _, tail = name.partition(".")
+        if head == "timing":
+            if tail not in TIMING_KEYS + TIMING_ALIASES:
+                raise ConfigError(f"sweep {name}: unknown timing key {tail!r}; valid: "
+                                  f"{_valid(TIMING_KEYS + TIMING_ALIASES)}")
+            return SweepAxis(text, name, "timing", _parse_values(spec, name), muscle=tail)
+        if head in ("model", "solver"):
+            name = tail
+        else:
+            if head not in TARGET_NAMES:
+                raise ConfigError(f"sweep {name}: unknown target {head!r}; valid: "
+                                  f"{_valid(TARGET_NAMES)} (or timing.KEY, or a model parameter)")
+            if tail in ("backward", "forward"):
+                return SweepAxis(text, name, "balance_shift", _parse_values(spec, name),
+                                 target=head, muscle=tail)
+            if tail not in MUSCLES:
+                raise ConfigError(f"sweep {name}: unknown muscle {tail!r}; valid: "
+                                  f"{_valid(MUSCLES + ('backward', 'forward'))}")
+            return SweepAxis(text, name, "lambda_shift", _parse_values(spec, name),
+                             target=head, muscle=tail)
+    if name not in PARAM_DEFAULTS:
+        raise ConfigError(f"sweep parameter {name!r} is unknown; valid: TARGET.MUSCLE "
+                          f"(targets {_valid(TARGET_NAMES)}), timing.KEY, or one of "
+                          f"{_valid(PARAM_DEFAULTS)}")
+    default = PARAM_DEFAULTS[name]
+    if isinstance(default, (str, bool)):  # a list of choices, e.g. formulation=corotational,linear
+        values = tuple(_check_param(name, v.strip(), "sweep") for v in spec.split(","))
+        return SweepAxis(text, name, "param", values)
+    if isinstance(default, tuple):
+        raise ConfigError(f"sweep {name}: a vector parameter cannot be swept; set it in the "
+                          "configuration file instead")
+    values = _parse_values(spec, name)
+    for v in values:
+        _check_param(name, v, "sweep")
+    if isinstance(default, int):
+        values = tuple(int(v) for v in values)
+    return SweepAxis(text, name, "param", values)
+
+
+def sweep_runs(base: Config, axes) -> list:
+    """[(axis values {column: value}, simulate kwargs)] of the Cartesian product of ``axes``
+    applied to ``base``; every run is checked (λ ranges, time step, …) before anything runs."""
+    from .paper import shifted_target
+
+    axes = [a if isinstance(a, SweepAxis) else parse_sweep_axis(a) for a in axes]
+    if not axes:
+        raise ConfigError("no sweep parameter: give at least one --param, e.g. "
+                          "--param k_back.GGp=-4:4:9")
+    columns = [a.column for a in axes]
+    if len(set(columns)) != len(columns):
+        raise ConfigError(f"sweep parameters repeat a name: {columns}; give each once")
+    n = math.prod(len(a.values) for a in axes)
+    if n > MAX_SWEEP_RUNS:
+        raise ConfigError(f"the sweep has {n} runs, more than {MAX_SWEEP_RUNS}; use fewer points")
+    runs = []
+    for combo in itertools.product(*(a.values for a in axes)):
+        targets, params, timing = {}, {}, {}
+        for axis, value in zip(axes, combo):
+            if axis.kind in ("lambda_shift", "balance_shift"):
+                table = dict(targets.get(axis.target) or base.targets.get(axis.target)
+                             or default_target_lambdas()[axis.target])
+                if axis.kind == "lambda_shift":
+                    table[axis.muscle] += value
+                else:
+                    lam = shifted_target([table[m] for m in MUSCLES], value, axis.muscle)
+                    table = dict(zip(MUSCLES, map(float, lam)))
+                targets[axis.target] = table
+            elif axis.kind == "timing":
+                timing[axis.muscle] = value
+            else:
+                params[axis.name] = value
+        cfg = base.merged(targets=targets, params=params, timing=timing)
+        kw = cfg.simulate_kwargs()
+        try:
+            validate_simulate_kwargs(kw)
+        except (ValueError, KeyError, TypeError) as exc:
+            where = ", ".join(f"{c}={v:g}" if isinstance(v, float) else f"{c}={v}"
+                              for c, v in zip(columns, combo))
+            msg = exc.args[0] if exc.args else str(exc)
+            raise ConfigError(f"sweep point {where}: {msg}; narrow the range") from None
+        runs.append((dict(zip(columns, combo)), kw))
+    return runs
