@@ -10,7 +10,7 @@ export ENABLE_TAICHI_HEADER_PRINT := 0
 export TI_SKIP_VERSION_CHECK := on
 export MPLBACKEND := Agg
 
-.PHONY: test report clean
+.PHONY: test report bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,9 @@ test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
 
 report: $(STAMP_NB)
 	$(PY) -m tongue_ti.report
+
+bench: $(STAMP_DEV)  # timings on this machine → benchmarks/results.json (several minutes)
+	$(PY) benchmarks/bench.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

@@ -21,6 +21,8 @@ def force_after_one_explicit_step(sim, dt=1e-7):
     s.run(0, 1, dt, rec_every=1, implicit=False)
     f = s.v * sim.mesh_arrays.mass[None, :, None] / dt
     s.x[:] = x0
+    s.v[:] = 0.0
+    s.run(0, 0, dt, rec_every=1 << 30, implicit=False)  # pen, cstate, … of the state x0
     return f
 
 
@@ -121,6 +123,7 @@ def test_contact_force_matches_paper_equation(model):
     sim = Simulator(model, palate=True)
     sim.set_schedule(0, [0.0], (model.muscles.rest_lambda_mm() * 1.5)[None])
     sim.state.x[0] = model.mesh.nodes + [0.0, lift]
+    sim.state.par[0, st.P_PENMAX] = 100.0  # the lift is far beyond the divergence watch
     f = force_after_one_explicit_step(sim)
     pen = sim.state.pen[0]
     assert pen.max() > 0.5  # some dorsal nodes are inside the palate

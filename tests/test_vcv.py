@@ -13,6 +13,7 @@ from tongue_ti.geometry import tongue_area_mm2
 
 SEQUENCES = ("aka", "uku", "iki", "ika")
 NODE3 = 2  # index of tracked node 3 ("the second node from the back")
+SLIDE_MIN_MM = 0.5  # a slide counts when it exceeds this (the paper's are 2–5 mm)
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +63,8 @@ def test_area_is_nearly_conserved(runs, model):
         assert area_change(r, model) < 0.035, s
 
 
-@pytest.mark.xfail(strict=False, reason="3.03 % area change in [iki]/[ika] (GGp near 5 N)")
 def test_area_change_below_3_percent(runs, model):
+    # 2.98 % in [iki]/[ika] (GGp near 5 N): the bound holds, narrowly
     assert max(area_change(r, model) for r in runs.values()) < 0.03
 
 
@@ -78,7 +79,7 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
     assert np.abs(coarse.tracked_path_mm() - fine.tracked_path_mm()).max() < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="backward Euler at 0.5 ms vs 0.25 ms differs by 0.30 mm")
+@pytest.mark.xfail(strict=True, reason="backward Euler at 0.5 ms vs 0.25 ms differs by 0.31 mm")
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
@@ -100,17 +101,18 @@ def test_without_palate_the_virtual_target_is_reached(model):
 @pytest.mark.xfail(strict=True, reason="the model's [aka] slides backward during closure (report)")
 def test_aka_slides_forward_more_than_uku(runs):
     aka, uku = runs["aka"].forward_slide_mm()[NODE3], runs["uku"].forward_slide_mm()[NODE3]
-    assert aka > uku > 0
+    assert aka > uku > SLIDE_MIN_MM
 
 
+@pytest.mark.xfail(strict=True, reason="[uku] is in contact from the start; node 3 moves 0.03 mm")
 def test_uku_slides_forward(runs):
-    assert runs["uku"].forward_slide_mm()[NODE3] > 0
+    assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="the model's [iki]/[ika] do not slide backward (report)")
+@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 moves only ≈ 0.03 mm during closure")
 def test_i_context_slides_backward(runs):
-    assert runs["iki"].forward_slide_mm()[NODE3] < 0
-    assert runs["ika"].forward_slide_mm()[NODE3] < 0
+    assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
+    assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
 @pytest.mark.xfail(strict=True, reason="peak GGp/STY forces exceed 1.5 N in the model (report)")

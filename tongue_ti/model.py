@@ -50,8 +50,19 @@ class ModelParams:
     dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
     cg_tol: float = 1e-6  # relative residual of each CG solve
     max_cg_iterations: int = 400
-    newton_iterations: int = 3  # Newton iterations of each backward-Euler step (1 = linearly implicit)
-    newton_tol_mm: float = 1e-4  # stop when the position correction is below this
+    # CG preconditioner: "band" = banded Cholesky of the step's Jacobian (kernels/band.py),
+    # refactored when a solve with an older factor needs more than refactor_cg_iterations;
+    # "jacobi" = the diagonal (slower, kept for comparison)
+    preconditioner: str = "band"
+    refactor_cg_iterations: int = 8
+    # activation stiffening E(F) from the start-of-step forces (lagged by one step) rather
+    # than inside the Newton iterations, whose Jacobian does not hold ∂E/∂x
+    lag_moduli: bool = False
+    # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
+    # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
+    # 0.003 mm of a converged run, tests/test_band.py)
+    newton_iterations: int = 10
+    newton_tol_mm: float = 1e-3
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
 
     def __post_init__(self):
@@ -77,6 +88,11 @@ class ModelParams:
             raise ValueError(f"nu={self.nu!r} must lie in [0, 0.5)")
         if self.rayleigh_alpha_per_s < 0 or self.rayleigh_beta_s < 0:
             raise ValueError("rayleigh_alpha_per_s and rayleigh_beta_s must be >= 0")
+        if self.preconditioner not in ("band", "jacobi"):
+            raise ValueError(
+                f"preconditioner={self.preconditioner!r}: allowed values are 'band', 'jacobi'")
+        if self.refactor_cg_iterations < 1 or self.max_cg_iterations < 1:
+            raise ValueError("refactor_cg_iterations and max_cg_iterations must be >= 1")
         if self.formulation not in ("corotational", "linear"):
             raise ValueError(
                 f"formulation={self.formulation!r}: allowed values are 'corotational', 'linear'"

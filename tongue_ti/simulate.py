@@ -29,7 +29,9 @@ def _kernel_params(params):
                 contact_n=params.contact_n, max_penetration_mm=params.max_penetration_mm,
                 corotational=params.formulation == "corotational", cg_tol=params.cg_tol,
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
-                newton_tol_mm=params.newton_tol_mm)
+                newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
+                refactor_cg_iterations=params.refactor_cg_iterations,
+                lag_moduli=params.lag_moduli)
 
 
 class Simulator:
@@ -398,6 +400,7 @@ def simulate_batch(specs, *, model=None):
                       "params": _params_dict(p["model"].params)}
             stats = {"steps": int(sim.state.stats[b, 0]), "cg_iterations": int(sim.state.stats[b, 1]),
                      "newton_iterations": int(sim.state.stats[b, 4]),
+                     "factorizations": int(sim.state.stats[b, 5]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
             results[i] = SimulationResult(

@@ -6,9 +6,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import step as st
+from .band import band_half_width
 from .problem import MeshArrays
 
 N_MUSCLES = st.N_MUSCLES
+PRECONDITIONERS = {"jacobi": st.PRECOND_JACOBI, "band": st.PRECOND_BAND}
 
 
 @dataclass
@@ -33,6 +35,36 @@ class MuscleArrays:
     @property
     def n_fibres(self):
         return len(self.fib_start) - 1
+
+
+def long_terms(muscles: MuscleArrays, half_width: int):
+    """The muscle couplings that do not fit in the band of half-width ``half_width``; they
+    enter the preconditioner as rank-one Woodbury terms (kernels/band.py).
+
+    Returns fib_long (F,) and seg_long (P,): the slot of a fibre's dT/dl·g gᵀ term, or of the
+    geometric term T/L·n nᵀ of the segment from point j to j+1, or −1 when it fits; and
+    slot_fib, slot_seg (m,): what each slot holds (−1 where not that kind)."""
+    F = max(muscles.n_fibres, 1)
+    fib_long = np.full(F, -1, np.int32)
+    seg_long = np.full(len(muscles.pt_node), -1, np.int32)
+    slot_fib, slot_seg = [], []
+    pts = muscles.pt_node
+    for f in range(muscles.n_fibres):
+        a, z = muscles.fib_start[f], muscles.fib_start[f + 1]
+        nodes = pts[a:z][pts[a:z] >= 0]
+        if len(nodes) and 2 * nodes.max() + 1 - 2 * nodes.min() > half_width:
+            fib_long[f] = len(slot_fib)
+            slot_fib.append(f)
+            slot_seg.append(-1)
+        for j in range(a, z - 1):
+            n0, n1 = pts[j], pts[j + 1]
+            if n0 >= 0 and n1 >= 0 and 2 * max(n0, n1) + 1 - 2 * min(n0, n1) > half_width:
+                seg_long[j] = len(slot_fib)
+                slot_fib.append(-1)
+                slot_seg.append(j)
+    if not slot_fib:
+        slot_fib, slot_seg = [-1], [-1]
+    return fib_long, seg_long, np.asarray(slot_fib, np.int32), np.asarray(slot_seg, np.int32)
 
 
 @dataclass
@@ -93,13 +125,23 @@ class BatchState:
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
         self.status = np.zeros((B, 4))
-        self.stats = np.zeros((B, 5))
+        self.stats = np.zeros((B, 6))
+        hb = band_half_width(self.mesh.quads)
+        self.chol = np.zeros((B, 2 * N, hb + 1))
+        self.fib_long, self.seg_long, self.slot_fib, self.slot_seg = long_terms(self.muscles, hb)
+        m = len(self.slot_fib)
+        self.ut = np.zeros((B, m, N, 2))
+        self.wb = np.zeros((B, m, N, 2))
+        self.sfac = np.zeros((B, m, m + 1))
 
     def set_params(self, *, alpha_per_s=0.0, beta_s=0.0, k_floor_n_per_mm=0.0,
                    E_passive_pa=12250.0, E_max_pa=100000.0, c_per_mm=0.112, mu_s=0.01,
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
-                   newton_tol_mm=1e-5, rows=slice(None)):
+                   newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
+                   lag_moduli=False, rows=slice(None)):
+        if preconditioner not in PRECONDITIONERS:
+            raise ValueError(f"preconditioner={preconditioner!r}: allowed {sorted(PRECONDITIONERS)}")
         p = self.par[rows]
         p[..., st.P_ALPHA] = alpha_per_s
         p[..., st.P_BETA] = beta_s
@@ -118,6 +160,9 @@ class BatchState:
         p[..., st.P_TIME0] = time0_s
         p[..., st.P_NEWTON] = newton_iterations
         p[..., st.P_NEWTON_TOL] = newton_tol_mm
+        p[..., st.P_PRECOND] = PRECONDITIONERS[preconditioner]
+        p[..., st.P_REFACTOR] = refactor_cg_iterations
+        p[..., st.P_LAG_MODULI] = float(bool(lag_moduli))
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact
@@ -127,5 +172,6 @@ class BatchState:
                      c.con_node, c.palate, int(c.n_contact), self.lam_t, self.lam_v, self.par,
                      self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
                      self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.status,
-                     self.stats, int(step0), int(n_steps), int(rec_every), float(dt_s),
+                     self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
+                     self.slot_seg, self.ut, self.wb, self.sfac, int(step0), int(n_steps), int(rec_every), float(dt_s),
                      int(bool(implicit)))

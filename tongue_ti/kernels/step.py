@@ -1,4 +1,4 @@
-"""The fused time step: tissue, muscles (Feldman λ model), tongue–palate contact, Jacobi-PCG.
+"""The fused time step: tissue, muscles (Feldman λ model), tongue–palate contact, PCG.
 
 One launch of :func:`run_steps` advances every simulation of a batch by ``n_steps`` linearly
 implicit steps and records the state every ``rec_every`` steps; simulation ``b`` is owned by one
@@ -10,8 +10,11 @@ Backward-Euler linearisation of M dv/dt = f(x, v), with K = −∂f/∂x and C =
 
 f = f_ext − f_int − f_floor − (αM + βK_t) v + f_muscle + f_contact.  K and C gather the tissue
 (warped stiffness K_t, Rayleigh damping), the one-sided floor, the muscles (dT/dl·g gᵀ plus the
-geometric term T·∂²l/∂x², and reflex damping dT/dl̇·g gᵀ) and the contact (dF/dp·k kᵀ and
-dF/dṗ·k kᵀ).  Every operator application is matrix-free.
+geometric term T·∂²l/∂x², and reflex damping dT/dl̇·g gᵀ) and the contact (k kᵀ times the
+secant stiffness F/p — not the tangent n·F/p: with n < 1 the tangent of p^n makes Newton jump
+out of the palate and back forever, the secant converges — and dF/dṗ).  Every operator
+application is matrix-free; the preconditioner is the banded Cholesky + Woodbury factor of the
+same matrix (band.py), refreshed only when a solve needs it.
 
 Array arguments (internal units N, mm, s):
   mesh     X (N,2), quads (E,4) i32, khat (E,8,8), grad0 (E,4,2), mass (N,), free (N,2),
@@ -30,11 +33,18 @@ Array arguments (internal units N, mm, s):
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E)
   out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
            element's area ratio det F below 0.05 at its centre), step, node or element,
-           node, value; stats (B,5): steps, CG iterations, worst CG residual, max CG its per
-           solve, Newton iterations
+           node, value; stats (B,6): steps, CG iterations, worst CG residual, max CG its per
+           solve, Newton iterations, band factorisations
+  precond  chol (B, 2N, hb+1) banded Cholesky factor (band.py); hb from band_half_width;
+           fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
+           geometric term too wide for the band, else −1 (state.long_terms); slot_fib,
+           slot_seg (m,) what each slot holds; ut, wb (B,m,N,2) Ũ and
+           (L Lᵀ)⁻¹Ũ; sfac (B,m,m+1) Cholesky factor of I + ŨᵀW and scratch
 """
 import taichi as ti
 
+from .band import (band_add_block, band_add_tissue, band_clear, band_factor, band_solve,
+                   woodbury_apply, woodbury_setup)
 from .fe import (NDF, NDI, add_internal_force, add_stiffness_action, add_stiffness_diagonal,
                  deformation_gradient)
 
@@ -43,8 +53,9 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 # par columns
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
-P_NEWTON, P_NEWTON_TOL = 15, 16
-N_PAR = 18
+P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_LAG_MODULI = 15, 16, 17, 18, 19
+N_PAR = 20
+PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
@@ -316,7 +327,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
             pn = ti.pow(p, ne)
             F = pn * (alpha + mu * pdot)
             if F > 0.0:
-                Fp = ne * ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0) * (alpha + mu * pdot)
+                Fp = ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0) * (alpha + mu * pdot)
                 Fv = mu * pn
                 Fp = ti.max(Fp, 0.0)
             else:
@@ -348,7 +359,134 @@ def add_contact_operator(w: ti.template(), yslot, pslot, con_node: ti.template()
 
 
 # --------------------------------------------------------------------------------------------
-# The system operator and the Jacobi-PCG
+# The banded preconditioner matrix (see band.py)
+# --------------------------------------------------------------------------------------------
+@ti.func
+def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.template(),
+                     fib_long: ti.template(), seg_long: ti.template(), seg: ti.template(),
+                     fstate: ti.template(), free: ti.template(), b, a_mk, a_mc):
+    """A += a_mk·K_m + a_mc·C_m within the band: each fibre's k·g gᵀ and each segment's
+    geometric T/L (I − t tᵀ), except the terms too wide for the band (``fib_long``,
+    ``seg_long`` ≥ 0), which go to the Woodbury part."""
+    for f in range(fib_start.shape[0] - 1):
+        T = fstate[b, f, 0]
+        k_gg = a_mk * fstate[b, f, 1] + a_mc * fstate[b, f, 2]
+        if T != 0.0 or k_gg != 0.0:
+            first = fib_start[f]
+            last = fib_start[f + 1] - 1
+            if k_gg != 0.0 and fib_long[f] < 0:
+                for i in range(first, last + 1):
+                    ni = pt_node[i]
+                    if ni >= 0:
+                        gi = fibre_gradient(seg, b, i, first, last)
+                        for j in range(first, last + 1):
+                            nj = pt_node[j]
+                            if nj >= 0:
+                                gj = fibre_gradient(seg, b, j, first, last)
+                                band_add_block(chol, b, ni, nj, k_gg * gi[0] * gj[0],
+                                               k_gg * gi[0] * gj[1], k_gg * gi[1] * gj[0],
+                                               k_gg * gi[1] * gj[1], free[ni, 0], free[ni, 1],
+                                               free[nj, 0], free[nj, 1])
+            for j in range(first, last):
+                if seg_long[j] >= 0:
+                    continue
+                h = a_mk * T * seg[b, j, 2]
+                tx = seg[b, j, 0]
+                ty = seg[b, j, 1]
+                hxx = h * (1.0 - tx * tx)
+                hxy = -h * tx * ty
+                hyy = h * (1.0 - ty * ty)
+                n0 = pt_node[j]
+                n1 = pt_node[j + 1]
+                for jj in ti.static(range(2)):
+                    n = pt_node[j + jj]
+                    if n >= 0:
+                        band_add_block(chol, b, n, n, hxx, hxy, hxy, hyy, free[n, 0],
+                                       free[n, 1], free[n, 0], free[n, 1])
+                if n0 >= 0 and n1 >= 0:
+                    na = ti.max(n0, n1)
+                    nb = ti.min(n0, n1)
+                    band_add_block(chol, b, na, nb, -hxx, -hxy, -hxy, -hyy, free[na, 0],
+                                   free[na, 1], free[nb, 0], free[nb, 1])
+
+
+@ti.func
+def segment_fibre(fib_start: ti.template(), j):
+    """The fibre that fibre point j (the start of segment j) belongs to."""
+    out = 0
+    for f in range(fib_start.shape[0] - 1):
+        if fib_start[f] <= j and j < fib_start[f + 1]:
+            out = f
+    return out
+
+
+@ti.func
+def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
+                  khat: ti.template(), E: ti.template(), rot: ti.template(),
+                  mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+                  fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
+                  fstate: ti.template(), con_node: ti.template(), n_contact,
+                  cstate: ti.template(), k_floor, b, a, fib_long: ti.template(),
+                  seg_long: ti.template(), slot_fib: ti.template(), slot_seg: ti.template(),
+                  ut: ti.template(), wb: ti.template(), sfac: ti.template()):
+    """The preconditioner of the operator of apply_operator: chol[b] = Cholesky factor of its
+    banded part, plus the Woodbury terms of the long fibres (band.py).  Returns 1 on success,
+    0 if a pivot was not positive."""
+    band_clear(chol, b)
+    for n in range(x.shape[1]):
+        for k in ti.static(range(2)):
+            chol[b, 2 * n + k, 0] = a[0] * mass[n] * free[n, k]
+        if floor_active(x, floor_y, b, n):
+            chol[b, 2 * n + 1, 0] = chol[b, 2 * n + 1, 0] + a[2] * k_floor * free[n, 1]
+    band_add_tissue(chol, quads, khat, E, rot, free, b, a[1])
+    band_add_muscles(chol, fib_start, pt_node, fib_long, seg_long, seg, fstate, free, b, a[3],
+                     a[4])
+    for d in range(n_contact):
+        k = a[5] * cstate[b, d, 3] + a[6] * cstate[b, d, 4]
+        if k != 0.0:
+            n = con_node[d]
+            kx = cstate[b, d, 0]
+            ky = cstate[b, d, 1]
+            band_add_block(chol, b, n, n, k * kx * kx, k * kx * ky, k * kx * ky, k * ky * ky,
+                           free[n, 0], free[n, 1], free[n, 0], free[n, 1])
+    ok = band_factor(chol, free, b)
+    for i in range(slot_fib.shape[0]):
+        for n in range(ut.shape[2]):
+            ut[b, i, n, 0] = 0.0
+            ut[b, i, n, 1] = 0.0
+        f = slot_fib[i]
+        j = slot_seg[i]
+        if f >= 0:  # dT/dl·g gᵀ of a long fibre: ũ = √k·g
+            k_gg = a[3] * fstate[b, f, 1] + a[4] * fstate[b, f, 2]
+            if k_gg > 0.0:
+                sk = ti.sqrt(k_gg)
+                first = fib_start[f]
+                last = fib_start[f + 1] - 1
+                for jj in range(first, last + 1):
+                    n = pt_node[jj]
+                    if n >= 0:
+                        g = fibre_gradient(seg, b, jj, first, last)
+                        ut[b, i, n, 0] = ut[b, i, n, 0] + sk * g[0] * free[n, 0]
+                        ut[b, i, n, 1] = ut[b, i, n, 1] + sk * g[1] * free[n, 1]
+        elif j >= 0:  # geometric T/L·(I − t tᵀ) of a wide segment = h·ν νᵀ on (e_n0 − e_n1)
+            f = segment_fibre(fib_start, j)
+            h = a[3] * fstate[b, f, 0] * seg[b, j, 2]
+            if h > 0.0:
+                sh = ti.sqrt(h)
+                nx = -seg[b, j, 1]
+                ny = seg[b, j, 0]
+                n0 = pt_node[j]
+                n1 = pt_node[j + 1]
+                ut[b, i, n0, 0] = sh * nx * free[n0, 0]
+                ut[b, i, n0, 1] = sh * ny * free[n0, 1]
+                ut[b, i, n1, 0] = -sh * nx * free[n1, 0]
+                ut[b, i, n1, 1] = -sh * ny * free[n1, 1]
+    woodbury_setup(chol, ut, wb, sfac, b)
+    return ok
+
+
+# --------------------------------------------------------------------------------------------
+# The system operator and the PCG
 # --------------------------------------------------------------------------------------------
 @ti.func
 def apply_operator(w: ti.template(), yslot, pslot, x: ti.template(), quads: ti.template(),
@@ -399,57 +537,84 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         free: ti.template(), floor_y: ti.template(), fib_start: ti.template(),
         pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
         con_node: ti.template(), n_contact, cstate: ti.template(), k_floor, b, a, tol,
-        max_iter):
-    """Jacobi-preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, warm-started from
-    sol[b]; stops when ‖r‖ ≤ tol·‖rhs‖.  Returns (iterations, ‖r‖/‖rhs‖)."""
-    operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start, pt_node, seg,
-                      fstate, con_node, n_contact, cstate, k_floor, b, a)
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            sol[b, n, k] = sol[b, n, k] * free[n, k]
-            w[b, W_P, n, k] = sol[b, n, k]
-    apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                   pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
+        max_iter, chol: ti.template(), ut: ti.template(), wb: ti.template(),
+        sfac: ti.template(), use_band, warm):
+    """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
+    (else from zero);
+    stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
+    when ``use_band`` (factored by the caller), else the Jacobi diagonal.
+    Returns (iterations, ‖r‖/‖rhs‖)."""
+    if use_band == 0:
+        operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start, pt_node,
+                          seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
     rhs2 = 0.0
-    rz = 0.0
-    rr = 0.0
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             fk = w[b, W_F, n, k] * free[n, k]
             rhs2 += fk * fk
-            r = fk - w[b, W_Q, n, k]
-            z = r / w[b, W_DIAG, n, k]
-            w[b, W_R, n, k] = r
-            w[b, W_P, n, k] = z
-            rz += r * z
-            rr += r * r
+            w[b, W_R, n, k] = fk
+            if warm != 0:
+                sol[b, n, k] = sol[b, n, k] * free[n, k]
+            else:
+                sol[b, n, k] = 0.0
+            w[b, W_P, n, k] = sol[b, n, k]
+    rr = rhs2
     thresh = tol * tol * rhs2
+    init = warm  # first pass: r = f − A·sol (one operator call site keeps the kernel small)
+    first = 1
+    rz = 0.0
     it = 0
-    while it < max_iter and rr > thresh and rr > 0.0:
+    while True:
+        if init == 0:
+            if not (it < max_iter and rr > thresh and rr > 0.0):
+                break
+            rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b)
+            beta = 0.0
+            if first == 0:
+                beta = rz_new / rz
+            first = 0
+            rz = rz_new
+            for n in range(w.shape[2]):
+                for k in ti.static(range(2)):
+                    w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
         apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                        pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
-        alpha = rz / slot_dot(w, b, W_P, W_Q)
-        rr = 0.0
-        rz_new = 0.0
-        for n in range(w.shape[2]):
-            for k in ti.static(range(2)):
-                sol[b, n, k] = sol[b, n, k] + alpha * w[b, W_P, n, k]
-                r = w[b, W_R, n, k] - alpha * w[b, W_Q, n, k]
-                w[b, W_R, n, k] = r
-                z = r / w[b, W_DIAG, n, k]
-                w[b, W_Z, n, k] = z
-                rr += r * r
-                rz_new += r * z
-        beta = rz_new / rz
-        rz = rz_new
-        for n in range(w.shape[2]):
-            for k in ti.static(range(2)):
-                w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
-        it += 1
+        if init != 0:
+            rr = 0.0
+            for n in range(w.shape[2]):
+                for k in ti.static(range(2)):
+                    r = w[b, W_R, n, k] - w[b, W_Q, n, k]
+                    w[b, W_R, n, k] = r
+                    rr += r * r
+            init = 0
+        else:
+            alpha = rz / slot_dot(w, b, W_P, W_Q)
+            rr = 0.0
+            for n in range(w.shape[2]):
+                for k in ti.static(range(2)):
+                    sol[b, n, k] = sol[b, n, k] + alpha * w[b, W_P, n, k]
+                    r = w[b, W_R, n, k] - alpha * w[b, W_Q, n, k]
+                    w[b, W_R, n, k] = r
+                    rr += r * r
+            it += 1
     rel = 0.0
     if rhs2 > 0.0:
         rel = ti.sqrt(rr / rhs2)
     return it, rel
+
+
+@ti.func
+def precondition(w: ti.template(), zslot, chol: ti.template(), ut: ti.template(),
+                 wb: ti.template(), sfac: ti.template(), use_band, b):
+    """w[b, zslot] = P⁻¹ w[b, W_R]; returns r·z."""
+    if use_band != 0:
+        band_solve(chol, w, zslot, w, W_R, b)
+        woodbury_apply(ut, wb, sfac, w, zslot, b)
+    else:
+        for n in range(w.shape[2]):
+            for k in ti.static(range(2)):
+                w[b, zslot, n, k] = w[b, W_R, n, k] / w[b, W_DIAG, n, k]
+    return slot_dot(w, b, W_R, zslot)
 
 
 # --------------------------------------------------------------------------------------------
@@ -505,10 +670,13 @@ def update_state(x: ti.template(), v: ti.template(), E: ti.template(), fib_start
                  con_node: ti.template(), palate: ti.template(), n_contact,
                  lam_t: ti.template(), lam_v: ti.template(), par: ti.template(),
                  mpar: ti.template(), seg: ti.template(), fstate: ti.template(),
-                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t):
+                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t,
+                 moduli):
+    """Muscle tensions, (when ``moduli``) the activation-stiffened moduli, contact state."""
     muscle_update(x, v, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share, lam_t,
                   lam_v, par, mpar, seg, fstate, mforce, b, t)
-    update_moduli(E, elem_muscle, mforce, par, mpar, b)
+    if moduli != 0:
+        update_moduli(E, elem_muscle, mforce, par, mpar, b)
     contact_update(x, v, con_node, palate, n_contact, par, cstate, pen, b)
 
 
@@ -519,8 +687,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               fib_scale: NDF, fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
               n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
               fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
-              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, step0: ti.i32,
-              n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64, implicit: ti.i32):
+              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, chol: NDF,
+              fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
+              sfac: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64, implicit: ti.i32):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
 
@@ -529,10 +698,22 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     M + dt·C + dt²·K (P_NEWTON iterations at most, until the position correction dt·|Δv| is
     below P_NEWTON_TOL mm).  One iteration is the linearly implicit step
     (M + dt C + dt² K) Δv = dt (f(x) − dt K v) with f evaluated at the predictor x + dt·v.
+
+    Preconditioner (P_PRECOND): Jacobi, or the banded Cholesky factor of the Jacobian (band.py),
+    factored at the first solve of a launch and kept while it works: a solve with an older
+    factor that has not converged after P_REFACTOR iterations refactors and goes on from where
+    it stopped.
     """
     for b in range(x.shape[0]):
         total_cg = 0
         total_newton = 0
+        n_factor = 0
+        use_band = ti.cast(par[b, P_PRECOND], ti.i32)
+        refactor_its = ti.cast(par[b, P_REFACTOR], ti.i32)
+        factor_age = -1  # solves since the last factorisation; −1: none yet
+        max_cg = ti.cast(par[b, P_MAXCG], ti.i32)
+        cg_tol = par[b, P_CGTOL]
+        lag_moduli = ti.cast(par[b, P_LAG_MODULI], ti.i32)
         worst = 0.0
         max_it = 0
         k_floor = par[b, P_KFLOOR]
@@ -548,24 +729,33 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             t = t0 + g * dt
             update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
                          elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                         fstate, mforce, cstate, pen, b, t)
+                         fstate, mforce, cstate, pen, b, t, 1)
             if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
                 record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
                        rec_E, b, g // rec_every)
-            if s == n_steps:
+            # runaway penetration, checked on the state the step starts from (= recorded)
+            for d in range(n_contact):
+                if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
+                    status[b, 0] = 2
+                    status[b, 1] = g
+                    status[b, 2] = con_node[d]
+                    status[b, 3] = pen[b, d]
+            if s == n_steps or status[b, 0] != 0:
                 break
             if implicit != 0:
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         xo[b, n, k] = x[b, n, k]
                         vo[b, n, k] = v[b, n, k]
-                for it_newton in range(max_newton):
+                n_solves = 0
+                while n_solves < max_newton:
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
                     update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
                                  fib_share, elem_muscle, con_node, palate, n_contact, lam_t,
-                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt)
+                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt,
+                                 lag_moduli == 0)
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                 par, b)
@@ -573,9 +763,34 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             w[b, W_F, n, k] = dt * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
-                    it, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                                  pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b,
-                                  a_sys, par[b, P_CGTOL], ti.cast(par[b, P_MAXCG], ti.i32))
+                    # one solve; a stale factor that has not converged after refactor_its
+                    # iterations is refreshed and the solve goes on from where it stopped
+                    it = 0
+                    rel = 0.0
+                    warm = 0
+                    while True:
+                        if use_band != 0 and factor_age < 0:
+                            use_band = band_assemble(chol, x, quads, khat, E, rot, mass, free,
+                                                     floor_y, fib_start, pt_node, seg, fstate,
+                                                     con_node, n_contact, cstate, k_floor, b,
+                                                     a_sys, fib_long, seg_long, slot_fib,
+                                                     slot_seg, ut, wb, sfac)
+                            n_factor += 1
+                            factor_age = 0
+                        stale = use_band != 0 and factor_age > 0
+                        limit = max_cg - it
+                        if stale:
+                            limit = ti.min(limit, refactor_its)
+                        it_k, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y,
+                                        fib_start, pt_node, seg, fstate, con_node, n_contact,
+                                        cstate, k_floor, b, a_sys, cg_tol, limit, chol, ut, wb,
+                                        sfac, use_band, warm)
+                        it += it_k
+                        if not stale or rel <= cg_tol:
+                            break
+                        factor_age = -1
+                        warm = 1
+                    factor_age += 1
                     total_cg += it
                     total_newton += 1
                     max_it = ti.max(max_it, it)
@@ -585,6 +800,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         for k in ti.static(range(2)):
                             v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
                             corr = ti.max(corr, ti.abs(dv[b, n, k]))
+                    n_solves += 1
                     if corr * dt < newton_tol:
                         break
                 for n in range(x.shape[1]):
@@ -597,7 +813,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     for k in ti.static(range(2)):
                         v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
                         x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
-            # divergence watch: non-finite state or runaway penetration
+            # divergence watch: non-finite state, crushed element
             for n in range(x.shape[1]):
                 val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
                 if not (val == val and ti.abs(val) < 1.0e9):
@@ -614,24 +830,20 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     status[b, 1] = g + 1
                     status[b, 2] = e
                     status[b, 3] = detj
-            for d in range(n_contact):
-                if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
-                    status[b, 0] = 2
-                    status[b, 1] = g
-                    status[b, 2] = con_node[d]
-                    status[b, 3] = pen[b, d]
         stats[b, 0] = stats[b, 0] + n_steps
         stats[b, 1] = stats[b, 1] + total_cg
         stats[b, 2] = ti.max(stats[b, 2], worst)
         stats[b, 3] = ti.max(stats[b, 3], max_it)
         stats[b, 4] = stats[b, 4] + total_newton
+        stats[b, 5] = stats[b, 5] + n_factor
 
 
 @ti.kernel
 def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot: NDF,
                   mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, w: NDF, du: NDF,
                   fib_start: NDI, pt_node: NDI, seg: NDF, fstate: NDF, con_node: NDI,
-                  cstate: NDF, stats: NDF, corotational: ti.i32, k_floor: ti.f64,
+                  cstate: NDF, stats: NDF, chol: NDF, ut: NDF, wb: NDF, sfac: NDF,
+                  corotational: ti.i32, k_floor: ti.f64,
                   tol: ti.f64, cg_tol: ti.f64, max_newton: ti.i32, max_cg: ti.i32):
     """Passive static equilibrium f_int(x) + f_floor(x) = f_ext by Newton–CG (one step when
     linear).  stats[b] = (Newton iterations, total CG iterations, final relative residual)."""
@@ -663,7 +875,7 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                 du[b, n, 1] = 0.0
             it, rel = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -672,3 +884,47 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
         stats[b, 0] = newton
         stats[b, 1] = total_cg
         stats[b, 2] = res
+
+
+@ti.kernel
+def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: NDF,
+                    grad0: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF,
+                    fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF,
+                    fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
+                    n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
+                    fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, chol: NDF, fib_long: NDI,
+                    seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF, sfac: NDF,
+                    t: ti.f64, dt: ti.f64,
+                    A_out: NDF, Pinv_out: NDF) -> ti.i32:
+    """Diagnostic (tests): the Jacobian A of the implicit step of simulation 0 at state (x, v),
+    time t, as a dense matrix by applying the matrix-free operator to unit vectors, and the
+    inverse of its preconditioner P (band + Woodbury) the same way.  Returns the factor's ok."""
+    ok = 0
+    for _ in range(1):
+        b = 0
+        a = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt, dt * dt,
+                 dt, dt * dt, dt)
+        update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
+                     elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
+                     fstate, mforce, cstate, pen, b, t, 1)
+        total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
+                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
+        ok = band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                           pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
+                           b, a, fib_long, seg_long, slot_fib, slot_seg, ut, wb, sfac)
+        n_dof = 2 * x.shape[1]
+        for j in range(n_dof):
+            for n in range(x.shape[1]):
+                for k in ti.static(range(2)):
+                    w[b, W_P, n, k] = 0.0
+                    w[b, W_R, n, k] = 0.0
+            w[b, W_P, j // 2, j % 2] = 1.0
+            w[b, W_R, j // 2, j % 2] = free[j // 2, j % 2]
+            apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                           pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
+                           b, a)
+            precondition(w, W_Z, chol, ut, wb, sfac, 1, b)
+            for i in range(n_dof):
+                A_out[i, j] = w[b, W_Q, i // 2, i % 2]
+                Pinv_out[i, j] = w[b, W_Z, i // 2, i % 2]
+    return ok

@@ -1,0 +1,102 @@
+"""The banded-Cholesky + Woodbury preconditioner of the implicit step (kernels/band.py).
+
+With a fresh factor the preconditioner is the step's whole Jacobian, so P⁻¹A = I exactly; the
+matrix-free operator A itself is symmetric.  Band-PCG and Jacobi-PCG runs give the same
+trajectory, the default tolerances stay within 0.01 mm of a tightly converged run, and a batch
+reproduces the single runs it is made of.
+"""
+import importlib
+
+import numpy as np
+import pytest
+
+import tongue_ti
+from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
+from tongue_ti.kernels import step as st
+from tongue_ti.kernels.band import band_half_width
+from tongue_ti.kernels.state import long_terms
+from tongue_ti.muscles import to_kernel_arrays
+
+simulate_module = importlib.import_module("tongue_ti.simulate")
+SHORT = dict(hold=40, trans=30, k_hold=40)  # a short [aka]: enough to reach the palate
+
+
+def _aka_simulator(model):
+    seq = parse_sequence("aka", None)
+    table = resolve_targets(None, model.muscles.rest_lambda_mm())
+    knots, lam = sequence_schedule(seq, table, Timing())
+    sim = simulate_module.Simulator(model, 1, palate=True, n_records=1)
+    sim.set_schedule(0, knots, lam)
+    sim.set_positions(0, tongue_ti.equilibrium("a").nodes_mm)
+    return sim
+
+
+def _matrices(sim, t_s, dt_s):
+    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
+    n = 2 * mesh.n_nodes
+    A, Pinv = np.zeros((n, n)), np.zeros((n, n))
+    ok = st.system_matrices(
+        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
+        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
+        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
+        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
+        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, dt_s, A, Pinv)
+    free = mesh.free.reshape(-1) > 0
+    return ok, A[np.ix_(free, free)], Pinv[np.ix_(free, free)]
+
+
+def test_layout_needs_woodbury_terms():
+    model = tongue_ti.TongueModel.default()
+    hb = band_half_width(model.mesh.quads)
+    assert hb == 29  # 13 nodes per column, interleaved DOFs
+    fib_long, seg_long, slot_fib, slot_seg = long_terms(
+        to_kernel_arrays(model.muscles, model.mesh.n_elements), hb)
+    # HG, STY's long fibre, SL and IL span several columns; IL also skips one between points
+    assert (fib_long >= 0).sum() == 4 and (seg_long >= 0).sum() >= 1
+    assert len(slot_fib) == (fib_long >= 0).sum() + (seg_long >= 0).sum()
+
+
+def test_fresh_preconditioner_is_the_exact_jacobian():
+    model = tongue_ti.TongueModel.default()
+    sim = _aka_simulator(model)
+    dt = model.params.dt_s
+    # run into the closure so that muscles (GGp, STY) and the contact take part
+    step = 0
+    while not (sim.state.pen > 0).any():
+        sim.state.run(step, 10, dt, rec_every=1 << 30)
+        step += 10
+        assert step * dt < 0.3, "the [aka] run never reached the palate"
+    assert sim.state.mforce[0, [0, 3]].min() > 0.5
+    ok, A, Pinv = _matrices(sim, step * dt, dt)
+    assert ok == 1
+    assert np.abs(A - A.T).max() <= 1e-12 * np.abs(A).max()
+    assert np.abs(Pinv @ A - np.eye(len(A))).max() < 1e-9
+
+
+@pytest.mark.parametrize("kw", [dict(preconditioner="jacobi"), dict(refactor_cg_iterations=1),
+                                dict(refactor_cg_iterations=50)])
+def test_preconditioners_give_the_same_trajectory(kw):
+    tight = dict(cg_tol=1e-11, newton_tol_mm=1e-6, newton_iterations=30, timing_ms=SHORT)
+    ref = tongue_ti.simulate("aka", **tight)
+    other = tongue_ti.simulate("aka", **tight, **kw)
+    assert ref.stats["factorizations"] > 0
+    assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-6
+
+
+def test_default_tolerances_within_0p01_mm_of_a_converged_run():
+    ref = tongue_ti.simulate("aka", cg_tol=1e-10, newton_tol_mm=1e-7, newton_iterations=30)
+    run = tongue_ti.simulate("aka")
+    tracked = list(run.tracked_nodes)
+    assert run.stats["cg_iterations"] < 8 * run.stats["newton_iterations"]
+    assert np.abs(run.nodes_mm - ref.nodes_mm).max() < 0.01
+    assert np.linalg.norm(run.nodes_mm[:, tracked] - ref.nodes_mm[:, tracked], axis=-1).max() < 0.01
+
+
+def test_batch_reproduces_single_runs():
+    specs = [dict(sequence="aka", timing_ms=SHORT), dict(sequence="iki", timing_ms=SHORT),
+             dict(sequence="aka", timing_ms=SHORT, rayleigh_alpha_per_s=8.0)]
+    batch = tongue_ti.simulate_batch(specs)
+    for spec, b in zip(specs, batch):
+        single = tongue_ti.simulate(**spec)
+        assert np.array_equal(single.nodes_mm, b.nodes_mm)
+        assert np.array_equal(single.muscle_force_n, b.muscle_force_n)

@@ -1,0 +1,200 @@
+"""Banded Cholesky preconditioner for the implicit step (Taichi functions, serial per simulation).
+
+The mesh numbers its nodes column by column (13 per column), so every element couples DOFs at
+most ``hb`` = 29 apart: the tissue, floor and contact parts of the system matrix
+A = a_m M + a_kt K_t + … fit in a band of half-width ``hb`` exactly.  The muscles add rank-one
+couplings g gᵀ along each macro-fibre, which stay in the band when the fibre's nodes span
+fewer than hb DOFs (GGp, GGa and VERT run along columns).
+Fibres that do not fit (in the default layout HG's, STY's long, SL and IL: 4) enter instead as
+a low-rank term, P = L Lᵀ + Ũ Ũᵀ with ũ = √(dT/dl)·g, applied exactly by Sherman–Morrison–
+Woodbury, so P is the whole Jacobian when the factor is fresh.
+The factor L (A_band = L Lᵀ) is stored by rows, ``chol[b, i, d] = L[i, i − d]`` for
+d = 0 … hb.  Factorisation costs about n·hb²/2 ≈ 0.19 M multiply-adds, a solve 2·n·hb ≈ 26 k —
+less than one matrix-free operator application — and PCG with a fresh factor converges in one
+or two iterations (the matrix-free operator stays exact; the factor only preconditions, so a
+factor kept over several steps costs iterations, not accuracy).
+
+DOF i is node i // 2, component i % 2 (interleaved, see the README).  Fixed DOFs carry an identity
+row.  Every function sees only its arguments.
+"""
+import numpy as np
+import taichi as ti
+
+
+def band_half_width(quads) -> int:
+    """Largest DOF distance coupled by one element, i.e. the half-bandwidth of the stiffness."""
+    q = np.asarray(quads, dtype=np.int64)
+    return int((2 * q.max(axis=1) + 1 - 2 * q.min(axis=1)).max())
+
+
+@ti.func
+def band_add(chol: ti.template(), b, I, J, val):
+    """A[I, J] += val for I ≥ J (the caller keeps I − J within the band)."""
+    chol[b, I, I - J] = chol[b, I, I - J] + val
+
+
+@ti.func
+def band_add_block(chol: ti.template(), b, ni, nj, m00, m01, m10, m11, fi0, fi1, fj0, fj1):
+    """Add the 2×2 block M (rows of node ni, columns of node nj) to the lower band, masked by
+    the free flags; for ni == nj only its lower triangle (M symmetric)."""
+    hb = chol.shape[2] - 1
+    if ni > nj:
+        if 2 * ni + 1 - 2 * nj <= hb:
+            band_add(chol, b, 2 * ni, 2 * nj, m00 * fi0 * fj0)
+            band_add(chol, b, 2 * ni, 2 * nj + 1, m01 * fi0 * fj1)
+            band_add(chol, b, 2 * ni + 1, 2 * nj, m10 * fi1 * fj0)
+            band_add(chol, b, 2 * ni + 1, 2 * nj + 1, m11 * fi1 * fj1)
+    elif ni == nj:
+        band_add(chol, b, 2 * ni, 2 * ni, m00 * fi0 * fi0)
+        band_add(chol, b, 2 * ni + 1, 2 * ni, m10 * fi1 * fi0)
+        band_add(chol, b, 2 * ni + 1, 2 * ni + 1, m11 * fi1 * fi1)
+
+
+@ti.func
+def band_clear(chol: ti.template(), b):
+    for i in range(chol.shape[1]):
+        for d in range(chol.shape[2]):
+            chol[b, i, d] = 0.0
+
+
+@ti.func
+def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template(),
+                    E: ti.template(), rot: ti.template(), free: ti.template(), b, scale):
+    """A += scale·K_t with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (as add_stiffness_action)."""
+    for e in range(quads.shape[0]):
+        c = rot[b, e, 0]
+        s = rot[b, e, 1]
+        w = scale * E[b, e]
+        kv = scale * rot[b, e, 10]
+        for i in ti.static(range(4)):
+            ni = quads[e, i]
+            for j in ti.static(range(4)):
+                nj = quads[e, j]
+                if ni >= nj:
+                    k00 = khat[e, 2 * i, 2 * j]
+                    k01 = khat[e, 2 * i, 2 * j + 1]
+                    k10 = khat[e, 2 * i + 1, 2 * j]
+                    k11 = khat[e, 2 * i + 1, 2 * j + 1]
+                    # R K̂_ij Rᵀ with R = [[c, −s], [s, c]]
+                    a00 = c * k00 - s * k10
+                    a01 = c * k01 - s * k11
+                    a10 = s * k00 + c * k10
+                    a11 = s * k01 + c * k11
+                    qi0 = rot[b, e, 2 + 2 * i]
+                    qi1 = rot[b, e, 3 + 2 * i]
+                    qj0 = rot[b, e, 2 + 2 * j]
+                    qj1 = rot[b, e, 3 + 2 * j]
+                    band_add_block(chol, b, ni, nj,
+                                   w * (a00 * c - a01 * s) + kv * qi0 * qj0,
+                                   w * (a00 * s + a01 * c) + kv * qi0 * qj1,
+                                   w * (a10 * c - a11 * s) + kv * qi1 * qj0,
+                                   w * (a10 * s + a11 * c) + kv * qi1 * qj1,
+                                   free[ni, 0], free[ni, 1], free[nj, 0], free[nj, 1])
+
+
+@ti.func
+def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
+    """In place: the assembled lower band of A becomes its Cholesky factor L.  Fixed DOFs get
+    an identity row first.  Returns 1, or 0 when a pivot is not positive (A not SPD)."""
+    n = chol.shape[1]
+    hb = chol.shape[2] - 1
+    ok = 1
+    for i in range(n):
+        if free[i // 2, i % 2] == 0.0:
+            chol[b, i, 0] = 1.0
+    for i in range(n):
+        j0 = ti.max(0, i - hb)
+        for j in range(j0, i + 1):
+            s = chol[b, i, i - j]
+            for k in range(j0, j):
+                s -= chol[b, i, i - k] * chol[b, j, j - k]
+            if j == i:
+                if s <= 0.0:
+                    ok = 0
+                    s = 1.0
+                chol[b, i, 0] = ti.sqrt(s)
+            else:
+                chol[b, i, i - j] = s / chol[b, j, 0]
+    return ok
+
+
+@ti.func
+def band_solve(chol: ti.template(), z: ti.template(), zslot, r: ti.template(), rslot, b):
+    """z[b, zslot] = (L Lᵀ)⁻¹ r[b, rslot] (forward then backward substitution; z and r are
+    (B, slots, N, 2) arrays, possibly the same one)."""
+    n = chol.shape[1]
+    hb = chol.shape[2] - 1
+    for i in range(n):
+        s = r[b, rslot, i // 2, i % 2]
+        for k in range(ti.max(0, i - hb), i):
+            s -= chol[b, i, i - k] * z[b, zslot, k // 2, k % 2]
+        z[b, zslot, i // 2, i % 2] = s / chol[b, i, 0]
+    for ii in range(n):
+        i = n - 1 - ii
+        s = z[b, zslot, i // 2, i % 2]
+        for k in range(i + 1, ti.min(n, i + hb + 1)):
+            s -= chol[b, k, k - i] * z[b, zslot, k // 2, k % 2]
+        z[b, zslot, i // 2, i % 2] = s / chol[b, i, 0]
+
+
+@ti.func
+def dense_cholesky(S: ti.template(), b):
+    """In place lower Cholesky factor of the small SPD matrix S[b] (m×m)."""
+    m = S.shape[1]
+    for i in range(m):
+        for j in range(i + 1):
+            s = S[b, i, j]
+            for k in range(j):
+                s -= S[b, i, k] * S[b, j, k]
+            if j == i:
+                S[b, i, i] = ti.sqrt(ti.max(s, 1.0e-300))
+            else:
+                S[b, i, j] = s / S[b, j, j]
+
+
+@ti.func
+def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
+                   sfac: ti.template(), b):
+    """Low-rank part of the preconditioner P = L Lᵀ + Ũ Ũᵀ (Ũ's columns ``ut[b, i]``, the
+    long fibres' √k·g): wb[b, i] = (L Lᵀ)⁻¹ ũ_i and sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ)."""
+    m = ut.shape[1]
+    for i in range(m):
+        band_solve(chol, wb, i, ut, i, b)
+    for i in range(m):
+        for j in range(i + 1):
+            acc = 0.0
+            for n in range(ut.shape[2]):
+                acc += ut[b, i, n, 0] * wb[b, j, n, 0] + ut[b, i, n, 1] * wb[b, j, n, 1]
+            sfac[b, i, j] = acc
+        sfac[b, i, i] = sfac[b, i, i] + 1.0
+    dense_cholesky(sfac, b)
+
+
+@ti.func
+def woodbury_apply(ut: ti.template(), wb: ti.template(), sfac: ti.template(), z: ti.template(),
+                   zslot, b):
+    """z ← z − W (I + ŨᵀW)⁻¹ Ũᵀ z with W = (L Lᵀ)⁻¹ Ũ: turns z = (L Lᵀ)⁻¹ r into P⁻¹ r
+    (Sherman–Morrison–Woodbury).  ``sfac[b, i, m]`` is scratch for the small solve."""
+    m = ut.shape[1]
+    for i in range(m):
+        acc = 0.0
+        for n in range(ut.shape[2]):
+            acc += ut[b, i, n, 0] * z[b, zslot, n, 0] + ut[b, i, n, 1] * z[b, zslot, n, 1]
+        sfac[b, i, m] = acc
+    for i in range(m):  # forward
+        s = sfac[b, i, m]
+        for k in range(i):
+            s -= sfac[b, i, k] * sfac[b, k, m]
+        sfac[b, i, m] = s / sfac[b, i, i]
+    for ii in range(m):  # backward
+        i = m - 1 - ii
+        s = sfac[b, i, m]
+        for k in range(i + 1, m):
+            s -= sfac[b, k, i] * sfac[b, k, m]
+        sfac[b, i, m] = s / sfac[b, i, i]
+    for n in range(ut.shape[2]):
+        for c in ti.static(range(2)):
+            acc = 0.0
+            for i in range(m):
+                acc += wb[b, i, n, c] * sfac[b, i, m]
+            z[b, zslot, n, c] = z[b, zslot, n, c] - acc
