@@ -80,7 +80,7 @@ def test_preconditioners_give_the_same_trajectory(kw):
     ref = tongue_ti.simulate("aka", **tight)
     other = tongue_ti.simulate("aka", **tight, **kw)
     assert ref.stats["factorizations"] > 0
-    assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-6
+    assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-5  # 10 × the Newton tolerance
 
 
 def test_default_tolerances_within_0p01_mm_of_a_converged_run():

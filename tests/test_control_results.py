@@ -117,3 +117,14 @@ def test_result_measures_on_known_path(tmp_path):
     for name in ("time_s", "nodes_mm", "penetration_mm", "youngs_modulus_pa"):
         assert np.array_equal(getattr(back, name), getattr(r, name))
     assert back.tracked_nodes == r.tracked_nodes and back.sequence == "aka"
+
+
+def test_closure_bridges_a_bounce_but_not_a_release():
+    r = synthetic_result(+1)
+    r.time_s = np.arange(len(r.time_s)) * 1e-3  # records every ms; contact at records 30–59
+    r.penetration_mm[31:33] = 0.0  # 2 ms without contact (3 ms between touches): a bounce
+    assert r.closure_index == (30, 59)
+    r.penetration_mm[10:20, 116] = 0.05  # an earlier touch, released for 11 ms
+    assert r.closure_index == (30, 59)
+    r.penetration_mm[40:46] = 0.0  # 6 ms without contact splits the closure: the longer part
+    assert r.closure_index == (46, 59)

@@ -58,6 +58,9 @@ class ModelParams:
     # activation stiffening E(F) from the start-of-step forces (lagged by one step) rather
     # than inside the Newton iterations, whose Jacobian does not hold ∂E/∂x
     lag_moduli: bool = False
+    # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
+    # application); when below newton_tol_mm apply it and stop instead of solving again
+    chord_check: bool = True
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
     # 0.003 mm of a converged run, tests/test_band.py)

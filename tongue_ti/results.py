@@ -2,7 +2,8 @@
 
 Definitions shared by tests, notebooks and reports:
 
-* *closure*: the interval during which at least one dorsal node touches the palate (p > 0);
+* *closure*: the interval during which at least one dorsal node touches the palate (p > 0),
+  bridging gaps of up to 5 ms (a bounce at first touch);
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly);
 * *loop orientation*: the sign of the signed (shoelace) area of the node's path; positive is
@@ -18,6 +19,7 @@ import numpy as np
 from .muscles import MUSCLES
 
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
+CLOSURE_GAP_S = 0.005  # contact gaps up to this long do not end a closure
 
 
 @dataclass(eq=False)
@@ -53,14 +55,25 @@ class SimulationResult:
 
     @property
     def closure_index(self):
-        """(onset, release) record indices of the longest contact interval, or None."""
+        """(onset, release) record indices of the longest contact interval, or None.  Contact
+        intervals separated by gaps shorter than CLOSURE_GAP_S are one closure: at first touch
+        a node can bounce off the palate for a millisecond, and splitting the closure there
+        would move its onset (and every slide) by the distance the tongue travels meanwhile."""
         c = self.in_contact
         if not c.any():
             return None
         edges = np.diff(np.concatenate([[0], c.astype(int), [0]]))
         starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
-        k = int(np.argmax(ends - starts))
-        return int(starts[k]), int(ends[k])
+        keep_s, keep_e = [starts[0]], [ends[0]]
+        for a, z in zip(starts[1:], ends[1:]):
+            if self.time_s[a] - self.time_s[keep_e[-1]] <= CLOSURE_GAP_S + 1e-12:
+                keep_e[-1] = z
+            else:
+                keep_s.append(a)
+                keep_e.append(z)
+        keep_s, keep_e = np.array(keep_s), np.array(keep_e)
+        k = int(np.argmax(keep_e - keep_s))
+        return int(keep_s[k]), int(keep_e[k])
 
     @property
     def closure_s(self):

@@ -31,7 +31,7 @@ def _kernel_params(params):
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
                 newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
-                lag_moduli=params.lag_moduli)
+                lag_moduli=params.lag_moduli, chord_check=params.chord_check)
 
 
 class Simulator:
@@ -401,6 +401,7 @@ def simulate_batch(specs, *, model=None):
             stats = {"steps": int(sim.state.stats[b, 0]), "cg_iterations": int(sim.state.stats[b, 1]),
                      "newton_iterations": int(sim.state.stats[b, 4]),
                      "factorizations": int(sim.state.stats[b, 5]),
+                     "chord_steps": int(sim.state.stats[b, 6]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
             results[i] = SimulationResult(

@@ -95,7 +95,8 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
 @ti.func
 def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
     """In place: the assembled lower band of A becomes its Cholesky factor L.  Fixed DOFs get
-    an identity row first.  Returns 1, or 0 when a pivot is not positive (A not SPD)."""
+    an identity row first.  Returns 1, or 0 when a pivot is not positive (A not SPD).
+    Four partial sums break the floating-point dependency chain of the inner products."""
     n = chol.shape[1]
     hb = chol.shape[2] - 1
     ok = 1
@@ -105,9 +106,22 @@ def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
     for i in range(n):
         j0 = ti.max(0, i - hb)
         for j in range(j0, i + 1):
-            s = chol[b, i, i - j]
-            for k in range(j0, j):
-                s -= chol[b, i, i - k] * chol[b, j, j - k]
+            # Σ_k L[i, k] L[j, k], k = j0 … j−1
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            k = j0
+            while k + 3 < j:
+                s0 += chol[b, i, i - k] * chol[b, j, j - k]
+                s1 += chol[b, i, i - k - 1] * chol[b, j, j - k - 1]
+                s2 += chol[b, i, i - k - 2] * chol[b, j, j - k - 2]
+                s3 += chol[b, i, i - k - 3] * chol[b, j, j - k - 3]
+                k += 4
+            while k < j:
+                s0 += chol[b, i, i - k] * chol[b, j, j - k]
+                k += 1
+            s = chol[b, i, i - j] - ((s0 + s1) + (s2 + s3))
             if j == i:
                 if s <= 0.0:
                     ok = 0
@@ -119,22 +133,45 @@ def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
 
 
 @ti.func
-def band_solve(chol: ti.template(), z: ti.template(), zslot, r: ti.template(), rslot, b):
-    """z[b, zslot] = (L Lᵀ)⁻¹ r[b, rslot] (forward then backward substitution; z and r are
-    (B, slots, N, 2) arrays, possibly the same one)."""
+def band_solve(chol: ti.template(), z: ti.template(), zrow, r: ti.template(), rrow, b):
+    """z[b, zrow] = (L Lᵀ)⁻¹ r[b, rrow] (forward then backward substitution) on flat
+    (B, rows, n) vectors; z and r may be the same array."""
     n = chol.shape[1]
     hb = chol.shape[2] - 1
     for i in range(n):
-        s = r[b, rslot, i // 2, i % 2]
-        for k in range(ti.max(0, i - hb), i):
-            s -= chol[b, i, i - k] * z[b, zslot, k // 2, k % 2]
-        z[b, zslot, i // 2, i % 2] = s / chol[b, i, 0]
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        k = ti.max(0, i - hb)
+        while k + 3 < i:
+            s0 += chol[b, i, i - k] * z[b, zrow, k]
+            s1 += chol[b, i, i - k - 1] * z[b, zrow, k + 1]
+            s2 += chol[b, i, i - k - 2] * z[b, zrow, k + 2]
+            s3 += chol[b, i, i - k - 3] * z[b, zrow, k + 3]
+            k += 4
+        while k < i:
+            s0 += chol[b, i, i - k] * z[b, zrow, k]
+            k += 1
+        z[b, zrow, i] = (r[b, rrow, i] - ((s0 + s1) + (s2 + s3))) / chol[b, i, 0]
     for ii in range(n):
         i = n - 1 - ii
-        s = z[b, zslot, i // 2, i % 2]
-        for k in range(i + 1, ti.min(n, i + hb + 1)):
-            s -= chol[b, k, k - i] * z[b, zslot, k // 2, k % 2]
-        z[b, zslot, i // 2, i % 2] = s / chol[b, i, 0]
+        kend = ti.min(n, i + hb + 1)
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        k = i + 1
+        while k + 3 < kend:
+            s0 += chol[b, k, k - i] * z[b, zrow, k]
+            s1 += chol[b, k + 1, k + 1 - i] * z[b, zrow, k + 1]
+            s2 += chol[b, k + 2, k + 2 - i] * z[b, zrow, k + 2]
+            s3 += chol[b, k + 3, k + 3 - i] * z[b, zrow, k + 3]
+            k += 4
+        while k < kend:
+            s0 += chol[b, k, k - i] * z[b, zrow, k]
+            k += 1
+        z[b, zrow, i] = (z[b, zrow, i] - ((s0 + s1) + (s2 + s3))) / chol[b, i, 0]
 
 
 @ti.func
@@ -155,16 +192,28 @@ def dense_cholesky(S: ti.template(), b):
 @ti.func
 def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
                    sfac: ti.template(), b):
-    """Low-rank part of the preconditioner P = L Lᵀ + Ũ Ũᵀ (Ũ's columns ``ut[b, i]``, the
-    long fibres' √k·g): wb[b, i] = (L Lᵀ)⁻¹ ũ_i and sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ)."""
+    """Low-rank part of the preconditioner P = L Lᵀ + Ũ Ũᵀ (Ũ's columns ``ut[b, i]``, flat
+    (B, m, n): the long fibres' √k·g and the wide segments' √h·ν terms):
+    wb[b, i] = (L Lᵀ)⁻¹ ũ_i and sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ); sfac[b, i, m + 1] = 1
+    marks a non-zero column (the others are skipped when applying)."""
     m = ut.shape[1]
     for i in range(m):
-        band_solve(chol, wb, i, ut, i, b)
+        nz = 0.0
+        for k in range(ut.shape[2]):
+            nz = ti.max(nz, ti.abs(ut[b, i, k]))
+        sfac[b, i, m + 1] = 0.0
+        if nz > 0.0:
+            sfac[b, i, m + 1] = 1.0
+            band_solve(chol, wb, i, ut, i, b)
+        else:
+            for k in range(wb.shape[2]):
+                wb[b, i, k] = 0.0
     for i in range(m):
         for j in range(i + 1):
             acc = 0.0
-            for n in range(ut.shape[2]):
-                acc += ut[b, i, n, 0] * wb[b, j, n, 0] + ut[b, i, n, 1] * wb[b, j, n, 1]
+            if sfac[b, i, m + 1] != 0.0 and sfac[b, j, m + 1] != 0.0:
+                for k in range(ut.shape[2]):
+                    acc += ut[b, i, k] * wb[b, j, k]
             sfac[b, i, j] = acc
         sfac[b, i, i] = sfac[b, i, i] + 1.0
     dense_cholesky(sfac, b)
@@ -172,14 +221,16 @@ def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
 
 @ti.func
 def woodbury_apply(ut: ti.template(), wb: ti.template(), sfac: ti.template(), z: ti.template(),
-                   zslot, b):
+                   zrow, b):
     """z ← z − W (I + ŨᵀW)⁻¹ Ũᵀ z with W = (L Lᵀ)⁻¹ Ũ: turns z = (L Lᵀ)⁻¹ r into P⁻¹ r
     (Sherman–Morrison–Woodbury).  ``sfac[b, i, m]`` is scratch for the small solve."""
     m = ut.shape[1]
+    n = ut.shape[2]
     for i in range(m):
         acc = 0.0
-        for n in range(ut.shape[2]):
-            acc += ut[b, i, n, 0] * z[b, zslot, n, 0] + ut[b, i, n, 1] * z[b, zslot, n, 1]
+        if sfac[b, i, m + 1] != 0.0:
+            for k in range(n):
+                acc += ut[b, i, k] * z[b, zrow, k]
         sfac[b, i, m] = acc
     for i in range(m):  # forward
         s = sfac[b, i, m]
@@ -192,9 +243,8 @@ def woodbury_apply(ut: ti.template(), wb: ti.template(), sfac: ti.template(), z:
         for k in range(i + 1, m):
             s -= sfac[b, k, i] * sfac[b, k, m]
         sfac[b, i, m] = s / sfac[b, i, i]
-    for n in range(ut.shape[2]):
-        for c in ti.static(range(2)):
-            acc = 0.0
-            for i in range(m):
-                acc += wb[b, i, n, c] * sfac[b, i, m]
-            z[b, zslot, n, c] = z[b, zslot, n, c] - acc
+    for i in range(m):
+        y = sfac[b, i, m]
+        if sfac[b, i, m + 1] != 0.0:
+            for k in range(n):
+                z[b, zrow, k] = z[b, zrow, k] - wb[b, i, k] * y

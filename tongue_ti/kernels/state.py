@@ -125,21 +125,21 @@ class BatchState:
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
         self.status = np.zeros((B, 4))
-        self.stats = np.zeros((B, 6))
+        self.stats = np.zeros((B, 7))
         hb = band_half_width(self.mesh.quads)
         self.chol = np.zeros((B, 2 * N, hb + 1))
         self.fib_long, self.seg_long, self.slot_fib, self.slot_seg = long_terms(self.muscles, hb)
         m = len(self.slot_fib)
-        self.ut = np.zeros((B, m, N, 2))
-        self.wb = np.zeros((B, m, N, 2))
-        self.sfac = np.zeros((B, m, m + 1))
+        self.ut = np.zeros((B, m, 2 * N))
+        self.wb = np.zeros((B, m + 1, 2 * N))  # the last row: scratch of the band solve
+        self.sfac = np.zeros((B, m, m + 2))
 
     def set_params(self, *, alpha_per_s=0.0, beta_s=0.0, k_floor_n_per_mm=0.0,
                    E_passive_pa=12250.0, E_max_pa=100000.0, c_per_mm=0.112, mu_s=0.01,
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
-                   lag_moduli=False, rows=slice(None)):
+                   lag_moduli=False, chord_check=True, rows=slice(None)):
         if preconditioner not in PRECONDITIONERS:
             raise ValueError(f"preconditioner={preconditioner!r}: allowed {sorted(PRECONDITIONERS)}")
         p = self.par[rows]
@@ -163,6 +163,7 @@ class BatchState:
         p[..., st.P_PRECOND] = PRECONDITIONERS[preconditioner]
         p[..., st.P_REFACTOR] = refactor_cg_iterations
         p[..., st.P_LAG_MODULI] = float(bool(lag_moduli))
+        p[..., st.P_CHORD] = float(bool(chord_check))
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact

@@ -33,13 +33,14 @@ Array arguments (internal units N, mm, s):
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E)
   out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
            element's area ratio det F below 0.05 at its centre), step, node or element,
-           node, value; stats (B,6): steps, CG iterations, worst CG residual, max CG its per
-           solve, Newton iterations, band factorisations
+           node, value; stats (B,7): steps, CG iterations, worst CG residual, max CG its per
+           solve, Newton iterations (solves), band factorisations, chord steps that ended a
+           time step's iterations
   precond  chol (B, 2N, hb+1) banded Cholesky factor (band.py); hb from band_half_width;
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
            geometric term too wide for the band, else −1 (state.long_terms); slot_fib,
-           slot_seg (m,) what each slot holds; ut, wb (B,m,N,2) Ũ and
-           (L Lᵀ)⁻¹Ũ; sfac (B,m,m+1) Cholesky factor of I + ŨᵀW and scratch
+           slot_seg (m,) what each slot holds; ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and
+           a flat scratch row; sfac (B,m,m+2) Cholesky factor of I + ŨᵀW, scratch, flags
 """
 import taichi as ti
 
@@ -53,8 +54,8 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 # par columns
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
-P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_LAG_MODULI = 15, 16, 17, 18, 19
-N_PAR = 20
+P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_LAG_MODULI, P_CHORD = 15, 16, 17, 18, 19, 20
+N_PAR = 21
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
@@ -451,9 +452,8 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                            free[n, 0], free[n, 1], free[n, 0], free[n, 1])
     ok = band_factor(chol, free, b)
     for i in range(slot_fib.shape[0]):
-        for n in range(ut.shape[2]):
-            ut[b, i, n, 0] = 0.0
-            ut[b, i, n, 1] = 0.0
+        for k in range(ut.shape[2]):
+            ut[b, i, k] = 0.0
         f = slot_fib[i]
         j = slot_seg[i]
         if f >= 0:  # dT/dl·g gᵀ of a long fibre: ũ = √k·g
@@ -466,8 +466,8 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                     n = pt_node[jj]
                     if n >= 0:
                         g = fibre_gradient(seg, b, jj, first, last)
-                        ut[b, i, n, 0] = ut[b, i, n, 0] + sk * g[0] * free[n, 0]
-                        ut[b, i, n, 1] = ut[b, i, n, 1] + sk * g[1] * free[n, 1]
+                        ut[b, i, 2 * n] = ut[b, i, 2 * n] + sk * g[0] * free[n, 0]
+                        ut[b, i, 2 * n + 1] = ut[b, i, 2 * n + 1] + sk * g[1] * free[n, 1]
         elif j >= 0:  # geometric T/L·(I − t tᵀ) of a wide segment = h·ν νᵀ on (e_n0 − e_n1)
             f = segment_fibre(fib_start, j)
             h = a[3] * fstate[b, f, 0] * seg[b, j, 2]
@@ -477,10 +477,10 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                 ny = seg[b, j, 0]
                 n0 = pt_node[j]
                 n1 = pt_node[j + 1]
-                ut[b, i, n0, 0] = sh * nx * free[n0, 0]
-                ut[b, i, n0, 1] = sh * ny * free[n0, 1]
-                ut[b, i, n1, 0] = -sh * nx * free[n1, 0]
-                ut[b, i, n1, 1] = -sh * ny * free[n1, 1]
+                ut[b, i, 2 * n0] = sh * nx * free[n0, 0]
+                ut[b, i, 2 * n0 + 1] = sh * ny * free[n0, 1]
+                ut[b, i, 2 * n1] = -sh * nx * free[n1, 0]
+                ut[b, i, 2 * n1 + 1] = -sh * ny * free[n1, 1]
     woodbury_setup(chol, ut, wb, sfac, b)
     return ok
 
@@ -606,10 +606,18 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
 @ti.func
 def precondition(w: ti.template(), zslot, chol: ti.template(), ut: ti.template(),
                  wb: ti.template(), sfac: ti.template(), use_band, b):
-    """w[b, zslot] = P⁻¹ w[b, W_R]; returns r·z."""
+    """w[b, zslot] = P⁻¹ w[b, W_R]; returns r·z.  The band solve runs on the flat scratch
+    row wb[b, m] (interleaved DOFs, cheaper to index than the (node, axis) slots)."""
     if use_band != 0:
-        band_solve(chol, w, zslot, w, W_R, b)
-        woodbury_apply(ut, wb, sfac, w, zslot, b)
+        m = ut.shape[1]
+        for n in range(w.shape[2]):
+            for k in ti.static(range(2)):
+                wb[b, m, 2 * n + k] = w[b, W_R, n, k]
+        band_solve(chol, wb, m, wb, m, b)
+        woodbury_apply(ut, wb, sfac, wb, m, b)
+        for n in range(w.shape[2]):
+            for k in ti.static(range(2)):
+                w[b, zslot, n, k] = wb[b, m, 2 * n + k]
     else:
         for n in range(w.shape[2]):
             for k in ti.static(range(2)):
@@ -713,6 +721,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         factor_age = -1  # solves since the last factorisation; −1: none yet
         max_cg = ti.cast(par[b, P_MAXCG], ti.i32)
         cg_tol = par[b, P_CGTOL]
+        chord = ti.cast(par[b, P_CHORD], ti.i32)
+        n_chord = 0
         lag_moduli = ti.cast(par[b, P_LAG_MODULI], ti.i32)
         worst = 0.0
         max_it = 0
@@ -748,7 +758,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         xo[b, n, k] = x[b, n, k]
                         vo[b, n, k] = v[b, n, k]
                 n_solves = 0
-                while n_solves < max_newton:
+                while True:
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
@@ -763,6 +773,26 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             w[b, W_F, n, k] = dt * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
+                    if n_solves > 0 and n_solves < max_newton and use_band != 0 and chord != 0:
+                        # converged already?  z = P⁻¹(−G) estimates the next correction at
+                        # the cost of one preconditioner application instead of a solve; a
+                        # small one is applied (a chord step) and ends the iterations
+                        for n in range(x.shape[1]):
+                            for k in ti.static(range(2)):
+                                w[b, W_R, n, k] = w[b, W_F, n, k] * free[n, k]
+                        precondition(w, W_Z, chol, ut, wb, sfac, use_band, b)
+                        zmax = 0.0
+                        for n in range(x.shape[1]):
+                            for k in ti.static(range(2)):
+                                zmax = ti.max(zmax, ti.abs(w[b, W_Z, n, k]))
+                        if zmax * dt < newton_tol:
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    v[b, n, k] = v[b, n, k] + w[b, W_Z, n, k] * free[n, k]
+                            n_chord += 1
+                            break
+                    if n_solves >= max_newton:
+                        break
                     # one solve; a stale factor that has not converged after refactor_its
                     # iterations is refreshed and the solve goes on from where it stopped
                     it = 0
@@ -836,6 +866,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         stats[b, 3] = ti.max(stats[b, 3], max_it)
         stats[b, 4] = stats[b, 4] + total_newton
         stats[b, 5] = stats[b, 5] + n_factor
+        stats[b, 6] = stats[b, 6] + n_chord
 
 
 @ti.kernel
