@@ -265,6 +265,10 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
     todo = []
     for i, (lam, m) in enumerate(zip(lambdas_mm, models)):
         key = (tuple(np.round(lam, 9)), m.params, bool(palate), id(m.mesh), id(m.muscles))
+        if key not in _equilibrium_cache:
+            disk = _disk_equilibrium(lam, m, palate)
+            if disk is not None:
+                _equilibrium_cache[key] = disk
         if key in _equilibrium_cache:
             out[i] = replace(_equilibrium_cache[key], target=names[i])
         else:
@@ -286,8 +290,100 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
                              settle_time_s=float(t), residual_speed_mm_s=float(speed[j]),
                              palate=bool(palate))
             _equilibrium_cache[key] = eq
+            _save_disk_equilibrium(eq, models[i], palate)
             out[i] = eq
     return out
+
+
+# -- equilibria cached on disk ---------------------------------------------------------------
+# A settle takes seconds; the first simulate() of every process needs one.  Settled postures
+# are kept in $XDG_CACHE_HOME/tongue_ti/equilibria, keyed by a hash of everything they depend
+# on: λ, palate switch, parameters, mesh, muscle layout, vocal tract and the solver's source.
+# TONGUE_TI_EQUILIBRIUM_CACHE=0 switches it off.
+def _equilibrium_dir():
+    import os
+
+    from .runtime import cache_dir
+
+    if os.environ.get("TONGUE_TI_EQUILIBRIUM_CACHE", "1") == "0":
+        return None
+    return cache_dir().parent / "equilibria"
+
+
+_SOURCE_HASH = None
+
+
+def _source_hash():
+    global _SOURCE_HASH
+    if _SOURCE_HASH is None:
+        import hashlib
+        from pathlib import Path
+
+        here = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for f in sorted([*here.glob("kernels/*.py"), here / "simulate.py", here / "muscles.py"]):
+            h.update(f.read_bytes())
+        _SOURCE_HASH = h.hexdigest()
+    return _SOURCE_HASH
+
+
+def _equilibrium_key(lam, model, palate):
+    import hashlib
+    import json
+
+    h = hashlib.sha256()
+    h.update(_source_hash().encode())
+    h.update(json.dumps([np.round(np.asarray(lam, float), 9).tolist(), _params_dict(model.params),
+                         bool(palate), EQUILIBRIUM_DT_S, EQUILIBRIUM_TOL_MM_S]).encode())
+    mesh, tract = model.mesh, model.vocal_tract
+    arrays = [mesh.nodes, mesh.quads, mesh.fixed_nodes, mesh.floor_nodes, tract.palate]
+    arrays += [np.asarray(a) for a in vars(to_kernel_arrays(model.muscles, mesh.n_elements)).values()]
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(str((a.dtype, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:32]
+
+
+def _disk_equilibrium(lam, model, palate):
+    folder = _equilibrium_dir()
+    if folder is None:
+        return None
+    path = folder / f"{_equilibrium_key(lam, model, palate)}.npz"
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as z:
+            return Equilibrium(target="", lambda_mm=z["lambda_mm"], nodes_mm=z["nodes_mm"],
+                               muscle_force_n=z["muscle_force_n"],
+                               youngs_modulus_pa=z["youngs_modulus_pa"],
+                               penetration_mm=z["penetration_mm"],
+                               settle_time_s=float(z["settle_time_s"]),
+                               residual_speed_mm_s=float(z["residual_speed_mm_s"]),
+                               palate=bool(z["palate"]))
+    except (OSError, KeyError, ValueError):
+        return None  # a damaged entry is recomputed
+
+
+def _save_disk_equilibrium(eq, model, palate):
+    import os
+    import tempfile
+
+    folder = _equilibrium_dir()
+    if folder is None:
+        return
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{_equilibrium_key(eq.lambda_mm, model, palate)}.npz"
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, lambda_mm=eq.lambda_mm, nodes_mm=eq.nodes_mm,
+                     muscle_force_n=eq.muscle_force_n, youngs_modulus_pa=eq.youngs_modulus_pa,
+                     penetration_mm=eq.penetration_mm, settle_time_s=eq.settle_time_s,
+                     residual_speed_mm_s=eq.residual_speed_mm_s, palate=eq.palate)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only or full cache folder only costs the next process a settle
 
 
 def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -> Equilibrium:

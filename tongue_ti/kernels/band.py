@@ -9,7 +9,7 @@ Fibres that do not fit (in the default layout HG's, STY's long, SL and IL: 4) en
 a low-rank term, P = L Lᵀ + Ũ Ũᵀ with ũ = √(dT/dl)·g, applied exactly by Sherman–Morrison–
 Woodbury, so P is the whole Jacobian when the factor is fresh.
 The factor L (A_band = L Lᵀ) is stored by rows, ``chol[b, i, d] = L[i, i − d]`` for
-d = 0 … hb.  Factorisation costs about n·hb²/2 ≈ 0.19 M multiply-adds, a solve 2·n·hb ≈ 26 k —
+d = 0 … hb, and by columns after it, ``chol[b, i, hb + 1 + d] = L[i + d, i]``.  Factorisation costs about n·hb²/2 ≈ 0.19 M multiply-adds, a solve 2·n·hb ≈ 26 k —
 less than one matrix-free operator application — and PCG with a fresh factor converges in one
 or two iterations (the matrix-free operator stays exact; the factor only preconditions, so a
 factor kept over several steps costs iterations, not accuracy).
@@ -37,7 +37,7 @@ def band_add(chol: ti.template(), b, I, J, val):
 def band_add_block(chol: ti.template(), b, ni, nj, m00, m01, m10, m11, fi0, fi1, fj0, fj1):
     """Add the 2×2 block M (rows of node ni, columns of node nj) to the lower band, masked by
     the free flags; for ni == nj only its lower triangle (M symmetric)."""
-    hb = chol.shape[2] - 1
+    hb = chol.shape[2] // 2 - 1
     if ni > nj:
         if 2 * ni + 1 - 2 * nj <= hb:
             band_add(chol, b, 2 * ni, 2 * nj, m00 * fi0 * fj0)
@@ -53,7 +53,7 @@ def band_add_block(chol: ti.template(), b, ni, nj, m00, m01, m10, m11, fi0, fi1,
 @ti.func
 def band_clear(chol: ti.template(), b):
     for i in range(chol.shape[1]):
-        for d in range(chol.shape[2]):
+        for d in range(chol.shape[2] // 2):
             chol[b, i, d] = 0.0
 
 
@@ -96,9 +96,11 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
 def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
     """In place: the assembled lower band of A becomes its Cholesky factor L.  Fixed DOFs get
     an identity row first.  Returns 1, or 0 when a pivot is not positive (A not SPD).
-    Four partial sums break the floating-point dependency chain of the inner products."""
+    Four partial sums break the floating-point dependency chain of the inner products.
+    Afterwards the columns of L are copied to chol[b, i, hb+1+d] = L[i+d, i], so that the
+    backward substitution reads memory in order."""
     n = chol.shape[1]
-    hb = chol.shape[2] - 1
+    hb = chol.shape[2] // 2 - 1
     ok = 1
     for i in range(n):
         if free[i // 2, i % 2] == 0.0:
@@ -129,6 +131,12 @@ def band_factor(chol: ti.template(), free: ti.template(), b) -> ti.i32:
                 chol[b, i, 0] = ti.sqrt(s)
             else:
                 chol[b, i, i - j] = s / chol[b, j, 0]
+    for i in range(n):
+        for d in range(hb + 1):
+            val = 0.0
+            if i + d < n:
+                val = chol[b, i + d, d]
+            chol[b, i, hb + 1 + d] = val
     return ok
 
 
@@ -137,7 +145,7 @@ def band_solve(chol: ti.template(), z: ti.template(), zrow, r: ti.template(), rr
     """z[b, zrow] = (L Lᵀ)⁻¹ r[b, rrow] (forward then backward substitution) on flat
     (B, rows, n) vectors; z and r may be the same array."""
     n = chol.shape[1]
-    hb = chol.shape[2] - 1
+    hb = chol.shape[2] // 2 - 1
     for i in range(n):
         s0 = 0.0
         s1 = 0.0
@@ -162,14 +170,15 @@ def band_solve(chol: ti.template(), z: ti.template(), zrow, r: ti.template(), rr
         s2 = 0.0
         s3 = 0.0
         k = i + 1
+        c0 = hb + 1 - i  # chol[b, i, c0 + k] = L[k, i]
         while k + 3 < kend:
-            s0 += chol[b, k, k - i] * z[b, zrow, k]
-            s1 += chol[b, k + 1, k + 1 - i] * z[b, zrow, k + 1]
-            s2 += chol[b, k + 2, k + 2 - i] * z[b, zrow, k + 2]
-            s3 += chol[b, k + 3, k + 3 - i] * z[b, zrow, k + 3]
+            s0 += chol[b, i, c0 + k] * z[b, zrow, k]
+            s1 += chol[b, i, c0 + k + 1] * z[b, zrow, k + 1]
+            s2 += chol[b, i, c0 + k + 2] * z[b, zrow, k + 2]
+            s3 += chol[b, i, c0 + k + 3] * z[b, zrow, k + 3]
             k += 4
         while k < kend:
-            s0 += chol[b, k, k - i] * z[b, zrow, k]
+            s0 += chol[b, i, c0 + k] * z[b, zrow, k]
             k += 1
         z[b, zrow, i] = (z[b, zrow, i] - ((s0 + s1) + (s2 + s3))) / chol[b, i, 0]
 

@@ -127,7 +127,7 @@ class BatchState:
         self.status = np.zeros((B, 4))
         self.stats = np.zeros((B, 7))
         hb = band_half_width(self.mesh.quads)
-        self.chol = np.zeros((B, 2 * N, hb + 1))
+        self.chol = np.zeros((B, 2 * N, 2 * (hb + 1)))  # L by rows, then by columns
         self.fib_long, self.seg_long, self.slot_fib, self.slot_seg = long_terms(self.muscles, hb)
         m = len(self.slot_fib)
         self.ut = np.zeros((B, m, 2 * N))

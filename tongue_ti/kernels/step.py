@@ -36,7 +36,7 @@ Array arguments (internal units N, mm, s):
            node, value; stats (B,7): steps, CG iterations, worst CG residual, max CG its per
            solve, Newton iterations (solves), band factorisations, chord steps that ended a
            time step's iterations
-  precond  chol (B, 2N, hb+1) banded Cholesky factor (band.py); hb from band_half_width;
+  precond  chol (B, 2N, 2(hb+1)) banded Cholesky factor by rows and by columns (band.py);
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
            geometric term too wide for the band, else −1 (state.long_terms); slot_fib,
            slot_seg (m,) what each slot holds; ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and
