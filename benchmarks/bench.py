@@ -550,7 +550,8 @@ def run_benchmark(args):
             cold = first_call(args.arch, tmp)
             warm_c = first_call(args.arch, tmp)
         results["first_call"] = dict(cold=cold, warm=warm_c,
-                                     note="includes the settling run of the [a] equilibrium")
+                                     note="cold: compiles the kernels and settles the [a] "
+                                          "equilibrium; warm: loads both from the caches")
     return results
 
 
@@ -637,10 +638,11 @@ def format_table(res):
                      f"max displacement {r['scipy_splu_once']['max_displacement_mm']:.2f} mm.")
     if "first_call" in res:
         fc = res["first_call"]
-        lines.append(f"(d) each includes the settling run of the [a] equilibrium (not cached across "
-                     f"processes); import alone {fc['cold']['import_s']:.2f} s / "
-                     f"{fc['warm']['import_s']:.2f} s; the difference cold − warm "
-                     f"≈ {fc['cold']['total_s'] - fc['warm']['total_s']:.1f} s is kernel compilation.")
+        lines.append(f"(d) cold: empty caches, so it compiles the kernels and settles the [a] equilibrium; "
+                     f"warm: the same cache folder again (Taichi offline cache + the equilibrium cached "
+                     f"on disk; loading the cached kernels still runs LLVM code generation); import alone "
+                     f"{fc['cold']['import_s']:.2f} s / {fc['warm']['import_s']:.2f} s; cold − warm "
+                     f"≈ {fc['cold']['total_s'] - fc['warm']['total_s']:.1f} s.")
     return "\n".join(lines)
 
 

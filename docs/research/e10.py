@@ -1,0 +1,17 @@
+import sys; sys.path.insert(0, "docs/research")
+from exp import *
+import itertools
+lay = sys.argv[1] if sys.argv[1] != "none" else None
+model = make_model(layout=lay)
+n3 = 13*7+12
+frs = [{"GGp": g, "STY": s, "IL": 1.0} for g, s in itertools.product((0.65, 0.6, 0.55), (0.75, 0.7, 0.65, 0.6))]
+frs += [{"HG": h, "GGa": g} for h, g in ((0.8, 1.0), (0.8, 1.1), (0.85, 1.0))]
+pal = [False] * 12 + [True] * 3
+sim, _ = settle_many(model, frs[:12], palate=False)
+rows = report(model, sim, frs[:12], cols=(6, 7, 8, 9))
+for f, r in zip(frs, rows):
+    print("  ", f, "node3", r["x"][n3].round(2).tolist())
+sim, _ = settle_many(model, frs[12:], palate=True)
+rows = report(model, sim, frs[12:], cols=(6, 7, 8, 9))
+for f, r in zip(frs[12:], rows):
+    print("  ", f, "node3", r["x"][n3].round(2).tolist())
