@@ -538,12 +538,13 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
         con_node: ti.template(), n_contact, cstate: ti.template(), k_floor, b, a, tol,
         max_iter, chol: ti.template(), ut: ti.template(), wb: ti.template(),
-        sfac: ti.template(), use_band, warm):
+        sfac: ti.template(), use_band, warm, early_tol):
     """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
-    (else from zero);
+    (else from zero).  With ``early_tol`` > 0, a first preconditioned residual z = P⁻¹r with
+    max|z| < early_tol is returned as the solution (chorded = 1) without iterating;
     stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
     when ``use_band`` (factored by the caller), else the Jacobi diagonal.
-    Returns (iterations, ‖r‖/‖rhs‖)."""
+    Returns (iterations, ‖r‖/‖rhs‖, chorded)."""
     if use_band == 0:
         operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start, pt_node,
                           seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
@@ -562,6 +563,7 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
     thresh = tol * tol * rhs2
     init = warm  # first pass: r = f − A·sol (one operator call site keeps the kernel small)
     first = 1
+    chorded = 0
     rz = 0.0
     it = 0
     while True:
@@ -569,6 +571,18 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
             if not (it < max_iter and rr > thresh and rr > 0.0):
                 break
             rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b)
+            if first != 0 and early_tol > 0.0:
+                zmax = 0.0
+                for n in range(w.shape[2]):
+                    for k in ti.static(range(2)):
+                        zmax = ti.max(zmax, ti.abs(w[b, W_Z, n, k]))
+                if zmax < early_tol:
+                    for n in range(w.shape[2]):
+                        for k in ti.static(range(2)):
+                            sol[b, n, k] = w[b, W_Z, n, k]
+                    chorded = 1
+                    rr = 0.0
+                    break
             beta = 0.0
             if first == 0:
                 beta = rz_new / rz
@@ -600,7 +614,7 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
     rel = 0.0
     if rhs2 > 0.0:
         rel = ti.sqrt(rr / rhs2)
-    return it, rel
+    return it, rel, chorded
 
 
 @ti.func
@@ -697,7 +711,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
               rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, chol: NDF,
               fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
-              sfac: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64, implicit: ti.i32):
+              sfac: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
+              implicit: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
 
@@ -752,7 +767,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     status[b, 3] = pen[b, d]
             if s == n_steps or status[b, 0] != 0:
                 break
-            if implicit != 0:
+            if ti.static(implicit):
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         xo[b, n, k] = x[b, n, k]
@@ -773,24 +788,6 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             w[b, W_F, n, k] = dt * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
-                    if n_solves > 0 and n_solves < max_newton and use_band != 0 and chord != 0:
-                        # converged already?  z = P⁻¹(−G) estimates the next correction at
-                        # the cost of one preconditioner application instead of a solve; a
-                        # small one is applied (a chord step) and ends the iterations
-                        for n in range(x.shape[1]):
-                            for k in ti.static(range(2)):
-                                w[b, W_R, n, k] = w[b, W_F, n, k] * free[n, k]
-                        precondition(w, W_Z, chol, ut, wb, sfac, use_band, b)
-                        zmax = 0.0
-                        for n in range(x.shape[1]):
-                            for k in ti.static(range(2)):
-                                zmax = ti.max(zmax, ti.abs(w[b, W_Z, n, k]))
-                        if zmax * dt < newton_tol:
-                            for n in range(x.shape[1]):
-                                for k in ti.static(range(2)):
-                                    v[b, n, k] = v[b, n, k] + w[b, W_Z, n, k] * free[n, k]
-                            n_chord += 1
-                            break
                     if n_solves >= max_newton:
                         break
                     # one solve; a stale factor that has not converged after refactor_its
@@ -811,10 +808,17 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         limit = max_cg - it
                         if stale:
                             limit = ti.min(limit, refactor_its)
-                        it_k, rel = pcg(w, dv, x, quads, khat, E, rot, mass, free, floor_y,
-                                        fib_start, pt_node, seg, fstate, con_node, n_contact,
-                                        cstate, k_floor, b, a_sys, cg_tol, limit, chol, ut, wb,
-                                        sfac, use_band, warm)
+                        # after the first solve, a preconditioned residual below the Newton
+                        # tolerance is applied as it is (a chord step) and ends the iterations
+                        early = 0.0
+                        if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
+                            early = newton_tol / dt
+                        it_k, rel, chorded = pcg(w, dv, x, quads, khat, E, rot, mass, free,
+                                                 floor_y, fib_start, pt_node, seg, fstate,
+                                                 con_node, n_contact, cstate, k_floor, b, a_sys,
+                                                 cg_tol, limit, chol, ut, wb, sfac, use_band,
+                                                 warm, early)
+                        n_chord += chorded
                         it += it_k
                         if not stale or rel <= cg_tol:
                             break
@@ -904,9 +908,9 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
             for n in range(x.shape[1]):
                 du[b, n, 0] = 0.0
                 du[b, n, 1] = 0.0
-            it, rel = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+            it, rel, _ = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
