@@ -100,3 +100,7 @@ def test_batch_reproduces_single_runs():
         single = tongue_ti.simulate(**spec)
         assert np.array_equal(single.nodes_mm, b.nodes_mm)
         assert np.array_equal(single.muscle_force_n, b.muscle_force_n)
+
+
+def test_simulate_module_knows_the_bdf2_column():
+    assert simulate_module.P_BDF2 == st.P_BDF2

@@ -106,3 +106,19 @@ def test_floor_support_is_one_sided():
     body.f_ext[0, top, 1] = +0.02  # pull up: the floor lets go
     body.step_implicit(300, 2e-3)
     assert body.displacement_mm[0, bottom[1:], 1].min() > 0.01
+
+
+@pytest.mark.parametrize("integrator, lo, hi", [("bdf2", 0.15, 0.35), ("backward_euler", 0.45, 1.0)])
+def test_convergence_order_of_the_integrators(integrator, lo, hi):
+    """Halving dt (1 → 0.5 → 0.25 ms) on a smooth run (short [aka], no palate, tight Newton):
+    the change shrinks ≈ 4× with BDF2 (second order), ≤ 2× with backward Euler (first order,
+    still pre-asymptotic here)."""
+    import tongue_ti
+
+    short = dict(hold=40, trans=30, k_hold=40)
+    runs = [tongue_ti.simulate("aka", dt_s=dt, integrator=integrator, palate=False,
+                               newton_tol_mm=1e-6, cg_tol=1e-9, timing_ms=short)
+            for dt in (1e-3, 5e-4, 2.5e-4)]
+    e1 = np.abs(runs[0].tracked_path_mm() - runs[1].tracked_path_mm()).max()
+    e2 = np.abs(runs[1].tracked_path_mm() - runs[2].tracked_path_mm()).max()
+    assert lo < e2 / e1 < hi

@@ -61,6 +61,10 @@ class ModelParams:
     # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
     # application); when below newton_tol_mm apply it and stop instead of solving again
     chord_check: bool = True
+    # "backward_euler" (first order: halving dt from 0.5 ms moves [aka]'s tracked nodes by
+    # 0.31 mm) or "bdf2" (second order, backward Euler on a run's first step: 0.09 mm, but
+    # [iki] inverts an element at 188 ms with it, so it is not the default yet)
+    integrator: str = "backward_euler"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
     # 0.003 mm of a converged run, tests/test_band.py)
@@ -91,6 +95,9 @@ class ModelParams:
             raise ValueError(f"nu={self.nu!r} must lie in [0, 0.5)")
         if self.rayleigh_alpha_per_s < 0 or self.rayleigh_beta_s < 0:
             raise ValueError("rayleigh_alpha_per_s and rayleigh_beta_s must be >= 0")
+        if self.integrator not in ("backward_euler", "bdf2"):
+            raise ValueError(
+                f"integrator={self.integrator!r}: allowed values are 'backward_euler', 'bdf2'")
         if self.preconditioner not in ("band", "jacobi"):
             raise ValueError(
                 f"preconditioner={self.preconditioner!r}: allowed values are 'band', 'jacobi'")

@@ -13,6 +13,8 @@ import numpy as np
 from .muscles import MUSCLES, to_kernel_arrays
 from .runtime import ensure_init
 
+P_BDF2 = 21  # column of the integrator switch in the kernel parameters (kernels/step.py)
+
 N_MUSCLES = len(MUSCLES)
 
 
@@ -31,7 +33,8 @@ def _kernel_params(params):
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
                 newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
-                lag_moduli=params.lag_moduli, chord_check=params.chord_check)
+                lag_moduli=params.lag_moduli, chord_check=params.chord_check,
+                integrator=params.integrator)
 
 
 class Simulator:
@@ -174,6 +177,9 @@ class Simulator:
         s.par[:, 0] += extra_alpha
         saved_t0 = s.par[:, 14].copy()
         s.par[:, 14] = 0.0
+        # a settle needs damping, not accuracy: backward Euler whatever the model's integrator
+        saved_bdf2 = s.par[:, P_BDF2].copy()
+        s.par[:, P_BDF2] = 0.0
         if ramp_s > 0:
             # ramp the command from λ = rest (no force at the rest shape) to the target: a
             # sudden jump of an exponential force law would tear the mesh in the first steps
@@ -204,6 +210,7 @@ class Simulator:
         finally:
             s.par[:, 0] = saved_alpha
             s.par[:, 14] = saved_t0
+            s.par[:, P_BDF2] = saved_bdf2
         return t, speed
 
     def muscle_forces_now(self):

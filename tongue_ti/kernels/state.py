@@ -11,6 +11,7 @@ from .problem import MeshArrays
 
 N_MUSCLES = st.N_MUSCLES
 PRECONDITIONERS = {"jacobi": st.PRECOND_JACOBI, "band": st.PRECOND_BAND}
+INTEGRATORS = ("backward_euler", "bdf2")
 
 
 @dataclass
@@ -105,6 +106,8 @@ class BatchState:
         self.dv = np.zeros((B, N, 2))
         self.xo = np.zeros((B, N, 2))
         self.vo = np.zeros((B, N, 2))
+        self.xp = np.zeros((B, N, 2))
+        self.vp = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
         self.rot = np.zeros((B, n_el, 11))
         self.rot[..., 0] = 1.0
@@ -139,7 +142,10 @@ class BatchState:
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
-                   lag_moduli=False, chord_check=True, rows=slice(None)):
+                   lag_moduli=False, chord_check=True, integrator="backward_euler",
+                   rows=slice(None)):
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
         if preconditioner not in PRECONDITIONERS:
             raise ValueError(f"preconditioner={preconditioner!r}: allowed {sorted(PRECONDITIONERS)}")
         p = self.par[rows]
@@ -164,6 +170,7 @@ class BatchState:
         p[..., st.P_REFACTOR] = refactor_cg_iterations
         p[..., st.P_LAG_MODULI] = float(bool(lag_moduli))
         p[..., st.P_CHORD] = float(bool(chord_check))
+        p[..., st.P_BDF2] = float(integrator == "bdf2")
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact
@@ -174,5 +181,5 @@ class BatchState:
                      self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
                      self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.status,
                      self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
-                     self.slot_seg, self.ut, self.wb, self.sfac, int(step0), int(n_steps), int(rec_every), float(dt_s),
+                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0), int(n_steps), int(rec_every), float(dt_s),
                      int(bool(implicit)))

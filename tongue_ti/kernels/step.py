@@ -26,7 +26,8 @@ Array arguments (internal units N, mm, s):
   contact  con_node (D,) i32 dorsal nodes tested; palate (S+1,2) polyline front→back
   control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear)
   params   par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
-  state    x, v, dv (B,N,2), xo, vo (B,N,2) start-of-step copies; E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
+  state    x, v, dv (B,N,2), xo, vo (B,N,2) the step's base state (start of step, or the BDF2
+           combination); xp, vp (B,N,2) the start of the previous step (BDF2 history); E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
            fstate (B,F,3) tension T, dT/dl, dT/dl̇; mforce (B,7); cstate (B,D,5) normal k,
            force F, dF/dp, dF/dṗ; pen (B,D) penetration mm
@@ -55,7 +56,8 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
 P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_LAG_MODULI, P_CHORD = 15, 16, 17, 18, 19, 20
-N_PAR = 21
+P_BDF2 = 21
+N_PAR = 22
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
@@ -711,7 +713,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
               rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, chol: NDF,
               fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
-              sfac: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
+              sfac: NDF, xp: NDF, vp: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
               implicit: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
@@ -745,8 +747,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         t0 = par[b, P_TIME0]
         max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
         newton_tol = par[b, P_NEWTON_TOL]
-        a_sys = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt,
-                     dt * dt, dt, dt * dt, dt)
+        bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
+        h_prev = -1.0
         for s in range(n_steps + 1):
             if status[b, 0] != 0:
                 break
@@ -768,15 +770,35 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             if s == n_steps or status[b, 0] != 0:
                 break
             if ti.static(implicit):
+                # backward Euler: x = xo + h·v, M (v − vo) = h·f with xo, vo the step's start
+                # and h = dt; BDF2 (from the second step of a run on): xo = (4 x_n − x_n−1)/3,
+                # vo = (4 v_n − v_n−1)/3 and h = 2 dt/3 — the same Newton system.
+                use_bdf2 = bdf2 != 0 and g > 0
+                h = dt
+                if use_bdf2:
+                    h = dt * 2.0 / 3.0
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        xo[b, n, k] = x[b, n, k]
-                        vo[b, n, k] = v[b, n, k]
+                        xn = x[b, n, k]
+                        vn = v[b, n, k]
+                        if use_bdf2:
+                            xo[b, n, k] = (4.0 * xn - xp[b, n, k]) / 3.0
+                            vo[b, n, k] = (4.0 * vn - vp[b, n, k]) / 3.0
+                        else:
+                            xo[b, n, k] = xn
+                            vo[b, n, k] = vn
+                        xp[b, n, k] = xn
+                        vp[b, n, k] = vn
+                if h != h_prev:
+                    factor_age = -1  # the matrix scales with h
+                h_prev = h
+                a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h, h * h,
+                             h * h, h, h * h, h)
                 n_solves = 0
                 while True:
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
-                            x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
+                            x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
                     update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
                                  fib_share, elem_muscle, con_node, palate, n_contact, lam_t,
                                  lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt,
@@ -784,10 +806,10 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                 par, b)
-                    # −G(v) = dt·f − M (v − vo)
+                    # −G(v) = h·f − M (v − vo)
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
-                            w[b, W_F, n, k] = dt * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
+                            w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
                     if n_solves >= max_newton:
                         break
                     # one solve; a stale factor that has not converged after refactor_its
@@ -812,7 +834,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         # tolerance is applied as it is (a chord step) and ends the iterations
                         early = 0.0
                         if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
-                            early = newton_tol / dt
+                            early = newton_tol / h
                         it_k, rel, chorded = pcg(w, dv, x, quads, khat, E, rot, mass, free,
                                                  floor_y, fib_start, pt_node, seg, fstate,
                                                  con_node, n_contact, cstate, k_floor, b, a_sys,
@@ -835,11 +857,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
                             corr = ti.max(corr, ti.abs(dv[b, n, k]))
                     n_solves += 1
-                    if corr * dt < newton_tol:
+                    if corr * h < newton_tol:
                         break
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        x[b, n, k] = xo[b, n, k] + dt * v[b, n, k]
+                        x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
             else:
                 total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                             fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
