@@ -104,3 +104,11 @@ def test_batch_reproduces_single_runs():
 
 def test_simulate_module_knows_the_bdf2_column():
     assert simulate_module.P_BDF2 == st.P_BDF2
+
+
+def test_unconverged_newton_steps_are_counted():
+    ok = tongue_ti.simulate("aka", timing_ms=SHORT)
+    assert ok.stats["unconverged_steps"] == 0
+    capped = tongue_ti.simulate("aka", timing_ms=SHORT, newton_iterations=1, chord_check=False,
+                                newton_tol_mm=1e-9)
+    assert capped.stats["unconverged_steps"] == capped.stats["steps"]

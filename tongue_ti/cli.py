@@ -304,6 +304,12 @@ def format_summary(result, wall_s=None) -> str:
         f"{m} {row[f'{m}_peak_force_n']:.2f}" for m in MUSCLES) + " N")
     lines.append(f"max penetration    {row['max_penetration_mm']:.3f} mm "
                  f"(oscillation {row['penetration_oscillation_mm']:.3f} mm)")
+    bad = int(result.stats.get("unconverged_steps", 0))
+    if bad:
+        lines.append(f"warning            Newton did not converge in {bad} of "
+                     f"{int(result.stats.get('steps', 0))} steps (newton_iterations="
+                     f"{result.config.get('params', {}).get('newton_iterations', '?')}); "
+                     f"treat those parts of the run with care")
     return "\n".join(lines)
 
 

@@ -505,6 +505,7 @@ def simulate_batch(specs, *, model=None):
                      "newton_iterations": int(sim.state.stats[b, 4]),
                      "factorizations": int(sim.state.stats[b, 5]),
                      "chord_steps": int(sim.state.stats[b, 6]),
+                     "unconverged_steps": int(sim.state.stats[b, 7]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
             results[i] = SimulationResult(

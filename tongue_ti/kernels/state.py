@@ -128,7 +128,7 @@ class BatchState:
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
         self.status = np.zeros((B, 4))
-        self.stats = np.zeros((B, 7))
+        self.stats = np.zeros((B, 8))
         hb = band_half_width(self.mesh.quads)
         self.chol = np.zeros((B, 2 * N, 2 * (hb + 1)))  # L by rows, then by columns
         self.fib_long, self.seg_long, self.slot_fib, self.slot_seg = long_terms(self.muscles, hb)

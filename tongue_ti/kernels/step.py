@@ -34,9 +34,10 @@ Array arguments (internal units N, mm, s):
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E)
   out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
            element's area ratio det F below 0.05 at its centre), step, node or element,
-           node, value; stats (B,7): steps, CG iterations, worst CG residual, max CG its per
+           node, value; stats (B,8): steps, CG iterations, worst CG residual, max CG its per
            solve, Newton iterations (solves), band factorisations, chord steps that ended a
-           time step's iterations
+           time step's iterations, steps whose Newton iterations stopped at P_NEWTON
+           without converging
   precond  chol (B, 2N, 2(hb+1)) banded Cholesky factor by rows and by columns (band.py);
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
            geometric term too wide for the band, else −1 (state.long_terms); slot_fib,
@@ -740,6 +741,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         cg_tol = par[b, P_CGTOL]
         chord = ti.cast(par[b, P_CHORD], ti.i32)
         n_chord = 0
+        n_unconverged = 0
         lag_moduli = ti.cast(par[b, P_LAG_MODULI], ti.i32)
         worst = 0.0
         max_it = 0
@@ -811,6 +813,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         for k in ti.static(range(2)):
                             w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
                     if n_solves >= max_newton:
+                        n_unconverged += 1  # the last correction was not below newton_tol_mm
                         break
                     # one solve; a stale factor that has not converged after refactor_its
                     # iterations is refreshed and the solve goes on from where it stopped
@@ -893,6 +896,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         stats[b, 4] = stats[b, 4] + total_newton
         stats[b, 5] = stats[b, 5] + n_factor
         stats[b, 6] = stats[b, 6] + n_chord
+        stats[b, 7] = stats[b, 7] + n_unconverged
 
 
 @ti.kernel
