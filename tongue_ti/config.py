@@ -207,13 +207,7 @@ class Config:
     @staticmethod
     def from_file(path) -> "Config":
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"configuration file {str(path)!r} not found; check the path")
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: not valid TOML ({exc}); see the layout in "
-                              "tongue_ti.config's docstring") from None
+        doc = _read_toml(path, "configuration file", "see the layout in tongue_ti.config's docstring")
         return Config.from_dict(doc, source=str(path))
 
     # -- combining ------------------------------------------------------------------------
@@ -312,17 +306,22 @@ def read_config(path) -> Config:
     return Config.from_file(path)
 
 
+def _read_toml(path: Path, what: str, hint: str) -> dict:
+    """The parsed TOML document at ``path``; a missing file or bad TOML is a ConfigError that
+    says what the file was for and how to fix it."""
+    if not path.is_file():
+        raise ConfigError(f"{what} {str(path)!r} not found; check the path")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc}); {hint}") from None
+
+
 def read_target_file(path, name) -> dict:
     """λ table of target ``name`` from a TOML file: ``GGp = 30.5`` … at the top level or under a
     ``[lambda_mm]`` table; muscles left out keep the shipped λ."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"target file {str(path)!r} not found; check the path")
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc}); write one 'GGp = 30.5' line per "
-                          "muscle") from None
+    doc = _read_toml(path, "target file", "write one 'GGp = 30.5' line per muscle")
     if "lambda_mm" in doc:
         _check_keys(doc, ("lambda_mm", "description"), str(path))
         doc = doc["lambda_mm"]

@@ -165,18 +165,23 @@ def _write_rows(path, names, table, comments=()):
             w.writerow([repr(float(v)) for v in row])  # repr: exact float round trip
 
 
-def write_csv(result, path, *, stage=None) -> Path:
-    """One row per record (1 ms): ``time_s, node1_x_mm, node1_y_mm, …, GGp_force_n, …,
-    GGp_lambda_mm, …, contact_force_n, max_penetration_mm, in_contact``."""
-    names, table = timeseries_table(result)
+def _write_table(path, stage, names, table, comments=()) -> Path:
+    """CSV rows written under a temporary name and moved into place (or left to ``stage``)."""
     tmp, own = _staged(path, stage)
     try:
-        _write_rows(tmp, names, table)
+        _write_rows(tmp, names, table, comments)
     except BaseException:
         _finish(own, ok=False)
         raise
     _finish(own)
     return Path(path)
+
+
+def write_csv(result, path, *, stage=None) -> Path:
+    """One row per record (1 ms): ``time_s, node1_x_mm, node1_y_mm, …, GGp_force_n, …,
+    GGp_lambda_mm, …, contact_force_n, max_penetration_mm, in_contact``."""
+    names, table = timeseries_table(result)
+    return _write_table(path, stage, names, table)
 
 
 def read_csv(path) -> dict:
@@ -242,14 +247,7 @@ def write_ema_csv(result, path, *, sample_rate_hz=None, sensors=EMA_SENSORS, sta
     comments = ["source: tongue_ti virtual EMA sensors (simulated tracked dorsal nodes)",
                 f"sample_rate_hz: {rec.sample_rate_hz:g}"]
     comments += [f"{k}: {v}" for k, v in rec.meta.items()]
-    tmp, own = _staged(path, stage)
-    try:
-        _write_rows(tmp, names, table, comments)
-    except BaseException:
-        _finish(own, ok=False)
-        raise
-    _finish(own)
-    return Path(path)
+    return _write_table(path, stage, names, table, comments)
 
 
 def read_ema_csv(path) -> EmaRecording:
