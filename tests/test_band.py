@@ -102,10 +102,6 @@ def test_batch_reproduces_single_runs():
         assert np.array_equal(single.muscle_force_n, b.muscle_force_n)
 
 
-def test_simulate_module_knows_the_bdf2_column():
-    assert simulate_module.P_BDF2 == st.P_BDF2
-
-
 def test_unconverged_newton_steps_are_counted():
     ok = tongue_ti.simulate("aka", timing_ms=SHORT)
     assert ok.stats["unconverged_steps"] == 0

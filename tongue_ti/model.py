@@ -55,9 +55,6 @@ class ModelParams:
     # "jacobi" = the diagonal (slower, kept for comparison)
     preconditioner: str = "band"
     refactor_cg_iterations: int = 8
-    # activation stiffening E(F) from the start-of-step forces (lagged by one step) rather
-    # than inside the Newton iterations, whose Jacobian does not hold ∂E/∂x
-    lag_moduli: bool = False
     # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
     # application); when below newton_tol_mm apply it and stop instead of solving again
     chord_check: bool = True

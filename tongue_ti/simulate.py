@@ -13,8 +13,6 @@ import numpy as np
 from .muscles import MUSCLES, to_kernel_arrays
 from .runtime import ensure_init
 
-P_BDF2 = 21  # column of the integrator switch in the kernel parameters (kernels/step.py)
-
 N_MUSCLES = len(MUSCLES)
 
 
@@ -33,7 +31,7 @@ def _kernel_params(params):
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
                 newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
-                lag_moduli=params.lag_moduli, chord_check=params.chord_check,
+                chord_check=params.chord_check,
                 integrator=params.integrator)
 
 
@@ -134,13 +132,15 @@ class Simulator:
 
     def failures(self, dt_s) -> dict:
         """{simulation index: SimulationDiverged} for every failed simulation of the batch."""
+        from .kernels.step import P_TIME0
+
         s = self.state
         out = {}
         mesh = self.model.mesh
         for b in np.nonzero(s.status[:, 0])[0]:
             b = int(b)
             code, step, node, value = s.status[b]
-            t = s.par[b, 14] + step * dt_s
+            t = s.par[b, P_TIME0] + step * dt_s
             col, row = divmod(int(node), mesh.n_rows)
             where = f"node {int(node)} (column {col}, row {row})"
             if code == 1:
@@ -173,10 +173,12 @@ class Simulator:
         while the others go on."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
-        saved_alpha = s.par[:, 0].copy()
-        s.par[:, 0] += extra_alpha
-        saved_t0 = s.par[:, 14].copy()
-        s.par[:, 14] = 0.0
+        from .kernels.step import P_ALPHA, P_BDF2, P_TIME0
+
+        saved_alpha = s.par[:, P_ALPHA].copy()
+        s.par[:, P_ALPHA] += extra_alpha
+        saved_t0 = s.par[:, P_TIME0].copy()
+        s.par[:, P_TIME0] = 0.0
         # a settle needs damping, not accuracy: backward Euler whatever the model's integrator
         saved_bdf2 = s.par[:, P_BDF2].copy()
         s.par[:, P_BDF2] = 0.0
@@ -208,8 +210,8 @@ class Simulator:
                 if t > ramp_s and np.all((speed < tol_mm_s) | ~ok):
                     break
         finally:
-            s.par[:, 0] = saved_alpha
-            s.par[:, 14] = saved_t0
+            s.par[:, P_ALPHA] = saved_alpha
+            s.par[:, P_TIME0] = saved_t0
             s.par[:, P_BDF2] = saved_bdf2
         return t, speed
 

@@ -44,7 +44,8 @@ def long_terms(muscles: MuscleArrays, half_width: int):
 
     Returns fib_long (F,) and seg_long (P,): the slot of a fibre's dT/dl·g gᵀ term, or of the
     geometric term T/L·n nᵀ of the segment from point j to j+1, or −1 when it fits; and
-    slot_fib, slot_seg (m,): what each slot holds (−1 where not that kind)."""
+    slot_fib, slot_seg (m,): the fibre of each slot and its segment (−1 for the fibre's
+    g gᵀ term); a layout without any gives one empty slot (−1, −1)."""
     F = max(muscles.n_fibres, 1)
     fib_long = np.full(F, -1, np.int32)
     seg_long = np.full(len(muscles.pt_node), -1, np.int32)
@@ -61,7 +62,7 @@ def long_terms(muscles: MuscleArrays, half_width: int):
             n0, n1 = pts[j], pts[j + 1]
             if n0 >= 0 and n1 >= 0 and 2 * max(n0, n1) + 1 - 2 * min(n0, n1) > half_width:
                 seg_long[j] = len(slot_fib)
-                slot_fib.append(-1)
+                slot_fib.append(f)
                 slot_seg.append(j)
     if not slot_fib:
         slot_fib, slot_seg = [-1], [-1]
@@ -142,7 +143,7 @@ class BatchState:
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
-                   lag_moduli=False, chord_check=True, integrator="backward_euler",
+                   chord_check=True, integrator="backward_euler",
                    rows=slice(None)):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
@@ -168,7 +169,6 @@ class BatchState:
         p[..., st.P_NEWTON_TOL] = newton_tol_mm
         p[..., st.P_PRECOND] = PRECONDITIONERS[preconditioner]
         p[..., st.P_REFACTOR] = refactor_cg_iterations
-        p[..., st.P_LAG_MODULI] = float(bool(lag_moduli))
         p[..., st.P_CHORD] = float(bool(chord_check))
         p[..., st.P_BDF2] = float(integrator == "bdf2")
 
@@ -181,5 +181,6 @@ class BatchState:
                      self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
                      self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.status,
                      self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
-                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0), int(n_steps), int(rec_every), float(dt_s),
+                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0),
+                     int(n_steps), int(rec_every), float(dt_s),
                      int(bool(implicit)))

@@ -40,8 +40,8 @@ Array arguments (internal units N, mm, s):
            without converging
   precond  chol (B, 2N, 2(hb+1)) banded Cholesky factor by rows and by columns (band.py);
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
-           geometric term too wide for the band, else −1 (state.long_terms); slot_fib,
-           slot_seg (m,) what each slot holds; ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and
+           geometric term too wide for the band, else −1 (state.long_terms); slot_fib (m,)
+           the fibre of each slot, slot_seg (m,) its segment (−1: the fibre's g gᵀ term); ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and
            a flat scratch row; sfac (B,m,m+2) Cholesky factor of I + ŨᵀW, scratch, flags
 """
 import taichi as ti
@@ -56,9 +56,8 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 # par columns
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
-P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_LAG_MODULI, P_CHORD = 15, 16, 17, 18, 19, 20
-P_BDF2 = 21
-N_PAR = 22
+P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_CHORD, P_BDF2 = 15, 16, 17, 18, 19, 20
+N_PAR = 21
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
@@ -415,16 +414,6 @@ def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.
 
 
 @ti.func
-def segment_fibre(fib_start: ti.template(), j):
-    """The fibre that fibre point j (the start of segment j) belongs to."""
-    out = 0
-    for f in range(fib_start.shape[0] - 1):
-        if fib_start[f] <= j and j < fib_start[f + 1]:
-            out = f
-    return out
-
-
-@ti.func
 def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                   khat: ti.template(), E: ti.template(), rot: ti.template(),
                   mass: ti.template(), free: ti.template(), floor_y: ti.template(),
@@ -459,7 +448,7 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
             ut[b, i, k] = 0.0
         f = slot_fib[i]
         j = slot_seg[i]
-        if f >= 0:  # dT/dl·g gᵀ of a long fibre: ũ = √k·g
+        if f >= 0 and j < 0:  # dT/dl·g gᵀ of a long fibre: ũ = √k·g
             k_gg = a[3] * fstate[b, f, 1] + a[4] * fstate[b, f, 2]
             if k_gg > 0.0:
                 sk = ti.sqrt(k_gg)
@@ -472,7 +461,6 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                         ut[b, i, 2 * n] = ut[b, i, 2 * n] + sk * g[0] * free[n, 0]
                         ut[b, i, 2 * n + 1] = ut[b, i, 2 * n + 1] + sk * g[1] * free[n, 1]
         elif j >= 0:  # geometric T/L·(I − t tᵀ) of a wide segment = h·ν νᵀ on (e_n0 − e_n1)
-            f = segment_fibre(fib_start, j)
             h = a[3] * fstate[b, f, 0] * seg[b, j, 2]
             if h > 0.0:
                 sh = ti.sqrt(h)
@@ -695,13 +683,11 @@ def update_state(x: ti.template(), v: ti.template(), E: ti.template(), fib_start
                  con_node: ti.template(), palate: ti.template(), n_contact,
                  lam_t: ti.template(), lam_v: ti.template(), par: ti.template(),
                  mpar: ti.template(), seg: ti.template(), fstate: ti.template(),
-                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t,
-                 moduli):
-    """Muscle tensions, (when ``moduli``) the activation-stiffened moduli, contact state."""
+                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t):
+    """Muscle tensions, the activation-stiffened moduli, contact state."""
     muscle_update(x, v, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share, lam_t,
                   lam_v, par, mpar, seg, fstate, mforce, b, t)
-    if moduli != 0:
-        update_moduli(E, elem_muscle, mforce, par, mpar, b)
+    update_moduli(E, elem_muscle, mforce, par, mpar, b)
     contact_update(x, v, con_node, palate, n_contact, par, cstate, pen, b)
 
 
@@ -742,7 +728,6 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         chord = ti.cast(par[b, P_CHORD], ti.i32)
         n_chord = 0
         n_unconverged = 0
-        lag_moduli = ti.cast(par[b, P_LAG_MODULI], ti.i32)
         worst = 0.0
         max_it = 0
         k_floor = par[b, P_KFLOOR]
@@ -758,7 +743,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             t = t0 + g * dt
             update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
                          elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                         fstate, mforce, cstate, pen, b, t, 1)
+                         fstate, mforce, cstate, pen, b, t)
             if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
                 record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
                        rec_E, b, g // rec_every)
@@ -803,8 +788,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
                     update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
                                  fib_share, elem_muscle, con_node, palate, n_contact, lam_t,
-                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt,
-                                 lag_moduli == 0)
+                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt)
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                 par, b)
@@ -967,7 +951,7 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
                  dt, dt * dt, dt)
         update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
                      elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                     fstate, mforce, cstate, pen, b, t, 1)
+                     fstate, mforce, cstate, pen, b, t)
         total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
                     pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
         ok = band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
