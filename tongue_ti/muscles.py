@@ -114,27 +114,26 @@ def _expand_waypoints(waypoints, mesh, bony):
     return pts
 
 
-def _point_in_quad(p, quad_xy):
-    """True when p lies inside the (convex or mildly non-convex) CCW quad."""
-    inside = True
-    for i in range(4):
-        a, b = quad_xy[i], quad_xy[(i + 1) % 4]
-        if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0:
-            inside = False
-            break
-    return inside
-
-
 def _elements_along(points_mm, nodes_mm, quads, samples_per_mm=2.0):
+    """Elements containing the sample points along the polyline: for each point the first
+    element (in index order) of which no CCW edge has the point on its right (convex or mildly
+    non-convex quads), tested against all elements at once."""
+    quad_xy = np.asarray(nodes_mm, float)[np.asarray(quads)]  # (E, 4, 2)
+    a = quad_xy
+    b = np.roll(quad_xy, -1, axis=1)
+    ex = b[..., 0] - a[..., 0]
+    ey = b[..., 1] - a[..., 1]
     hit = set()
-    for a, b in zip(points_mm[:-1], points_mm[1:]):
-        n = max(2, int(np.linalg.norm(b - a) * samples_per_mm))
-        for s in np.linspace(0.0, 1.0, n)[1:-1]:
-            p = (1 - s) * a + s * b
-            for e, q in enumerate(quads):
-                if _point_in_quad(p, nodes_mm[q]):
-                    hit.add(e)
-                    break
+    for pa, pb in zip(points_mm[:-1], points_mm[1:]):
+        n = max(2, int(np.linalg.norm(pb - pa) * samples_per_mm))
+        s = np.linspace(0.0, 1.0, n)[1:-1, None]
+        if not len(s):
+            continue
+        p = (1 - s) * pa + s * pb  # (S, 2)
+        cross = ex * (p[:, 1, None, None] - a[..., 1]) - ey * (p[:, 0, None, None] - a[..., 0])
+        inside = ~(cross < 0).any(axis=2)  # (S, E)
+        found = inside.any(axis=1)
+        hit.update(np.argmax(inside, axis=1)[found].tolist())
     return sorted(hit)
 
 
