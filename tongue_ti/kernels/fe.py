@@ -1,4 +1,5 @@
-"""Taichi functions of the plane-strain Q4 element: set-up, internal force, tangent action.
+"""Taichi functions of the plane-strain Q4 element: internal force, tangent action (the
+one-off element set-up is NumPy, ``tongue_ti.kernels.problem.element_setup``).
 
 Every function sees only its arguments.  Arrays are Taichi ndarrays (or NumPy arrays on the CPU)
 with a leading batch index ``b`` wherever a quantity differs between simulations:
@@ -22,85 +23,6 @@ import taichi as ti
 
 NDF = ti.types.ndarray(dtype=ti.f64)
 NDI = ti.types.ndarray(dtype=ti.i32)
-
-
-# --------------------------------------------------------------------------------------------
-# Element set-up (once per mesh)
-# --------------------------------------------------------------------------------------------
-@ti.func
-def _shape_grad_nat(i: ti.template(), xi, eta):
-    sx = ti.static([-1.0, 1.0, 1.0, -1.0][i])
-    sy = ti.static([-1.0, -1.0, 1.0, 1.0][i])
-    return ti.Vector([0.25 * sx * (1.0 + sy * eta), 0.25 * sy * (1.0 + sx * xi)])
-
-
-@ti.func
-def _shape_grad_xy(X: ti.template(), quads: ti.template(), e, xi, eta):
-    """(dN/dx as a 4×2 matrix, detJ) at (ξ, η)."""
-    J = ti.Matrix.zero(ti.f64, 2, 2)
-    for i in ti.static(range(4)):
-        g = _shape_grad_nat(i, xi, eta)
-        n = quads[e, i]
-        for k in ti.static(range(2)):
-            for l in ti.static(range(2)):
-                J[k, l] += X[n, k] * g[l]
-    det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-    Jinv = ti.Matrix([[J[1, 1], -J[0, 1]], [-J[1, 0], J[0, 0]]]) / det
-    G = ti.Matrix.zero(ti.f64, 4, 2)
-    for i in ti.static(range(4)):
-        g = _shape_grad_nat(i, xi, eta)
-        for l in ti.static(range(2)):
-            G[i, l] = g[0] * Jinv[0, l] + g[1] * Jinv[1, l]
-    return G, det
-
-
-@ti.func
-def _add_btdb(K: ti.template(), G, c_mu, c_lam):
-    """K += c_mu·Bᵀ diag(2,2,1) B + c_lam·Bᵀ m mᵀ B for the gradients G (4×2)."""
-    for i in ti.static(range(4)):
-        for j in ti.static(range(4)):
-            gi = ti.Vector([G[i, 0], G[i, 1]])
-            gj = ti.Vector([G[j, 0], G[j, 1]])
-            # shear part: μ (2 gi gjᵀ-diag + cross terms), written per DOF pair
-            K[2 * i, 2 * j] += c_mu * (2.0 * gi[0] * gj[0] + gi[1] * gj[1]) + c_lam * gi[0] * gj[0]
-            K[2 * i, 2 * j + 1] += c_mu * (gi[1] * gj[0]) + c_lam * gi[0] * gj[1]
-            K[2 * i + 1, 2 * j] += c_mu * (gi[0] * gj[1]) + c_lam * gi[1] * gj[0]
-            K[2 * i + 1, 2 * j + 1] += c_mu * (2.0 * gi[1] * gj[1] + gi[0] * gj[0]) + c_lam * gi[1] * gj[1]
-
-
-@ti.kernel
-def element_setup(X: NDF, quads: NDI, nu: ti.f64, thickness_mm: ti.f64, selective: ti.i32,
-                  khat: NDF, grad0: NDF, detj_gauss: NDF):
-    """Unit-modulus (E = 1 Pa) element matrices: ``khat`` the 2×2-Gauss part (shear only when
-    ``selective``, everything when fully integrated), ``grad0[e, 0:4]`` the centre gradients,
-    ``grad0[e, 4, 0]`` the centre-point volumetric coefficient λ·t·A0 (0 when fully integrated),
-    and the Gauss-point Jacobians."""
-    lam = nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) * 1.0e-6  # N/mm² per Pa
-    mu = 1.0 / (2.0 * (1.0 + nu)) * 1.0e-6
-    gp = 1.0 / ti.sqrt(3.0)
-    for e in range(quads.shape[0]):
-        K = ti.Matrix.zero(ti.f64, 8, 8)
-        for q in ti.static(range(4)):
-            xi = ti.static([-1.0, 1.0, 1.0, -1.0][q]) * gp
-            eta = ti.static([-1.0, -1.0, 1.0, 1.0][q]) * gp
-            G, det = _shape_grad_xy(X, quads, e, xi, eta)
-            detj_gauss[e, q] = det
-            c_lam = 0.0
-            if selective == 0:
-                c_lam = thickness_mm * det * lam
-            _add_btdb(K, G, thickness_mm * det * mu, c_lam)
-        G0, det0 = _shape_grad_xy(X, quads, e, 0.0, 0.0)
-        for i in ti.static(range(8)):
-            for j in ti.static(range(8)):
-                khat[e, i, j] = K[i, j]
-        for i in ti.static(range(4)):
-            for l in ti.static(range(2)):
-                grad0[e, i, l] = G0[i, l]
-        # selective: the volumetric part is the centre-point term λ·t·A0·(e_v)², kept apart
-        grad0[e, 4, 0] = 0.0
-        grad0[e, 4, 1] = 0.0
-        if selective != 0:
-            grad0[e, 4, 0] = thickness_mm * 4.0 * det0 * lam
 
 
 # --------------------------------------------------------------------------------------------

@@ -8,8 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..runtime import ensure_init
-
 NO_FLOOR = -1.0e30  # floor_y of nodes without the one-sided support
 
 
@@ -35,29 +33,63 @@ class MeshArrays:
         return len(self.quads)
 
 
+_CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # (ξ, η), CCW
+
+
+def _shape_gradients(Xe, xi, eta):
+    """dN/dx (E, 4, 2) and detJ (E,) of every element (corners Xe (E, 4, 2)) at (ξ, η)."""
+    sx, sy = _CORNERS[:, 0], _CORNERS[:, 1]
+    g = 0.25 * np.stack([sx * (1.0 + sy * eta), sy * (1.0 + sx * xi)], axis=1)  # (4, 2) dN/dξ
+    J = np.einsum("eik,il->ekl", Xe, g)  # J[e, k, l] = ∂x_k/∂ξ_l
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    inv = np.stack([np.stack([J[:, 1, 1], -J[:, 0, 1]], -1),
+                    np.stack([-J[:, 1, 0], J[:, 0, 0]], -1)], -2) / det[:, None, None]
+    return np.einsum("il,elm->eim", g, inv), det
+
+
+def element_setup(X, quads, nu, thickness_mm, selective=True):
+    """Unit-modulus (E = 1 Pa) element matrices of every element: ``khat`` (E, 8, 8) the
+    2×2-Gauss part (shear only when ``selective``, everything when fully integrated),
+    ``grad0`` (E, 5, 2): rows 0–3 the centre gradients, ``grad0[e, 4, 0]`` the centre-point
+    volumetric coefficient λ·t·A0 (0 when fully integrated), and ``detj`` (E, 4) the
+    Gauss-point Jacobians.  Plain NumPy: a one-off computation that needs no kernel compile."""
+    lam = nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) * 1.0e-6  # N/mm² per Pa
+    mu = 1.0 / (2.0 * (1.0 + nu)) * 1.0e-6
+    gp = 1.0 / np.sqrt(3.0)
+    Xe = X[quads]
+    n_el = len(quads)
+    khat = np.zeros((n_el, 8, 8))
+    detj = np.zeros((n_el, 4))
+    for k, (xi, eta) in enumerate(_CORNERS * gp):
+        G, det = _shape_gradients(Xe, xi, eta)
+        detj[:, k] = det
+        # B (E, 3, 8) for interleaved DOFs, γxy engineering; K += t·det·Bᵀ D B
+        B = np.zeros((n_el, 3, 8))
+        B[:, 0, 0::2] = G[:, :, 0]
+        B[:, 1, 1::2] = G[:, :, 1]
+        B[:, 2, 0::2] = G[:, :, 1]
+        B[:, 2, 1::2] = G[:, :, 0]
+        D = mu * np.diag([2.0, 2.0, 1.0])
+        if not selective:
+            D = D + lam * np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+        khat += (thickness_mm * det)[:, None, None] * np.einsum("eai,ab,ebj->eij", B, D, B)
+    G0, det0 = _shape_gradients(Xe, 0.0, 0.0)
+    grad0 = np.zeros((n_el, 5, 2))
+    grad0[:, :4] = G0
+    if selective:
+        grad0[:, 4, 0] = thickness_mm * 4.0 * det0 * lam
+    return khat, grad0, detj
+
+
 def prepare_mesh(nodes_mm, quads, nu, thickness_mm, *, fixed_nodes=(), floor_nodes=(),
                  density_kg_m3=1000.0, integration="selective") -> MeshArrays:
-    """Element matrices (computed by the Taichi set-up kernel, or read back from the disk
-    cache of its output), lumped mass and supports."""
-    ensure_init()
-    from . import fe
-
+    """Element matrices (NumPy, once per mesh), lumped mass and supports."""
     X = np.ascontiguousarray(nodes_mm, dtype=np.float64)
     q = np.ascontiguousarray(quads, dtype=np.int32)
-    n_el = len(q)
     if integration not in ("selective", "full"):
         raise ValueError(f"integration={integration!r}: allowed 'selective', 'full'")
-    key = _setup_key(X, q, nu, thickness_mm, integration)
-    cached = _load_setup(key)
-    if cached is not None:
-        khat, grad0, detj = cached
-    else:
-        khat = np.zeros((n_el, 8, 8))
-        grad0 = np.zeros((n_el, 5, 2))
-        detj = np.zeros((n_el, 4))
-        fe.element_setup(X, q, float(nu), float(thickness_mm), int(integration == "selective"),
-                         khat, grad0, detj)
-        _save_setup(key, khat, grad0, detj)
+    khat, grad0, detj = element_setup(X, q, float(nu), float(thickness_mm),
+                                      integration == "selective")
     if np.any(detj <= 0):
         bad = np.unique(np.nonzero(detj <= 0)[0])
         raise ValueError(f"mesh has non-positive Jacobians in elements {bad[:10].tolist()}")
@@ -74,78 +106,6 @@ def prepare_mesh(nodes_mm, quads, nu, thickness_mm, *, fixed_nodes=(), floor_nod
     floor_y[floor] = X[floor, 1]
     return MeshArrays(X=X, quads=q, khat=khat, grad0=grad0, detj_gauss=detj, mass=mass,
                       free=free, floor_y=floor_y, nu=float(nu), thickness_mm=float(thickness_mm))
-
-
-# -- element set-up cached on disk -----------------------------------------------------------
-# The set-up kernel costs ≈ 0.8 s to load from Taichi's offline cache (LLVM regenerates its code
-# in every process) but its output is a few hundred kB: keep the output, in
-# $XDG_CACHE_HOME/tongue_ti/mesh, keyed by the mesh, ν, thickness, integration, the kernel's
-# source and the Taichi version and settings that compiled it (the arrays are bitwise those of
-# the kernel).  TONGUE_TI_MESH_CACHE=0 switches it off.
-_MESH_CACHE: dict = {}
-
-
-def _setup_dir():
-    import os
-
-    from ..runtime import cache_dir
-
-    if os.environ.get("TONGUE_TI_MESH_CACHE", "1") == "0":
-        return None
-    return cache_dir().parent / "mesh"
-
-
-def _setup_key(X, q, nu, thickness_mm, integration):
-    import hashlib
-    from pathlib import Path
-
-    import taichi as ti
-
-    cfg = ti.lang.impl.current_cfg()
-    h = hashlib.sha256()
-    h.update((Path(__file__).resolve().parent / "fe.py").read_bytes())
-    h.update(repr((ti.__version__, str(cfg.arch), cfg.fast_math, cfg.opt_level,
-                   cfg.advanced_optimization, cfg.cfg_optimization, float(nu),
-                   float(thickness_mm), integration, X.shape, q.shape)).encode())
-    h.update(X.tobytes())
-    h.update(q.tobytes())
-    return h.hexdigest()[:32]
-
-
-def _load_setup(key):
-    if key in _MESH_CACHE:
-        return tuple(a.copy() for a in _MESH_CACHE[key])
-    folder = _setup_dir()
-    if folder is None:
-        return None
-    path = folder / f"{key}.npz"
-    if not path.exists():
-        return None
-    try:
-        with np.load(path) as z:
-            out = (z["khat"], z["grad0"], z["detj_gauss"])
-    except (OSError, KeyError, ValueError):
-        return None  # a damaged entry is recomputed
-    _MESH_CACHE[key] = out
-    return tuple(a.copy() for a in out)
-
-
-def _save_setup(key, khat, grad0, detj):
-    import os
-    import tempfile
-
-    _MESH_CACHE[key] = (khat.copy(), grad0.copy(), detj.copy())
-    folder = _setup_dir()
-    if folder is None:
-        return
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz")
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, khat=khat, grad0=grad0, detj_gauss=detj)
-        os.replace(tmp, folder / f"{key}.npz")
-    except OSError:
-        pass  # a read-only or full cache folder only costs the next process the kernel
 
 
 def element_stiffness_matrices(mesh: MeshArrays, E_pa) -> np.ndarray:
