@@ -48,6 +48,10 @@ def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, 
     extra = dict(kwargs)
     if "TI_LOG_LEVEL" not in os.environ:  # an explicit environment setting wins
         extra.setdefault("log_level", ti.WARN)
+    # Taichi's own IR optimiser (CSE, store forwarding, dead-store elimination) takes ≈ 36 of
+    # the ≈ 39 s that compiling the fused step kernel costs, and LLVM -O3 does the same work
+    # afterwards: without it the kernel compiles in ≈ 4 s and runs as fast (benchmarks (a), (b)).
+    extra.setdefault("advanced_optimization", False)
     with contextlib.redirect_stdout(io.StringIO()):
         ti.init(arch=ti_arch, default_fp=ti.f64, default_ip=ti.i32, debug=debug,
                 offline_cache=offline_cache, offline_cache_file_path=str(path), **extra)
