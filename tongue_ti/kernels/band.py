@@ -66,9 +66,9 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
         s = rot[b, e, 1]
         w = scale * E[b, e]
         kv = scale * rot[b, e, 10]
-        for i in ti.static(range(4)):
-            ni = quads[e, i]
-            for j in ti.static(range(4)):
+        for i in range(4):  # runtime loops: 16 unrolled copies of band_add_block made
+            ni = quads[e, i]  # this the largest part of the fused kernel's code
+            for j in range(4):
                 nj = quads[e, j]
                 if ni >= nj:
                     k00 = khat[e, 2 * i, 2 * j]
