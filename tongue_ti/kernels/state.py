@@ -174,6 +174,8 @@ class BatchState:
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact
+        # the Jacobi path is a separate kernel instance, compiled only when a row asks for it
+        jacobi = int(bool((self.par[:, st.P_PRECOND] == st.PRECOND_JACOBI).any()))
         st.run_steps(self.x, self.v, self.xo, self.vo, self.dv, self.E, self.rot, self.w, m.X, m.quads, m.khat,
                      m.grad0, m.mass, m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node,
                      mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share, mu.elem_muscle,
@@ -183,4 +185,4 @@ class BatchState:
                      self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
                      self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0),
                      int(n_steps), int(rec_every), float(dt_s),
-                     int(bool(implicit)))
+                     int(bool(implicit)), jacobi)

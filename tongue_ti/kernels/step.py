@@ -529,16 +529,17 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
         con_node: ti.template(), n_contact, cstate: ti.template(), k_floor, b, a, tol,
         max_iter, chol: ti.template(), ut: ti.template(), wb: ti.template(),
-        sfac: ti.template(), use_band, warm, early_tol):
+        sfac: ti.template(), use_band, warm, early_tol, jacobi: ti.template()):
     """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
     (else from zero).  With ``early_tol`` > 0, a first preconditioned residual z = P⁻¹r with
     max|z| < early_tol is returned as the solution (chorded = 1) without iterating;
     stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
     when ``use_band`` (factored by the caller), else the Jacobi diagonal.
     Returns (iterations, ‖r‖/‖rhs‖, chorded)."""
-    if use_band == 0:
-        operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start, pt_node,
-                          seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
+    if ti.static(jacobi):  # the Jacobi path is compiled only into the kernels that use it
+        if use_band == 0:
+            operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                              pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
     rhs2 = 0.0
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
@@ -561,7 +562,7 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         if init == 0:
             if not (it < max_iter and rr > thresh and rr > 0.0):
                 break
-            rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b)
+            rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b, jacobi)
             if first != 0 and early_tol > 0.0:
                 zmax = 0.0
                 for n in range(w.shape[2]):
@@ -610,7 +611,7 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
 
 @ti.func
 def precondition(w: ti.template(), zslot, chol: ti.template(), ut: ti.template(),
-                 wb: ti.template(), sfac: ti.template(), use_band, b):
+                 wb: ti.template(), sfac: ti.template(), use_band, b, jacobi: ti.template()):
     """w[b, zslot] = P⁻¹ w[b, W_R]; returns r·z.  The band solve runs on the flat scratch
     row wb[b, m] (interleaved DOFs, cheaper to index than the (node, axis) slots)."""
     if use_band != 0:
@@ -623,7 +624,7 @@ def precondition(w: ti.template(), zslot, chol: ti.template(), ut: ti.template()
         for n in range(w.shape[2]):
             for k in ti.static(range(2)):
                 w[b, zslot, n, k] = wb[b, m, 2 * n + k]
-    else:
+    elif ti.static(jacobi):
         for n in range(w.shape[2]):
             for k in ti.static(range(2)):
                 w[b, zslot, n, k] = w[b, W_R, n, k] / w[b, W_DIAG, n, k]
@@ -701,7 +702,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, chol: NDF,
               fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
               sfac: NDF, xp: NDF, vp: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
-              implicit: ti.template()):
+              implicit: ti.template(), jacobi: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
 
@@ -714,7 +715,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     Preconditioner (P_PRECOND): Jacobi, or the banded Cholesky factor of the Jacobian (band.py),
     factored at the first solve of a launch and kept while it works: a solve with an older
     factor that has not converged after P_REFACTOR iterations refactors and goes on from where
-    it stopped.
+    it stopped.  ``jacobi`` (static) compiles the Jacobi path into the instance: needed when a
+    row asks for it, and then a factorisation that finds a non-positive pivot switches its row
+    to Jacobi.  The default instance (0) has the band path only (a smaller kernel to load); a
+    failed factor (non-positive pivots replaced by 1, so L Lᵀ stays SPD) then stays the
+    preconditioner until the next refresh.
     """
     for b in range(x.shape[0]):
         total_cg = 0
@@ -736,69 +741,91 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         newton_tol = par[b, P_NEWTON_TOL]
         bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
         h_prev = -1.0
-        for s in range(n_steps + 1):
+        # One loop over phases keeps each big function at a single call site of the kernel
+        # (Taichi inlines every call; LLVM re-optimises the whole kernel at each load):
+        # phase 0 is the state at the start of step s (recorded), phase 1 a Newton iterate
+        # of step s at its end time.
+        s = 0
+        phase = 0
+        h = dt
+        a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        n_solves = 0
+        while True:
             if status[b, 0] != 0:
                 break
             g = step0 + s
             t = t0 + g * dt
-            update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
-                         elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                         fstate, mforce, cstate, pen, b, t)
-            if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
-                record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
-                       rec_E, b, g // rec_every)
-            # runaway penetration, checked on the state the step starts from (= recorded)
-            for d in range(n_contact):
-                if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
-                    status[b, 0] = 2
-                    status[b, 1] = g
-                    status[b, 2] = con_node[d]
-                    status[b, 3] = pen[b, d]
-            if s == n_steps or status[b, 0] != 0:
-                break
-            if ti.static(implicit):
-                # backward Euler: x = xo + h·v, M (v − vo) = h·f with xo, vo the step's start
-                # and h = dt; BDF2 (from the second step of a run on): xo = (4 x_n − x_n−1)/3,
-                # vo = (4 v_n − v_n−1)/3 and h = 2 dt/3 — the same Newton system.
-                use_bdf2 = bdf2 != 0 and g > 0
-                h = dt
-                if use_bdf2:
-                    h = dt * 2.0 / 3.0
+            t_state = t
+            if phase != 0:
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        xn = x[b, n, k]
-                        vn = v[b, n, k]
-                        if use_bdf2:
-                            xo[b, n, k] = (4.0 * xn - xp[b, n, k]) / 3.0
-                            vo[b, n, k] = (4.0 * vn - vp[b, n, k]) / 3.0
-                        else:
-                            xo[b, n, k] = xn
-                            vo[b, n, k] = vn
-                        xp[b, n, k] = xn
-                        vp[b, n, k] = vn
-                if h != h_prev:
-                    factor_age = -1  # the matrix scales with h
-                h_prev = h
-                a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h, h * h,
-                             h * h, h, h * h, h)
-                n_solves = 0
-                while True:
+                        x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+                t_state = t + dt
+            update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
+                         elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
+                         fstate, mforce, cstate, pen, b, t_state)
+            step_done = 0
+            if phase == 0:
+                if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
+                    record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
+                           rec_E, b, g // rec_every)
+                # runaway penetration, checked on the state the step starts from (= recorded)
+                for d in range(n_contact):
+                    if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
+                        status[b, 0] = 2
+                        status[b, 1] = g
+                        status[b, 2] = con_node[d]
+                        status[b, 3] = pen[b, d]
+                if s == n_steps or status[b, 0] != 0:
+                    break
+                if ti.static(implicit):
+                    # backward Euler: x = xo + h·v, M (v − vo) = h·f with xo, vo the step's
+                    # start and h = dt; BDF2 (from the second step of a run on):
+                    # xo = (4 x_n − x_n−1)/3, vo = (4 v_n − v_n−1)/3 and h = 2 dt/3 — the
+                    # same Newton system.
+                    use_bdf2 = bdf2 != 0 and g > 0
+                    h = dt
+                    if use_bdf2:
+                        h = dt * 2.0 / 3.0
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
-                            x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-                    update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
-                                 fib_share, elem_muscle, con_node, palate, n_contact, lam_t,
-                                 lam_v, par, mpar, seg, fstate, mforce, cstate, pen, b, t + dt)
+                            xn = x[b, n, k]
+                            vn = v[b, n, k]
+                            if use_bdf2:
+                                xo[b, n, k] = (4.0 * xn - xp[b, n, k]) / 3.0
+                                vo[b, n, k] = (4.0 * vn - vp[b, n, k]) / 3.0
+                            else:
+                                xo[b, n, k] = xn
+                                vo[b, n, k] = vn
+                            xp[b, n, k] = xn
+                            vp[b, n, k] = vn
+                    if h != h_prev:
+                        factor_age = -1  # the matrix scales with h
+                    h_prev = h
+                    a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h, h * h,
+                                 h * h, h, h * h, h)
+                    n_solves = 0
+                    phase = 1
+                else:
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                 par, b)
-                    # −G(v) = h·f − M (v − vo)
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
-                            w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
-                    if n_solves >= max_newton:
-                        n_unconverged += 1  # the last correction was not below newton_tol_mm
-                        break
+                            v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
+                            x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
+                    step_done = 1
+            else:
+                total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
+                # −G(v) = h·f − M (v − vo)
+                for n in range(x.shape[1]):
+                    for k in ti.static(range(2)):
+                        w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
+                if n_solves >= max_newton:
+                    n_unconverged += 1  # the last correction was not below newton_tol_mm
+                    step_done = 1
+                else:
                     # one solve; a stale factor that has not converged after refactor_its
                     # iterations is refreshed and the solve goes on from where it stopped
                     it = 0
@@ -806,11 +833,13 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     warm = 0
                     while True:
                         if use_band != 0 and factor_age < 0:
-                            use_band = band_assemble(chol, x, quads, khat, E, rot, mass, free,
-                                                     floor_y, fib_start, pt_node, seg, fstate,
-                                                     con_node, n_contact, cstate, k_floor, b,
-                                                     a_sys, fib_long, seg_long, slot_fib,
-                                                     slot_seg, ut, wb, sfac)
+                            ok = band_assemble(chol, x, quads, khat, E, rot, mass, free,
+                                               floor_y, fib_start, pt_node, seg, fstate,
+                                               con_node, n_contact, cstate, k_floor, b, a_sys,
+                                               fib_long, seg_long, slot_fib, slot_seg, ut, wb,
+                                               sfac)
+                            if ti.static(jacobi):
+                                use_band = ok  # not SPD: the Jacobi diagonal from now on
                             n_factor += 1
                             factor_age = 0
                         stale = use_band != 0 and factor_age > 0
@@ -822,11 +851,12 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         early = 0.0
                         if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
                             early = newton_tol / h
-                        it_k, rel, chorded = pcg(w, dv, x, quads, khat, E, rot, mass, free,
-                                                 floor_y, fib_start, pt_node, seg, fstate,
-                                                 con_node, n_contact, cstate, k_floor, b, a_sys,
-                                                 cg_tol, limit, chol, ut, wb, sfac, use_band,
-                                                 warm, early)
+                        it_k, rel_k, chorded = pcg(w, dv, x, quads, khat, E, rot, mass, free,
+                                                   floor_y, fib_start, pt_node, seg, fstate,
+                                                   con_node, n_contact, cstate, k_floor, b,
+                                                   a_sys, cg_tol, limit, chol, ut, wb, sfac,
+                                                   use_band, warm, early, jacobi)
+                        rel = rel_k
                         n_chord += chorded
                         it += it_k
                         if not stale or rel <= cg_tol:
@@ -845,34 +875,31 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             corr = ti.max(corr, ti.abs(dv[b, n, k]))
                     n_solves += 1
                     if corr * h < newton_tol:
-                        break
+                        step_done = 1
+                if step_done != 0:
+                    for n in range(x.shape[1]):
+                        for k in ti.static(range(2)):
+                            x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+            if step_done != 0:
+                # divergence watch: non-finite state, crushed element
                 for n in range(x.shape[1]):
-                    for k in ti.static(range(2)):
-                        x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-            else:
-                total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
-                for n in range(x.shape[1]):
-                    for k in ti.static(range(2)):
-                        v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
-                        x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
-            # divergence watch: non-finite state, crushed element
-            for n in range(x.shape[1]):
-                val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
-                if not (val == val and ti.abs(val) < 1.0e9):
-                    if status[b, 0] == 0:
-                        status[b, 0] = 1
+                    val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
+                    if not (val == val and ti.abs(val) < 1.0e9):
+                        if status[b, 0] == 0:
+                            status[b, 0] = 1
+                            status[b, 1] = g + 1
+                            status[b, 2] = n
+                            status[b, 3] = val
+                for e in range(quads.shape[0]):
+                    J = deformation_gradient(x, quads, grad0, b, e)
+                    detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+                    if detj <= 0.05 and status[b, 0] == 0:
+                        status[b, 0] = 3
                         status[b, 1] = g + 1
-                        status[b, 2] = n
-                        status[b, 3] = val
-            for e in range(quads.shape[0]):
-                J = deformation_gradient(x, quads, grad0, b, e)
-                detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-                if detj <= 0.05 and status[b, 0] == 0:
-                    status[b, 0] = 3
-                    status[b, 1] = g + 1
-                    status[b, 2] = e
-                    status[b, 3] = detj
+                        status[b, 2] = e
+                        status[b, 3] = detj
+                s += 1
+                phase = 0
         stats[b, 0] = stats[b, 0] + n_steps
         stats[b, 1] = stats[b, 1] + total_cg
         stats[b, 2] = ti.max(stats[b, 2], worst)
@@ -920,7 +947,7 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                 du[b, n, 1] = 0.0
             it, rel, _ = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -968,7 +995,7 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
             apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                            pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
                            b, a)
-            precondition(w, W_Z, chol, ut, wb, sfac, 1, b)
+            precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False)
             for i in range(n_dof):
                 A_out[i, j] = w[b, W_Q, i // 2, i % 2]
                 Pinv_out[i, j] = w[b, W_Z, i // 2, i % 2]
