@@ -39,7 +39,7 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
                                fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                par[b, P_KFLOOR], b, a)
             elif what == 1:
-                acc += precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False)
+                acc += precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False, 0)
             elif what == 2:
                 update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
                              fib_share, elem_muscle, con_node, palate, n_contact, lam_t, lam_v,

@@ -199,12 +199,10 @@ def dense_cholesky(S: ti.template(), b):
 
 
 @ti.func
-def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
-                   sfac: ti.template(), b):
-    """Low-rank part of the preconditioner P = L Lᵀ + Ũ Ũᵀ (Ũ's columns ``ut[b, i]``, flat
-    (B, m, n): the long fibres' √k·g and the wide segments' √h·ν terms):
-    wb[b, i] = (L Lᵀ)⁻¹ ũ_i and sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ); sfac[b, i, m + 1] = 1
-    marks a non-zero column (the others are skipped when applying)."""
+def woodbury_mark(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b):
+    """First half of the Woodbury set-up: sfac[b, i, m + 1] = 1 marks a non-zero column ũ_i
+    (the others are skipped when applying), copied to wb[b, i] for the band solve in place
+    (zero columns give wb[b, i] = 0)."""
     m = ut.shape[1]
     for i in range(m):
         nz = 0.0
@@ -213,10 +211,14 @@ def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
         sfac[b, i, m + 1] = 0.0
         if nz > 0.0:
             sfac[b, i, m + 1] = 1.0
-            band_solve(chol, wb, i, ut, i, b)
-        else:
-            for k in range(wb.shape[2]):
-                wb[b, i, k] = 0.0
+        for k in range(wb.shape[2]):
+            wb[b, i, k] = ut[b, i, k]
+
+
+@ti.func
+def woodbury_finish(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b):
+    """Second half, once wb[b, i] = (L Lᵀ)⁻¹ ũ_i: sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ)."""
+    m = ut.shape[1]
     for i in range(m):
         for j in range(i + 1):
             acc = 0.0
@@ -226,6 +228,31 @@ def woodbury_setup(chol: ti.template(), ut: ti.template(), wb: ti.template(),
             sfac[b, i, j] = acc
         sfac[b, i, i] = sfac[b, i, i] + 1.0
     dense_cholesky(sfac, b)
+
+
+@ti.func
+def band_precondition(chol: ti.template(), ut: ti.template(), wb: ti.template(),
+                      sfac: ti.template(), b, setup):
+    """wb[b, m] ← P⁻¹ wb[b, m] with P = L Lᵀ + Ũ Ũᵀ (Ũ's columns ``ut[b, i]``, flat (B, m, n):
+    the long fibres' √k·g and the wide segments' √h·ν terms).  With ``setup`` (the first
+    application after a factorisation) it first sets up the low-rank part,
+    wb[b, i] = (L Lᵀ)⁻¹ ũ_i and sfac[b] = chol(I + Ũᵀ (L Lᵀ)⁻¹ Ũ): all the band solves share
+    one call site, which keeps the fused kernel smaller."""
+    m = ut.shape[1]
+    r0 = m
+    if setup != 0:
+        woodbury_mark(ut, wb, sfac, b)
+        r0 = 0
+    for row in range(r0, m + 1):
+        solve = 1
+        if row < m:
+            if sfac[b, row, m + 1] == 0.0:
+                solve = 0
+        if solve != 0:
+            band_solve(chol, wb, row, wb, row, b)
+    if setup != 0:
+        woodbury_finish(ut, wb, sfac, b)
+    woodbury_apply(ut, wb, sfac, wb, m, b)
 
 
 @ti.func

@@ -46,8 +46,7 @@ Array arguments (internal units N, mm, s):
 """
 import taichi as ti
 
-from .band import (band_add_block, band_add_tissue, band_clear, band_factor, band_solve,
-                   woodbury_apply, woodbury_setup)
+from .band import band_add_block, band_add_tissue, band_clear, band_factor, band_precondition
 from .fe import (NDF, NDI, add_internal_force, add_stiffness_action, add_stiffness_diagonal,
                  deformation_gradient)
 
@@ -423,8 +422,9 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                   seg_long: ti.template(), slot_fib: ti.template(), slot_seg: ti.template(),
                   ut: ti.template(), wb: ti.template(), sfac: ti.template()):
     """The preconditioner of the operator of apply_operator: chol[b] = Cholesky factor of its
-    banded part, plus the Woodbury terms of the long fibres (band.py).  Returns 1 on success,
-    0 if a pivot was not positive."""
+    banded part, plus the Woodbury terms of the long fibres in ut (band.py), whose set-up
+    the next preconditioner application does (``setup``).  Returns 1 on success, 0 if a pivot
+    was not positive."""
     band_clear(chol, b)
     for n in range(x.shape[1]):
         for k in ti.static(range(2)):
@@ -472,7 +472,6 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                 ut[b, i, 2 * n0 + 1] = sh * ny * free[n0, 1]
                 ut[b, i, 2 * n1] = -sh * nx * free[n1, 0]
                 ut[b, i, 2 * n1 + 1] = -sh * ny * free[n1, 1]
-    woodbury_setup(chol, ut, wb, sfac, b)
     return ok
 
 
@@ -529,13 +528,14 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
         con_node: ti.template(), n_contact, cstate: ti.template(), k_floor, b, a, tol,
         max_iter, chol: ti.template(), ut: ti.template(), wb: ti.template(),
-        sfac: ti.template(), use_band, warm, early_tol, jacobi: ti.template()):
+        sfac: ti.template(), use_band, warm, early_tol, jacobi: ti.template(), setup):
     """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
     (else from zero).  With ``early_tol`` > 0, a first preconditioned residual z = P⁻¹r with
     max|z| < early_tol is returned as the solution (chorded = 1) without iterating;
     stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
-    when ``use_band`` (factored by the caller), else the Jacobi diagonal.
-    Returns (iterations, ‖r‖/‖rhs‖, chorded)."""
+    when ``use_band`` (factored by the caller), else the Jacobi diagonal; ``setup``: the
+    factor is new (its Woodbury part is set up at the first preconditioner application).
+    Returns (iterations, ‖r‖/‖rhs‖, chorded, setup still pending)."""
     if ti.static(jacobi):  # the Jacobi path is compiled only into the kernels that use it
         if use_band == 0:
             operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
@@ -562,7 +562,8 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
         if init == 0:
             if not (it < max_iter and rr > thresh and rr > 0.0):
                 break
-            rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b, jacobi)
+            rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b, jacobi, setup)
+            setup = 0
             if first != 0 and early_tol > 0.0:
                 zmax = 0.0
                 for n in range(w.shape[2]):
@@ -606,21 +607,22 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
     rel = 0.0
     if rhs2 > 0.0:
         rel = ti.sqrt(rr / rhs2)
-    return it, rel, chorded
+    return it, rel, chorded, setup
 
 
 @ti.func
 def precondition(w: ti.template(), zslot, chol: ti.template(), ut: ti.template(),
-                 wb: ti.template(), sfac: ti.template(), use_band, b, jacobi: ti.template()):
+                 wb: ti.template(), sfac: ti.template(), use_band, b, jacobi: ti.template(),
+                 setup):
     """w[b, zslot] = P⁻¹ w[b, W_R]; returns r·z.  The band solve runs on the flat scratch
-    row wb[b, m] (interleaved DOFs, cheaper to index than the (node, axis) slots)."""
+    row wb[b, m] (interleaved DOFs, cheaper to index than the (node, axis) slots); ``setup``:
+    first set up the Woodbury part of a new factor (band_precondition)."""
     if use_band != 0:
         m = ut.shape[1]
         for n in range(w.shape[2]):
             for k in ti.static(range(2)):
                 wb[b, m, 2 * n + k] = w[b, W_R, n, k]
-        band_solve(chol, wb, m, wb, m, b)
-        woodbury_apply(ut, wb, sfac, wb, m, b)
+        band_precondition(chol, ut, wb, sfac, b, setup)
         for n in range(w.shape[2]):
             for k in ti.static(range(2)):
                 w[b, zslot, n, k] = wb[b, m, 2 * n + k]
@@ -750,6 +752,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         h = dt
         a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         n_solves = 0
+        wb_pending = 0  # a new factor's Woodbury part is still to be set up
         while True:
             if status[b, 0] != 0:
                 break
@@ -842,6 +845,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                                 use_band = ok  # not SPD: the Jacobi diagonal from now on
                             n_factor += 1
                             factor_age = 0
+                            wb_pending = 1
                         stale = use_band != 0 and factor_age > 0
                         limit = max_cg - it
                         if stale:
@@ -851,11 +855,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         early = 0.0
                         if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
                             early = newton_tol / h
-                        it_k, rel_k, chorded = pcg(w, dv, x, quads, khat, E, rot, mass, free,
-                                                   floor_y, fib_start, pt_node, seg, fstate,
-                                                   con_node, n_contact, cstate, k_floor, b,
-                                                   a_sys, cg_tol, limit, chol, ut, wb, sfac,
-                                                   use_band, warm, early, jacobi)
+                        it_k, rel_k, chorded, wb_pending = pcg(
+                            w, dv, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                            pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_sys,
+                            cg_tol, limit, chol, ut, wb, sfac, use_band, warm, early, jacobi,
+                            wb_pending)
                         rel = rel_k
                         n_chord += chorded
                         it += it_k
@@ -945,9 +949,9 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
             for n in range(x.shape[1]):
                 du[b, n, 0] = 0.0
                 du[b, n, 1] = 0.0
-            it, rel, _ = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+            it, rel, _, _ = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -995,7 +999,10 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
             apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                            pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
                            b, a)
-            precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False)
+            setup = 0
+            if j == 0:
+                setup = 1
+            precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False, setup)
             for i in range(n_dof):
                 A_out[i, j] = w[b, W_Q, i // 2, i % 2]
                 Pinv_out[i, j] = w[b, W_Z, i // 2, i % 2]
