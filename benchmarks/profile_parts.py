@@ -46,7 +46,7 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
                              par, mpar, seg, fstate, mforce, cstate, pen, b, t)
             elif what == 3:
                 total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
+                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True)
             elif what == 4:
                 acc += band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y,
                                      fib_start, pt_node, seg, fstate, con_node, n_contact,

@@ -225,7 +225,7 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
     for f in range(fib_start.shape[0] - 1):
         T = fstate[b, f, 0]
         k_gg = a_mk * fstate[b, f, 1] + a_mc * fstate[b, f, 2]
-        if T != 0.0 or k_gg != 0.0:
+        if a_mk * T != 0.0 or k_gg != 0.0:
             first = fib_start[f]
             last = fib_start[f + 1] - 1
             s = 0.0
@@ -522,44 +522,62 @@ def operator_diagonal(w: ti.template(), x: ti.template(), quads: ti.template(),
 
 
 @ti.func
-def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.template(),
-        khat: ti.template(), E: ti.template(), rot: ti.template(), mass: ti.template(),
-        free: ti.template(), floor_y: ti.template(), fib_start: ti.template(),
-        pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
-        con_node: ti.template(), n_contact, cstate: ti.template(), k_floor, b, a, tol,
-        max_iter, chol: ti.template(), ut: ti.template(), wb: ti.template(),
-        sfac: ti.template(), use_band, warm, early_tol, jacobi: ti.template(), setup):
+def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template(),
+        quads: ti.template(), khat: ti.template(), E: ti.template(), rot: ti.template(),
+        mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+        fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
+        fstate: ti.template(), con_node: ti.template(), n_contact, cstate: ti.template(),
+        k_floor, b, a, tol, max_iter, chol: ti.template(), ut: ti.template(),
+        wb: ti.template(), sfac: ti.template(), use_band, warm, early_tol,
+        jacobi: ti.template(), setup, damp):
     """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
     (else from zero).  With ``early_tol`` > 0, a first preconditioned residual z = P⁻¹r with
     max|z| < early_tol is returned as the solution (chorded = 1) without iterating;
     stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
     when ``use_band`` (factored by the caller), else the Jacobi diagonal; ``setup``: the
     factor is new (its Woodbury part is set up at the first preconditioner application).
+    With ``damp`` ≠ 0 the right-hand side first gets w[b, W_F] −= damp·K_t v[b] (the
+    stiffness-proportional damping force, through the operator's call site).
     Returns (iterations, ‖r‖/‖rhs‖, chorded, setup still pending)."""
     if ti.static(jacobi):  # the Jacobi path is compiled only into the kernels that use it
         if use_band == 0:
             operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                               pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
+    # one operator call site (keeps the kernel small) serves three passes, by mode:
+    # 0 the damping product K_t v, 3 the residual r = f − A·sol of a warm start, 2 the CG
+    # iterations; mode 1 sets up the right-hand side and goes on to 3 or 2
+    mode = 1
+    if damp != 0.0:
+        mode = 0
+        for n in range(w.shape[2]):
+            for k in ti.static(range(2)):
+                w[b, W_P, n, k] = v[b, n, k]
     rhs2 = 0.0
-    for n in range(w.shape[2]):
-        for k in ti.static(range(2)):
-            fk = w[b, W_F, n, k] * free[n, k]
-            rhs2 += fk * fk
-            w[b, W_R, n, k] = fk
-            if warm != 0:
-                sol[b, n, k] = sol[b, n, k] * free[n, k]
-            else:
-                sol[b, n, k] = 0.0
-            w[b, W_P, n, k] = sol[b, n, k]
-    rr = rhs2
-    thresh = tol * tol * rhs2
-    init = warm  # first pass: r = f − A·sol (one operator call site keeps the kernel small)
+    rr = 0.0
+    thresh = 0.0
     first = 1
     chorded = 0
     rz = 0.0
     it = 0
+    a_op = a
     while True:
-        if init == 0:
+        if mode == 1:
+            for n in range(w.shape[2]):
+                for k in ti.static(range(2)):
+                    fk = w[b, W_F, n, k] * free[n, k]
+                    rhs2 += fk * fk
+                    w[b, W_R, n, k] = fk
+                    if warm != 0:
+                        sol[b, n, k] = sol[b, n, k] * free[n, k]
+                    else:
+                        sol[b, n, k] = 0.0
+                    w[b, W_P, n, k] = sol[b, n, k]
+            rr = rhs2
+            thresh = tol * tol * rhs2
+            mode = 2
+            if warm != 0:
+                mode = 3
+        if mode == 2:
             if not (it < max_iter and rr > thresh and rr > 0.0):
                 break
             rz_new = precondition(w, W_Z, chol, ut, wb, sfac, use_band, b, jacobi, setup)
@@ -584,16 +602,24 @@ def pcg(w: ti.template(), sol: ti.template(), x: ti.template(), quads: ti.templa
             for n in range(w.shape[2]):
                 for k in ti.static(range(2)):
                     w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
+        a_op = a
+        if mode == 0:
+            a_op = Coef(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                       pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
-        if init != 0:
+                       pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_op)
+        if mode == 0:
+            for n in range(w.shape[2]):
+                for k in ti.static(range(2)):
+                    w[b, W_F, n, k] = w[b, W_F, n, k] - damp * w[b, W_Q, n, k]
+            mode = 1
+        elif mode == 3:
             rr = 0.0
             for n in range(w.shape[2]):
                 for k in ti.static(range(2)):
                     r = w[b, W_R, n, k] - w[b, W_Q, n, k]
                     w[b, W_R, n, k] = r
                     rr += r * r
-            init = 0
+            mode = 2
         else:
             alpha = rz / slot_dot(w, b, W_P, W_Q)
             rr = 0.0
@@ -643,18 +669,21 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
                 floor_y: ti.template(), f_ext: ti.template(), fib_start: ti.template(),
                 pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
                 con_node: ti.template(), n_contact, cstate: ti.template(), par: ti.template(),
-                b):
-    """w[b, W_F] = f_ext − f_int − f_floor − (αM + βK_t)v + f_muscle + f_contact."""
+                b, damping: ti.template()):
+    """w[b, W_F] = f_ext − f_int − f_floor − (αM + βK_t)v + f_muscle + f_contact; without
+    ``damping`` (static) less the βK_t v term (the implicit step has pcg add it)."""
     k_floor = par[b, P_KFLOOR]
     alpha_r = par[b, P_ALPHA]
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             w[b, W_F, n, k] = f_ext[b, n, k] - alpha_r * mass[n] * v[b, n, k]
-            w[b, W_P, n, k] = v[b, n, k]
+            if ti.static(damping):
+                w[b, W_P, n, k] = v[b, n, k]
         if floor_active(x, floor_y, b, n):
             w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
     add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, ti.cast(par[b, P_CORO], ti.i32), -1.0)
-    add_stiffness_action(w, W_F, w, W_P, quads, khat, E, rot, b, -par[b, P_BETA])
+    if ti.static(damping):
+        add_stiffness_action(w, W_F, w, W_P, quads, khat, E, rot, b, -par[b, P_BETA])
     add_muscle_force(w, W_F, fib_start, pt_node, seg, fstate, b)
     for d in range(n_contact):
         n = con_node[d]
@@ -812,7 +841,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                 else:
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
-                                par, b)
+                                par, b, True)
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
@@ -820,8 +849,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     step_done = 1
             else:
                 total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
-                # −G(v) = h·f − M (v − vo)
+                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
+                            False)
+                # −G(v) = h·f − M (v − vo), less h·β K_t v, which the first pcg adds
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
@@ -855,11 +885,14 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         early = 0.0
                         if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
                             early = newton_tol / h
+                        damp = 0.0
+                        if warm == 0:
+                            damp = h * par[b, P_BETA]
                         it_k, rel_k, chorded, wb_pending = pcg(
-                            w, dv, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+                            w, dv, v, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                             pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_sys,
                             cg_tol, limit, chol, ut, wb, sfac, use_band, warm, early, jacobi,
-                            wb_pending)
+                            wb_pending, damp)
                         rel = rel_k
                         n_chord += chorded
                         it += it_k
@@ -949,9 +982,9 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
             for n in range(x.shape[1]):
                 du[b, n, 0] = 0.0
                 du[b, n, 1] = 0.0
-            it, rel, _, _ = pcg(w, du, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
+            it, rel, _, _ = pcg(w, du, x, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0, 0.0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -984,7 +1017,7 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
                      elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
                      fstate, mforce, cstate, pen, b, t)
         total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
-                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b)
+                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True)
         ok = band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                            pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
                            b, a, fib_long, seg_long, slot_fib, slot_seg, ut, wb, sfac)
