@@ -376,40 +376,61 @@ def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.
         if T != 0.0 or k_gg != 0.0:
             first = fib_start[f]
             last = fib_start[f + 1] - 1
+            # every 2×2 block of the fibre through one band_add_block call site (it is
+            # inlined: fewer copies, a smaller kernel): first the n_gg point pairs (i, j) of
+            # k·g gᵀ, then per segment its two diagonal blocks and the off-diagonal one
+            n_pts = last - first + 1
+            n_gg = 0
             if k_gg != 0.0 and fib_long[f] < 0:
-                for i in range(first, last + 1):
+                n_gg = n_pts * n_pts
+            for q in range(n_gg + 3 * (last - first)):
+                ni = -1
+                nj = -1
+                m00 = 0.0
+                m01 = 0.0
+                m10 = 0.0
+                m11 = 0.0
+                if q < n_gg:
+                    i = first + q // n_pts
+                    j = first + q % n_pts
                     ni = pt_node[i]
-                    if ni >= 0:
+                    nj = pt_node[j]
+                    if ni >= 0 and nj >= 0:
                         gi = fibre_gradient(seg, b, i, first, last)
-                        for j in range(first, last + 1):
-                            nj = pt_node[j]
-                            if nj >= 0:
-                                gj = fibre_gradient(seg, b, j, first, last)
-                                band_add_block(chol, b, ni, nj, k_gg * gi[0] * gj[0],
-                                               k_gg * gi[0] * gj[1], k_gg * gi[1] * gj[0],
-                                               k_gg * gi[1] * gj[1], free[ni, 0], free[ni, 1],
-                                               free[nj, 0], free[nj, 1])
-            for j in range(first, last):
-                if seg_long[j] >= 0:
-                    continue
-                h = a_mk * T * seg[b, j, 2]
-                tx = seg[b, j, 0]
-                ty = seg[b, j, 1]
-                hxx = h * (1.0 - tx * tx)
-                hxy = -h * tx * ty
-                hyy = h * (1.0 - ty * ty)
-                n0 = pt_node[j]
-                n1 = pt_node[j + 1]
-                for jj in ti.static(range(2)):
-                    n = pt_node[j + jj]
-                    if n >= 0:
-                        band_add_block(chol, b, n, n, hxx, hxy, hxy, hyy, free[n, 0],
-                                       free[n, 1], free[n, 0], free[n, 1])
-                if n0 >= 0 and n1 >= 0:
-                    na = ti.max(n0, n1)
-                    nb = ti.min(n0, n1)
-                    band_add_block(chol, b, na, nb, -hxx, -hxy, -hxy, -hyy, free[na, 0],
-                                   free[na, 1], free[nb, 0], free[nb, 1])
+                        gj = fibre_gradient(seg, b, j, first, last)
+                        m00 = k_gg * gi[0] * gj[0]
+                        m01 = k_gg * gi[0] * gj[1]
+                        m10 = k_gg * gi[1] * gj[0]
+                        m11 = k_gg * gi[1] * gj[1]
+                else:
+                    j = first + (q - n_gg) // 3
+                    part = (q - n_gg) % 3
+                    if seg_long[j] < 0:
+                        h = a_mk * T * seg[b, j, 2]
+                        tx = seg[b, j, 0]
+                        ty = seg[b, j, 1]
+                        m00 = h * (1.0 - tx * tx)
+                        m01 = -h * tx * ty
+                        m10 = m01
+                        m11 = h * (1.0 - ty * ty)
+                        n0 = pt_node[j]
+                        n1 = pt_node[j + 1]
+                        if part == 0:
+                            ni = n0
+                            nj = n0
+                        elif part == 1:
+                            ni = n1
+                            nj = n1
+                        elif n0 >= 0 and n1 >= 0:
+                            ni = ti.max(n0, n1)
+                            nj = ti.min(n0, n1)
+                            m00 = -m00
+                            m01 = -m01
+                            m10 = -m10
+                            m11 = -m11
+                if ni >= 0 and nj >= 0:
+                    band_add_block(chol, b, ni, nj, m00, m01, m10, m11, free[ni, 0],
+                                   free[ni, 1], free[nj, 0], free[nj, 1])
 
 
 @ti.func
