@@ -116,28 +116,39 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
     """yout[b, yslot] += scale · K_t p with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (warped
     shear stiffness plus the Gauss–Newton volumetric term; ``rot`` from add_internal_force)."""
     for e in range(quads.shape[0]):
+        # every load of the element first: a store to yout could alias any array, so a load
+        # after the first store would be repeated (the compiler cannot prove otherwise)
         c = rot[b, e, 0]
         s = rot[b, e, 1]
+        nd = ti.Vector([quads[e, 0], quads[e, 1], quads[e, 2], quads[e, 3]])
+        pg = ti.Vector.zero(ti.f64, 8)
+        q = ti.Vector.zero(ti.f64, 8)
+        for i in ti.static(range(4)):
+            pg[2 * i] = p[b, pslot, nd[i], 0]
+            pg[2 * i + 1] = p[b, pslot, nd[i], 1]
+            q[2 * i] = rot[b, e, 2 + 2 * i]
+            q[2 * i + 1] = rot[b, e, 3 + 2 * i]
         pl = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
-            n = quads[e, i]
-            pl[2 * i] = c * p[b, pslot, n, 0] + s * p[b, pslot, n, 1]
-            pl[2 * i + 1] = -s * p[b, pslot, n, 0] + c * p[b, pslot, n, 1]
+            pl[2 * i] = c * pg[2 * i] + s * pg[2 * i + 1]
+            pl[2 * i + 1] = -s * pg[2 * i] + c * pg[2 * i + 1]
         w = scale * E[b, e]
         sv = 0.0
         for i in ti.static(range(4)):
-            n = quads[e, i]
-            sv += rot[b, e, 2 + 2 * i] * p[b, pslot, n, 0] + rot[b, e, 3 + 2 * i] * p[b, pslot, n, 1]
+            sv += q[2 * i] * pg[2 * i] + q[2 * i + 1] * pg[2 * i + 1]
         sv *= scale * rot[b, e, 10]
+        out = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
-            n = quads[e, i]
             ax = 0.0
             ay = 0.0
             for j in ti.static(range(8)):
                 ax += khat[e, 2 * i, j] * pl[j]
                 ay += khat[e, 2 * i + 1, j] * pl[j]
-            yout[b, yslot, n, 0] = yout[b, yslot, n, 0] + w * (c * ax - s * ay) + sv * rot[b, e, 2 + 2 * i]
-            yout[b, yslot, n, 1] = yout[b, yslot, n, 1] + w * (s * ax + c * ay) + sv * rot[b, e, 3 + 2 * i]
+            out[2 * i] = w * (c * ax - s * ay) + sv * q[2 * i]
+            out[2 * i + 1] = w * (s * ax + c * ay) + sv * q[2 * i + 1]
+        for i in ti.static(range(4)):
+            yout[b, yslot, nd[i], 0] = yout[b, yslot, nd[i], 0] + out[2 * i]
+            yout[b, yslot, nd[i], 1] = yout[b, yslot, nd[i], 1] + out[2 * i + 1]
 
 
 @ti.func
