@@ -94,7 +94,7 @@ def test_default_tolerances_within_0p01_mm_of_a_converged_run():
 
 def test_batch_reproduces_single_runs():
     specs = [dict(sequence="aka", timing_ms=SHORT), dict(sequence="iki", timing_ms=SHORT),
-             dict(sequence="aka", timing_ms=SHORT, rayleigh_alpha_per_s=8.0)]
+             dict(sequence="aka", timing_ms=SHORT, rayleigh_alpha_per_s=200.0)]
     batch = tongue_ti.simulate_batch(specs)
     for spec, b in zip(specs, batch):
         single = tongue_ti.simulate(**spec)

@@ -78,9 +78,21 @@ def test_sweep_writes_one_row_per_run(tmp_path):
     assert doc["timing"]["v1_hold_ms"] == 60 and doc["timing"]["k_hold_ms"] == 60
 
 
+def test_sweep_keeps_the_row_of_a_failed_run(tmp_path):
+    # a 1 nm penetration limit stops the first point at first contact; the second finishes
+    r = run_cli("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
+                "--param", "max_penetration_mm=1e-6:2:2", "--out", "sw.csv", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "sw.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [row["status"] for row in rows] == ["failed", "ok"]
+    assert "palate penetration ran away" in rows[0]["error"] and rows[0]["closure_onset_ms"] == ""
+    assert rows[1]["error"] == "" and float(rows[1]["closure_onset_ms"]) > 0
+
+
 def test_diverging_run_fails_cleanly(tmp_path):
-    # a 1 µm penetration limit stops the run at first contact (about 200 ms into [aka])
-    r = run_cli("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=0.001",
+    # a 1 nm penetration limit stops the run at first contact (about 200 ms into [aka])
+    r = run_cli("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=1e-6",
                 "--out", "r.npz", "--csv", "out", cwd=tmp_path)
     assert r.returncode == 2
     assert "palate penetration ran away" in r.stderr and "Traceback" not in r.stderr

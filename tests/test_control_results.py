@@ -80,6 +80,22 @@ def test_simulate_rejects_bad_arguments_before_running():
         tongue_ti.simulate("aka", timing_ms={"k_hold_ms": float("nan")})
 
 
+def test_batch_returns_the_failure_of_one_run_and_finishes_the_others():
+    from tongue_ti.simulate import SimulationDiverged
+
+    short = dict(dt_s=1e-3, timing_ms={"hold": 60, "k_hold": 60})
+    specs = [dict(sequence="aka", max_penetration_mm=1e-6, **short), dict(sequence="aka", **short)]
+    failed, ok = tongue_ti.simulate_batch(specs, on_failure="return")
+    assert isinstance(failed, SimulationDiverged) and "palate penetration ran away" in str(failed)
+    assert "simulation 0" in str(failed)
+    single = tongue_ti.simulate("aka", **short)
+    assert np.array_equal(ok.nodes_mm, single.nodes_mm)  # the failure does not disturb it
+    with pytest.raises(SimulationDiverged, match="palate penetration ran away"):
+        tongue_ti.simulate_batch(specs)
+    with pytest.raises(ValueError, match="on_failure='ignore'"):
+        tongue_ti.simulate_batch(specs, on_failure="ignore")
+
+
 def synthetic_result(loop_sign=+1):
     """A hand-made trajectory: a forward (counter-clockwise) loop with a contact interval."""
     T, n = 101, 221

@@ -122,3 +122,50 @@ def test_convergence_order_of_the_integrators(integrator, lo, hi):
     e1 = np.abs(runs[0].tracked_path_mm() - runs[1].tracked_path_mm()).max()
     e2 = np.abs(runs[1].tracked_path_mm() - runs[2].tracked_path_mm()).max()
     assert lo < e2 / e1 < hi
+
+
+def test_modal_frequency_matches_free_vibration_and_damping_ratio_decay():
+    # the lowest mode of the clamped block from fem.modal_damping against a free vibration
+    # integrated by the explicit stepper: its period and (with mass damping) its decay
+    nodes, quads, bottom, top = block()
+    alpha = 20.0
+    omega, zeta, modes = fem.modal_damping(nodes, quads, 12250.0, 0.49, 10.0, 1040.0, bottom,
+                                           alpha, 0.0, n_modes=2)
+    assert zeta[0] == pytest.approx(alpha / (2 * omega[0]))
+    body = fem.PassiveBody(nodes, quads, 12250.0, 0.49, 10.0, 1040.0, fixed_nodes=bottom,
+                           alpha_per_s=alpha, beta_s=0.0)
+    shape = modes[0] / np.abs(modes[0]).max() * 0.01  # 0.01 mm: linear regime
+    body.x[0] = nodes + shape
+    dt = 0.25 * body.critical_dt_explicit()
+    probe = int(np.argmax(np.abs(shape[:, 0])))
+    period = 2 * np.pi / omega[0]
+    n = int(round(2.5 * period / dt))
+    trace = []
+    for _ in range(n):
+        body.step_explicit(1, dt)
+        trace.append(body.x[0, probe, 0] - nodes[probe, 0])
+    trace = np.array(trace)
+    crossings = np.nonzero(np.diff(np.sign(trace)) != 0)[0]
+    measured = 2 * np.mean(np.diff(crossings)) * dt  # two zero crossings per period
+    omega_d = omega[0] * np.sqrt(1 - zeta[0] ** 2)
+    assert measured == pytest.approx(2 * np.pi / omega_d, rel=0.02)
+    peaks = [np.abs(trace[a:b]).max() for a, b in zip(crossings[:-1], crossings[1:])]
+    decay = peaks[2] / peaks[0]  # one period apart
+    assert decay == pytest.approx(np.exp(-zeta[0] * omega[0] * measured), rel=0.05)
+
+
+def test_tongue_rest_modes_are_not_underdamped():
+    # the default Rayleigh damping: the lowest rest modes of the tongue (the forward rocking
+    # about the mandible insertion, which the muscles' reflex damping hardly sees) are at least
+    # critically damped; at α = 5 s⁻¹ the first had ζ = 0.05 and rang during closure
+    import tongue_ti
+
+    m = tongue_ti.TongueModel.default()
+    p = m.params
+    omega, zeta, modes = fem.modal_damping(m.mesh.nodes, m.mesh.quads, p.E_passive_pa, p.nu,
+                                           p.thickness_mm, p.density_kg_m3, m.mesh.fixed_nodes,
+                                           p.rayleigh_alpha_per_s, p.rayleigh_beta_s, n_modes=3)
+    assert 40 < omega[0] < 90
+    node3 = m.tracked_nodes[2]
+    assert abs(modes[0, node3, 0]) > 2 * abs(modes[0, node3, 1])  # mostly fore-aft at the dorsum
+    assert np.all(zeta >= 1.0), zeta

@@ -64,11 +64,46 @@ def test_muscle_forces_match_numpy_reference(model):
     f = force_after_one_explicit_step(sim)
     forces, f_ref = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
                                                np.zeros_like(model.mesh.nodes), lam,
-                                               np.array(model.rho_n()), np.array(model.force_cap_n()))
+                                               np.array(model.rho_n()), np.array(model.force_cap_n()),
+                                               onset_mm=model.params.activation_onset_mm)
     assert np.allclose(sim.state.rec_m[0, 0], forces, rtol=1e-12, atol=1e-14)  # state at step 0
     free = sim.mesh_arrays.free > 0
     assert np.allclose(f[0][free], f_ref[free], rtol=1e-9, atol=1e-12)
     assert forces.min() > 0  # every muscle is active at these commands
+
+
+def test_forces_inside_the_recruitment_ramp_match_numpy_reference(model):
+    # λ δ/2 below rest: every fibre's activation lies inside the ramp (0 < A < δ)
+    d = model.params.activation_onset_mm
+    assert d > 0
+    lam = model.muscles.rest_lambda_mm() - 0.5 * d
+    sim = Simulator(model, palate=False)
+    sim.set_schedule(0, [0.0], lam[None])
+    f = force_after_one_explicit_step(sim)
+    forces, f_ref = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
+                                               np.zeros_like(model.mesh.nodes), lam,
+                                               np.array(model.rho_n()), np.array(model.force_cap_n()),
+                                               onset_mm=d)
+    sharp, _ = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
+                                          np.zeros_like(model.mesh.nodes), lam,
+                                          np.array(model.rho_n()), np.array(model.force_cap_n()))
+    assert np.allclose(sim.state.rec_m[0, 0], forces, rtol=1e-12, atol=1e-15)
+    free = sim.mesh_arrays.free > 0
+    assert np.allclose(f[0][free], f_ref[free], rtol=1e-9, atol=1e-14)
+    assert np.all(forces > 0) and np.all(forces < 0.5 * sharp)  # softer than the kink near onset
+
+
+def test_recruitment_ramp_is_c1_and_shifts_the_sharp_model_beyond_onset():
+    d = 0.5
+    A = np.linspace(-1.0, 2.0, 30001)
+    T = mu.fibre_tension_n(A, 0.0, 0.0, 1.0, np.inf, onset_mm=d)
+    dT = np.gradient(T, A)
+    assert np.all(T[A <= 0] == 0.0) and np.all(np.diff(T) >= 0)
+    assert np.abs(np.diff(dT)).max() < 1e-3  # no jump in the slope (the kink had 0.112)
+    beyond = A > d
+    assert np.allclose(T[beyond], np.expm1(0.112 * (A[beyond] - d / 2)))
+    assert np.array_equal(mu.fibre_tension_n(A, 0.0, 0.0, 1.0, np.inf),
+                          np.expm1(0.112 * np.maximum(A, 0.0)))  # δ = 0: the sharp λ model
 
 
 def test_muscle_force_is_gradient_of_potential(model):

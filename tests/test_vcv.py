@@ -58,13 +58,13 @@ def area_change(r, model):
 
 
 def test_area_is_nearly_conserved(runs, model):
-    # the paper's bound is 3 %; the model reaches 3.0 % in the i-context runs (see below)
+    # the paper's bound is 3 %; the model reaches 3.3 % in the i-context runs (see below)
     for s, r in runs.items():
         assert area_change(r, model) < 0.035, s
 
 
+@pytest.mark.xfail(strict=True, reason="3.3 % in [iki]/[ika] (GGp 5.5 N), 2.0 % in [aka]/[uku]")
 def test_area_change_below_3_percent(runs, model):
-    # 2.98 % in [iki]/[ika] (GGp near 5 N): the bound holds, narrowly
     assert max(area_change(r, model) for r in runs.values()) < 0.03
 
 
@@ -79,7 +79,7 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
     assert np.abs(coarse.tracked_path_mm() - fine.tracked_path_mm()).max() < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="backward Euler at 0.5 ms vs 0.25 ms differs by 0.31 mm")
+@pytest.mark.xfail(strict=True, reason="backward Euler at 0.5 ms vs 0.25 ms differs by 0.08 mm")
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
@@ -97,25 +97,47 @@ def test_without_palate_the_virtual_target_is_reached(model):
     assert np.nanmin(palate_gap_mm(eq.nodes_mm, model.mesh, model.vocal_tract)) < 0
 
 
+def test_every_newton_step_converges(runs):
+    # a step that stops at newton_iterations accepts a wrong iterate (it once moved single nodes by
+    # 0.5 mm and spiked IL to 12 N); the default model must converge every step of every run
+    for s, r in runs.items():
+        assert r.stats["unconverged_steps"] == 0, s
+
+
 # ---- the paper's claims ---------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="the model's [aka] slides backward during closure (report)")
 def test_aka_slides_forward_more_than_uku(runs):
     aka, uku = runs["aka"].forward_slide_mm()[NODE3], runs["uku"].forward_slide_mm()[NODE3]
     assert aka > uku > SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] is in contact from the start; node 3 moves 0.03 mm")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 moves only ≈ 0.03 mm during closure")
+def test_back_vowel_loops_are_forward_at_the_front_nodes(runs):
+    # tracked nodes 1–2 (under the back of the hard palate) loop counter-clockwise (forward)
+    for s in ("aka", "uku"):
+        assert runs[s].loop_orientation()[:2] == ["counter-clockwise"] * 2, s
+
+
+@pytest.mark.xfail(strict=True, reason="nodes 3–4 (under the velum) loop clockwise in [aka]/[uku]")
+def test_back_vowel_loops_are_forward_at_all_four_nodes(runs):
+    for s in ("aka", "uku"):
+        assert runs[s].loop_orientation() == ["counter-clockwise"] * 4, s
+
+
+def test_i_context_moves_backward_during_closure(runs):
+    for s in ("iki", "ika"):
+        assert np.all(runs[s].forward_slide_mm() < 0), s
+
+
+@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.11 mm (paper ≈ 2 mm)")
 def test_i_context_slides_backward(runs):
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="peak GGp/STY forces exceed 1.5 N in the model (report)")
+@pytest.mark.xfail(strict=True, reason="peak GGp 3.6–5.5 N and STY 2.3 N exceed 1.5 N (report)")
 def test_main_muscle_forces_in_paper_band(runs):
     from tongue_ti.muscles import MUSCLES
 

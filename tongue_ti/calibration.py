@@ -8,8 +8,10 @@ to the requested positions wins; a finer grid around it refines the answer.  Vow
 the palate, consonant targets without it (they are virtual).
 
 Run ``python -m tongue_ti.calibration [names...]`` to recompute ``data/targets.json`` (all
-targets, or only the named ones).  The [k] targets keep IL at its rest λ ("a little IL": it
-reacts when the raised tongue stretches it).
+targets, or only the named ones).  The paper's [k] recruits "a little IL"; here IL stays silent in
+the [k] targets: held at its rest λ it made about 0.02 N, yet with it active Newton stopped
+unconverged in 13–80 of the 920 steps of a VCV, with 0.5 mm jumps of single nodes and 4–12 N IL
+spikes (docs/model_research.md, S3); ``ShapeGoal.fixed`` puts it back ({"IL": 1.0}).
 """
 from __future__ import annotations
 
@@ -35,22 +37,32 @@ class ShapeGoal:
     grid: tuple = (0.70, 0.76, 0.82, 0.88, 0.94)  # λ / rest λ of each recruited muscle
     fixed: dict = None  # muscle -> fixed fraction of rest λ (e.g. a little IL)
     description: str = ""
+    # vowels sit below the palate: candidates whose equilibrium comes closer to it than this
+    # (vertical gap of any dorsal node, mm) are rejected; None = no such constraint
+    min_gap_mm: float = None
 
 
 # Requested shapes: DESIGN.md §4 and the paper's Figures 4-5 (palate at y ≈ 119 mm at x 75,
-# 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).
+# 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).  The vowels must stay at
+# least 1–1.5 mm below the palate (they are not closures); [a] is low and back (its dorsum behind
+# the rest position, the root towards the pharynx) and [u] high and back, so that both lie
+# behind the [k] targets, as in the paper's Figures 4–5; the [k] targets lie 3–4 mm beyond the
+# palate, the front one more anterior.
+K_GRID = (0.40, 0.48, 0.56, 0.64, 0.72, 0.80, 0.88)
 DEFAULT_GOALS = (
-    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.0), 12: (59.0, 110.0), 6: (100.0, 103.0)},
-              palate=True, description="[i]: high and front, close under the hard palate"),
-    ShapeGoal("a", ("HG", "GGa"), {8: (90.0, 101.0), 3: (113.0, 80.0)}, palate=True,
-              description="[a]: low, the root pushed towards the pharynx"),
-    ShapeGoal("u", ("STY", "GGp"), {7: (102.0, 110.0), 10: (80.0, 106.0)}, palate=True,
-              description="[u]: high and back, under the velum"),
-    ShapeGoal("k_back", ("STY", "GGp"), {7: (98.0, 119.0), 8: (91.0, 120.0)}, palate=False,
-              fixed={"IL": 1.0}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
+    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
+              palate=True, min_gap_mm=1.0,
+              description="[i]: high and front, close under the hard palate"),
+    ShapeGoal("a", ("HG", "GGa"), {8: (99.0, 103.0), 3: (114.0, 78.0)}, palate=True,
+              min_gap_mm=1.5, grid=(0.70, 0.78, 0.86, 0.94, 1.02),
+              description="[a]: low and back, the root pushed towards the pharynx"),
+    ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
+              min_gap_mm=1.5, description="[u]: high and back, under the velum"),
+    ShapeGoal("k_back", ("STY", "GGp"), {7: (99.0, 116.0), 8: (91.0, 119.0)}, palate=False,
+              grid=K_GRID,
               description="back [k]: virtual target beyond the velo-palatal junction"),
-    ShapeGoal("k_front", ("STY", "GGp"), {9: (82.0, 123.0), 8: (89.0, 122.0)}, palate=False,
-              fixed={"IL": 1.0}, grid=(0.55, 0.62, 0.69, 0.76, 0.83),
+    ShapeGoal("k_front", ("STY", "GGp"), {9: (80.0, 122.0), 10: (72.0, 120.0)}, palate=False,
+              grid=K_GRID,
               description="front [k]: virtual, higher and more anterior than the back one"),
 )
 
@@ -79,6 +91,11 @@ def evaluate(goal: ShapeGoal, fractions_list, model):
     sim = Simulator(model, batch=len(lams), palate=goal.palate)
     sim.settle(lams, dt_s=1e-3, tol_mm_s=0.1, max_time_s=1.5, raise_on_failure=False)
     ok = sim.state.status[:, 0] == 0
+    if goal.min_gap_mm is not None:
+        from .geometry import palate_gap_mm
+
+        ok &= np.array([np.nanmin(palate_gap_mm(sim.state.x[b], model.mesh, model.vocal_tract))
+                        >= goal.min_gap_mm for b in range(len(lams))])
     costs = np.array([_cost(sim.state.x[b], model.mesh, goal.goals) if ok[b] else np.inf
                       for b in range(len(lams))])
     return costs, sim.state.x.copy(), lams
@@ -143,6 +160,7 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             "fractions_of_rest": {**(goal.fixed or {}), **{m: round(v, 4) for m, v in fractions.items()}},
             "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},
             "goal_cost_mm2": round(cost, 3),
+            "min_gap_mm": goal.min_gap_mm,
             "settled_with_palate": goal.palate,
             "description": goal.description,
         }

@@ -430,16 +430,8 @@ def cmd_sweep(args) -> int:
     t0 = time.perf_counter()
     for start in range(0, len(runs), args.batch_size):
         chunk = runs[start: start + args.batch_size]
-        try:
-            results = simulate_batch([kw for _, kw in chunk])
-        except SimulationDiverged:
-            # one diverged run stops its batch: run that batch's points one by one
-            results = []
-            for _, kw in chunk:
-                try:
-                    results.append(simulate_batch([kw])[0])
-                except SimulationDiverged as exc:
-                    results.append(exc)
+        # a diverged run keeps its place as a SimulationDiverged; the others finish
+        results = simulate_batch([kw for _, kw in chunk], on_failure="return")
         for k, ((values, _), res) in enumerate(zip(chunk, results)):
             row = {"run": start + k, **values}
             if isinstance(res, Exception):

@@ -339,3 +339,40 @@ class PassiveBody:
         omega = np.sqrt(max(lam, 1e-300) + self.k_floor / m.mass.min())
         xi = 0.5 * (self.alpha / omega + self.beta * omega)
         return 2.0 / omega * (np.sqrt(1.0 + xi * xi) - xi)
+
+
+def lumped_mass(nodes_mm, quads, thickness_mm, density_kg_m3):
+    """Lumped nodal masses (N·s²/mm): each element's area·thickness·density split equally over
+    its four corners, as in the simulator."""
+    nodes_mm = np.asarray(nodes_mm, float)
+    quads = np.asarray(quads, int)
+    xy = nodes_mm[quads]
+    area = 0.5 * np.abs(np.sum(xy[:, :, 0] * np.roll(xy[:, :, 1], -1, axis=1)
+                               - np.roll(xy[:, :, 0], -1, axis=1) * xy[:, :, 1], axis=1))
+    elem_mass = area * thickness_mm * density_kg_m3 * 1e-12  # mm³ → m³ and kg → N·s²/mm
+    mass = np.zeros(len(nodes_mm))
+    np.add.at(mass, quads.reshape(-1), np.repeat(elem_mass / 4.0, 4))
+    return mass
+
+
+def modal_damping(nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes,
+                  alpha_per_s, beta_s, n_modes=6):
+    """Lowest undamped modes of a mesh at rest and their Rayleigh damping ratios.
+
+    Solves K φ = ω² M φ (selective-reduced stiffness, lumped mass, ``fixed_nodes`` clamped) and
+    returns ``(omega_rad_s (n,), damping_ratio (n,), modes (n, N, 2))`` with
+    ζ = α/(2ω) + β·ω/2 for the damping C = α·M + β·K.  Modes are mass-normalised.
+    """
+    K = assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm)
+    K = K.toarray() if hasattr(K, "toarray") else K
+    m = np.repeat(lumped_mass(nodes_mm, quads, thickness_mm, density_kg_m3), 2)
+    free = np.ones(len(m), bool)
+    fixed = np.asarray(fixed_nodes, int)
+    free[2 * fixed] = free[2 * fixed + 1] = False
+    s = 1.0 / np.sqrt(m[free])
+    w2, V = np.linalg.eigh(s[:, None] * K[np.ix_(free, free)] * s[None, :])
+    omega = np.sqrt(np.clip(w2[:n_modes], 0.0, None))
+    modes = np.zeros((n_modes, len(m)))
+    modes[:, free] = (s[:, None] * V[:, :n_modes]).T
+    zeta = alpha_per_s / (2.0 * omega) + beta_s * omega / 2.0
+    return omega, zeta, modes.reshape(n_modes, -1, 2)

@@ -30,13 +30,21 @@ class ModelParams:
     nu: float = 0.49  # quasi-incompressible tissue (plane strain)
     thickness_mm: float = 1.0  # out-of-plane thickness (see README: calibration)
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3
-    rayleigh_alpha_per_s: float = 5.0  # mass-proportional damping
+    # Rayleigh damping C = αM + βK.  α critically damps (ζ ≥ 1) the tongue's rest modes up to
+    # 150 rad/s (fem.modal_damping): the lowest, 59 rad/s, is a fore-aft rocking about the
+    # mandible insertion that hardly changes fibre lengths, so the reflex damping misses it; at
+    # α = 5 s⁻¹ it had ζ = 0.05 and the tongue rang at ~35 Hz against the palate
+    rayleigh_alpha_per_s: float = 300.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 50.0  # one-sided mouth-floor support (penalty)
     formulation: str = "corotational"  # or "linear" (strict small strain)
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
+    # recruitment ramp δ (mm): the force grows as exp(c·s(A)) − 1 with s = A²/2δ for A < δ and
+    # A − δ/2 beyond, a C¹ onset instead of the kink of [A]⁺ (0 = the sharp λ model), so that
+    # Newton does not cycle on a fibre that sits at its threshold (docs/model_research.md, S3)
+    activation_onset_mm: float = 0.5
     rho_n_per_mm2: float = 0.01  # force capacity ρ per mm² of muscle cross-section (calibrated)
     force_cap_n_per_mm2: float = 0.22  # maximal muscle stress: cap of each muscle's force
     # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N, so
@@ -88,6 +96,8 @@ class ModelParams:
                 raise ValueError(f"{name}={value!r} must be a finite number > 0")
         if self.mu_reflex_s < 0 or self.contact_mu < 0:
             raise ValueError("mu_reflex_s and contact_mu must be >= 0")
+        if not (0.0 <= self.activation_onset_mm <= 5.0):
+            raise ValueError(f"activation_onset_mm={self.activation_onset_mm!r} must lie in [0, 5] mm")
         if not (0.0 <= self.nu < 0.5):
             raise ValueError(f"nu={self.nu!r} must lie in [0, 0.5)")
         if self.rayleigh_alpha_per_s < 0 or self.rayleigh_beta_s < 0:

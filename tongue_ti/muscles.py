@@ -170,14 +170,24 @@ def load_layout(mesh, path=None) -> MuscleLayout:
 # --------------------------------------------------------------------------------------------
 # NumPy reference of the λ model (tests compare the kernels with it)
 # --------------------------------------------------------------------------------------------
-def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.112, mu_s=0.01):
-    """T = min(cap, ρ (exp(c·A) − 1)) with A = [l − λ_f + μ l̇]⁺ (array-friendly)."""
-    A = np.maximum(np.asarray(length_mm) - lambda_f_mm + mu_s * np.asarray(rate_mm_s), 0.0)
-    return np.minimum(rho_n * np.expm1(c_per_mm * A), cap_n)
+def recruitment(A, onset_mm=0.0):
+    """s(A): 0 for A ≤ 0, A²/(2δ) on 0 < A < δ, A − δ/2 beyond (C¹; δ = 0 gives [A]⁺)."""
+    A = np.asarray(A, float)
+    if onset_mm <= 0.0:
+        return np.maximum(A, 0.0)
+    return np.where(A <= 0.0, 0.0, np.where(A < onset_mm, 0.5 * A * A / onset_mm, A - 0.5 * onset_mm))
+
+
+def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.112, mu_s=0.01,
+                    onset_mm=0.0):
+    """T = min(cap, ρ (exp(c·s(A)) − 1)) with A = l − λ_f + μ l̇ and s the recruitment ramp
+    (array-friendly)."""
+    A = np.asarray(length_mm) - lambda_f_mm + mu_s * np.asarray(rate_mm_s)
+    return np.minimum(rho_n * np.expm1(c_per_mm * recruitment(A, onset_mm)), cap_n)
 
 
 def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n, cap_n,
-                            c_per_mm=0.112, mu_s=0.01):
+                            c_per_mm=0.112, mu_s=0.01, onset_mm=0.0):
     """(muscle forces (7,), nodal forces (N, 2)) of the λ model at one state, in NumPy."""
     nodes_mm = np.asarray(nodes_mm, float)
     vel = np.asarray(velocities_mm_s, float)
@@ -194,7 +204,7 @@ def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n,
         length = L.sum()
         rate = np.sum(t * np.diff(v, axis=0))
         T = fibre_tension_n(length, rate, lambda_mm[k] * scale[i], rho_n[k] * share[i],
-                            cap_n[k] * share[i], c_per_mm, mu_s)
+                            cap_n[k] * share[i], c_per_mm, mu_s, onset_mm)
         forces[k] += T
         g = np.zeros_like(pts)  # ∂l/∂x at each point
         g[1:] += t

@@ -32,7 +32,7 @@ def _kernel_params(params):
                 newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
                 chord_check=params.chord_check,
-                integrator=params.integrator)
+                integrator=params.integrator, onset_mm=params.activation_onset_mm)
 
 
 class Simulator:
@@ -109,11 +109,14 @@ class Simulator:
                 setattr(s, name, getattr(fresh, name))
 
     # -- running ------------------------------------------------------------------------------
-    def run(self, n_steps, dt_s, *, rec_every=1, chunk_steps=None, start_step=0):
+    def run(self, n_steps, dt_s, *, rec_every=1, chunk_steps=None, start_step=0,
+            raise_on_failure=True):
         """Advance all simulations by n_steps from global step ``start_step``.
 
         The kernel runs in chunks (``chunk_steps``) so that a diverging run stops early.
-        Raises :class:`SimulationDiverged` naming the time and node when a run fails.
+        Raises :class:`SimulationDiverged` naming the time and node when a run fails; with
+        ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where it
+        stopped) and :meth:`failures` says which failed.
         """
         s = self.state
         s.status[:] = 0.0
@@ -123,12 +126,14 @@ class Simulator:
             k = min(chunk, n_steps - done)
             s.run(start_step + done, k, dt_s, rec_every=rec_every)
             done += k
-            if s.status[:, 0].any():
+            failed = s.status[:, 0] != 0
+            if failed.all() or (raise_on_failure and failed.any()):
                 break
         # record the final state when it falls on a record step
         s.run(start_step + n_steps, 0, dt_s, rec_every=rec_every)
         self.step_index = start_step + n_steps
-        self.raise_on_failure(dt_s)
+        if raise_on_failure:
+            self.raise_on_failure(dt_s)
 
     def failures(self, dt_s) -> dict:
         """{simulation index: SimulationDiverged} for every failed simulation of the batch."""
@@ -447,12 +452,17 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
                                 timing_ms=timing_ms, model=model, k_target=k_target, **overrides)])[0]
 
 
-def simulate_batch(specs, *, model=None):
+def simulate_batch(specs, *, model=None, on_failure="raise"):
     """Run several simulations in one batched launch; returns one SimulationResult each.
 
     Each spec is a sequence string or a dict of :func:`simulate` keyword arguments.  Specs that
     share time step, palate switch, mesh thickness, Poisson ratio and density run together.
+    ``on_failure``: ``"raise"`` (default) stops at the first run that diverges and raises its
+    :class:`SimulationDiverged`; ``"return"`` lets the other runs finish and puts the
+    :class:`SimulationDiverged` of each failed run in its place in the returned list (sweeps).
     """
+    if on_failure not in ("raise", "return"):
+        raise ValueError(f"on_failure={on_failure!r}: allowed values are 'raise' and 'return'")
     from .control import Timing, parse_sequence, resolve_targets, sequence_schedule
     from .results import SimulationResult
 
@@ -483,7 +493,16 @@ def simulate_batch(specs, *, model=None):
         dt, pal = key[0], key[1]
         models = [prepared[i]["model"] for i in idx]
         starts = equilibria([prepared[i]["lam"][0] for i in idx], palate=pal, model=models[0],
-                            names=[prepared[i]["seq"].v1 for i in idx], models=models)
+                            names=[prepared[i]["seq"].v1 for i in idx], models=models,
+                            raise_on_failure=on_failure == "raise")
+        for i, eq in zip(idx, starts):
+            if isinstance(eq, SimulationDiverged):  # the V1 posture itself did not settle
+                results[i] = SimulationDiverged(f"the starting [{prepared[i]['seq'].v1}] "
+                                                f"posture of run {i} did not settle: {eq}")
+        keep = [k for k, i in enumerate(idx) if results[i] is None]
+        if not keep:
+            continue
+        idx, starts, models = [idx[k] for k in keep], [starts[k] for k in keep], [models[k] for k in keep]
         t_end = max(prepared[i]["knots"][-1] for i in idx)
         n_steps = int(round(t_end / dt))
         rec_every = max(1, int(round(RECORD_INTERVAL_S / dt)))
@@ -492,10 +511,15 @@ def simulate_batch(specs, *, model=None):
         for b, i in enumerate(idx):
             sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
             sim.set_positions(b, starts[b].nodes_mm)
-        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(0.02 / dt)))
+        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(0.02 / dt)),
+                raise_on_failure=on_failure == "raise")
         time_s = np.arange(n_rec) * rec_every * dt
+        failed = sim.failures(dt)
         for b, i in enumerate(idx):
             p = prepared[i]
+            if b in failed:
+                results[i] = SimulationDiverged(str(failed[b]).replace(f"simulation {b} ", f"simulation {i} ", 1))
+                continue
             lam_t = np.array([np.interp(time_s, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
             cf = _full_penetration(sim, b, sim.state.rec_cf[b]) if pal else np.zeros((n_rec, sim.model.mesh.n_nodes))
             pen = _full_penetration(sim, b, sim.state.rec_pen[b]) if pal else np.zeros_like(cf)

@@ -143,7 +143,7 @@ class BatchState:
                    contact_alpha=60.0, contact_mu=0.5, contact_n=0.8, max_penetration_mm=1.0,
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
-                   chord_check=True, integrator="backward_euler",
+                   chord_check=True, integrator="backward_euler", onset_mm=0.0,
                    rows=slice(None)):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
@@ -171,6 +171,7 @@ class BatchState:
         p[..., st.P_REFACTOR] = refactor_cg_iterations
         p[..., st.P_CHORD] = float(bool(chord_check))
         p[..., st.P_BDF2] = float(integrator == "bdf2")
+        p[..., st.P_ONSET] = onset_mm
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact

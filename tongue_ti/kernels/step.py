@@ -56,7 +56,8 @@ W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
 P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
 P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_CHORD, P_BDF2 = 15, 16, 17, 18, 19, 20
-N_PAR = 21
+P_ONSET = 21
+N_PAR = 22
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
@@ -147,7 +148,8 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
                   fib_scale: ti.template(), fib_share: ti.template(), lam_t: ti.template(),
                   lam_v: ti.template(), par: ti.template(), mpar: ti.template(),
                   seg: ti.template(), fstate: ti.template(), mforce: ti.template(), b, t):
-    """Fibre lengths, rates and tensions T = ρ_f (exp(c·A) − 1), A = [l − λ_f + μ l̇]⁺."""
+    """Fibre lengths, rates and tensions T = ρ_f (exp(c·s(A)) − 1), A = l − λ_f + μ l̇,
+    s the C¹ recruitment ramp of width δ = par[P_ONSET] (s = 0 for A ≤ 0)."""
     c = par[b, P_C]
     mu = par[b, P_MU]
     for m in ti.static(range(N_MUSCLES)):
@@ -174,9 +176,17 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
         T = 0.0
         dT = 0.0
         if act > 0.0:
-            e = ti.exp(c * act)
+            # C¹ recruitment: s(A) = A²/2δ below δ, A − δ/2 above (δ = 0 is the sharp λ model);
+            # the kink of [A]⁺ made Newton cycle when a fibre sat at its threshold
+            d = par[b, P_ONSET]
+            s = act - 0.5 * d
+            ds = 1.0
+            if act < d:
+                s = 0.5 * act * act / d
+                ds = act / d
+            e = ti.exp(c * s)
             T = rho * (e - 1.0)
-            dT = rho * c * e
+            dT = rho * c * e * ds
             if T > cap:
                 T = cap
                 dT = 0.0
