@@ -56,19 +56,25 @@ def test_no_force_at_rest(model):
     assert np.abs(f).max() < 1e-12
 
 
-def test_muscle_forces_match_numpy_reference(model):
-    rest = model.muscles.rest_lambda_mm()
-    lam = rest * np.array([0.9, 0.95, 0.92, 0.9, 0.97, 0.93, 0.9])
+def kernel_and_reference_forces(model, lam, onset_mm):
+    """(kernel muscle forces, kernel nodal forces, reference muscle forces, reference nodal
+    forces, free-DOF mask) at the rest nodes under the commands ``lam``."""
     sim = Simulator(model, palate=False)
     sim.set_schedule(0, [0.0], lam[None])
     f = force_after_one_explicit_step(sim)
     forces, f_ref = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
                                                np.zeros_like(model.mesh.nodes), lam,
                                                np.array(model.rho_n()), np.array(model.force_cap_n()),
-                                               onset_mm=model.params.activation_onset_mm)
-    assert np.allclose(sim.state.rec_m[0, 0], forces, rtol=1e-12, atol=1e-14)  # state at step 0
-    free = sim.mesh_arrays.free > 0
-    assert np.allclose(f[0][free], f_ref[free], rtol=1e-9, atol=1e-12)
+                                               onset_mm=onset_mm)
+    return sim.state.rec_m[0, 0], f[0], forces, f_ref, sim.mesh_arrays.free > 0
+
+
+def test_muscle_forces_match_numpy_reference(model):
+    lam = model.muscles.rest_lambda_mm() * np.array([0.9, 0.95, 0.92, 0.9, 0.97, 0.93, 0.9])
+    m, f, forces, f_ref, free = kernel_and_reference_forces(model, lam,
+                                                            model.params.activation_onset_mm)
+    assert np.allclose(m, forces, rtol=1e-12, atol=1e-14)  # state at step 0
+    assert np.allclose(f[free], f_ref[free], rtol=1e-9, atol=1e-12)
     assert forces.min() > 0  # every muscle is active at these commands
 
 
@@ -77,19 +83,12 @@ def test_forces_inside_the_recruitment_ramp_match_numpy_reference(model):
     d = model.params.activation_onset_mm
     assert d > 0
     lam = model.muscles.rest_lambda_mm() - 0.5 * d
-    sim = Simulator(model, palate=False)
-    sim.set_schedule(0, [0.0], lam[None])
-    f = force_after_one_explicit_step(sim)
-    forces, f_ref = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
-                                               np.zeros_like(model.mesh.nodes), lam,
-                                               np.array(model.rho_n()), np.array(model.force_cap_n()),
-                                               onset_mm=d)
+    m, f, forces, f_ref, free = kernel_and_reference_forces(model, lam, d)
     sharp, _ = mu.muscle_forces_reference(model.muscles, model.mesh.nodes,
                                           np.zeros_like(model.mesh.nodes), lam,
                                           np.array(model.rho_n()), np.array(model.force_cap_n()))
-    assert np.allclose(sim.state.rec_m[0, 0], forces, rtol=1e-12, atol=1e-15)
-    free = sim.mesh_arrays.free > 0
-    assert np.allclose(f[0][free], f_ref[free], rtol=1e-9, atol=1e-14)
+    assert np.allclose(m, forces, rtol=1e-12, atol=1e-15)
+    assert np.allclose(f[free], f_ref[free], rtol=1e-9, atol=1e-14)
     assert np.all(forces > 0) and np.all(forces < 0.5 * sharp)  # softer than the kink near onset
 
 

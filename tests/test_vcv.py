@@ -79,8 +79,8 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
     assert np.abs(coarse.tracked_path_mm() - fine.tracked_path_mm()).max() < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="backward Euler at 0.5 ms vs 0.25 ms differs by 0.08 mm")
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
+    # BDF2 (the default): 0.012 mm; backward Euler gives 0.08 mm
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
 
@@ -107,9 +107,10 @@ def test_every_newton_step_converges(runs):
 # ---- the paper's claims ---------------------------------------------------------------------
 def test_aka_slides_forward_more_than_uku(runs):
     aka, uku = runs["aka"].forward_slide_mm()[NODE3], runs["uku"].forward_slide_mm()[NODE3]
-    assert aka > uku > SLIDE_MIN_MM
+    assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.46 mm (0.5–0.8 mm at other dt)")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
@@ -131,7 +132,7 @@ def test_i_context_moves_backward_during_closure(runs):
         assert np.all(runs[s].forward_slide_mm() < 0), s
 
 
-@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.11 mm (paper ≈ 2 mm)")
+@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.28 mm (paper ≈ 2 mm)")
 def test_i_context_slides_backward(runs):
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM

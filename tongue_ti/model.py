@@ -66,10 +66,9 @@ class ModelParams:
     # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
     # application); when below newton_tol_mm apply it and stop instead of solving again
     chord_check: bool = True
-    # "backward_euler" (first order: halving dt from 0.5 ms moves [aka]'s tracked nodes by
-    # 0.31 mm) or "bdf2" (second order, backward Euler on a run's first step: 0.09 mm, but
-    # [iki] inverts an element at 188 ms with it, so it is not the default yet)
-    integrator: str = "backward_euler"
+    # "bdf2" (second order, backward Euler on a run's first step: halving dt from 0.5 ms moves
+    # [aka]'s tracked nodes by 0.012 mm) or "backward_euler" (first order: 0.08 mm)
+    integrator: str = "bdf2"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
     # 0.003 mm of a converged run, tests/test_band.py)
