@@ -180,22 +180,11 @@ def _first_contact_x_mm(result):
 
 
 def _safe_batch(specs):
-    """simulate_batch, falling back to one run at a time when the batch fails; a run that fails
-    alone is None."""
+    """simulate_batch in one launch; a run that fails (SimulationDiverged) is None."""
     from .simulate import SimulationDiverged, simulate_batch
 
-    try:
-        return simulate_batch(specs)
-    except SimulationDiverged:
-        if len(specs) == 1:
-            return [None]
-    out = []
-    for sp in specs:
-        try:
-            out.append(simulate_batch([sp])[0])
-        except SimulationDiverged:
-            out.append(None)
-    return out
+    out = simulate_batch(specs, on_failure="return")
+    return [None if isinstance(r, SimulationDiverged) else r for r in out]
 
 
 def virtual_targets(names=("k_back", "k_front"), *, model=None) -> dict:

@@ -294,8 +294,9 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
                               raise_on_failure=raise_on_failure)
         failed = sim.failures(EQUILIBRIUM_DT_S)
         for j, (i, key) in enumerate(todo):
-            if j in failed:
-                out[i] = failed[j]
+            if j in failed:  # named by its place in the caller's list, not in this batch
+                label = f"settle {i}" + (f" [{names[i]}]" if names[i] else "")
+                out[i] = SimulationDiverged(str(failed[j]).replace(f"simulation {j} ", label + " ", 1))
                 continue
             eq = Equilibrium(target=names[i], lambda_mm=lam[j].copy(), nodes_mm=sim.state.x[j].copy(),
                              muscle_force_n=sim.state.mforce[j].copy(),
