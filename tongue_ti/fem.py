@@ -341,20 +341,6 @@ class PassiveBody:
         return 2.0 / omega * (np.sqrt(1.0 + xi * xi) - xi)
 
 
-def lumped_mass(nodes_mm, quads, thickness_mm, density_kg_m3):
-    """Lumped nodal masses (N·s²/mm): each element's area·thickness·density split equally over
-    its four corners, as in the simulator."""
-    nodes_mm = np.asarray(nodes_mm, float)
-    quads = np.asarray(quads, int)
-    xy = nodes_mm[quads]
-    area = 0.5 * np.abs(np.sum(xy[:, :, 0] * np.roll(xy[:, :, 1], -1, axis=1)
-                               - np.roll(xy[:, :, 0], -1, axis=1) * xy[:, :, 1], axis=1))
-    elem_mass = area * thickness_mm * density_kg_m3 * 1e-12  # mm³ → m³ and kg → N·s²/mm
-    mass = np.zeros(len(nodes_mm))
-    np.add.at(mass, quads.reshape(-1), np.repeat(elem_mass / 4.0, 4))
-    return mass
-
-
 def modal_damping(nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes,
                   alpha_per_s, beta_s, n_modes=6):
     """Lowest undamped modes of a mesh at rest and their Rayleigh damping ratios.
@@ -365,7 +351,10 @@ def modal_damping(nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_
     """
     K = assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm)
     K = K.toarray() if hasattr(K, "toarray") else K
-    m = np.repeat(lumped_mass(nodes_mm, quads, thickness_mm, density_kg_m3), 2)
+    from .kernels.problem import prepare_mesh  # NumPy: the simulator's own lumped mass
+
+    m = np.repeat(prepare_mesh(nodes_mm, quads, nu, thickness_mm,
+                               density_kg_m3=density_kg_m3).mass, 2)
     free = np.ones(len(m), bool)
     fixed = np.asarray(fixed_nodes, int)
     free[2 * fixed] = free[2 * fixed + 1] = False

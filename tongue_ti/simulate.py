@@ -135,8 +135,9 @@ class Simulator:
         if raise_on_failure:
             self.raise_on_failure(dt_s)
 
-    def failures(self, dt_s) -> dict:
-        """{simulation index: SimulationDiverged} for every failed simulation of the batch."""
+    def failures(self, dt_s, labels=None) -> dict:
+        """{simulation index: SimulationDiverged} for every failed simulation of the batch; a
+        message names run b as ``labels[b]`` (default ``"simulation b"``)."""
         from .kernels.step import P_TIME0
 
         s = self.state
@@ -144,21 +145,22 @@ class Simulator:
         mesh = self.model.mesh
         for b in np.nonzero(s.status[:, 0])[0]:
             b = int(b)
+            who = labels[b] if labels is not None else f"simulation {b}"
             code, step, node, value = s.status[b]
             t = s.par[b, P_TIME0] + step * dt_s
             col, row = divmod(int(node), mesh.n_rows)
             where = f"node {int(node)} (column {col}, row {row})"
             if code == 1:
-                msg = (f"simulation {b} diverged at t = {1e3 * t:.2f} ms: non-finite or huge state "
+                msg = (f"{who} diverged at t = {1e3 * t:.2f} ms: non-finite or huge state "
                        f"at {where}; try a smaller dt_s (now {dt_s:g} s)")
             elif code == 3:
                 ecol, erow = divmod(int(node), mesh.n_rows - 1)
-                msg = (f"simulation {b} failed at t = {1e3 * t:.2f} ms: element {int(node)} "
+                msg = (f"{who} failed at t = {1e3 * t:.2f} ms: element {int(node)} "
                        f"(column {ecol}, row {erow}) is crushed or inverted (area ratio "
                        f"{value:.3f}); the muscle commands deform the tongue beyond what the "
                        f"mesh can follow")
             else:
-                msg = (f"simulation {b}: palate penetration ran away at t = {1e3 * t:.2f} ms: "
+                msg = (f"{who}: palate penetration ran away at t = {1e3 * t:.2f} ms: "
                        f"{value:.3f} mm at {where} (limit max_penetration_mm); "
                        f"try a smaller dt_s (now {dt_s:g} s)")
             out[b] = SimulationDiverged(msg)
@@ -292,11 +294,12 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
         lam = np.array([lambdas_mm[i] for i, _ in todo])
         t, speed = sim.settle(lam, dt_s=EQUILIBRIUM_DT_S, tol_mm_s=EQUILIBRIUM_TOL_MM_S,
                               raise_on_failure=raise_on_failure)
-        failed = sim.failures(EQUILIBRIUM_DT_S)
+        # a failure is named by its place in the caller's list, not in this batch
+        failed = sim.failures(EQUILIBRIUM_DT_S, labels=[
+            f"settle {i}" + (f" [{names[i]}]" if names[i] else "") for i, _ in todo])
         for j, (i, key) in enumerate(todo):
-            if j in failed:  # named by its place in the caller's list, not in this batch
-                label = f"settle {i}" + (f" [{names[i]}]" if names[i] else "")
-                out[i] = SimulationDiverged(str(failed[j]).replace(f"simulation {j} ", label + " ", 1))
+            if j in failed:
+                out[i] = failed[j]
                 continue
             eq = Equilibrium(target=names[i], lambda_mm=lam[j].copy(), nodes_mm=sim.state.x[j].copy(),
                              muscle_force_n=sim.state.mforce[j].copy(),
@@ -515,11 +518,11 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(0.02 / dt)),
                 raise_on_failure=on_failure == "raise")
         time_s = np.arange(n_rec) * rec_every * dt
-        failed = sim.failures(dt)
+        failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])
         for b, i in enumerate(idx):
             p = prepared[i]
             if b in failed:
-                results[i] = SimulationDiverged(str(failed[b]).replace(f"simulation {b} ", f"simulation {i} ", 1))
+                results[i] = failed[b]
                 continue
             lam_t = np.array([np.interp(time_s, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
             cf = _full_penetration(sim, b, sim.state.rec_cf[b]) if pal else np.zeros((n_rec, sim.model.mesh.n_nodes))
