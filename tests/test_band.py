@@ -76,11 +76,13 @@ def test_fresh_preconditioner_is_the_exact_jacobian():
 @pytest.mark.parametrize("kw", [dict(preconditioner="jacobi"), dict(refactor_cg_iterations=1),
                                 dict(refactor_cg_iterations=50)])
 def test_preconditioners_give_the_same_trajectory(kw):
-    tight = dict(cg_tol=1e-11, newton_tol_mm=1e-6, newton_iterations=30, timing_ms=SHORT)
+    # (at newton_tol 1e-6 the 0.5 mm slice's runs differed by 1.3e-5 mm: its softer muscle
+    # elements converge more slowly, so the check runs one decade tighter)
+    tight = dict(cg_tol=1e-11, newton_tol_mm=1e-7, newton_iterations=30, timing_ms=SHORT)
     ref = tongue_ti.simulate("aka", **tight)
     other = tongue_ti.simulate("aka", **tight, **kw)
     assert ref.stats["factorizations"] > 0
-    assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-5  # 10 × the Newton tolerance
+    assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-6  # 10 × the Newton tolerance
 
 
 def test_default_tolerances_within_0p01_mm_of_a_converged_run():

@@ -192,3 +192,16 @@ def test_contact_is_frictionless_and_one_sided(model):
     assert sim.state.cstate[0, :, 2].min() >= 0.0
     assert sim.state.pen[0].max() > 0
     assert (sim.state.cstate[0, sim.state.pen[0] > 0, 2] == 0).all()
+
+
+def test_fibre_insertions_lie_in_their_muscle_tissue(model):
+    # every element around a free end node of a fibre belongs to that fibre's muscle, so that the
+    # insertion stiffens with the muscle (a passive insertion let STY's end node plough through
+    # the mesh in the 0.5 mm slice, docs/model_research.md S5)
+    mesh, lay = model.mesh, model.muscles
+    fixed = set(mesh.fixed_nodes.tolist())
+    for fib in lay.fibres:
+        on_mesh = [int(n) for n in fib.nodes if n >= 0]
+        for n in {on_mesh[0], on_mesh[-1]} - fixed:
+            around = np.flatnonzero((mesh.quads == n).any(axis=1))
+            assert set(around.tolist()) <= set(lay.elements[fib.muscle].tolist()), (fib.muscle, n)

@@ -58,13 +58,12 @@ def area_change(r, model):
 
 
 def test_area_is_nearly_conserved(runs, model):
-    # the paper's bound is 3 %; the model reaches 3.3 % in the i-context runs (see below)
     for s, r in runs.items():
         assert area_change(r, model) < 0.035, s
 
 
-@pytest.mark.xfail(strict=True, reason="3.3 % in [iki]/[ika] (GGp 5.5 N), 2.0 % in [aka]/[uku]")
 def test_area_change_below_3_percent(runs, model):
+    # the paper's bound: 2.4 % in [iki]/[ika], 1.6 % in [aka]/[uku] (3.3 % with the 1 mm slice)
     assert max(area_change(r, model) for r in runs.values()) < 0.03
 
 
@@ -110,7 +109,8 @@ def test_aka_slides_forward_more_than_uku(runs):
     assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.46 mm (0.5–0.8 mm at other dt)")
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.02 mm (−0.05 at dt/4): its "
+                   "[u] target lies only 0.7 mm behind k_back")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
@@ -132,13 +132,14 @@ def test_i_context_moves_backward_during_closure(runs):
         assert np.all(runs[s].forward_slide_mm() < 0), s
 
 
-@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.28 mm (paper ≈ 2 mm)")
 def test_i_context_slides_backward(runs):
+    # node 3: −2.2 mm in [iki], −3.1 mm in [ika] (paper ≈ 2 mm)
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="peak GGp 3.6–5.5 N and STY 2.3 N exceed 1.5 N (report)")
+@pytest.mark.xfail(strict=True, reason="GGp 0.7–1.4 N and STY 0.6–0.8 N are in the band, but GGa "
+                   "(0.12 N) and HG (0.14 N) peak below 0.5 N (report)")
 def test_main_muscle_forces_in_paper_band(runs):
     from tongue_ti.muscles import MUSCLES
 

@@ -40,6 +40,10 @@ class ShapeGoal:
     # vowels sit below the palate: candidates whose equilibrium comes closer to it than this
     # (vertical gap of any dorsal node, mm) are rejected; None = no such constraint
     min_gap_mm: float = None
+    # consonant targets are virtual: candidates whose deepest dorsal node (smallest vertical gap)
+    # is not at least this far beyond the palate (gap <= max_gap_mm, mm) are rejected; None = no
+    # such constraint
+    max_gap_mm: float = None
 
 
 # Requested shapes: DESIGN.md §4 and the paper's Figures 4-5 (palate at y ≈ 119 mm at x 75,
@@ -47,8 +51,12 @@ class ShapeGoal:
 # least 1–1.5 mm below the palate (they are not closures); [a] is low and back (its dorsum behind
 # the rest position, the root towards the pharynx) and [u] high and back, so that both lie
 # behind the [k] targets, as in the paper's Figures 4–5; the [k] targets lie 3–4 mm beyond the
-# palate, the front one more anterior.
+# palate, the front one more anterior, and candidates less than 1 mm beyond it are rejected.
 K_GRID = (0.40, 0.48, 0.56, 0.64, 0.72, 0.80, 0.88)
+# the [k] targets are virtual: their equilibrium without palate must reach at least 1 mm beyond
+# it (as the vowels stay at least 1 mm below it); without this the best-cost k_back of the
+# 0.5 mm model stayed 1.4 mm below the palate (its goals are out of reach)
+K_MAX_GAP_MM = -1.0
 DEFAULT_GOALS = (
     ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
               palate=True, min_gap_mm=1.0,
@@ -59,10 +67,10 @@ DEFAULT_GOALS = (
     ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
               min_gap_mm=1.5, description="[u]: high and back, under the velum"),
     ShapeGoal("k_back", ("STY", "GGp"), {7: (99.0, 116.0), 8: (91.0, 119.0)}, palate=False,
-              grid=K_GRID,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (80.0, 122.0), 10: (72.0, 120.0)}, palate=False,
-              grid=K_GRID,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
               description="front [k]: virtual, higher and more anterior than the back one"),
 )
 
@@ -91,11 +99,15 @@ def evaluate(goal: ShapeGoal, fractions_list, model):
     sim = Simulator(model, batch=len(lams), palate=goal.palate)
     sim.settle(lams, dt_s=1e-3, tol_mm_s=0.1, max_time_s=1.5, raise_on_failure=False)
     ok = sim.state.status[:, 0] == 0
-    if goal.min_gap_mm is not None:
+    if goal.min_gap_mm is not None or goal.max_gap_mm is not None:
         from .geometry import palate_gap_mm
 
-        ok &= np.array([np.nanmin(palate_gap_mm(sim.state.x[b], model.mesh, model.vocal_tract))
-                        >= goal.min_gap_mm for b in range(len(lams))])
+        gaps = np.array([np.nanmin(palate_gap_mm(sim.state.x[b], model.mesh, model.vocal_tract))
+                         for b in range(len(lams))])
+        if goal.min_gap_mm is not None:
+            ok &= gaps >= goal.min_gap_mm
+        if goal.max_gap_mm is not None:
+            ok &= gaps <= goal.max_gap_mm
     costs = np.array([_cost(sim.state.x[b], model.mesh, goal.goals) if ok[b] else np.inf
                       for b in range(len(lams))])
     return costs, sim.state.x.copy(), lams
@@ -161,6 +173,7 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},
             "goal_cost_mm2": round(cost, 3),
             "min_gap_mm": goal.min_gap_mm,
+            "max_gap_mm": goal.max_gap_mm,
             "settled_with_palate": goal.palate,
             "description": goal.description,
         }

@@ -28,7 +28,13 @@ class ModelParams:
     E_passive_pa: float = 12250.0  # paper §2.2.3
     E_max_pa: float = 100000.0  # paper §2.2.3
     nu: float = 0.49  # quasi-incompressible tissue (plane strain)
-    thickness_mm: float = 1.0  # out-of-plane thickness (see README: calibration)
+    # out-of-plane thickness of the midsagittal slice.  Every force of the model is per slice, so
+    # the force parameters below that scale with it (ρ, the force cap, the contact α, the floor
+    # stiffness) are those of a 1 mm slice times 0.5; only F_sat (the paper's absolute forces)
+    # does not scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
+    # (GGp 0.7–1.4 N, STY 0.6–0.8 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
+    # 2.3 N, and saturated the moduli) (docs/model_research.md, S5)
+    thickness_mm: float = 0.5
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3
     # Rayleigh damping C = αM + βK.  α critically damps (ζ ≥ 1) the tongue's rest modes up to
     # 150 rad/s (fem.modal_damping): the lowest, 59 rad/s, is a fore-aft rocking about the
@@ -36,7 +42,7 @@ class ModelParams:
     # α = 5 s⁻¹ it had ζ = 0.05 and the tongue rang at ~35 Hz against the palate
     rayleigh_alpha_per_s: float = 300.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
-    floor_stiffness_n_per_mm: float = 50.0  # one-sided mouth-floor support (penalty)
+    floor_stiffness_n_per_mm: float = 25.0  # one-sided mouth-floor support (penalty; 50 per mm of thickness)
     formulation: str = "corotational"  # or "linear" (strict small strain)
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
@@ -45,13 +51,14 @@ class ModelParams:
     # A − δ/2 beyond, a C¹ onset instead of the kink of [A]⁺ (0 = the sharp λ model), so that
     # Newton does not cycle on a fibre that sits at its threshold (docs/model_research.md, S3)
     activation_onset_mm: float = 0.5
-    rho_n_per_mm2: float = 0.01  # force capacity ρ per mm² of muscle cross-section (calibrated)
-    force_cap_n_per_mm2: float = 0.22  # maximal muscle stress: cap of each muscle's force
+    # force capacity ρ per mm² of muscle cross-section (calibrated: 0.01 for a 1 mm slice)
+    rho_n_per_mm2: float = 0.005
+    force_cap_n_per_mm2: float = 0.11  # maximal muscle stress: cap of each muscle's force (0.22 per mm of thickness)
     # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N, so
     # that 0.5–1.5 N gives the paper's 40–75 kPa band; the thin intrinsic muscles 1 N
     F_sat_n: tuple = (2.8, 2.0, 0.8, 2.0, 1.0, 1.0, 1.0)
     # tongue-palate contact, paper eq. 1 (N, mm, s)
-    contact_alpha: float = 60.0
+    contact_alpha: float = 30.0  # 60 per mm of thickness
     contact_mu: float = 0.5
     contact_n: float = 0.8
     # integration
@@ -71,9 +78,10 @@ class ModelParams:
     integrator: str = "bdf2"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
-    # 0.003 mm of a converged run, tests/test_band.py)
+    # 0.006 mm of a converged run, tests/test_band.py; 1e-3 gave 0.0105 mm in the 0.5 mm slice,
+    # whose muscle elements are softer, for 6 % fewer Newton iterations)
     newton_iterations: int = 10
-    newton_tol_mm: float = 1e-3
+    newton_tol_mm: float = 5e-4
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
 
     def __post_init__(self):

@@ -7,7 +7,9 @@ the command (L0 the rest lengths, L0_max the muscle's longest fibre), and tensio
 T = ρ_f·(exp(c·A) − 1), capped at T_max,f.  ρ_f and T_max,f are the muscle's capacity ρ and
 force cap split equally over its fibres (``fibre_share``).  The muscle force is the sum of its
 fibre tensions.  The muscle's elements
-stiffen with its force: E = E_passive + (E_max − E_passive)·min(1, F/F_sat).
+stiffen with its force: E = E_passive + (E_max − E_passive)·min(1, F/F_sat).  With
+``"insertion_elements": true`` in the layout file, a muscle's elements include every element
+around a free end node of its fibres (:func:`_with_insertion_elements`).
 
 Units: lengths mm, forces N, time s.  This module is NumPy only; ``to_kernel_arrays`` hands the
 layout to the Taichi step.
@@ -137,6 +139,30 @@ def _elements_along(points_mm, nodes_mm, quads, samples_per_mm=2.0):
     return sorted(hit)
 
 
+def _with_insertion_elements(fibres, elements, mesh):
+    """Each muscle's elements plus every element that holds a free end node of one of its fibres
+    (the first or last mesh point of the fibre, when not fixed).
+
+    A fibre's tension enters the tissue at its end nodes.  Left passive (12 kPa) around such a
+    node, the tissue lets it plough through the mesh once the muscle stiffening is below
+    saturation: with half the force per mm of thickness, STY's end node (11, 10), inside GGa and
+    VERT elements, ran away within a step at 1 N of STY (docs/model_research.md, S5).  The
+    insertion is tissue of the muscle, so it stiffens with it."""
+    fixed = set(np.asarray(mesh.fixed_nodes).tolist())
+    quads = np.asarray(mesh.quads)
+    out = {}
+    for m in MUSCLES:
+        ends = set()
+        for fib in fibres:
+            if fib.muscle != m:
+                continue
+            on_mesh = [int(n) for n in fib.nodes if n >= 0]
+            ends.update(n for n in (on_mesh[0], on_mesh[-1]) if n not in fixed)
+        touching = np.flatnonzero(np.isin(quads, sorted(ends)).any(axis=1))
+        out[m] = np.union1d(elements[m], touching).astype(np.int64)
+    return out
+
+
 def load_layout(mesh, path=None) -> MuscleLayout:
     """Build the muscle layout of ``data/muscles.json`` on ``mesh`` (a geometry.Mesh)."""
     doc = json.loads(Path(path or LAYOUT_PATH).read_text())
@@ -163,6 +189,8 @@ def load_layout(mesh, path=None) -> MuscleLayout:
             (c0, c1), (r0, r1) = el["columns"], el["rows"]
             elements[m] = np.array([mesh.element_id(c, r) for c in range(c0, c1 + 1)
                                     for r in range(r0, r1 + 1)], np.int64)
+    if doc.get("insertion_elements", False):
+        elements = _with_insertion_elements(fibres, elements, mesh)
     rest = np.array([f.length_mm(nodes_mm) for f in fibres])
     return MuscleLayout(tuple(fibres), elements, csa, rest, {k: tuple(v) for k, v in bony.items()})
 
