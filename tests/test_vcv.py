@@ -110,7 +110,6 @@ def test_aka_slides_forward_more_than_uku(runs):
     assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.46 mm (0.5–0.8 mm at other dt)")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
@@ -132,7 +131,7 @@ def test_i_context_moves_backward_during_closure(runs):
         assert np.all(runs[s].forward_slide_mm() < 0), s
 
 
-@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.28 mm (paper ≈ 2 mm)")
+@pytest.mark.xfail(strict=True, reason="[iki]/[ika] node 3 slides back by only 0.36 mm (paper ≈ 2 mm)")
 def test_i_context_slides_backward(runs):
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM

@@ -19,7 +19,7 @@ A study file (every section and key optional; unknown keys are errors that list 
 
     [solver]                  # the numerical ModelParams fields (dt_s and the ones after it)
     dt_s = 5e-4
-    cg_tol = 1e-6
+    cg_tol = 1e-3
 
     [sweep]                   # only used by `tongue-ti sweep` (see parse_sweep_axis)
     params = ["k_back.GGp=-4:4:9"]

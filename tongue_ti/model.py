@@ -56,13 +56,16 @@ class ModelParams:
     contact_n: float = 0.8
     # integration
     dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
-    cg_tol: float = 1e-6  # relative residual of each CG solve
+    # relative residual of each CG solve: an inexact Newton step (the iterations go on until
+    # the position correction is below newton_tol_mm), 1e-3 keeps [aka], [uku], [iki], [ika]
+    # within 0.004 mm of a tight run (cg_tol 1e-10) at 0.55 x the CG iterations of 1e-6
+    cg_tol: float = 1e-3
     max_cg_iterations: int = 400
     # CG preconditioner: "band" = banded Cholesky of the step's Jacobian (kernels/band.py),
     # refactored when a solve with an older factor needs more than refactor_cg_iterations;
     # "jacobi" = the diagonal (slower, kept for comparison)
     preconditioner: str = "band"
-    refactor_cg_iterations: int = 8
+    refactor_cg_iterations: int = 4
     # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
     # application); when below newton_tol_mm apply it and stop instead of solving again
     chord_check: bool = True

@@ -2,8 +2,11 @@
 
 Definitions shared by tests, notebooks and reports:
 
-* *closure*: the interval during which at least one dorsal node touches the palate (p > 0),
-  bridging gaps of up to 5 ms (a bounce at first touch);
+* *closure*: the interval during which at least one dorsal node touches the palate: it
+  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM of it (the contact force of a grazing
+  closure is a few mN, and whether such a node is 1 nm inside or outside flips with the solver
+  tolerance); only stretches with real contact count, and gaps of up to 5 ms are bridged (a
+  bounce at first touch);
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly);
 * *loop orientation*: the sign of the signed (shoelace) area of the node's path; positive is
@@ -20,6 +23,7 @@ from .muscles import MUSCLES
 
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
 CLOSURE_GAP_S = 0.005  # contact gaps up to this long do not end a closure
+CLOSURE_DISTANCE_MM = 0.01  # a dorsal node this close to the palate closes the tract
 
 
 @dataclass(eq=False)
@@ -30,7 +34,9 @@ class SimulationResult:
     GGp, GGa, HG, STY, SL, IL, VERT; ``contact_force_n`` (T, 221) normal palate force per node
     (zero off the dorsum); ``penetration_mm`` (T, 221); ``youngs_modulus_pa`` (T, 192);
     ``tracked_nodes`` the four node ids front to back; ``dt_s`` the integration step;
-    ``lambda_mm`` (T, 7) the command; ``closure_s`` (onset, release) or (nan, nan).
+    ``lambda_mm`` (T, 7) the command; ``closure_s`` (onset, release) or (nan, nan);
+    ``palate_distance_mm`` (T,) the smallest signed distance of a dorsal node to the palate
+    (negative: penetration; None without a palate or from files written before it existed).
     """
 
     time_s: np.ndarray
@@ -46,6 +52,7 @@ class SimulationResult:
     palate: bool = True
     config: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
+    palate_distance_mm: np.ndarray | None = None
 
     # -- closure and slides -------------------------------------------------------------------
     @property
@@ -54,16 +61,32 @@ class SimulationResult:
         return (self.penetration_mm > 0).any(axis=1)
 
     @property
+    def touching(self) -> np.ndarray:
+        """(T,) True where a dorsal node penetrates or lies within CLOSURE_DISTANCE_MM of
+        the palate."""
+        c = self.in_contact
+        d = self.palate_distance_mm
+        if d is None:
+            return c
+        d = np.asarray(d, float)
+        return c | (np.isfinite(d) & (d <= CLOSURE_DISTANCE_MM))
+
+    @property
     def closure_index(self):
         """(onset, release) record indices of the longest contact interval, or None.  Contact
         intervals separated by gaps shorter than CLOSURE_GAP_S are one closure: at first touch
         a node can bounce off the palate for a millisecond, and splitting the closure there
-        would move its onset (and every slide) by the distance the tongue travels meanwhile."""
+        would move its onset (and every slide) by the distance the tongue travels meanwhile.
+        Stretches where the dorsum only comes near the palate (``touching``) without any
+        penetration are not contact."""
         c = self.in_contact
         if not c.any():
             return None
-        edges = np.diff(np.concatenate([[0], c.astype(int), [0]]))
+        near = self.touching
+        edges = np.diff(np.concatenate([[0], near.astype(int), [0]]))
         starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+        real = [c[a: z + 1].any() for a, z in zip(starts, ends)]
+        starts, ends = starts[real], ends[real]
         keep_s, keep_e = [starts[0]], [ends[0]]
         for a, z in zip(starts[1:], ends[1:]):
             if self.time_s[a] - self.time_s[keep_e[-1]] <= CLOSURE_GAP_S + 1e-12:
@@ -199,11 +222,14 @@ class SimulationResult:
         meta = {"tracked_nodes": list(map(int, self.tracked_nodes)), "dt_s": self.dt_s,
                 "sequence": self.sequence, "palate": self.palate, "config": self.config,
                 "stats": self.stats}
+        extra = {}
+        if self.palate_distance_mm is not None:
+            extra["palate_distance_mm"] = self.palate_distance_mm
         np.savez_compressed(path, time_s=self.time_s, nodes_mm=self.nodes_mm,
                             muscle_force_n=self.muscle_force_n, contact_force_n=self.contact_force_n,
                             penetration_mm=self.penetration_mm,
                             youngs_modulus_pa=self.youngs_modulus_pa, lambda_mm=self.lambda_mm,
-                            meta=np.array(json.dumps(meta)))
+                            meta=np.array(json.dumps(meta)), **extra)
 
     @staticmethod
     def load(path) -> "SimulationResult":
@@ -211,6 +237,8 @@ class SimulationResult:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[k] for k in ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n",
                                         "penetration_mm", "youngs_modulus_pa", "lambda_mm")}
+            if "palate_distance_mm" in z.files:
+                arrays["palate_distance_mm"] = z["palate_distance_mm"]
         return SimulationResult(tracked_nodes=tuple(meta["tracked_nodes"]), dt_s=meta["dt_s"],
                                 sequence=meta["sequence"], palate=meta["palate"],
                                 config=meta["config"], stats=meta["stats"], **arrays)

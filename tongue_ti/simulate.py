@@ -105,7 +105,7 @@ class Simulator:
         s = self.state
         if s.rec_x.shape[1] != max(n_records, 1):
             fresh = BatchState(s.mesh, s.muscles, s.contact, self.batch, n_records)
-            for name in ("rec_x", "rec_m", "rec_cf", "rec_pen", "rec_E"):
+            for name in ("rec_x", "rec_m", "rec_cf", "rec_pen", "rec_E", "rec_gap"):
                 setattr(s, name, getattr(fresh, name))
 
     # -- running ------------------------------------------------------------------------------
@@ -231,6 +231,9 @@ class Simulator:
 # ============================================================================================
 DT_RANGE_S = (1e-5, 2e-3)  # steps the integrator is validated for
 RECORD_INTERVAL_S = 1e-3
+# simulated time per kernel launch: a launch costs ~1.4 ms of Python argument passing, and a
+# failed run stops inside the kernel anyway, so chunks only bound how long Ctrl-C waits
+CHUNK_S = 0.1
 EQUILIBRIUM_DT_S = 1e-3
 EQUILIBRIUM_TOL_MM_S = 0.05
 _equilibrium_cache: dict = {}
@@ -515,7 +518,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         for b, i in enumerate(idx):
             sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
             sim.set_positions(b, starts[b].nodes_mm)
-        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(0.02 / dt)),
+        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(CHUNK_S / dt)),
                 raise_on_failure=on_failure == "raise")
         time_s = np.arange(n_rec) * rec_every * dt
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])
@@ -542,8 +545,17 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                 time_s=time_s, nodes_mm=sim.state.rec_x[b].copy(), muscle_force_n=sim.state.rec_m[b].copy(),
                 contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=sim.state.rec_E[b].copy(),
                 lambda_mm=lam_t, tracked_nodes=p["model"].tracked_nodes, dt_s=dt,
-                sequence=p["seq"].text, palate=pal, config=config, stats=stats)
+                sequence=p["seq"].text, palate=pal, config=config, stats=stats,
+                palate_distance_mm=_palate_distance(sim.state.rec_gap[b]) if pal else None)
     return results
+
+
+def _palate_distance(rec_gap):
+    from .kernels.step import GAP_NONE_MM
+
+    d = np.asarray(rec_gap, float).copy()
+    d[d >= GAP_NONE_MM] = np.nan  # no dorsal node under the palate
+    return d
 
 
 def _params_dict(params):

@@ -43,8 +43,11 @@ def deformation_gradient(x: ti.template(), quads: ti.template(), grad0: ti.templ
 @ti.func
 def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.template(),
                        quads: ti.template(), khat: ti.template(), grad0: ti.template(),
-                       E: ti.template(), rot: ti.template(), b, corotational: ti.i32, sign):
-    """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``.
+                       E: ti.template(), rot: ti.template(), b, corotational: ti.i32, sign,
+                       v: ti.template(), beta, damping: ti.template()):
+    """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``; with
+    ``damping`` (static) also sign · β K_t v (the stiffness-proportional damping force, with
+    the K_t of add_stiffness_action, in the same element loop).
 
     Energy per element: W = ½ u_lᵀ (E K̂) u_l + ½ (E k_v) e_v², with
     corotational: u_l = Rᵀx − X (R the polar rotation of F at the centre) and e_v = det F − 1,
@@ -70,13 +73,24 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             n = quads[e, i]
             ul[2 * i] = c * x[b, n, 0] + s * x[b, n, 1] - X[n, 0]
             ul[2 * i + 1] = -s * x[b, n, 0] + c * x[b, n, 1] - X[n, 1]
+        vl = ti.Vector.zero(ti.f64, 8)
+        if ti.static(damping):
+            for i in ti.static(range(4)):
+                n = quads[e, i]
+                vl[2 * i] = c * v[b, n, 0] + s * v[b, n, 1]
+                vl[2 * i + 1] = -s * v[b, n, 0] + c * v[b, n, 1]
         fl = ti.Vector.zero(ti.f64, 8)
+        dl = ti.Vector.zero(ti.f64, 8)
         Ee = E[b, e]
         for i in ti.static(range(8)):
             acc = 0.0
+            accv = 0.0
             for j in ti.static(range(8)):
                 acc += khat[e, i, j] * ul[j]
+                if ti.static(damping):
+                    accv += khat[e, i, j] * vl[j]
             fl[i] = Ee * acc
+            dl[i] = beta * Ee * accv
         moment = 0.0
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -99,12 +113,19 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             rot[b, e, 2 + k] = q[k]
         rot[b, e, 10] = kv
         inv = 1.0 / (fa * fa + fb * fb)
+        pv = kv * ev  # the volumetric pressure term, plus β k_v (q·v) with damping
+        if ti.static(damping):
+            qv = 0.0
+            for i in ti.static(range(4)):
+                n = quads[e, i]
+                qv += q[2 * i] * v[b, n, 0] + q[2 * i + 1] * v[b, n, 1]
+            pv += beta * kv * qv
         for i in ti.static(range(4)):
             n = quads[e, i]
             g0 = grad0[e, i, 0]
             g1 = grad0[e, i, 1]
-            fx = c * fl[2 * i] - s * fl[2 * i + 1] + kv * ev * q[2 * i] + moment * (fb * (-g1) - fa * g0) * inv
-            fy = s * fl[2 * i] + c * fl[2 * i + 1] + kv * ev * q[2 * i + 1] + moment * (fb * g0 - fa * g1) * inv
+            fx = c * (fl[2 * i] + dl[2 * i]) - s * (fl[2 * i + 1] + dl[2 * i + 1]) + pv * q[2 * i] + moment * (fb * (-g1) - fa * g0) * inv
+            fy = s * (fl[2 * i] + dl[2 * i]) + c * (fl[2 * i + 1] + dl[2 * i + 1]) + pv * q[2 * i + 1] + moment * (fb * g0 - fa * g1) * inv
             fout[b, slot, n, 0] = fout[b, slot, n, 0] + sign * fx
             fout[b, slot, n, 1] = fout[b, slot, n, 1] + sign * fy
 
@@ -183,7 +204,8 @@ def internal_force(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, ro
         for n in range(x.shape[1]):
             out[b, 0, n, 0] = 0.0
             out[b, 0, n, 1] = 0.0
-        add_internal_force(out, 0, x, X, quads, khat, grad0, E, rot, b, corotational, 1.0)
+        add_internal_force(out, 0, x, X, quads, khat, grad0, E, rot, b, corotational, 1.0,
+                           x, 0.0, False)
 
 
 @ti.kernel

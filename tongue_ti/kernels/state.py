@@ -121,13 +121,14 @@ class BatchState:
         self.seg = np.zeros((B, P, 3))
         self.fstate = np.zeros((B, F, 3))
         self.mforce = np.zeros((B, N_MUSCLES))
-        self.cstate = np.zeros((B, D, 5))
+        self.cstate = np.zeros((B, D, 7))
         self.pen = np.zeros((B, D))
         self.rec_x = np.zeros((B, R, N, 2))
         self.rec_m = np.zeros((B, R, N_MUSCLES))
         self.rec_cf = np.zeros((B, R, D))
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
+        self.rec_gap = np.zeros((B, R))
         self.status = np.zeros((B, 4))
         self.stats = np.zeros((B, 8))
         hb = band_half_width(self.mesh.quads)
@@ -182,7 +183,7 @@ class BatchState:
                      mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share, mu.elem_muscle,
                      c.con_node, c.palate, int(c.n_contact), self.lam_t, self.lam_v, self.par,
                      self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
-                     self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.status,
+                     self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.rec_gap, self.status,
                      self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
                      self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0),
                      int(n_steps), int(rec_every), float(dt_s),

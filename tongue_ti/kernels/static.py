@@ -25,7 +25,7 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     corot = int(formulation == "corotational")
     max_cg = int(max_iter) if max_iter is not None else 20 * 2 * n + 100
     mus, con = MuscleArrays.none(n_el), ContactArrays.none()
-    seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 5))
+    seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 7))
     step.static_newton(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, mesh.mass,
                      mesh.free, mesh.floor_y, f, work, du, mus.fib_start, mus.pt_node, seg,
                      fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)), np.zeros((1, 1, 2 * n)),

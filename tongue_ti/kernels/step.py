@@ -29,9 +29,11 @@ Array arguments (internal units N, mm, s):
   state    x, v, dv (B,N,2), xo, vo (B,N,2) the step's base state (start of step, or the BDF2
            combination); xp, vp (B,N,2) the start of the previous step (BDF2 history); E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
-           fstate (B,F,3) tension T, dT/dl, dT/dl̇; mforce (B,7); cstate (B,D,5) normal k,
-           force F, dF/dp, dF/dṗ; pen (B,D) penetration mm
-  records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E)
+           fstate (B,F,3) tension T, dT/dl, dT/dl̇; mforce (B,7); cstate (B,D,7) normal k,
+           force F, dF/dp, dF/dṗ, the step's start penetration p0, signed distance to the
+           palate (mm, < 0 inside); pen (B,D) penetration mm
+  records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E),
+           rec_gap (B,R) the smallest signed palate distance of a contact node (mm)
   out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
            element's area ratio det F below 0.05 at its centre), step, node or element,
            node, value; stats (B,8): steps, CG iterations, worst CG residual, max CG its per
@@ -60,6 +62,7 @@ P_ONSET = 21
 N_PAR = 22
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
+GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
 Coef = ti.types.vector(7, ti.f64)  # a_m, a_kt, a_floor, a_mk, a_mc, a_ck, a_cc
@@ -79,6 +82,21 @@ def slot_dot(w: ti.template(), b, s1, s2):
 @ti.func
 def floor_active(x: ti.template(), floor_y: ti.template(), b, n):
     return x[b, n, 1] < floor_y[n]
+
+
+@ti.func
+def active_set(x: ti.template(), floor_y: ti.template(), cstate: ti.template(), n_contact, b):
+    """A signature of which nodes lean on the floor and which touch the palate: a factor
+    built with another active set lacks (or has) a stiff one-sided term, so its P⁻¹r can be
+    off by the floor-to-tissue stiffness ratio (and a chord check then stops too early)."""
+    sig = 0.0
+    for n in range(x.shape[1]):
+        if floor_active(x, floor_y, b, n):
+            sig += n + 1.0
+    for d in range(n_contact):
+        if cstate[b, d, 3] > 0.0:
+            sig += 1000.0 * (d + 1.0)
+    return sig
 
 
 @ti.func
@@ -339,7 +357,17 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
             pn = ti.pow(p, ne)
             F = pn * (alpha + mu * pdot)
             if F > 0.0:
-                Fp = ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0) * (alpha + mu * pdot)
+                # chord of p^n from the step's start penetration p0 (the secant through 0
+                # when the step started out of contact): close to the tangent in steady
+                # contact (fast Newton), never shallower than the tangent at p0
+                p0 = cstate[b, d, 5]
+                slope = ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0)
+                if p0 > 0.0:
+                    if ti.abs(p - p0) > 1.0e-3 * p0:
+                        slope = (pn - ti.pow(p0, ne)) / (p - p0)
+                    else:
+                        slope = ne * ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0)
+                Fp = slope * (alpha + mu * pdot)
                 Fv = mu * pn
                 Fp = ti.max(Fp, 0.0)
             else:
@@ -349,6 +377,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
         cstate[b, d, 2] = F
         cstate[b, d, 3] = Fp
         cstate[b, d, 4] = Fv
+        cstate[b, d, 6] = ti.min(sd, GAP_NONE_MM)
         pen[b, d] = p
 
 
@@ -560,29 +589,22 @@ def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template()
         fstate: ti.template(), con_node: ti.template(), n_contact, cstate: ti.template(),
         k_floor, b, a, tol, max_iter, chol: ti.template(), ut: ti.template(),
         wb: ti.template(), sfac: ti.template(), use_band, warm, early_tol,
-        jacobi: ti.template(), setup, damp):
+        jacobi: ti.template(), setup):
     """Preconditioned CG for A·sol[b] = w[b, W_F] on the free DOFs, from sol[b] when ``warm``
     (else from zero).  With ``early_tol`` > 0, a first preconditioned residual z = P⁻¹r with
     max|z| < early_tol is returned as the solution (chorded = 1) without iterating;
     stops when ‖r‖ ≤ tol·‖rhs‖.  The preconditioner is the banded Cholesky factor in ``chol``
     when ``use_band`` (factored by the caller), else the Jacobi diagonal; ``setup``: the
     factor is new (its Woodbury part is set up at the first preconditioner application).
-    With ``damp`` ≠ 0 the right-hand side first gets w[b, W_F] −= damp·K_t v[b] (the
-    stiffness-proportional damping force, through the operator's call site).
     Returns (iterations, ‖r‖/‖rhs‖, chorded, setup still pending)."""
     if ti.static(jacobi):  # the Jacobi path is compiled only into the kernels that use it
         if use_band == 0:
             operator_diagonal(w, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                               pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
-    # one operator call site (keeps the kernel small) serves three passes, by mode:
-    # 0 the damping product K_t v, 3 the residual r = f − A·sol of a warm start, 2 the CG
-    # iterations; mode 1 sets up the right-hand side and goes on to 3 or 2
+    # one operator call site (keeps the kernel small) serves two passes, by mode:
+    # 3 the residual r = f − A·sol of a warm start, 2 the CG iterations; mode 1 sets up the
+    # right-hand side and goes on to 3 or 2
     mode = 1
-    if damp != 0.0:
-        mode = 0
-        for n in range(w.shape[2]):
-            for k in ti.static(range(2)):
-                w[b, W_P, n, k] = v[b, n, k]
     rhs2 = 0.0
     rr = 0.0
     thresh = 0.0
@@ -590,7 +612,6 @@ def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template()
     chorded = 0
     rz = 0.0
     it = 0
-    a_op = a
     while True:
         if mode == 1:
             for n in range(w.shape[2]):
@@ -633,17 +654,9 @@ def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template()
             for n in range(w.shape[2]):
                 for k in ti.static(range(2)):
                     w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
-        a_op = a
-        if mode == 0:
-            a_op = Coef(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                       pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_op)
-        if mode == 0:
-            for n in range(w.shape[2]):
-                for k in ti.static(range(2)):
-                    w[b, W_F, n, k] = w[b, W_F, n, k] - damp * w[b, W_Q, n, k]
-            mode = 1
-        elif mode == 3:
+                       pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
+        if mode == 3:
             rr = 0.0
             for n in range(w.shape[2]):
                 for k in ti.static(range(2)):
@@ -702,19 +715,16 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
                 con_node: ti.template(), n_contact, cstate: ti.template(), par: ti.template(),
                 b, damping: ti.template()):
     """w[b, W_F] = f_ext − f_int − f_floor − (αM + βK_t)v + f_muscle + f_contact; without
-    ``damping`` (static) less the βK_t v term (the implicit step has pcg add it)."""
+    ``damping`` (static) less the βK_t v term."""
     k_floor = par[b, P_KFLOOR]
     alpha_r = par[b, P_ALPHA]
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             w[b, W_F, n, k] = f_ext[b, n, k] - alpha_r * mass[n] * v[b, n, k]
-            if ti.static(damping):
-                w[b, W_P, n, k] = v[b, n, k]
         if floor_active(x, floor_y, b, n):
             w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-    add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, ti.cast(par[b, P_CORO], ti.i32), -1.0)
-    if ti.static(damping):
-        add_stiffness_action(w, W_F, w, W_P, quads, khat, E, rot, b, -par[b, P_BETA])
+    add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b,
+                       ti.cast(par[b, P_CORO], ti.i32), -1.0, v, par[b, P_BETA], damping)
     add_muscle_force(w, W_F, fib_start, pt_node, seg, fstate, b)
     for d in range(n_contact):
         n = con_node[d]
@@ -726,7 +736,8 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
 @ti.func
 def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti.template(),
            pen: ti.template(), n_contact, rec_x: ti.template(), rec_m: ti.template(),
-           rec_cf: ti.template(), rec_pen: ti.template(), rec_E: ti.template(), b, r):
+           rec_cf: ti.template(), rec_pen: ti.template(), rec_E: ti.template(),
+           rec_gap: ti.template(), b, r):
     for n in range(x.shape[1]):
         rec_x[b, r, n, 0] = x[b, n, 0]
         rec_x[b, r, n, 1] = x[b, n, 1]
@@ -735,6 +746,10 @@ def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti
     for d in range(n_contact):
         rec_cf[b, r, d] = cstate[b, d, 2]
         rec_pen[b, r, d] = pen[b, d]
+    gap = GAP_NONE_MM
+    for d in range(n_contact):
+        gap = ti.min(gap, cstate[b, d, 6])
+    rec_gap[b, r] = gap
     for e in range(E.shape[1]):
         rec_E[b, r, e] = E[b, e]
 
@@ -761,7 +776,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               fib_scale: NDF, fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
               n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
               fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
-              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, status: NDF, stats: NDF, chol: NDF,
+              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, rec_gap: NDF, status: NDF, stats: NDF,
+              chol: NDF,
               fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
               sfac: NDF, xp: NDF, vp: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
               implicit: ti.template(), jacobi: ti.template()):
@@ -813,6 +829,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         n_solves = 0
         wb_pending = 0  # a new factor's Woodbury part is still to be set up
+        factor_sig = -1.0  # active_set() when the factor was built
         while True:
             if status[b, 0] != 0:
                 break
@@ -829,9 +846,12 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                          fstate, mforce, cstate, pen, b, t_state)
             step_done = 0
             if phase == 0:
+                for d in range(n_contact):
+                    cstate[b, d, 5] = pen[b, d]  # p0 of the contact chord (contact_update)
                 if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
                     record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
-                           rec_E, b, g // rec_every)
+                           rec_E, rec_gap, b, g // rec_every)
+                    rec_E[b, g // rec_every, 0] = n_solves + 100.0 * n_chord
                 # runaway penetration, checked on the state the step starts from (= recorded)
                 for d in range(n_contact):
                     if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
@@ -860,6 +880,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             else:
                                 xo[b, n, k] = xn
                                 vo[b, n, k] = vn
+                            if use_bdf2:
+                                v[b, n, k] = 2.0 * vn - vp[b, n, k]  # predictor
                             xp[b, n, k] = xn
                             vp[b, n, k] = vn
                     if h != h_prev:
@@ -881,8 +903,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             else:
                 total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                             fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
-                            False)
-                # −G(v) = h·f − M (v − vo), less h·β K_t v, which the first pcg adds
+                            True)
+                # −G(v) = h·f − M (v − vo)
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
@@ -895,8 +917,15 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     it = 0
                     rel = 0.0
                     warm = 0
+                    # an inexact solve is corrected by the next Newton iteration; the last one
+                    # allowed (all of them with newton_iterations = 1) is solved to 1e-6
+                    tol_k = cg_tol
+                    if n_solves == max_newton - 1:
+                        tol_k = ti.min(cg_tol, 1.0e-6)
+                    sig = active_set(x, floor_y, cstate, n_contact, b)
                     while True:
                         if use_band != 0 and factor_age < 0:
+                            factor_sig = sig
                             ok = band_assemble(chol, x, quads, khat, E, rot, mass, free,
                                                floor_y, fib_start, pt_node, seg, fstate,
                                                con_node, n_contact, cstate, k_floor, b, a_sys,
@@ -913,21 +942,20 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             limit = ti.min(limit, refactor_its)
                         # after the first solve, a preconditioned residual below the Newton
                         # tolerance is applied as it is (a chord step) and ends the iterations
+                        # — only with a factor of the same active set (see active_set)
                         early = 0.0
-                        if n_solves > 0 and warm == 0 and use_band != 0 and chord != 0:
+                        if (n_solves > 0 and warm == 0 and use_band != 0 and chord != 0
+                                and sig == factor_sig):
                             early = newton_tol / h
-                        damp = 0.0
-                        if warm == 0:
-                            damp = h * par[b, P_BETA]
                         it_k, rel_k, chorded, wb_pending = pcg(
                             w, dv, v, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                             pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_sys,
-                            cg_tol, limit, chol, ut, wb, sfac, use_band, warm, early, jacobi,
-                            wb_pending, damp)
+                            tol_k, limit, chol, ut, wb, sfac, use_band, warm, early, jacobi,
+                            wb_pending)
                         rel = rel_k
                         n_chord += chorded
                         it += it_k
-                        if not stale or rel <= cg_tol:
+                        if not stale or rel <= tol_k:
                             break
                         factor_age = -1
                         warm = 1
@@ -944,6 +972,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     n_solves += 1
                     if corr * h < newton_tol:
                         step_done = 1
+                    elif n_solves == 3:
+                        # slow to converge (a node entering or leaving the palate): the rest
+                        # of the step takes the secant through 0, which always converges
+                        for d in range(n_contact):
+                            cstate[b, d, 5] = 0.0
                 if step_done != 0:
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
@@ -1002,7 +1035,8 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                     w[b, W_F, n, k] = f_ext[b, n, k]
                 if floor_active(x, floor_y, b, n):
                     w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-            add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0)
+            add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0, x,
+                               0.0, False)
             r2 = 0.0
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -1015,7 +1049,7 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                 du[b, n, 1] = 0.0
             it, rel, _, _ = pcg(w, du, x, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                           pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0, 0.0)
+                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
