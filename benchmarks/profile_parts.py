@@ -11,12 +11,14 @@ import taichi as ti
 import tongue_ti
 from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
 from tongue_ti.kernels.fe import NDF, NDI
+from tongue_ti.kernels.band import band_factor
 from tongue_ti.kernels.step import (P_ALPHA, P_BETA, P_KFLOOR, W_P, W_Q, W_Z, Coef,
                                     apply_operator, band_assemble, precondition, total_force,
                                     update_state)
 
 simulate_module = importlib.import_module("tongue_ti.simulate")
-NAMES = ["apply_operator", "precondition", "update_state", "total_force", "band_assemble+factor"]
+NAMES = ["apply_operator", "precondition", "update_state", "total_force", "band_assemble+factor",
+         "band_factor alone", "Woodbury set-up (first precondition)"]
 
 
 @ti.kernel
@@ -52,6 +54,10 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
                                      fib_start, pt_node, seg, fstate, con_node, n_contact,
                                      cstate, par[b, P_KFLOOR], b, a, fib_long, seg_long,
                                      slot_fib, slot_seg, ut, wb, sfac)
+            elif what == 5:
+                acc += band_factor(chol, free, b)
+            elif what == 6:
+                acc += precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False, 1)
     return acc
 
 
@@ -73,7 +79,9 @@ def main():
             s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, 400 * dt, dt)
     for what, name in enumerate(NAMES):
         profile(*args, what, 1)  # compile / warm up
-        reps = 2000 if what < 4 else 200
+        if what >= 5:  # a valid factor to work on again
+            profile(*args, 4, 1)
+        reps = 2000 if what < 4 or what == 6 else 200
         t0 = time.perf_counter()
         profile(*args, what, reps)
         print(f"{name:22s} {(time.perf_counter() - t0) / reps * 1e6:7.1f} µs")

@@ -102,6 +102,19 @@ def test_batch_reproduces_single_runs():
         assert np.array_equal(single.muscle_force_n, b.muscle_force_n)
 
 
+def test_a_run_does_not_depend_on_how_it_is_cut_into_kernel_launches():
+    # the preconditioner factor and its bookkeeping carry over from one launch to the next
+    model = tongue_ti.TongueModel.default()
+    runs = []
+    for chunk in (None, 37):
+        sim = _aka_simulator(model)
+        sim.resize_records(301)
+        sim.run(300, model.params.dt_s, rec_every=1, chunk_steps=chunk)
+        runs.append((sim.state.rec_x[0].copy(), sim.state.stats[0].copy()))
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1][5] == runs[1][1][5]  # the same factorisations
+
+
 def test_unconverged_newton_steps_are_counted():
     ok = tongue_ti.simulate("aka", timing_ms=SHORT)
     assert ok.stats["unconverged_steps"] == 0

@@ -302,6 +302,7 @@ class PassiveBody:
         mesh.khat = khat * self._E[:, None, None]
         mesh.grad0 = grad0.copy()
         mesh.grad0[:, 4, 0] *= self._E
+        s.reset_solver()  # each call factors afresh (the moduli may have changed)
         try:
             s.run(self._step, int(n_steps), float(dt_s), rec_every=1 << 30, implicit=implicit)
         finally:

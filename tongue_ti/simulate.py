@@ -35,6 +35,25 @@ def _kernel_params(params):
                 integrator=params.integrator, onset_mm=params.activation_onset_mm)
 
 
+_MESH_CACHE: list = []  # [(mesh, nu, thickness, density, MeshArrays)], newest last
+
+
+def _mesh_arrays(mesh, nu, thickness_mm, density_kg_m3):
+    """prepare_mesh for a geometry.Mesh, kept for the last few (mesh, ν, thickness, density):
+    the element matrices cost ≈ 2.5 ms, 1–2 % of a simulation (the kernels only read them)."""
+    from .kernels.problem import prepare_mesh
+
+    key = (float(nu), float(thickness_mm), float(density_kg_m3))
+    for entry in _MESH_CACHE:
+        if entry[0] is mesh and entry[1:4] == key:
+            return entry[4]
+    arrays = prepare_mesh(mesh.nodes, mesh.quads, nu, thickness_mm, fixed_nodes=mesh.fixed_nodes,
+                          floor_nodes=mesh.floor_nodes, density_kg_m3=density_kg_m3)
+    _MESH_CACHE.append((mesh, *key, arrays))
+    del _MESH_CACHE[:-4]
+    return arrays
+
+
 class Simulator:
     """B simulations of ``model`` advanced together by the fused Taichi step.
 
@@ -44,7 +63,6 @@ class Simulator:
 
     def __init__(self, model, batch=1, *, palate=True, n_records=1, models=None):
         ensure_init()
-        from .kernels.problem import prepare_mesh
         from .kernels.state import BatchState, ContactArrays
 
         self.model = model
@@ -57,9 +75,7 @@ class Simulator:
                     p.thickness_mm, p.nu, p.density_kg_m3) or m.mesh is not model.mesh:
                 raise ValueError("all simulations of a batch must share mesh, thickness, nu and density")
         mesh = model.mesh
-        self.mesh_arrays = prepare_mesh(mesh.nodes, mesh.quads, p.nu, p.thickness_mm,
-                                        fixed_nodes=mesh.fixed_nodes, floor_nodes=mesh.floor_nodes,
-                                        density_kg_m3=p.density_kg_m3)
+        self.mesh_arrays = _mesh_arrays(mesh, p.nu, p.thickness_mm, p.density_kg_m3)
         muscles = to_kernel_arrays(model.muscles, mesh.n_elements)
         if palate:
             contact = ContactArrays(con_node=np.asarray(mesh.dorsal_nodes, np.int32),
@@ -120,6 +136,7 @@ class Simulator:
         """
         s = self.state
         s.status[:] = 0.0
+        s.reset_solver()  # the chunks of one call share their factor (chunking-independent)
         chunk = int(chunk_steps or n_steps)
         done = 0
         while done < n_steps:
@@ -129,8 +146,8 @@ class Simulator:
             failed = s.status[:, 0] != 0
             if failed.all() or (raise_on_failure and failed.any()):
                 break
-        # record the final state when it falls on a record step
-        s.run(start_step + n_steps, 0, dt_s, rec_every=rec_every)
+        if n_steps == 0:  # (each launch records its end state when it falls on a record step)
+            s.run(start_step, 0, dt_s, rec_every=rec_every)
         self.step_index = start_step + n_steps
         if raise_on_failure:
             self.raise_on_failure(dt_s)
@@ -205,6 +222,7 @@ class Simulator:
         step = 0
         speed = np.full(self.batch, np.inf)
         s.status[:] = 0.0
+        s.reset_solver()
         try:
             while t < max_time_s:
                 s.run(step, n_chunk, dt_s, rec_every=1 << 30)
@@ -231,9 +249,11 @@ class Simulator:
 # ============================================================================================
 DT_RANGE_S = (1e-5, 2e-3)  # steps the integrator is validated for
 RECORD_INTERVAL_S = 1e-3
-# simulated time per kernel launch: a launch costs ~1.4 ms of Python argument passing, and a
-# failed run stops inside the kernel anyway, so chunks only bound how long Ctrl-C waits
-CHUNK_S = 0.1
+# simulated time per kernel launch, for one simulation (a batch of B: CHUNK_S / B, at least
+# MIN_CHUNK_S): a launch costs ~1.4 ms of Python argument passing, and a failed run stops
+# inside the kernel anyway, so chunks only bound how long Ctrl-C waits
+CHUNK_S = 0.5
+MIN_CHUNK_S = 0.02
 EQUILIBRIUM_DT_S = 1e-3
 EQUILIBRIUM_TOL_MM_S = 0.05
 _equilibrium_cache: dict = {}
@@ -518,7 +538,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         for b, i in enumerate(idx):
             sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
             sim.set_positions(b, starts[b].nodes_mm)
-        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(CHUNK_S / dt)),
+        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(max(CHUNK_S / len(idx), MIN_CHUNK_S) / dt)),
                 raise_on_failure=on_failure == "raise")
         time_s = np.arange(n_rec) * rec_every * dt
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])

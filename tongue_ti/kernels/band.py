@@ -201,16 +201,23 @@ def dense_cholesky(S: ti.template(), b):
 @ti.func
 def woodbury_mark(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b):
     """First half of the Woodbury set-up: sfac[b, i, m + 1] = 1 marks a non-zero column ũ_i
-    (the others are skipped when applying), copied to wb[b, i] for the band solve in place
-    (zero columns give wb[b, i] = 0)."""
+    (the others are skipped when applying) and sfac[b, i, m + 2 : m + 4] holds the range
+    [k0, k1) of its non-zero entries (a fibre touches a few dozen of the 442 DOFs); ũ_i is
+    copied to wb[b, i] for the band solve in place (zero columns give wb[b, i] = 0)."""
     m = ut.shape[1]
+    n = ut.shape[2]
     for i in range(m):
-        nz = 0.0
-        for k in range(ut.shape[2]):
-            nz = ti.max(nz, ti.abs(ut[b, i, k]))
+        k0 = n
+        k1 = 0
+        for k in range(n):
+            if ut[b, i, k] != 0.0:
+                k0 = ti.min(k0, k)
+                k1 = k + 1
         sfac[b, i, m + 1] = 0.0
-        if nz > 0.0:
+        if k1 > k0:
             sfac[b, i, m + 1] = 1.0
+        sfac[b, i, m + 2] = ti.cast(k0, ti.f64)
+        sfac[b, i, m + 3] = ti.cast(k1, ti.f64)
         for k in range(wb.shape[2]):
             wb[b, i, k] = ut[b, i, k]
 
@@ -223,7 +230,7 @@ def woodbury_finish(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b
         for j in range(i + 1):
             acc = 0.0
             if sfac[b, i, m + 1] != 0.0 and sfac[b, j, m + 1] != 0.0:
-                for k in range(ut.shape[2]):
+                for k in range(ti.cast(sfac[b, i, m + 2], ti.i32), ti.cast(sfac[b, i, m + 3], ti.i32)):
                     acc += ut[b, i, k] * wb[b, j, k]
             sfac[b, i, j] = acc
         sfac[b, i, i] = sfac[b, i, i] + 1.0
@@ -259,13 +266,14 @@ def band_precondition(chol: ti.template(), ut: ti.template(), wb: ti.template(),
 def woodbury_apply(ut: ti.template(), wb: ti.template(), sfac: ti.template(), z: ti.template(),
                    zrow, b):
     """z ← z − W (I + ŨᵀW)⁻¹ Ũᵀ z with W = (L Lᵀ)⁻¹ Ũ: turns z = (L Lᵀ)⁻¹ r into P⁻¹ r
-    (Sherman–Morrison–Woodbury).  ``sfac[b, i, m]`` is scratch for the small solve."""
+    (Sherman–Morrison–Woodbury).  ``sfac[b, i, m]`` is scratch for the small solve; Ũᵀz runs
+    over each column's non-zero range only."""
     m = ut.shape[1]
     n = ut.shape[2]
     for i in range(m):
         acc = 0.0
         if sfac[b, i, m + 1] != 0.0:
-            for k in range(n):
+            for k in range(ti.cast(sfac[b, i, m + 2], ti.i32), ti.cast(sfac[b, i, m + 3], ti.i32)):
                 acc += ut[b, i, k] * z[b, zrow, k]
         sfac[b, i, m] = acc
     for i in range(m):  # forward

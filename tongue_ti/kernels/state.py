@@ -131,13 +131,20 @@ class BatchState:
         self.rec_gap = np.zeros((B, R))
         self.status = np.zeros((B, 4))
         self.stats = np.zeros((B, 8))
+        self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
+        self.reset_solver()
         hb = band_half_width(self.mesh.quads)
         self.chol = np.zeros((B, 2 * N, 2 * (hb + 1)))  # L by rows, then by columns
         self.fib_long, self.seg_long, self.slot_fib, self.slot_seg = long_terms(self.muscles, hb)
         m = len(self.slot_fib)
         self.ut = np.zeros((B, m, 2 * N))
         self.wb = np.zeros((B, m + 1, 2 * N))  # the last row: scratch of the band solve
-        self.sfac = np.zeros((B, m, m + 2))
+        self.sfac = np.zeros((B, m, m + 4))  # chol(I + ŨᵀW), scratch, flag, range
+
+    def reset_solver(self):
+        """Forget the preconditioner factor: the next launch factors afresh (after the state
+        or the parameters were changed from Python)."""
+        self.solver[:] = [-1.0, -1.0, -1.0, 0.0]
 
     def set_params(self, *, alpha_per_s=0.0, beta_s=0.0, k_floor_n_per_mm=0.0,
                    E_passive_pa=12250.0, E_max_pa=100000.0, c_per_mm=0.112, mu_s=0.01,
@@ -185,6 +192,6 @@ class BatchState:
                      self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
                      self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.rec_gap, self.status,
                      self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
-                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, int(step0),
+                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, self.solver, int(step0),
                      int(n_steps), int(rec_every), float(dt_s),
                      int(bool(implicit)), jacobi)

@@ -29,7 +29,7 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     step.static_newton(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, mesh.mass,
                      mesh.free, mesh.floor_y, f, work, du, mus.fib_start, mus.pt_node, seg,
                      fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)), np.zeros((1, 1, 2 * n)),
-                     np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 3)), corot, float(k_floor),
+                     np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot, float(k_floor),
                      float(tol) if corot else 0.0, float(tol), int(max_newton) if corot else 2,
                      max_cg)
     info = {"newton_iterations": int(stats[0, 0]), "cg_iterations": int(stats[0, 1]),

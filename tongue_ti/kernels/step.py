@@ -434,6 +434,8 @@ def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.
                     j = first + q % n_pts
                     ni = pt_node[i]
                     nj = pt_node[j]
+                    if ni < nj:  # the band keeps the lower triangle: its mirror pair adds it
+                        ni = -1
                     if ni >= 0 and nj >= 0:
                         gi = fibre_gradient(seg, b, i, first, last)
                         gj = fibre_gradient(seg, b, j, first, last)
@@ -779,7 +781,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
               rec_cf: NDF, rec_pen: NDF, rec_E: NDF, rec_gap: NDF, status: NDF, stats: NDF,
               chol: NDF,
               fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
-              sfac: NDF, xp: NDF, vp: NDF, step0: ti.i32, n_steps: ti.i32, rec_every: ti.i32, dt: ti.f64,
+              sfac: NDF, xp: NDF, vp: NDF, solver: NDF, step0: ti.i32, n_steps: ti.i32,
+              rec_every: ti.i32, dt: ti.f64,
               implicit: ti.template(), jacobi: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
@@ -805,7 +808,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         n_factor = 0
         use_band = ti.cast(par[b, P_PRECOND], ti.i32)
         refactor_its = ti.cast(par[b, P_REFACTOR], ti.i32)
-        factor_age = -1  # solves since the last factorisation; −1: none yet
+        # the preconditioner's state carries over from the previous launch (``solver``), so
+        # that a run does not depend on how it is cut into launches
+        factor_age = ti.cast(solver[b, 0], ti.i32)  # solves since the factorisation; −1: none
         max_cg = ti.cast(par[b, P_MAXCG], ti.i32)
         cg_tol = par[b, P_CGTOL]
         chord = ti.cast(par[b, P_CHORD], ti.i32)
@@ -818,7 +823,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
         newton_tol = par[b, P_NEWTON_TOL]
         bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
-        h_prev = -1.0
+        h_prev = solver[b, 2]
         # One loop over phases keeps each big function at a single call site of the kernel
         # (Taichi inlines every call; LLVM re-optimises the whole kernel at each load):
         # phase 0 is the state at the start of step s (recorded), phase 1 a Newton iterate
@@ -828,8 +833,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         h = dt
         a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         n_solves = 0
-        wb_pending = 0  # a new factor's Woodbury part is still to be set up
-        factor_sig = -1.0  # active_set() when the factor was built
+        wb_pending = ti.cast(solver[b, 3], ti.i32)  # a new factor's Woodbury part is pending
+        factor_sig = solver[b, 1]  # active_set() when the factor was built
         while True:
             if status[b, 0] != 0:
                 break
@@ -943,10 +948,13 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         # after the first solve, a preconditioned residual below the Newton
                         # tolerance is applied as it is (a chord step) and ends the iterations
                         # — only with a factor of the same active set (see active_set)
+                        # — and on a step's first solve when the whole correction is below a
+                        # tenth of the tolerance (a quiet step: no CG iteration at all)
                         early = 0.0
-                        if (n_solves > 0 and warm == 0 and use_band != 0 and chord != 0
-                                and sig == factor_sig):
+                        if warm == 0 and use_band != 0 and chord != 0 and sig == factor_sig:
                             early = newton_tol / h
+                            if n_solves == 0:
+                                early = 0.1 * newton_tol / h
                         it_k, rel_k, chorded, wb_pending = pcg(
                             w, dv, v, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                             pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_sys,
@@ -1009,6 +1017,10 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         stats[b, 5] = stats[b, 5] + n_factor
         stats[b, 6] = stats[b, 6] + n_chord
         stats[b, 7] = stats[b, 7] + n_unconverged
+        solver[b, 0] = factor_age
+        solver[b, 1] = factor_sig
+        solver[b, 2] = h_prev
+        solver[b, 3] = wb_pending
 
 
 @ti.kernel
