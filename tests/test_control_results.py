@@ -146,7 +146,7 @@ def test_closure_bridges_a_bounce_but_not_a_release():
     assert r.closure_index == (46, 59)
 
 
-def test_closure_counts_a_dorsum_within_a_hundredth_of_a_mm_as_touching(tmp_path):
+def test_closure_counts_a_dorsum_within_a_micrometre_as_touching(tmp_path):
     # a grazing closure: after first touch the dorsum hovers nanometres below the palate (the
     # contact force is a few mN), and whether it is just inside or just outside flips with the
     # solver tolerance; within CLOSURE_DISTANCE_MM it still closes the tract
@@ -158,10 +158,10 @@ def test_closure_counts_a_dorsum_within_a_hundredth_of_a_mm_as_touching(tmp_path
     assert r.closure_index == (30, 35)  # (without distances: the first part, 6 records)
     gap = np.full(len(r.time_s), 2.0)
     gap[30:60] = -0.05
-    gap[36:56] = 0.5 * CLOSURE_DISTANCE_MM  # ...but 5 µm away
+    gap[36:56] = 0.5 * CLOSURE_DISTANCE_MM  # ...but only half of it away
     r.palate_distance_mm = gap
     assert r.closure_index == (30, 59)
-    gap[36:56] = 2 * CLOSURE_DISTANCE_MM  # 20 µm away: the tract opens
+    gap[36:56] = 2 * CLOSURE_DISTANCE_MM  # twice as far: the tract opens
     assert r.closure_index == (30, 35)
     # coming near without touching is no closure
     gap[36:56] = 0.5 * CLOSURE_DISTANCE_MM

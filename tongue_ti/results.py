@@ -3,9 +3,10 @@
 Definitions shared by tests, notebooks and reports:
 
 * *closure*: the interval during which at least one dorsal node touches the palate: it
-  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM of it (the contact force of a grazing
-  closure is a few mN, and whether such a node is 1 nm inside or outside flips with the solver
-  tolerance); only stretches with real contact count, and gaps of up to 5 ms are bridged (a
+  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM = 1 µm of it (a grazing closure
+  presses with a few mN, and whether such a node hovers 5 nm inside or outside flipped with
+  the solver tolerance; 0.1–1 µm gives the same slides for a tight and a default run of all
+  nine VCVs); only stretches with real contact count, and gaps of up to 5 ms are bridged (a
   bounce at first touch);
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly);
@@ -23,7 +24,7 @@ from .muscles import MUSCLES
 
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
 CLOSURE_GAP_S = 0.005  # contact gaps up to this long do not end a closure
-CLOSURE_DISTANCE_MM = 0.01  # a dorsal node this close to the palate closes the tract
+CLOSURE_DISTANCE_MM = 1e-3  # a dorsal node within 1 µm of the palate touches it
 
 
 @dataclass(eq=False)
