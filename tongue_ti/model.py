@@ -58,7 +58,8 @@ class ModelParams:
     dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
     # relative residual of each CG solve: an inexact Newton step (the iterations go on until
     # the position correction is below newton_tol_mm), 1e-3 keeps [aka], [uku], [iki], [ika]
-    # within 0.004 mm of a tight run (cg_tol 1e-10) at 0.55 x the CG iterations of 1e-6
+    # within 0.004 mm of a tight run (cg_tol 1e-10, newton_tol_mm 1e-7); the last Newton
+    # iteration allowed is solved to min(cg_tol, 1e-6)
     cg_tol: float = 1e-3
     max_cg_iterations: int = 400
     # CG preconditioner: "band" = banded Cholesky of the step's Jacobian (kernels/band.py),
@@ -66,15 +67,16 @@ class ModelParams:
     # "jacobi" = the diagonal (slower, kept for comparison)
     preconditioner: str = "band"
     refactor_cg_iterations: int = 4
-    # after a solve, estimate the next Newton correction as P⁻¹(−G) (one preconditioner
-    # application); when below newton_tol_mm apply it and stop instead of solving again
+    # estimate a Newton correction as P⁻¹(−G) first (one preconditioner application): after a
+    # solve, when below newton_tol_mm apply it and stop instead of solving again; on a step's
+    # first solve, when below a tenth of it (a quiet step: no CG iteration)
     chord_check: bool = True
     # "bdf2" (second order, backward Euler on a run's first step: halving dt from 0.5 ms moves
-    # [aka]'s tracked nodes by 0.012 mm) or "backward_euler" (first order: 0.08 mm)
+    # [aka]'s tracked nodes by 0.016 mm) or "backward_euler" (first order: 0.08 mm)
     integrator: str = "bdf2"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
-    # 0.003 mm of a converged run, tests/test_band.py)
+    # 0.004 mm of a converged run, tests/test_band.py)
     newton_iterations: int = 10
     newton_tol_mm: float = 1e-3
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error

@@ -11,8 +11,10 @@ Backward-Euler linearisation of M dv/dt = f(x, v), with K = −∂f/∂x and C =
 f = f_ext − f_int − f_floor − (αM + βK_t) v + f_muscle + f_contact.  K and C gather the tissue
 (warped stiffness K_t, Rayleigh damping), the one-sided floor, the muscles (dT/dl·g gᵀ plus the
 geometric term T·∂²l/∂x², and reflex damping dT/dl̇·g gᵀ) and the contact (k kᵀ times the
-secant stiffness F/p — not the tangent n·F/p: with n < 1 the tangent of p^n makes Newton jump
-out of the palate and back forever, the secant converges — and dF/dṗ).  Every operator
+chord of p^n from the step's start penetration p0 — near the tangent in steady contact; the
+secant F/p through 0 when the step started out of contact and after three slow iterations,
+since with n < 1 the tangent of p^n makes Newton jump out of the palate and back forever —
+and dF/dṗ).  Every operator
 application is matrix-free; the preconditioner is the banded Cholesky + Woodbury factor of the
 same matrix (band.py), refreshed only when a solve needs it.
 
@@ -793,10 +795,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     below P_NEWTON_TOL mm).  One iteration is the linearly implicit step
     (M + dt C + dt² K) Δv = dt (f(x) − dt K v) with f evaluated at the predictor x + dt·v.
 
-    Preconditioner (P_PRECOND): Jacobi, or the banded Cholesky factor of the Jacobian (band.py),
-    factored at the first solve of a launch and kept while it works: a solve with an older
-    factor that has not converged after P_REFACTOR iterations refactors and goes on from where
-    it stopped.  ``jacobi`` (static) compiles the Jacobi path into the instance: needed when a
+    The first iterate of a BDF2 step takes the velocity extrapolated linearly from the last two
+    steps.  Preconditioner (P_PRECOND): Jacobi, or the banded Cholesky factor of the Jacobian
+    (band.py), kept while it works, also from one launch to the next (``solver``: its age,
+    active set, h and pending Woodbury set-up): a solve with an older factor that has not
+    converged after P_REFACTOR iterations refactors and goes on from where it stopped.  ``jacobi`` (static) compiles the Jacobi path into the instance: needed when a
     row asks for it, and then a factorisation that finds a non-positive pivot switches its row
     to Jacobi.  The default instance (0) has the band path only (a smaller kernel to load); a
     failed factor (non-positive pivots replaced by 1, so L Lᵀ stays SPD) then stays the
