@@ -170,3 +170,29 @@ def test_closure_counts_a_dorsum_within_a_micrometre_as_touching(tmp_path):
     path = tmp_path / "r.npz"
     r.save(path)
     assert np.array_equal(SimulationResult.load(path).palate_distance_mm, gap)
+
+
+def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
+    # when several elements break in one step the message names the worst, not the first
+    import importlib
+
+    from tongue_ti.simulate import SimulationDiverged
+
+    simulate_module = importlib.import_module("tongue_ti.simulate")
+    model = tongue_ti.TongueModel.default()
+    sim = simulate_module.Simulator(model, 1, palate=False)
+    rest = model.mesh.nodes
+    sim.set_schedule(0, [0.0, 1.0], np.array([model.muscles.rest_lambda_mm()] * 2))
+    x = rest.copy()
+    q = model.mesh.quads[150]
+    x[q[2]] += 1.5 * (rest[q[0]] - rest[q[2]])  # folds element 150 and its neighbours
+    sim.set_positions(0, x)
+    with pytest.raises(SimulationDiverged, match="crushed or inverted") as err:
+        sim.run(1, model.params.dt_s)
+    g0 = sim.mesh_arrays.grad0[:, :4]  # centre-point shape gradients, as the kernel's check
+    xe = sim.state.x[0][model.mesh.quads]  # (E, 4, 2)
+    F = np.einsum("eia,eib->eab", xe, g0)
+    det = np.linalg.det(F)
+    worst, first = int(np.argmin(det)), int(np.flatnonzero(det <= 0.05)[0])
+    assert first != worst  # (naming the first would be wrong here)
+    assert f"element {worst} " in str(err.value)

@@ -29,9 +29,10 @@ class ModelParams:
     E_max_pa: float = 100000.0  # paper §2.2.3
     nu: float = 0.49  # quasi-incompressible tissue (plane strain)
     # out-of-plane thickness of the midsagittal slice.  Every force of the model is per slice, so
-    # the force parameters below that scale with it (ρ, the force cap, the contact α, the floor
-    # stiffness) are those of a 1 mm slice times 0.5; only F_sat (the paper's absolute forces)
-    # does not scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
+    # the force parameters below that scale with it (ρ, the force cap, the floor stiffness) are
+    # those of a 1 mm slice times 0.5.  The paper's own numbers (F_sat, contact α = 60, the
+    # 0.5–1.5 N band) belong to the paper's slice, whose forces this one reproduces: they do not
+    # scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
     # (GGp 0.7–1.4 N, STY 0.6–0.8 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
     # 2.3 N, and saturated the moduli) (docs/model_research.md, S5)
     thickness_mm: float = 0.5
@@ -58,7 +59,7 @@ class ModelParams:
     # that 0.5–1.5 N gives the paper's 40–75 kPa band; the thin intrinsic muscles 1 N
     F_sat_n: tuple = (2.8, 2.0, 0.8, 2.0, 1.0, 1.0, 1.0)
     # tongue-palate contact, paper eq. 1 (N, mm, s)
-    contact_alpha: float = 30.0  # 60 per mm of thickness
+    contact_alpha: float = 60.0
     contact_mu: float = 0.5
     contact_n: float = 0.8
     # integration

@@ -1002,14 +1002,21 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             status[b, 1] = g + 1
                             status[b, 2] = n
                             status[b, 3] = val
+                # the most crushed element is named (when the mesh breaks at once, the
+                # first one below the bound is only the lowest-numbered)
+                worst_det = 1.0e30
+                worst_e = -1
                 for e in range(quads.shape[0]):
                     J = deformation_gradient(x, quads, grad0, b, e)
                     detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-                    if detj <= 0.05 and status[b, 0] == 0:
-                        status[b, 0] = 3
-                        status[b, 1] = g + 1
-                        status[b, 2] = e
-                        status[b, 3] = detj
+                    if detj < worst_det:
+                        worst_det = detj
+                        worst_e = e
+                if worst_det <= 0.05 and status[b, 0] == 0:
+                    status[b, 0] = 3
+                    status[b, 1] = g + 1
+                    status[b, 2] = worst_e
+                    status[b, 3] = worst_det
                 s += 1
                 phase = 0
         stats[b, 0] = stats[b, 0] + n_steps
