@@ -522,6 +522,13 @@ def run_benchmark(args):
             shift /= 2
             if shift < 0.1:
                 raise
+    # the same variants one at a time: the fair single-run throughput (the variants need more
+    # CG iterations than the default [aka] of (a))
+    log(f"    the same {n_batch} variants one by one ...", flush=True)
+    t0 = time.perf_counter()
+    for spec in specs:
+        tongue_ti.simulate(**spec)
+    one_by_one = time.perf_counter() - t0
     cg_b = [x.stats["cg_iterations"] for x in rb]
     st_b = [x.stats["steps"] for x in rb]
     nw_b = [x.stats["newton_iterations"] for x in rb]
@@ -530,6 +537,8 @@ def run_benchmark(args):
                             steps=st_b, cg_iterations=cg_b, newton_iterations=nw_b,
                             per_simulation_s=med_b / n_batch,
                             throughput_vs_single=med / (med_b / n_batch),
+                            one_by_one_s=one_by_one,
+                            throughput_vs_one_by_one=one_by_one / med_b,
                             closure_s=[x.closure_s for x in rb])
 
     # ---- (c) passive linear problem: tongue_ti vs SciPy ---------------------------------------
@@ -588,6 +597,9 @@ def format_table(res):
         float(np.mean(b["cg_iterations"])) / n_steps)
     row(f"    per simulation (ratio = throughput vs (a))", b["per_simulation_s"], n_steps, sim_s,
         None, b["throughput_vs_single"])
+    if "one_by_one_s" in b:
+        row(f"    the same {b['n']} one by one (ratio = batch throughput vs them)", b["one_by_one_s"],
+            None, None, None, b["throughput_vs_one_by_one"])
     precond = res["machine"].get("preconditioner", "jacobi")
     for key, case in res["passive"].items():
         runs = case["runs"]
@@ -614,8 +626,9 @@ def format_table(res):
                  "wall s = median of the timed runs after a warm-up.")
     lines.append("(a) starts from the [a] equilibrium cached by the warm-up call: it times the VCV run "
                  "itself, not the settling.")
-    lines.append("(b) ratio = per-simulation throughput of the batch / single run (a); the batch's "
-                 "outer loop is parallel over the simulations.")
+    lines.append("(b) ratio = per-simulation throughput of the batch / single run (a), and / the same "
+                 "variants run one by one (the fair comparison: the variants cost more than (a)); the "
+                 "batch's outer loop is parallel over the simulations (one per CPU thread).")
     g = res["passive"]["gravity"]
     lines.append("(c) wall s = the whole call (set-up + stepping); s/sim s and ms/step = the stepping "
                  "loop alone (one kernel launch / the Python loop over the steps).")

@@ -79,7 +79,7 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
 
 
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
-    # BDF2 (the default): 0.012 mm; backward Euler gives 0.08 mm
+    # BDF2 (the default): 0.007 mm; backward Euler gives 0.06 mm
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
 

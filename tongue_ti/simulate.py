@@ -253,7 +253,7 @@ RECORD_INTERVAL_S = 1e-3
 # MIN_CHUNK_S): a launch costs ~1.4 ms of Python argument passing, and a failed run stops
 # inside the kernel anyway, so chunks only bound how long Ctrl-C waits
 CHUNK_S = 0.5
-MIN_CHUNK_S = 0.02
+MIN_CHUNK_S = 0.1
 EQUILIBRIUM_DT_S = 1e-3
 EQUILIBRIUM_TOL_MM_S = 0.05
 _equilibrium_cache: dict = {}
