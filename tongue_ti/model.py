@@ -80,7 +80,7 @@ class ModelParams:
     # first solve, when below a tenth of it (a quiet step: no CG iteration)
     chord_check: bool = True
     # "bdf2" (second order, backward Euler on a run's first step: halving dt from 0.5 ms moves
-    # [aka]'s tracked nodes by 0.016 mm) or "backward_euler" (first order: 0.08 mm)
+    # [aka]'s tracked nodes by 0.007 mm) or "backward_euler" (first order: 0.06 mm)
     integrator: str = "bdf2"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
