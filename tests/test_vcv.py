@@ -146,3 +146,16 @@ def test_main_muscle_forces_in_paper_band(runs):
     main = [MUSCLES.index(m) for m in ("GGp", "GGa", "STY", "HG")]
     peak = np.max([r.muscle_force_n.max(axis=0) for r in runs.values()], axis=0)
     assert np.all((peak[main] >= 0.5) & (peak[main] <= 1.5))
+
+
+@pytest.mark.xfail(strict=True, reason="GGp elements reach 35 kPa at GGp's 0.73 N in [aka]/[uku] "
+                   "(the linear stiffening law with F_sat 2.8 N gives 40 kPa only at 0.9 N); "
+                   "STY 37 kPa")
+def test_main_muscle_moduli_in_paper_band(runs, model):
+    # the paper's 40–75 kPa at the speech forces, for the muscles that carry them here
+    from tongue_ti.paper import peak_forces_and_moduli
+
+    for s, r in runs.items():
+        pm = peak_forces_and_moduli(r, model)
+        for m in ("GGp", "STY"):
+            assert 40e3 <= pm[m][1] <= 75e3, (s, m, pm[m])
