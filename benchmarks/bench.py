@@ -448,7 +448,10 @@ def passive_case(prob, model, n_steps, dt, repeats, log, label):
         mj = passive_model(model, newton_iterations=1, preconditioner="jacobi")
         variants.append(("tongue_ti_jacobi", lambda: tongue_ti_passive(prob, mj, n_steps, dt)))
     variants += [
-        ("scipy_cg", lambda: scipy_backward_euler(prob, n_steps, dt, "cg", cg_rtol=model.params.cg_tol)),
+        # the tolerance of tongue_ti's single solve per step (newton_iterations=1 solves its
+        # last, here only, iteration to min(cg_tol, 1e-6)): the same accuracy
+        ("scipy_cg", lambda: scipy_backward_euler(prob, n_steps, dt, "cg",
+                                                  cg_rtol=min(model.params.cg_tol, 1e-6))),
         ("scipy_splu_each_step", lambda: scipy_backward_euler(prob, n_steps, dt, "splu")),
         ("scipy_splu_once", lambda: scipy_backward_euler(prob, n_steps, dt, "splu_once"))]
     log(f"  {label}", flush=True)
@@ -608,7 +611,7 @@ def format_table(res):
         labels = {"tongue_ti": f"(c) passive linear, {key}: tongue_ti {precond}-PCG, 1 Newton",
                   "tongue_ti_newton": f"    tongue_ti, default Newton ({newton:.2f} per step here)",
                   "tongue_ti_jacobi": "    tongue_ti, Jacobi-PCG, 1 Newton",
-                  "scipy_cg": "    SciPy CG + Jacobi (rtol = tongue_ti cg_tol)",
+                  "scipy_cg": "    SciPy CG + Jacobi (rtol = tongue_ti's 1-Newton solve)",
                   "scipy_splu_each_step": "    SciPy re-assemble + splu every step",
                   "scipy_splu_once": "    SciPy splu factored once (constant matrix)"}
         for name, run in runs.items():
