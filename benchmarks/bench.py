@@ -481,7 +481,7 @@ def passive_case(prob, model, n_steps, dt, repeats, log, label):
 
 def run_benchmark(args):
     quick = args.quick
-    rep_single = args.repeats or (2 if quick else 5)
+    rep_single = args.repeats or (2 if quick else 15)  # 0.13 s each: enough for a stable median
     n_batch = args.batch or (8 if quick else 64)
     rep_batch = args.batch_repeats or (1 if quick else 2)
     rep_passive = args.repeats or (2 if quick else 5)
@@ -672,7 +672,7 @@ def main(argv=None):
     ap.add_argument("--batch-repeats", type=int, default=None, help="timed runs of (b) (default 2; 1 with --quick)")
     ap.add_argument("--shift-mm", type=float, default=2.0,
                     help="(b): GGp and STY λ of k_back raised by 0 … this (mm) on a grid")
-    ap.add_argument("--repeats", type=int, default=None, help="timed runs of (a) and (c) (default 5; 2 with --quick)")
+    ap.add_argument("--repeats", type=int, default=None, help="timed runs of (a) and (c) (default 15 and 5; 2 with --quick)")
     ap.add_argument("--no-first-call", action="store_true", help="skip (d)")
     ap.add_argument("--output", default=str(HERE / "results.json"), help="where to write the numbers")
     ap.add_argument("--silent", action="store_true", help="print only the table")
