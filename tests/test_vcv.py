@@ -39,6 +39,18 @@ def test_result_arrays_have_the_documented_shapes(runs, model):
     assert np.abs(r.nodes_mm[0] - tongue_ti.equilibrium("a").nodes_mm).max() < 1e-9
 
 
+def test_recorded_moduli_are_the_activation_stiffened_moduli(runs, model):
+    # every element between E_passive and E_max; elements of no muscle stay passive
+    p = model.params
+    in_muscle = np.zeros(model.mesh.n_elements, bool)
+    for el in model.muscles.elements.values():
+        in_muscle[np.asarray(el, int)] = True
+    for s, r in runs.items():
+        E = r.youngs_modulus_pa
+        assert E.min() >= p.E_passive_pa * (1 - 1e-12) and E.max() <= p.E_max_pa * (1 + 1e-12), s
+        assert np.all(E[:, ~in_muscle] == p.E_passive_pa), s
+
+
 def test_every_sequence_touches_the_palate(runs):
     for s, r in runs.items():
         on, off = r.closure_s

@@ -859,7 +859,6 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                 if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
                     record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
                            rec_E, rec_gap, b, g // rec_every)
-                    rec_E[b, g // rec_every, 0] = n_solves + 100.0 * n_chord
                 # runaway penetration, checked on the state the step starts from (= recorded)
                 for d in range(n_contact):
                     if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
