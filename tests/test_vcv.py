@@ -121,7 +121,7 @@ def test_aka_slides_forward_more_than_uku(runs):
     assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.03 mm (0.02 at dt/2): at node 3 "
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.03 mm (also at dt/2): at node 3 "
                    "its [u] target lies only 0.7 mm behind k_back")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
