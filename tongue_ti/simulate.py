@@ -538,7 +538,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         for b, i in enumerate(idx):
             sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
             sim.set_positions(b, starts[b].nodes_mm)
-        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(max(CHUNK_S / len(idx), MIN_CHUNK_S) / dt)),
+        chunk_s = max(CHUNK_S / len(idx), MIN_CHUNK_S)
+        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(chunk_s / dt)),
                 raise_on_failure=on_failure == "raise")
         time_s = np.arange(n_rec) * rec_every * dt
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])

@@ -799,7 +799,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     steps.  Preconditioner (P_PRECOND): Jacobi, or the banded Cholesky factor of the Jacobian
     (band.py), kept while it works, also from one launch to the next (``solver``: its age,
     active set, h and pending Woodbury set-up): a solve with an older factor that has not
-    converged after P_REFACTOR iterations refactors and goes on from where it stopped.  ``jacobi`` (static) compiles the Jacobi path into the instance: needed when a
+    converged after P_REFACTOR iterations refactors and goes on from where it stopped.
+    ``jacobi`` (static) compiles the Jacobi path into the instance: needed when a
     row asks for it, and then a factorisation that finds a non-positive pivot switches its row
     to Jacobi.  The default instance (0) has the band path only (a smaller kernel to load); a
     failed factor (non-positive pivots replaced by 1, so L Lᵀ stays SPD) then stays the
