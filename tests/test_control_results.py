@@ -51,6 +51,39 @@ def test_targets_file_has_every_target_with_provenance():
     assert all(v.shape == (7,) for v in resolved.values())
 
 
+def test_targets_keep_the_papers_relative_placement():
+    # §3.3.1: for [a] and [u] the [k] target lies anterior to the vowel targets; for [i] the
+    # (front) [k] target lies posterior to it -- at every tracked node (x grows backwards)
+    from tongue_ti.calibration import DEFAULT_GOALS
+
+    model = tongue_ti.TongueModel.default()
+    tracked = list(model.tracked_nodes)
+    x = {t: tongue_ti.equilibrium(t, palate=t in "aiu").nodes_mm[tracked, 0]
+         for t in ("a", "u", "i", "k_back", "k_front")}
+    assert np.all(x["a"] >= x["k_back"]) and np.all(x["u"] >= x["k_back"])
+    assert np.all(x["i"] <= x["k_front"])
+    placed = {g.target: (g.posterior_to, g.anterior_to) for g in DEFAULT_GOALS}
+    assert placed["a"] == placed["u"] == ("k_back", None) and placed["i"] == (None, "k_front")
+
+
+def test_calibration_rejects_a_vowel_in_front_of_its_consonant_target():
+    from dataclasses import replace
+
+    from tongue_ti.calibration import DEFAULT_GOALS, evaluate
+
+    model = tongue_ti.TongueModel.default()
+    u = next(g for g in DEFAULT_GOALS if g.target == "u")
+    k_back = tongue_ti.equilibrium("k_back", palate=False).nodes_mm
+    # STY 0.97 / GGp 0.97 × rest: 0.9-1.5 mm in front of k_back at tracked nodes 1-2
+    # (docs/model_research.md S8); the shipped [u] command is accepted
+    shipped = control.target_document()["targets"]["u"]["fractions_of_rest"]
+    costs, _, _ = evaluate(u, [{"STY": 0.97, "GGp": 0.97}, shipped], model, k_back)
+    free, _, _ = evaluate(replace(u, posterior_to=None), [{"STY": 0.97, "GGp": 0.97}], model)
+    assert costs[0] == np.inf and np.isfinite(costs[1]) and np.isfinite(free[0])
+    with pytest.raises(ValueError, match="relative to 'k_back'"):
+        evaluate(u, [shipped], model)
+
+
 def test_bad_targets_are_rejected():
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     bad = rest.copy()

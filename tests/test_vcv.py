@@ -121,10 +121,15 @@ def test_aka_slides_forward_more_than_uku(runs):
     assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.03 mm (also at dt/2): at node 3 "
-                   "its [u] target lies only 0.7 mm behind k_back")
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.43 mm (0.34 at dt/2; paper "
+                   "≈ 3 mm): [u] needs a few hundredths of a newton and lies 1.5 mm behind k_back")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
+
+
+def test_uku_front_nodes_slide_forward(runs):
+    # tracked nodes 1–2: +0.75 and +0.79 mm (+0.61, +0.76 at dt/2), since [u] lies behind k_back
+    assert np.all(runs["uku"].forward_slide_mm()[:2] > SLIDE_MIN_MM)
 
 
 def test_back_vowel_loops_are_forward_at_the_front_nodes(runs):

@@ -44,6 +44,17 @@ class ShapeGoal:
     # is not at least this far beyond the palate (gap <= max_gap_mm, mm) are rejected; None = no
     # such constraint
     max_gap_mm: float = None
+    # the paper's relative placement of targets (§3.3.1, "the virtual target position of [k] is
+    # located anterior to the vowel targets" for [a] and [u]; for [i] the [k] target is
+    # "slightly posterior"): candidates with any tracked node (model.tracked_nodes) in front of
+    # (posterior_to) or behind (anterior_to) the same node of the named target's equilibrium
+    # (x grows backwards) are rejected; that target is calibrated first
+    posterior_to: str = None
+    anterior_to: str = None
+
+    @property
+    def reference(self):
+        return self.posterior_to or self.anterior_to
 
 
 # Requested shapes: DESIGN.md §4 and the paper's Figures 4-5 (palate at y ≈ 119 mm at x 75,
@@ -57,21 +68,26 @@ K_GRID = (0.40, 0.48, 0.56, 0.64, 0.72, 0.80, 0.88)
 # it (as the vowels stay at least 1 mm below it); without this the best-cost k_back of the
 # 0.5 mm model stayed 1.4 mm below the palate (its goals are out of reach)
 K_MAX_GAP_MM = -1.0
+# [u] needs little force (its equilibrium holds with a few hundredths of a newton): a finer grid
+# near rest, where the candidates that lie behind k_back and below the palate are
+U_GRID = (0.82, 0.85, 0.88, 0.91, 0.94, 0.97)
+# the [k] targets come first: the vowels' placement is checked against them
 DEFAULT_GOALS = (
-    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
-              palate=True, min_gap_mm=1.0,
-              description="[i]: high and front, close under the hard palate"),
-    ShapeGoal("a", ("HG", "GGa"), {8: (99.0, 103.0), 3: (114.0, 78.0)}, palate=True,
-              min_gap_mm=1.5, grid=(0.70, 0.78, 0.86, 0.94, 1.02),
-              description="[a]: low and back, the root pushed towards the pharynx"),
-    ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
-              min_gap_mm=1.5, description="[u]: high and back, under the velum"),
     ShapeGoal("k_back", ("STY", "GGp"), {7: (99.0, 116.0), 8: (91.0, 119.0)}, palate=False,
               grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (80.0, 122.0), 10: (72.0, 120.0)}, palate=False,
               grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
               description="front [k]: virtual, higher and more anterior than the back one"),
+    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
+              palate=True, min_gap_mm=1.0, anterior_to="k_front",
+              description="[i]: high and front, close under the hard palate, in front of k_front"),
+    ShapeGoal("a", ("HG", "GGa"), {8: (99.0, 103.0), 3: (114.0, 78.0)}, palate=True,
+              min_gap_mm=1.5, grid=(0.70, 0.78, 0.86, 0.94, 1.02), posterior_to="k_back",
+              description="[a]: low and back, the root pushed towards the pharynx, behind k_back"),
+    ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
+              min_gap_mm=1.5, grid=U_GRID, posterior_to="k_back",
+              description="[u]: high and back, under the velum, behind k_back"),
 )
 
 
@@ -89,9 +105,10 @@ def _cost(nodes, mesh, goals):
     return c
 
 
-def evaluate(goal: ShapeGoal, fractions_list, model):
+def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None):
     """Settle every candidate (list of {muscle: fraction}) in one batch; returns costs
-    (inf where the run failed) and the settled nodes."""
+    (inf where the run failed or a constraint is not met) and the settled nodes.
+    ``reference_nodes`` (221, 2): the equilibrium of ``goal.reference``, needed when it is set."""
     from .simulate import Simulator
 
     rest = model.muscles.rest_lambda_mm()
@@ -108,27 +125,37 @@ def evaluate(goal: ShapeGoal, fractions_list, model):
             ok &= gaps >= goal.min_gap_mm
         if goal.max_gap_mm is not None:
             ok &= gaps <= goal.max_gap_mm
+    if goal.reference is not None:
+        if reference_nodes is None:
+            raise ValueError(f"goal {goal.target!r} is placed relative to {goal.reference!r}: "
+                             "pass reference_nodes (that target's equilibrium)")
+        dx = sim.state.x[:, list(model.tracked_nodes), 0] - reference_nodes[list(model.tracked_nodes), 0]
+        ok &= np.all(dx >= 0.0 if goal.posterior_to else dx <= 0.0, axis=1)
     costs = np.array([_cost(sim.state.x[b], model.mesh, goal.goals) if ok[b] else np.inf
                       for b in range(len(lams))])
     return costs, sim.state.x.copy(), lams
 
 
-def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False):
-    """(best λ (7,), cost mm², fractions) for one goal."""
+def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False, reference_nodes=None):
+    """(best λ (7,), cost mm², fractions) for one goal; ``reference_nodes`` as in
+    :func:`evaluate`.  Raises if no grid point meets the goal's constraints."""
     from .model import TongueModel
 
     model = model or TongueModel.default()
     grid = [dict(zip(goal.recruits, v)) for v in itertools.product(goal.grid, repeat=len(goal.recruits))]
-    costs, _, lams = evaluate(goal, grid, model)
+    costs, _, lams = evaluate(goal, grid, model, reference_nodes)
     k = int(np.argmin(costs))
     best, best_cost, best_lam = grid[k], costs[k], lams[k]
+    if not np.isfinite(best_cost):
+        raise RuntimeError(f"calibration of {goal.target!r}: no point of the grid {goal.grid} "
+                           "settles and meets the goal's constraints")
     if verbose:
         print(goal.target, "coarse", best, round(float(best_cost), 2))
-    if refine and np.isfinite(best_cost):
+    if refine:
         step = float(np.min(np.diff(goal.grid))) / 2.0
         fine = [dict(zip(goal.recruits, [best[m] + d for m, d in zip(goal.recruits, v)]))
                 for v in itertools.product((-step, 0.0, step), repeat=len(goal.recruits))]
-        costs, _, lams = evaluate(goal, fine, model)
+        costs, _, lams = evaluate(goal, fine, model, reference_nodes)
         k = int(np.argmin(costs))
         if costs[k] < best_cost:
             best, best_cost, best_lam = fine[k], costs[k], lams[k]
@@ -164,8 +191,17 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
         previous = json.loads(open(path or TARGETS_PATH).read())["targets"]
         doc["targets"].update({k: v for k, v in previous.items() if k not in only})
         goals = [g for g in goals if g.target in only]
+    def settled(name):
+        from .simulate import equilibria
+
+        ref_goal = next((g for g in DEFAULT_GOALS if g.target == name), None)
+        lam = [doc["targets"][name]["lambda_mm"][m] for m in MUSCLES]
+        return equilibria([lam], palate=ref_goal.palate if ref_goal else False,
+                          model=model)[0].nodes_mm
+
     for goal in goals:
-        lam, cost, fractions = calibrate(goal, model, verbose=verbose)
+        reference = settled(goal.reference) if goal.reference else None
+        lam, cost, fractions = calibrate(goal, model, verbose=verbose, reference_nodes=reference)
         doc["targets"][goal.target] = {
             "lambda_mm": {m: round(float(lam[i]), 4) for i, m in enumerate(MUSCLES)},
             "recruits": list(goal.recruits) + list((goal.fixed or {}).keys()),
@@ -174,6 +210,8 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             "goal_cost_mm2": round(cost, 3),
             "min_gap_mm": goal.min_gap_mm,
             "max_gap_mm": goal.max_gap_mm,
+            "posterior_to": goal.posterior_to,
+            "anterior_to": goal.anterior_to,
             "settled_with_palate": goal.palate,
             "description": goal.description,
         }
