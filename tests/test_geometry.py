@@ -67,6 +67,23 @@ def test_jacobian_positive_at_gauss_points(mesh):
     assert np.min(J.min(axis=1) / J.mean(axis=1)) > 0.3  # no badly distorted element
 
 
+def test_jacobian_ratio_finds_a_folded_element(mesh):
+    # rest: 1 everywhere; a rigid motion keeps 1; pulling one corner of element 100 across its
+    # diagonal folds it (negative det J at a Gauss point) while every other element stays valid
+    assert np.allclose(G.jacobian_ratios(mesh.nodes, mesh), 1.0)
+    c, s = np.cos(0.3), np.sin(0.3)
+    moved = mesh.nodes @ np.array([[c, s], [-s, c]]) + [5.0, -2.0]
+    assert np.allclose(G.jacobian_ratios(moved, mesh), 1.0)
+    q = mesh.quads[100]
+    folded = mesh.nodes.copy()
+    folded[q[2]] = folded[q[0]] + 0.2 * (folded[q[2]] - folded[q[0]])  # corner 2 near corner 0
+    folded[q[2]] += 1.5 * (folded[q[0]] - folded[q[2]])  # and past it
+    w = G.worst_jacobian_ratio(np.array([mesh.nodes, folded]), mesh)
+    assert w["ratio"] < 0 and w["frame"] == 1 and w["folded_frames"] == 1
+    assert w["element"] in np.flatnonzero((mesh.quads == q[2]).any(axis=1))
+    assert (w["column"], w["row"]) == divmod(w["element"], mesh.n_rows - 1)
+
+
 def test_aspect_ratio_bounded(mesh):
     assert G.element_aspect_ratios(mesh.nodes, mesh.quads).max() < 7.0  # thin dorsal row (grading)
 

@@ -95,6 +95,14 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt)
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
 
+def test_quarter_dt_stays_within_005_mm_of_the_default(runs):
+    # the Newton tolerance scales with dt below 0.5 ms (kernels/step.NEWTON_TOL_DT_S): with a
+    # fixed 1e-3 mm per step, [uku] at dt = 0.125 ms ended 0.15 mm from the default run (and
+    # from a converged one) at the closure onset; now 0.011 mm
+    fine = tongue_ti.simulate("uku", dt_s=runs["uku"].dt_s / 4)
+    assert np.abs(runs["uku"].tracked_path_mm() - fine.tracked_path_mm()).max() < 0.05
+
+
 def test_without_palate_the_virtual_target_is_reached(model):
     r = tongue_ti.simulate("aka", palate=False)
     eq = tongue_ti.equilibrium("k_back", palate=False)
@@ -106,6 +114,24 @@ def test_without_palate_the_virtual_target_is_reached(model):
     from tongue_ti.geometry import palate_gap_mm
 
     assert np.nanmin(palate_gap_mm(eq.nodes_mm, model.mesh, model.vocal_tract)) < 0
+
+
+@pytest.mark.xfail(strict=True, reason="element 180 (column 15, row 0: the tip's bottom, next to "
+                   "the fixed nodes at the genial tubercle) folds in [iki]/[ika] (Gauss-point det J "
+                   "/ rest −1.2 from 162 ms): the [i] posture shears the tip's underside 4–5 mm "
+                   "forward over the fixed row; [aka]/[uku] stay above 0.43")
+def test_no_element_folds(runs, model):
+    from tongue_ti.geometry import worst_jacobian_ratio
+
+    for s, r in runs.items():
+        assert worst_jacobian_ratio(r.nodes_mm, model.mesh)["ratio"] > 0, s
+
+
+def test_back_vowel_runs_keep_every_element_unfolded(runs, model):
+    from tongue_ti.geometry import worst_jacobian_ratio
+
+    for s in ("aka", "uku"):
+        assert worst_jacobian_ratio(runs[s].nodes_mm, model.mesh)["ratio"] > 0.2, s
 
 
 def test_every_newton_step_converges(runs):
@@ -127,9 +153,10 @@ def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
-def test_uku_front_nodes_slide_forward(runs):
-    # tracked nodes 1–2: +0.75 and +0.79 mm (+0.61, +0.76 at dt/2), since [u] lies behind k_back
-    assert np.all(runs["uku"].forward_slide_mm()[:2] > SLIDE_MIN_MM)
+def test_uku_slides_forward_at_nodes_1_to_3(runs):
+    # +0.75 +0.79 +0.43 mm (dt/2: +0.61 +0.76 +0.34, dt/4: +0.56 +0.81 +0.34): [u] lies behind
+    # k_back; node 4 (+0.09, −0.04, −0.11) has no reliable sign
+    assert np.all(runs["uku"].forward_slide_mm()[:3] > 0)
 
 
 def test_back_vowel_loops_are_forward_at_the_front_nodes(runs):

@@ -9,9 +9,11 @@ the palate, consonant targets without it (they are virtual).
 
 Run ``python -m tongue_ti.calibration [names...]`` to recompute ``data/targets.json`` (all
 targets, or only the named ones).  The paper's [k] recruits "a little IL"; here IL stays silent in
-the [k] targets: held at its rest λ it made about 0.02 N, yet with it active Newton stopped
-unconverged in 13–80 of the 920 steps of a VCV, with 0.5 mm jumps of single nodes and 4–12 N IL
-spikes (docs/model_research.md, S3); ``ShapeGoal.fixed`` puts it back ({"IL": 1.0}).
+the [k] targets.  In the 1 mm model of docs/model_research.md S3, IL held at its rest λ stopped
+Newton unconverged in 13–80 of a VCV's 920 steps.  In the current model every step converges
+with it, but IL then sits at its threshold all through the [k] (0.008 N) and the default [aka]
+ends 0.010 mm from a converged run instead of 0.002 mm (S9); ``K_FIXED`` = {"IL": 1.0} puts it
+back.
 """
 from __future__ import annotations
 
@@ -68,16 +70,19 @@ K_GRID = (0.40, 0.48, 0.56, 0.64, 0.72, 0.80, 0.88)
 # it (as the vowels stay at least 1 mm below it); without this the best-cost k_back of the
 # 0.5 mm model stayed 1.4 mm below the palate (its goals are out of reach)
 K_MAX_GAP_MM = -1.0
+# muscles held at a fixed fraction of rest λ in the [k] targets: none ({"IL": 1.0} would be the
+# paper's "a little IL", see the module docstring)
+K_FIXED = None
 # [u] needs little force (its equilibrium holds with a few hundredths of a newton): a finer grid
 # near rest, where the candidates that lie behind k_back and below the palate are
 U_GRID = (0.82, 0.85, 0.88, 0.91, 0.94, 0.97)
 # the [k] targets come first: the vowels' placement is checked against them
 DEFAULT_GOALS = (
     ShapeGoal("k_back", ("STY", "GGp"), {7: (99.0, 116.0), 8: (91.0, 119.0)}, palate=False,
-              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED,
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (80.0, 122.0), 10: (72.0, 120.0)}, palate=False,
-              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED,
               description="front [k]: virtual, higher and more anterior than the back one"),
     ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
               palate=True, min_gap_mm=1.0, anterior_to="k_front",

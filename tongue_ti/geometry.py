@@ -43,6 +43,8 @@ __all__ = [
     "load_default_geometry",
     "default_geometry_path",
     "gauss_point_jacobians",
+    "jacobian_ratios",
+    "worst_jacobian_ratio",
     "element_aspect_ratios",
     "quad_signed_areas_mm2",
     "polygon_area_mm2",
@@ -682,6 +684,25 @@ def gauss_point_jacobians(nodes, quads) -> np.ndarray:
         j22 = x[..., 1] @ dn_deta
         out[:, k] = j11 * j22 - j12 * j21
     return out
+
+
+def jacobian_ratios(nodes, mesh: Mesh) -> np.ndarray:
+    """det J of the deformed over the rest element at each 2×2 Gauss point, (E, 4); a value
+    ≤ 0 is a folded element (part of it inverted) even when its area is still positive."""
+    return gauss_point_jacobians(nodes, mesh.quads) / gauss_point_jacobians(mesh.nodes, mesh.quads)
+
+
+def worst_jacobian_ratio(nodes_series, mesh: Mesh) -> dict:
+    """The smallest :func:`jacobian_ratios` over a (T, N, 2) series of node positions (or one
+    (N, 2) posture): {"ratio", "frame", "element", "column", "row", "folded_frames"}, the last
+    the number of frames with a folded element."""
+    series = np.asarray(nodes_series, float)
+    series = series[None] if series.ndim == 2 else series
+    worst = np.array([jacobian_ratios(x, mesh).min(axis=1) for x in series])  # (T, E)
+    frame, element = np.unravel_index(int(np.argmin(worst)), worst.shape)
+    column, row = divmod(int(element), mesh.n_rows - 1)
+    return {"ratio": float(worst[frame, element]), "frame": int(frame), "element": int(element),
+            "column": column, "row": row, "folded_frames": int(np.sum(worst.min(axis=1) <= 0))}
 
 
 def element_aspect_ratios(nodes, quads) -> np.ndarray:

@@ -580,7 +580,7 @@ def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
 # Claims (DESIGN.md §5)
 # ============================================================================================
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "fig12", "fig13",
-                "fig14", "contact", "forces", "fig3", "targets")
+                "fig14", "contact", "forces", "fig3", "targets", "mesh")
 
 _NOT_RUN = "not measured: this report did not run {}"
 
@@ -898,6 +898,29 @@ def _claims_contact(results):
                   tolerance="both < 0.1 mm", holds=bool(pen[ps] < 0.1 and osc[os_] < 0.1))]
 
 
+def _claims_mesh(results, model=None):
+    """A model check, not a claim of the paper: no element folds (DESIGN.md §2 asks for positive
+    Jacobians at every Gauss point of the rest mesh; a run should keep them)."""
+    from .geometry import worst_jacobian_ratio
+
+    st = ("model check (not a claim of the paper): every element's Jacobian stays positive at "
+          "every Gauss point (no folded element)")
+    if not results:
+        return [Claim("mesh_no_folded_element", "DESIGN §2", st, measured=_NOT_RUN.format("a VCV"))]
+    model = _model(model)
+    worst = {s: worst_jacobian_ratio(r.nodes_mm, model.mesh) for s, r in results.items()}
+    folded = [s for s, w in worst.items() if w["ratio"] <= 0]
+    s0 = min(worst, key=lambda s: worst[s]["ratio"])
+    w = worst[s0]
+    t_ms = 1e3 * float(results[s0].time_s[w["frame"]])
+    measured = (f"smallest Gauss-point det J / rest {w['ratio']:+.2f} in [{s0}] at {t_ms:.0f} ms, "
+                f"element {w['element']} (column {w['column']}, row {w['row']}); "
+                + (f"folded in {', '.join(f'[{s}]' for s in folded)}" if folded
+                   else f"no folded element in {len(worst)} run(s)"))
+    return [Claim("mesh_no_folded_element", "DESIGN §2", st, measured=measured,
+                  tolerance="> 0 in every run", holds=not folded)]
+
+
 def _claims_forces(results, model=None):
     sts = ("main-muscle forces (GGp, GGa, STY, HG) between 0.5 and 1.5 N",
            "muscle-element moduli 40–75 kPa at those forces")
@@ -1018,6 +1041,8 @@ def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
             out += _claims_fig3(muscle_actions_)
         elif g == "targets":
             out += target_checks(vowel_eqs, consonant_eqs, model)
+        elif g == "mesh":
+            out += _claims_mesh(results, model)
     if suffix:
         from dataclasses import replace
 

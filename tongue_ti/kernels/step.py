@@ -65,6 +65,10 @@ N_PAR = 22
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
+# newton_tol_mm is the position tolerance of a step of this length; shorter steps scale it with
+# dt (a per-step error ∝ dt keeps the error a run accumulates over T/dt steps independent of dt:
+# with a fixed 1e-3 mm, [uku] at dt = 0.125 ms ended 0.15 mm from the converged run)
+NEWTON_TOL_DT_S = 0.5e-3
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
 Coef = ti.types.vector(7, ti.f64)  # a_m, a_kt, a_floor, a_mk, a_mc, a_ck, a_cc
@@ -825,7 +829,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         k_floor = par[b, P_KFLOOR]
         t0 = par[b, P_TIME0]
         max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
-        newton_tol = par[b, P_NEWTON_TOL]
+        newton_tol = par[b, P_NEWTON_TOL] * ti.min(1.0, dt / NEWTON_TOL_DT_S)
         bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
         h_prev = solver[b, 2]
         # One loop over phases keeps each big function at a single call site of the kernel
