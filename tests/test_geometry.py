@@ -102,10 +102,12 @@ def test_node_sets(mesh):
     assert mesh.mandible_nodes.tolist() == sorted(row0)
     col0 = mesh.column_nodes(0)
     assert set(mesh.hyoid_nodes) <= set(col0[-3:].tolist()) and len(mesh.hyoid_nodes) >= 2
-    # mouth floor (column 0 between tubercle and hyoid) and sublingual floor (column 16, rows 1-4)
-    assert mesh.floor_nodes.tolist() == list(range(1, 13 - len(mesh.hyoid_nodes))) + [209, 210, 211, 212]
+    # mouth floor (column 0 between tubercle and hyoid) and sublingual floor (column 16, rows
+    # 2-4; row 1 is held with the tubercle)
+    assert mesh.floor_nodes.tolist() == list(range(1, 13 - len(mesh.hyoid_nodes))) + [210, 211, 212]
     assert np.intersect1d(mesh.floor_nodes, mesh.fixed_nodes).size == 0
-    assert mesh.fixed_nodes.tolist() == sorted(set(row0) | set(mesh.hyoid_nodes.tolist()))
+    held = [mesh.node_id(16, 1)]
+    assert mesh.fixed_nodes.tolist() == sorted(set(row0) | set(mesh.hyoid_nodes.tolist()) | set(held))
     for arr in (mesh.mandible_nodes, mesh.hyoid_nodes, mesh.fixed_nodes, mesh.floor_nodes):
         assert np.all(np.diff(arr) > 0)
 

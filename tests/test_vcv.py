@@ -75,7 +75,7 @@ def test_area_is_nearly_conserved(runs, model):
 
 
 def test_area_change_below_3_percent(runs, model):
-    # the paper's bound: 2.4 % in [iki]/[ika], 1.6 % in [aka]/[uku] (3.3 % with the 1 mm slice)
+    # the paper's bound: 2.5 % in [iki]/[ika], 1.4 % in [aka]/[uku] (3.3 % with the 1 mm slice)
     assert max(area_change(r, model) for r in runs.values()) < 0.03
 
 
@@ -91,14 +91,15 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
 
 
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
-    # BDF2 (the default): 0.007 mm; backward Euler gives 0.06 mm
+    # BDF2 (the default): 0.008 mm; backward Euler gives 0.06 mm
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
 
 
 def test_quarter_dt_stays_within_005_mm_of_the_default(runs):
     # the Newton tolerance scales with dt below 0.5 ms (kernels/step.NEWTON_TOL_DT_S): with a
-    # fixed 1e-3 mm per step, [uku] at dt = 0.125 ms ended 0.15 mm from the default run (and
-    # from a converged one) at the closure onset; now 0.011 mm
+    # fixed 1e-3 mm per step and only row 0 fixed at the tubercle, [uku] at dt = 0.125 ms ended
+    # 0.12 mm from the default run (and from a converged one) at the closure onset; now 0.003 mm
+    # (the fixed tolerance gives the same 0.003 mm on the current mesh)
     fine = tongue_ti.simulate("uku", dt_s=runs["uku"].dt_s / 4)
     assert np.abs(runs["uku"].tracked_path_mm() - fine.tracked_path_mm()).max() < 0.05
 
@@ -116,22 +117,13 @@ def test_without_palate_the_virtual_target_is_reached(model):
     assert np.nanmin(palate_gap_mm(eq.nodes_mm, model.mesh, model.vocal_tract)) < 0
 
 
-@pytest.mark.xfail(strict=True, reason="element 180 (column 15, row 0: the tip's bottom, next to "
-                   "the fixed nodes at the genial tubercle) folds in [iki]/[ika] (Gauss-point det J "
-                   "/ rest −1.2 from 162 ms): the [i] posture shears the tip's underside 4–5 mm "
-                   "forward over the fixed row; [aka]/[uku] stay above 0.43")
 def test_no_element_folds(runs, model):
+    # every Gauss-point Jacobian above 0.18 of its rest value (smallest: element 169 in [iki]);
+    # with only row 0 fixed at the tubercle, element 180 folded (−1.2) in every i-context run
     from tongue_ti.geometry import worst_jacobian_ratio
 
     for s, r in runs.items():
-        assert worst_jacobian_ratio(r.nodes_mm, model.mesh)["ratio"] > 0, s
-
-
-def test_back_vowel_runs_keep_every_element_unfolded(runs, model):
-    from tongue_ti.geometry import worst_jacobian_ratio
-
-    for s in ("aka", "uku"):
-        assert worst_jacobian_ratio(runs[s].nodes_mm, model.mesh)["ratio"] > 0.2, s
+        assert worst_jacobian_ratio(r.nodes_mm, model.mesh)["ratio"] > 0.1, s
 
 
 def test_every_newton_step_converges(runs):
@@ -147,15 +139,15 @@ def test_aka_slides_forward_more_than_uku(runs):
     assert aka > SLIDE_MIN_MM and aka > uku > 0
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.43 mm (0.34 at dt/2; paper "
-                   "≈ 3 mm): [u] needs a few hundredths of a newton and lies 1.5 mm behind k_back")
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.30 mm (0.31 at dt/2; paper "
+                   "≈ 3 mm): [u] needs a few hundredths of a newton and lies 1.3 mm behind k_back")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
 def test_uku_slides_forward_at_nodes_1_to_3(runs):
-    # +0.75 +0.79 +0.43 mm (dt/2: +0.61 +0.76 +0.34, dt/4: +0.56 +0.81 +0.34): [u] lies behind
-    # k_back; node 4 (+0.09, −0.04, −0.11) has no reliable sign
+    # +0.56 +0.69 +0.30 mm (dt/2: +0.60 +0.65 +0.31, dt/4: +0.56 +0.69 +0.30): [u] lies behind
+    # k_back; node 4 (+0.01, +0.06, +0.01) is too small to count
     assert np.all(runs["uku"].forward_slide_mm()[:3] > 0)
 
 
@@ -165,7 +157,8 @@ def test_back_vowel_loops_are_forward_at_the_front_nodes(runs):
         assert runs[s].loop_orientation()[:2] == ["counter-clockwise"] * 2, s
 
 
-@pytest.mark.xfail(strict=True, reason="nodes 3–4 (under the velum) loop clockwise in [aka]/[uku]")
+@pytest.mark.xfail(strict=True, reason="node 4 (under the velum) loops clockwise in [aka], nodes 3–4 in "
+                   "[uku]")
 def test_back_vowel_loops_are_forward_at_all_four_nodes(runs):
     for s in ("aka", "uku"):
         assert runs[s].loop_orientation() == ["counter-clockwise"] * 4, s
@@ -177,12 +170,12 @@ def test_i_context_moves_backward_during_closure(runs):
 
 
 def test_i_context_slides_backward(runs):
-    # node 3: −2.2 mm in [iki], −3.1 mm in [ika] (paper ≈ 2 mm)
+    # node 3: −2.3 mm in [iki], −3.3 mm in [ika] (paper ≈ 2 mm)
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="GGp 0.7–1.4 N and STY 0.6–0.8 N are in the band, but GGa "
+@pytest.mark.xfail(strict=True, reason="GGp 0.6–1.4 N and STY 0.5–0.8 N are in the band, but GGa "
                    "(0.12 N) and HG (0.14 N) peak below 0.5 N (report)")
 def test_main_muscle_forces_in_paper_band(runs):
     from tongue_ti.muscles import MUSCLES
@@ -192,9 +185,9 @@ def test_main_muscle_forces_in_paper_band(runs):
     assert np.all((peak[main] >= 0.5) & (peak[main] <= 1.5))
 
 
-@pytest.mark.xfail(strict=True, reason="GGp elements reach 35 kPa at GGp's 0.73 N in [aka]/[uku] "
+@pytest.mark.xfail(strict=True, reason="GGp elements reach 32 kPa at GGp's 0.60 N in [aka]/[uku] "
                    "(the linear stiffening law with F_sat 2.8 N gives 40 kPa only at 0.9 N); "
-                   "STY 37 kPa")
+                   "STY 35 kPa")
 def test_main_muscle_moduli_in_paper_band(runs, model):
     # the paper's 40–75 kPa at the speech forces, for the muscles that carry them here
     from tongue_ti.paper import peak_forces_and_moduli

@@ -142,6 +142,11 @@ def figure1_mesh(model=None) -> Figure:
             label=f"fixed: mandible ({len(m)})")
     ax.plot(h[:, 0], h[:, 1], "D", ms=4.5, mfc="k", mec="w", ls="none",
             label=f"fixed: hyoid ({len(h)})")
+    other = np.setdiff1d(mesh.fixed_nodes, np.union1d(mesh.mandible_nodes, mesh.hyoid_nodes))
+    if len(other):
+        o = nodes[other]
+        ax.plot(o[:, 0], o[:, 1], "s", ms=4, mfc="w", mec="k", ls="none",
+                label=f"fixed: held with the tubercle ({len(o)})")
     ax.plot(fl[:, 0], fl[:, 1], "^", ms=5.5, mfc="tab:blue", mec="k", mew=0.5, ls="none",
             label=f"mouth floor: no downward motion ({len(fl)})")
     ax.plot(*vt.styloid_mm, "o", ms=5, mfc="w", mec="k", ls="none",

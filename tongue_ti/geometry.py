@@ -19,7 +19,8 @@ The mesh is a fan radiating from the mandible insertion, like the genioglossus f
   floor (rows 1..9: ``floor_nodes``, one-sided support, they cannot move down) to the hyoid bone
   (rows 10..12: ``hyoid_nodes``, fixed);
 * column 16 is the anterior edge, from the top of the genial tubercle to the tongue tip; its
-  rows 1..4 rest on the sublingual floor and are ``floor_nodes`` too (one-sided);
+  row 1 is held with the tubercle (fixed) and rows 2..4 rest on the sublingual floor, as
+  ``floor_nodes`` too (one-sided);
 * row 12 is the free dorsal surface, from the root by the hyoid (column 0) up the root facing
   the pharynx, over the dorsum and down the blade to the tip (column 16): ``dorsal_nodes``.
 """
@@ -111,6 +112,10 @@ class GeometryParams:
     hyoid_top_ctrl_mm: tuple = _pts((88.6, 56.2), (94.0, 57.4), (100.0, 57.4))
     n_hyoid_rows: int = 3  # column-0 nodes on the hyoid: rows 10, 11, 12
     n_sublingual_rows: int = 4  # column-16 nodes resting on the sublingual floor: rows 1..4
+    # of these, the lowest ones are held with the tubercle (fixed): with row 0 alone fixed, the
+    # [i] posture slid node (16, 1) 5 mm forward over it and folded the tip's lowest element
+    # (element 180, 1.5 mm across; docs/model_research.md S10)
+    n_anterior_fixed_rows: int = 1
     # --- mesh: dorsal surface (row 12), from the hyoid/root bottom to the tip, control points ---
     dorsum_ctrl_mm: tuple = _pts(
         (100.0, 57.4), (104.2, 59.8), (107.0, 64.0), (108.6, 71.0), (109.2, 79.0),
@@ -540,10 +545,12 @@ def generate_mesh(params: GeometryParams | None = None) -> Mesh:
     hyoid_nodes = np.array([nid(0, r) for r in range(h0, nr)], dtype=np.int64)
     # mouth floor behind the tubercle (column 0) and the sublingual floor under the front of the
     # tongue, just above the tubercle (column 16, lowest rows): neither can move down into bone
+    n_held = p.n_anterior_fixed_rows
     floor_nodes = np.array([nid(0, r) for r in range(1, h0)]
-                           + [nid(p.n_columns - 1, r) for r in range(1, p.n_sublingual_rows + 1)],
+                           + [nid(p.n_columns - 1, r) for r in range(1 + n_held, p.n_sublingual_rows + 1)],
                            dtype=np.int64)
-    fixed = np.union1d(mandible_nodes, hyoid_nodes)
+    held = np.array([nid(p.n_columns - 1, r) for r in range(1, 1 + n_held)], dtype=np.int64)
+    fixed = np.union1d(np.union1d(mandible_nodes, hyoid_nodes), held)
     dorsal = np.array([nid(j, last) for j in range(nc)], dtype=np.int64)
     boundary = ([nid(0, r) for r in range(nr)] + [nid(j, last) for j in range(1, nc)]
                 + [nid(nc - 1, r) for r in range(last - 1, -1, -1)]
