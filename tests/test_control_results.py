@@ -84,6 +84,24 @@ def test_calibration_rejects_a_vowel_in_front_of_its_consonant_target():
         evaluate(u, [shipped], model)
 
 
+def test_a_folded_element_is_recorded_and_warned_about():
+    from tongue_ti.simulate import _mesh_quality
+
+    mesh = tongue_ti.TongueModel.default().mesh
+    q = mesh.quads[100]
+    folded = mesh.nodes.copy()
+    folded[q[2]] = folded[q[0]] - 0.3 * (folded[q[2]] - folded[q[0]])  # corner 2 past corner 0
+    t = np.array([0.0, 0.001])
+    with pytest.warns(RuntimeWarning, match=r"\[test\] element \d+ \(column \d+, row \d+\) folded at t = 1.0 ms"):
+        st = _mesh_quality(np.array([mesh.nodes, folded]), mesh, t, "test")
+    assert st["worst_jacobian_ratio"] < 0 and st["worst_jacobian_time_s"] == 0.001
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _mesh_quality(mesh.nodes[None], mesh, t[:1], "rest")["worst_jacobian_ratio"] == pytest.approx(1.0)
+
+
 def test_bad_targets_are_rejected():
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     bad = rest.copy()

@@ -123,7 +123,10 @@ def test_no_element_folds(runs, model):
     from tongue_ti.geometry import worst_jacobian_ratio
 
     for s, r in runs.items():
-        assert worst_jacobian_ratio(r.nodes_mm, model.mesh)["ratio"] > 0.1, s
+        w = worst_jacobian_ratio(r.nodes_mm, model.mesh)
+        assert w["ratio"] > 0.1, s
+        assert r.stats["worst_jacobian_ratio"] == w["ratio"]  # recorded by simulate
+        assert r.stats["worst_jacobian_element"] == w["element"]
 
 
 def test_every_newton_step_converges(runs):

@@ -304,6 +304,12 @@ def format_summary(result, wall_s=None) -> str:
         f"{m} {row[f'{m}_peak_force_n']:.2f}" for m in MUSCLES) + " N")
     lines.append(f"max penetration    {row['max_penetration_mm']:.3f} mm "
                  f"(oscillation {row['penetration_oscillation_mm']:.3f} mm)")
+    worst = result.stats.get("worst_jacobian_ratio")
+    if worst is not None:
+        lines.append(f"mesh               smallest Gauss-point det J / rest {worst:.2f} "
+                     f"(element {int(result.stats['worst_jacobian_element'])}, "
+                     f"{1e3 * float(result.stats['worst_jacobian_time_s']):.0f} ms)"
+                     + ("  FOLDED: the tissue near it is not trustworthy" if worst <= 0 else ""))
     bad = int(result.stats.get("unconverged_steps", 0))
     if bad:
         lines.append(f"warning            Newton did not converge in {bad} of "

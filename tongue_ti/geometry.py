@@ -705,7 +705,20 @@ def worst_jacobian_ratio(nodes_series, mesh: Mesh) -> dict:
     the number of frames with a folded element."""
     series = np.asarray(nodes_series, float)
     series = series[None] if series.ndim == 2 else series
-    worst = np.array([jacobian_ratios(x, mesh).min(axis=1) for x in series])  # (T, E)
+    q = np.asarray(mesh.quads)
+    p1, p2, p3, p4 = (series[:, q[:, i]] for i in range(4))  # (T, E, 2) each
+    # a bilinear quad's det J is c0 + c1 ξ + c2 η (the ξη term cancels), with
+    # x_ξ = (A + η H)/4, x_η = (B + ξ H)/4
+    A, B, H = -p1 + p2 + p3 - p4, -p1 - p2 + p3 + p4, p1 - p2 + p3 - p4
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    c0, c1, c2 = cross(A, B) / 16.0, cross(A, H) / 16.0, cross(H, B) / 16.0
+    rest = gauss_point_jacobians(mesh.nodes, q)  # (E, 4)
+    worst = np.full(c0.shape, np.inf)
+    for k, (xi, eta) in enumerate(GAUSS_POINTS_2X2):
+        worst = np.minimum(worst, (c0 + c1 * xi + c2 * eta) / rest[:, k])  # (T, E)
     frame, element = np.unravel_index(int(np.argmin(worst)), worst.shape)
     column, row = divmod(int(element), mesh.n_rows - 1)
     return {"ratio": float(worst[frame, element]), "frame": int(frame), "element": int(element),

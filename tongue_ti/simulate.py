@@ -562,6 +562,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                      "unconverged_steps": int(sim.state.stats[b, 7]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
+            stats.update(_mesh_quality(sim.state.rec_x[b], p["model"].mesh, time_s, p["seq"].text))
             results[i] = SimulationResult(
                 time_s=time_s, nodes_mm=sim.state.rec_x[b].copy(), muscle_force_n=sim.state.rec_m[b].copy(),
                 contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=sim.state.rec_E[b].copy(),
@@ -569,6 +570,25 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                 sequence=p["seq"].text, palate=pal, config=config, stats=stats,
                 palate_distance_mm=_palate_distance(sim.state.rec_gap[b]) if pal else None)
     return results
+
+
+def _mesh_quality(nodes_series, mesh, time_s, label):
+    """The run's smallest Gauss-point det J / rest (geometry.worst_jacobian_ratio) for ``stats``;
+    warns when an element folded (≤ 0): the run goes on, but the tissue near it is not
+    trustworthy (a fold is not a divergence: the element's area may be intact)."""
+    import warnings
+
+    from .geometry import worst_jacobian_ratio
+
+    w = worst_jacobian_ratio(nodes_series, mesh)
+    t = float(time_s[w["frame"]])
+    if w["ratio"] <= 0:
+        warnings.warn(f"[{label}] element {w['element']} (column {w['column']}, row {w['row']}) "
+                      f"folded at t = {1e3 * t:.1f} ms (Gauss-point det J / rest "
+                      f"{w['ratio']:+.2f}, {w['folded_frames']} recorded frames): the results "
+                      "near it are not trustworthy", RuntimeWarning, stacklevel=3)
+    return {"worst_jacobian_ratio": w["ratio"], "worst_jacobian_element": w["element"],
+            "worst_jacobian_time_s": t}
 
 
 def _palate_distance(rec_gap):
