@@ -85,6 +85,21 @@ def test_preconditioners_give_the_same_trajectory(kw):
     assert np.abs(other.nodes_mm - ref.nodes_mm).max() < 1e-6  # 10 × the Newton tolerance
 
 
+def test_newton_tolerance_scales_with_dt_below_its_reference_step():
+    # newton_tol_mm holds for steps of newton_tol_dt_s, a shorter dt uses tol × dt / that step;
+    # the runs below share newton_tol_mm, hence the settled start (the settle's 1 ms steps are
+    # never scaled)
+    dt = 1.25e-4
+    scaled = tongue_ti.simulate("aka", dt_s=dt, timing_ms=SHORT)  # 1e-3 × 1/4 per step
+    fixed = tongue_ti.simulate("aka", dt_s=dt, timing_ms=SHORT, newton_tol_dt_s=dt)  # 1e-3
+    assert np.array_equal(scaled.nodes_mm[0], fixed.nodes_mm[0])
+    assert not np.array_equal(scaled.nodes_mm, fixed.nodes_mm)
+    # steps at or above the reference step are not scaled
+    default = tongue_ti.simulate("aka", timing_ms=SHORT)
+    shorter_ref = tongue_ti.simulate("aka", timing_ms=SHORT, newton_tol_dt_s=2.5e-4)
+    assert np.array_equal(default.nodes_mm, shorter_ref.nodes_mm)
+
+
 def test_default_tolerances_within_0p01_mm_of_a_converged_run():
     ref = tongue_ti.simulate("aka", cg_tol=1e-10, newton_tol_mm=1e-7, newton_iterations=30)
     run = tongue_ti.simulate("aka")

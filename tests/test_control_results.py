@@ -102,6 +102,37 @@ def test_a_folded_element_is_recorded_and_warned_about():
         assert _mesh_quality(mesh.nodes[None], mesh, t[:1], "rest")["worst_jacobian_ratio"] == pytest.approx(1.0)
 
 
+def test_calibration_reproduces_the_shipped_u_target(tmp_path):
+    # the packaged [u] is what `python -m tongue_ti.calibration u` computes for the default model
+    # (placed behind the shipped k_back); fails when the model changes without a recalibration
+    import shutil
+
+    from tongue_ti.calibration import calibrate_targets
+
+    path = tmp_path / "targets.json"
+    shutil.copy(control.TARGETS_PATH, path)
+    doc = calibrate_targets(only=["u"], path=path, verbose=False)
+    shipped = control.target_document()["targets"]
+    assert doc["targets"]["u"]["lambda_mm"] == shipped["u"]["lambda_mm"]
+    assert doc["targets"]["k_back"] == shipped["k_back"]
+
+
+def test_recalibrating_a_reference_alone_warns(tmp_path, monkeypatch):
+    import shutil
+
+    from tongue_ti import calibration
+
+    rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
+    monkeypatch.setattr(calibration, "calibrate",
+                        lambda goal, model, verbose, reference_nodes: (rest, 0.0, {}))
+    path = tmp_path / "targets.json"
+    shutil.copy(control.TARGETS_PATH, path)
+    with pytest.warns(RuntimeWarning, match=r"without \['a', 'u'\]"):
+        calibration.calibrate_targets(only=["k_back"], path=path, verbose=False)
+    with pytest.raises(ValueError, match="not both"):
+        calibration.ShapeGoal("x", ("GGp",), {}, palate=True, posterior_to="a", anterior_to="b")
+
+
 def test_bad_targets_are_rejected():
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     bad = rest.copy()

@@ -82,6 +82,14 @@ def test_jacobian_ratio_finds_a_folded_element(mesh):
     assert w["ratio"] < 0 and w["frame"] == 1 and w["folded_frames"] == 1
     assert w["element"] in np.flatnonzero((mesh.quads == q[2]).any(axis=1))
     assert (w["column"], w["row"]) == divmod(w["element"], mesh.n_rows - 1)
+    # the closed form of worst_jacobian_ratio against the 2×2 Gauss loop of jacobian_ratios
+    rng = np.random.default_rng(1)
+    frames = mesh.nodes + rng.normal(0.0, 0.8, (3,) + mesh.nodes.shape)
+    w = G.worst_jacobian_ratio(frames, mesh)
+    per_frame = [G.jacobian_ratios(x, mesh) for x in frames]
+    assert w["ratio"] == pytest.approx(min(r.min() for r in per_frame), rel=1e-12)
+    assert per_frame[w["frame"]].min(axis=1).argmin() == w["element"]
+    assert w["folded_frames"] == sum(r.min() <= 0 for r in per_frame)
 
 
 def test_aspect_ratio_bounded(mesh):

@@ -96,10 +96,9 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt)
 
 
 def test_quarter_dt_stays_within_005_mm_of_the_default(runs):
-    # the Newton tolerance scales with dt below 0.5 ms (kernels/step.NEWTON_TOL_DT_S): with a
-    # fixed 1e-3 mm per step and only row 0 fixed at the tubercle, [uku] at dt = 0.125 ms ended
-    # 0.12 mm from the default run (and from a converged one) at the closure onset; now 0.003 mm
-    # (the fixed tolerance gives the same 0.003 mm on the current mesh)
+    # 0.003 mm; with only row 0 fixed at the tubercle and a Newton tolerance that did not scale
+    # with dt (model.newton_tol_dt_s), [uku] at 0.125 ms once ended 0.12 mm from the default
+    # and from a converged run
     fine = tongue_ti.simulate("uku", dt_s=runs["uku"].dt_s / 4)
     assert np.abs(runs["uku"].tracked_path_mm() - fine.tracked_path_mm()).max() < 0.05
 

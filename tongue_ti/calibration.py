@@ -54,6 +54,10 @@ class ShapeGoal:
     posterior_to: str = None
     anterior_to: str = None
 
+    def __post_init__(self):
+        if self.posterior_to and self.anterior_to:
+            raise ValueError(f"goal {self.target!r}: give posterior_to or anterior_to, not both")
+
     @property
     def reference(self):
         return self.posterior_to or self.anterior_to
@@ -136,6 +140,11 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None):
                              "pass reference_nodes (that target's equilibrium)")
         dx = sim.state.x[:, list(model.tracked_nodes), 0] - reference_nodes[list(model.tracked_nodes), 0]
         ok &= np.all(dx >= 0.0 if goal.posterior_to else dx <= 0.0, axis=1)
+    # a candidate that folds an element is not a posture (docs/model_research.md S9-S10)
+    from .geometry import worst_jacobian_ratio
+
+    ok &= np.array([worst_jacobian_ratio(sim.state.x[b], model.mesh)["ratio"] > 0
+                    for b in range(len(lams))])
     costs = np.array([_cost(sim.state.x[b], model.mesh, goal.goals) if ok[b] else np.inf
                       for b in range(len(lams))])
     return costs, sim.state.x.copy(), lams
@@ -184,7 +193,9 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
         "provenance": {
             "procedure": "tongue_ti.calibration.calibrate_targets(): batched grid search over the "
                          "recruited muscles' λ (fractions of rest λ), then a finer grid; cost = "
-                         "squared distance of the requested dorsal nodes to their goals",
+                         "squared distance of the requested dorsal nodes to their goals; "
+                         "candidates that break a goal's palate-gap or placement constraint, "
+                         "or fold an element, are rejected",
             "silent_fraction": SILENT_FRACTION,
             "model_params": {k: v for k, v in model.params.__dict__.items()
                              if isinstance(v, (int, float, str))},
@@ -192,17 +203,32 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
         "rest_lambda_mm": {m: round(float(rest[i]), 4) for i, m in enumerate(MUSCLES)},
         "targets": {},
     }
+    all_goals = list(goals)
     if only is not None:
         previous = json.loads(open(path or TARGETS_PATH).read())["targets"]
         doc["targets"].update({k: v for k, v in previous.items() if k not in only})
         goals = [g for g in goals if g.target in only]
+
     def settled(name):
         from .simulate import equilibria
 
-        ref_goal = next((g for g in DEFAULT_GOALS if g.target == name), None)
+        if name not in doc["targets"]:
+            raise KeyError(f"target {name!r}, the reference of another goal, is neither "
+                           "calibrated before it nor in the targets file")
+        ref_goal = next((g for g in all_goals + list(DEFAULT_GOALS) if g.target == name), None)
         lam = [doc["targets"][name]["lambda_mm"][m] for m in MUSCLES]
         return equilibria([lam], palate=ref_goal.palate if ref_goal else False,
                           model=model)[0].nodes_mm
+
+    if only is not None:
+        import warnings
+
+        stale = sorted({g.target for g in DEFAULT_GOALS
+                        if g.reference in only and g.target not in only})
+        if stale:
+            warnings.warn(f"recalibrating {sorted(only)} without {stale}, whose placement is "
+                          "checked against them: recalibrate those too", RuntimeWarning,
+                          stacklevel=2)
 
     for goal in goals:
         reference = settled(goal.reference) if goal.reference else None

@@ -485,6 +485,9 @@ def generate_mesh(params: GeometryParams | None = None) -> Mesh:
     """Build the rest mesh (mm) from :class:`GeometryParams` (layout: module docstring)."""
     p = params or GeometryParams()
     nc, nr = p.n_columns, p.n_rows
+    if not 0 <= p.n_anterior_fixed_rows <= p.n_sublingual_rows:
+        raise ValueError(f"n_anterior_fixed_rows={p.n_anterior_fixed_rows!r} must lie in "
+                         f"[0, n_sublingual_rows={p.n_sublingual_rows}]")
     last = nr - 1
     g = _grading(np.arange(nr) / last, p.grading_k)
 

@@ -87,6 +87,11 @@ class ModelParams:
     # 0.004 mm of a converged run, tests/test_band.py)
     newton_iterations: int = 10
     newton_tol_mm: float = 1e-3
+    # newton_tol_mm holds for steps of this length; shorter steps use newton_tol_mm × dt / this
+    # (a per-step error ∝ dt keeps what a run accumulates over T/dt steps independent of dt;
+    # with a fixed tolerance, [uku] at dt = 0.125 ms once ended 0.12 mm from the converged run;
+    # docs/model_research.md S9)
+    newton_tol_dt_s: float = 0.5e-3
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
 
     def __post_init__(self):
@@ -102,7 +107,8 @@ class ModelParams:
         if len(self.F_sat_n) != 7 or min(self.F_sat_n) <= 0:
             raise ValueError("F_sat_n must hold 7 positive forces (GGp, GGa, HG, STY, SL, IL, VERT)")
         for name in ("c_per_mm", "rho_n_per_mm2", "force_cap_n_per_mm2", "contact_alpha",
-                     "contact_n", "dt_s", "cg_tol", "max_penetration_mm"):
+                     "contact_n", "dt_s", "cg_tol", "max_penetration_mm", "newton_tol_mm",
+                     "newton_tol_dt_s"):
             value = getattr(self, name)
             if not (value == value) or value <= 0:
                 raise ValueError(f"{name}={value!r} must be a finite number > 0")

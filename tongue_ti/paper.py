@@ -908,11 +908,20 @@ def _claims_mesh(results, model=None):
     if not results:
         return [Claim("mesh_no_folded_element", "DESIGN §2", st, measured=_NOT_RUN.format("a VCV"))]
     model = _model(model)
-    worst = {s: worst_jacobian_ratio(r.nodes_mm, model.mesh) for s, r in results.items()}
+    worst = {}
+    for s, r in results.items():
+        if "worst_jacobian_ratio" in (r.stats or {}):  # recorded by simulate
+            e = int(r.stats["worst_jacobian_element"])
+            worst[s] = {"ratio": float(r.stats["worst_jacobian_ratio"]), "element": e,
+                        "column": e // (model.mesh.n_rows - 1), "row": e % (model.mesh.n_rows - 1),
+                        "t_s": float(r.stats["worst_jacobian_time_s"])}
+        else:
+            w = worst_jacobian_ratio(r.nodes_mm, model.mesh)
+            worst[s] = {**w, "t_s": float(r.time_s[w["frame"]])}
     folded = [s for s, w in worst.items() if w["ratio"] <= 0]
     s0 = min(worst, key=lambda s: worst[s]["ratio"])
     w = worst[s0]
-    t_ms = 1e3 * float(results[s0].time_s[w["frame"]])
+    t_ms = 1e3 * w["t_s"]
     measured = (f"smallest Gauss-point det J / rest {w['ratio']:+.2f} in [{s0}] at {t_ms:.0f} ms, "
                 f"element {w['element']} (column {w['column']}, row {w['row']}); "
                 + (f"folded in {', '.join(f'[{s}]' for s in folded)}" if folded

@@ -29,7 +29,8 @@ def _kernel_params(params):
                 contact_n=params.contact_n, max_penetration_mm=params.max_penetration_mm,
                 corotational=params.formulation == "corotational", cg_tol=params.cg_tol,
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
-                newton_tol_mm=params.newton_tol_mm, preconditioner=params.preconditioner,
+                newton_tol_mm=params.newton_tol_mm, newton_tol_dt_s=params.newton_tol_dt_s,
+                preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
                 chord_check=params.chord_check,
                 integrator=params.integrator, onset_mm=params.activation_onset_mm)
@@ -586,7 +587,7 @@ def _mesh_quality(nodes_series, mesh, time_s, label):
         warnings.warn(f"[{label}] element {w['element']} (column {w['column']}, row {w['row']}) "
                       f"folded at t = {1e3 * t:.1f} ms (Gauss-point det J / rest "
                       f"{w['ratio']:+.2f}, {w['folded_frames']} recorded frames): the results "
-                      "near it are not trustworthy", RuntimeWarning, stacklevel=3)
+                      "near it are not trustworthy", RuntimeWarning, stacklevel=4)
     return {"worst_jacobian_ratio": w["ratio"], "worst_jacobian_element": w["element"],
             "worst_jacobian_time_s": t}
 

@@ -61,14 +61,11 @@ P_ALPHA, P_BETA, P_KFLOOR, P_EPASS, P_EMAX, P_C, P_MU = 0, 1, 2, 3, 4, 5, 6
 P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10, 11, 12, 13, 14
 P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_CHORD, P_BDF2 = 15, 16, 17, 18, 19, 20
 P_ONSET = 21
-N_PAR = 22
+P_NEWTON_DT = 22
+N_PAR = 23
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
-# newton_tol_mm is the position tolerance of a step of this length; shorter steps scale it with
-# dt (a per-step error ∝ dt keeps the error a run accumulates over T/dt steps independent of dt:
-# with a fixed 1e-3 mm, [uku] at dt = 0.125 ms ended 0.15 mm from the converged run)
-NEWTON_TOL_DT_S = 0.5e-3
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
 Coef = ti.types.vector(7, ti.f64)  # a_m, a_kt, a_floor, a_mk, a_mc, a_ck, a_cc
@@ -796,7 +793,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     Implicit: backward Euler for the unknown end-of-step velocity v, x = xo + dt·v, solved by
     Newton iterations on G(v) = M (v − vo) − dt·f(xo + dt·v, v) with the Jacobian
     M + dt·C + dt²·K (P_NEWTON iterations at most, until the position correction dt·|Δv| is
-    below P_NEWTON_TOL mm).  One iteration is the linearly implicit step
+    below P_NEWTON_TOL · min(1, dt / P_NEWTON_DT) mm).  One iteration is the linearly implicit step
     (M + dt C + dt² K) Δv = dt (f(x) − dt K v) with f evaluated at the predictor x + dt·v.
 
     The first iterate of a BDF2 step takes the velocity extrapolated linearly from the last two
@@ -829,7 +826,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         k_floor = par[b, P_KFLOOR]
         t0 = par[b, P_TIME0]
         max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
-        newton_tol = par[b, P_NEWTON_TOL] * ti.min(1.0, dt / NEWTON_TOL_DT_S)
+        # the tolerance holds for steps of length par[P_NEWTON_DT]; shorter steps scale it with dt
+        newton_tol = par[b, P_NEWTON_TOL] * ti.min(1.0, dt / par[b, P_NEWTON_DT])
         bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
         h_prev = solver[b, 2]
         # One loop over phases keeps each big function at a single call site of the kernel
