@@ -254,6 +254,21 @@ def test_closure_counts_a_dorsum_within_a_micrometre_as_touching(tmp_path):
     assert np.array_equal(SimulationResult.load(path).palate_distance_mm, gap)
 
 
+def test_a_diverged_newton_step_is_reported_as_such():
+    # a k_back-like command with strong STY and GGp (no palate): one Newton step sends the tip
+    # to ~10^5-10^6 mm/s about 90 ms into the settle (docs/model_research.md S11); the run stops
+    # there, named as a divergence (it used to read as a crushed tip element)
+    from tongue_ti.calibration import _lambda_for
+    from tongue_ti.simulate import SimulationDiverged, equilibria
+
+    model = tongue_ti.TongueModel.default()
+    lam = _lambda_for(model.muscles.rest_lambda_mm(), {"STY": 0.56, "GGp": 0.72})
+    with pytest.raises(SimulationDiverged,
+                       match=r"stopped at t = \d+\.\d+ ms: a Newton step diverged, node \d+ "
+                             r"\(column \d+, row \d+\) moving at [0-9.e+]+ mm/s"):
+        equilibria([lam], palate=False, model=model)
+
+
 def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
     # when several elements break in one step the message names the worst, not the first
     import importlib

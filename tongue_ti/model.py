@@ -93,6 +93,9 @@ class ModelParams:
     # docs/model_research.md S9)
     newton_tol_dt_s: float = 0.5e-3
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
+    # a run stops with an error when a node ends a step faster than this: tongue speeds are
+    # below 1 m/s, a diverged Newton step gives 10^5-10^6 mm/s (docs/model_research.md S11)
+    max_speed_mm_s: float = 1.0e4
 
     def __post_init__(self):
         checks = {
@@ -108,7 +111,7 @@ class ModelParams:
             raise ValueError("F_sat_n must hold 7 positive forces (GGp, GGa, HG, STY, SL, IL, VERT)")
         for name in ("c_per_mm", "rho_n_per_mm2", "force_cap_n_per_mm2", "contact_alpha",
                      "contact_n", "dt_s", "cg_tol", "max_penetration_mm", "newton_tol_mm",
-                     "newton_tol_dt_s"):
+                     "newton_tol_dt_s", "max_speed_mm_s"):
             value = getattr(self, name)
             if not (value == value) or value <= 0:
                 raise ValueError(f"{name}={value!r} must be a finite number > 0")

@@ -30,6 +30,7 @@ def _kernel_params(params):
                 corotational=params.formulation == "corotational", cg_tol=params.cg_tol,
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
                 newton_tol_mm=params.newton_tol_mm, newton_tol_dt_s=params.newton_tol_dt_s,
+                max_speed_mm_s=params.max_speed_mm_s,
                 preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
                 chord_check=params.chord_check,
@@ -164,13 +165,22 @@ class Simulator:
         for b in np.nonzero(s.status[:, 0])[0]:
             b = int(b)
             who = labels[b] if labels is not None else f"simulation {b}"
-            code, step, node, value = s.status[b]
+            code, step, node, value, crushed, ratio = s.status[b]
             t = s.par[b, P_TIME0] + step * dt_s
             col, row = divmod(int(node), mesh.n_rows)
             where = f"node {int(node)} (column {col}, row {row})"
             if code == 1:
                 msg = (f"{who} diverged at t = {1e3 * t:.2f} ms: non-finite or huge state "
                        f"at {where}; try a smaller dt_s (now {dt_s:g} s)")
+            elif code == 4:
+                msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: a Newton step diverged, "
+                       f"{where} moving at {value:.3g} mm/s (limit max_speed_mm_s); the muscle "
+                       f"commands load the soft mesh beyond what it can carry "
+                       f"(docs/model_research.md S11), or dt_s (now {dt_s:g} s) is too large")
+                if crushed > 0:
+                    ecol, erow = divmod(int(crushed) - 1, mesh.n_rows - 1)
+                    msg += (f"; in the same step element {int(crushed) - 1} (column {ecol}, row "
+                            f"{erow}) was crushed or inverted (area ratio {ratio:.3f})")
             elif code == 3:
                 ecol, erow = divmod(int(node), mesh.n_rows - 1)
                 msg = (f"{who} failed at t = {1e3 * t:.2f} ms: element {int(node)} "

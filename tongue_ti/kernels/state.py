@@ -129,7 +129,9 @@ class BatchState:
         self.rec_pen = np.zeros((B, R, D))
         self.rec_E = np.zeros((B, R, n_el))
         self.rec_gap = np.zeros((B, R))
-        self.status = np.zeros((B, 4))
+        # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
+        # none) and its area ratio, kept when another check stopped the run first
+        self.status = np.zeros((B, 6))
         self.stats = np.zeros((B, 8))
         self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
         self.reset_solver()
@@ -152,7 +154,7 @@ class BatchState:
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
                    chord_check=True, integrator="backward_euler", onset_mm=0.0,
-                   newton_tol_dt_s=0.5e-3, rows=slice(None)):
+                   newton_tol_dt_s=0.5e-3, max_speed_mm_s=1.0e4, rows=slice(None)):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
         if preconditioner not in PRECONDITIONERS:
@@ -181,6 +183,7 @@ class BatchState:
         p[..., st.P_BDF2] = float(integrator == "bdf2")
         p[..., st.P_ONSET] = onset_mm
         p[..., st.P_NEWTON_DT] = newton_tol_dt_s
+        p[..., st.P_VMAX] = max_speed_mm_s
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact

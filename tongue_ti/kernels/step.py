@@ -62,7 +62,8 @@ P_CALPHA, P_CMU, P_CN, P_PENMAX, P_CORO, P_CGTOL, P_MAXCG, P_TIME0 = 7, 8, 9, 10
 P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_CHORD, P_BDF2 = 15, 16, 17, 18, 19, 20
 P_ONSET = 21
 P_NEWTON_DT = 22
-N_PAR = 23
+P_VMAX = 23
+N_PAR = 24
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
@@ -995,7 +996,10 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         for k in ti.static(range(2)):
                             x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
             if step_done != 0:
-                # divergence watch: non-finite state, crushed element
+                # divergence watch: non-finite state, a diverged Newton step (a node far faster
+                # than a tongue moves), crushed element
+                fastest = 0.0
+                fastest_n = 0
                 for n in range(x.shape[1]):
                     val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
                     if not (val == val and ti.abs(val) < 1.0e9):
@@ -1004,6 +1008,15 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             status[b, 1] = g + 1
                             status[b, 2] = n
                             status[b, 3] = val
+                    speed = ti.sqrt(v[b, n, 0] * v[b, n, 0] + v[b, n, 1] * v[b, n, 1])
+                    if speed > fastest:
+                        fastest = speed
+                        fastest_n = n
+                if fastest > par[b, P_VMAX] and status[b, 0] == 0:
+                    status[b, 0] = 4
+                    status[b, 1] = g + 1
+                    status[b, 2] = fastest_n
+                    status[b, 3] = fastest
                 # the most crushed element is named (when the mesh breaks at once, the
                 # first one below the bound is only the lowest-numbered)
                 worst_det = 1.0e30
@@ -1019,6 +1032,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     status[b, 1] = g + 1
                     status[b, 2] = worst_e
                     status[b, 3] = worst_det
+                if worst_det <= 0.05 and status[b, 1] == g + 1 and status[b, 4] == 0:
+                    status[b, 4] = worst_e + 1
+                    status[b, 5] = worst_det
                 s += 1
                 phase = 0
         stats[b, 0] = stats[b, 0] + n_steps
