@@ -205,9 +205,17 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
     }
     all_goals = list(goals)
     if only is not None:
+        import warnings
+
         previous = json.loads(open(path or TARGETS_PATH).read())["targets"]
         doc["targets"].update({k: v for k, v in previous.items() if k not in only})
         goals = [g for g in goals if g.target in only]
+        stale = sorted({g.target for g in DEFAULT_GOALS
+                        if g.reference in only and g.target not in only})
+        if stale:
+            warnings.warn(f"recalibrating {sorted(only)} without {stale}, whose placement is "
+                          "checked against them: recalibrate those too", RuntimeWarning,
+                          stacklevel=2)
 
     def settled(name):
         from .simulate import equilibria
@@ -219,16 +227,6 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
         lam = [doc["targets"][name]["lambda_mm"][m] for m in MUSCLES]
         return equilibria([lam], palate=ref_goal.palate if ref_goal else False,
                           model=model)[0].nodes_mm
-
-    if only is not None:
-        import warnings
-
-        stale = sorted({g.target for g in DEFAULT_GOALS
-                        if g.reference in only and g.target not in only})
-        if stale:
-            warnings.warn(f"recalibrating {sorted(only)} without {stale}, whose placement is "
-                          "checked against them: recalibrate those too", RuntimeWarning,
-                          stacklevel=2)
 
     for goal in goals:
         reference = settled(goal.reference) if goal.reference else None
