@@ -119,6 +119,25 @@ def test_batch_reproduces_single_runs():
         assert np.array_equal(single.muscle_force_n, b.muscle_force_n)
 
 
+def test_an_equilibrium_does_not_depend_on_its_batch():
+    # a settled simulation pauses while the rest of its batch settles, so the (disk-cached)
+    # equilibria, hence every run's start, are the same whichever batch computed them
+    from tongue_ti.control import resolve_targets
+    from tongue_ti.simulate import Simulator
+
+    model = tongue_ti.TongueModel.default()
+    table = resolve_targets(None, model.muscles.rest_lambda_mm())
+    lams = np.array([table["a"], table["i"]])  # [a] settles sooner than [i]
+    both = Simulator(model, batch=2)
+    took, _ = both.settle(lams, dt_s=1e-3, tol_mm_s=0.05)
+    assert took[0] != took[1]
+    for b in range(2):
+        alone = Simulator(model, batch=1)
+        t_alone, _ = alone.settle(lams[b:b + 1], dt_s=1e-3, tol_mm_s=0.05)
+        assert t_alone[0] == took[b]
+        assert np.array_equal(alone.state.x[0], both.state.x[b])
+
+
 def test_a_run_does_not_depend_on_how_it_is_cut_into_kernel_launches():
     # the preconditioner factor and its bookkeeping carry over from one launch to the next
     model = tongue_ti.TongueModel.default()

@@ -228,7 +228,49 @@ def test_closure_bridges_a_bounce_but_not_a_release():
     assert r.closure_index == (46, 59)
 
 
-def test_closure_counts_a_dorsum_within_a_micrometre_as_touching(tmp_path):
+def test_closure_ends_are_interpolated_between_records():
+    # the palate distance (linear between records) crosses the touch distance d0 between
+    # records 29 and 30 and again between 59 and 60: onset, release and the slide are read there
+    from tongue_ti.results import CLOSURE_DISTANCE_MM as d0
+
+    r = synthetic_result(+1)
+    t, p = r.time_s, r.tracked_path_mm()
+    gap = np.full(len(t), 1.0)
+    gap[30:60] = -3 * d0
+    gap[29], gap[30], gap[59], gap[60] = 4 * d0, 0.0, 0.0, 4 * d0
+    r.palate_distance_mm = gap
+    assert r.closure_index == (30, 59)
+    on, off = r.closure_s
+    assert on == pytest.approx(t[29] + 0.75 * (t[30] - t[29]))  # 3/4 of the way to record 30
+    assert off == pytest.approx(t[59] + 0.25 * (t[60] - t[59]))  # 1/4 of the way to record 60
+    p_on = p[29] + 0.75 * (p[30] - p[29])
+    p_off = p[59] + 0.25 * (p[60] - p[59])
+    assert np.allclose(r.slide_mm(), p_off - p_on)
+    path = np.concatenate([p_on[None], p[30:60], p_off[None]])
+    assert np.allclose(r.slide_length_mm(), np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0))
+
+
+def test_a_graze_just_before_the_closure_belongs_to_it():
+    # records 26-27 come within the touch distance without penetrating, 2 ms before the contact
+    # at 30: the closure starts at 26 (it used to start at 30 or 26 depending on whether the
+    # graze penetrated by a nanometre)
+    from tongue_ti.results import CLOSURE_DISTANCE_MM as d0
+
+    r = synthetic_result(+1)
+    r.time_s = np.arange(len(r.time_s)) * 1e-3
+    gap = np.full(len(r.time_s), 1.0)
+    gap[26:28] = 0.5 * d0
+    gap[30:60] = -0.05
+    r.palate_distance_mm = gap
+    assert r.closure_index == (26, 59)
+    r.penetration_mm[26, 116] = 1e-9
+    assert r.closure_index == (26, 59)
+    # near the palate without any contact in the group: no closure there
+    gap[80:90] = 0.5 * d0
+    assert r.closure_index == (26, 59)
+
+
+def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path):
     # a grazing closure: after first touch the dorsum hovers nanometres below the palate (the
     # contact force is a few mN), and whether it is just inside or just outside flips with the
     # solver tolerance; within CLOSURE_DISTANCE_MM it still closes the tract

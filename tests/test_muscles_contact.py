@@ -133,7 +133,10 @@ def test_muscle_force_is_gradient_of_potential(model):
             assert abs(fd - f[node, k]) < 1e-6 * max(1.0, abs(fd))
 
 
-def test_activation_stiffening(model):
+@pytest.mark.parametrize("exponent", [None, 1.0, 0.5])  # None: the default (2/3)
+def test_activation_stiffening(model, exponent):
+    if exponent is not None:
+        model = model.with_params(stiffening_exponent=exponent)
     rest = model.muscles.rest_lambda_mm()
     lam = rest.copy()
     lam[0] *= 0.85  # GGp only
@@ -142,11 +145,13 @@ def test_activation_stiffening(model):
     sim.state.run(0, 0, 1e-4, rec_every=1)
     F = sim.state.mforce[0, 0]
     p = model.params
-    expected = p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * min(1.0, F / p.F_sat_n[0])
+    expected = p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * min(1.0, F / p.F_sat_n[0]) ** (
+        p.stiffening_exponent)
     E = sim.state.E[0]
     ggp = model.muscles.elements["GGp"]
     others = np.setdiff1d(np.arange(len(E)), np.concatenate([model.muscles.elements[m] for m in mu.MUSCLES]))
-    assert np.allclose(E[ggp], expected)
+    assert 0 < F < p.F_sat_n[0]
+    assert np.allclose(E[ggp], expected, rtol=1e-12)
     assert np.allclose(E[others], p.E_passive_pa)
     assert expected > p.E_passive_pa
 

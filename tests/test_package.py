@@ -57,6 +57,21 @@ def test_model_params_validate():
         tongue_ti.ModelParams(thickness_mm=-1.0)
     with pytest.raises(KeyError, match="unknown model parameter"):
         p.replace(youngs=1.0)
+    for bad in (0.0, -1.0, 5.0, float("nan")):
+        with pytest.raises(ValueError, match=r"stiffening_exponent=.* must lie in \(0, 4\]"):
+            tongue_ti.ModelParams(stiffening_exponent=bad)
+
+
+def test_stiffening_exponent_meets_the_paper_band_for_GGp():
+    # §2.2.3: E_max at F_sat = 2.8 N, and 40–75 kPa at the speech forces 0.5–1.5 N
+    p = tongue_ti.ModelParams()
+    F_sat = p.F_sat_n[0]
+
+    def E(force_n, exponent):
+        return p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * min(1.0, force_n / F_sat) ** exponent
+
+    assert 40e3 <= E(0.5, p.stiffening_exponent) and E(1.5, p.stiffening_exponent) <= 75e3
+    assert E(0.5, 1.0) < 40e3  # why not the linear law: 28 kPa at 0.5 N
 
 
 def test_static_solve_rejects_bad_input():

@@ -10,6 +10,7 @@ import pytest
 
 import tongue_ti
 from tongue_ti.geometry import tongue_area_mm2
+from tongue_ti.muscles import MUSCLES
 
 SEQUENCES = ("aka", "uku", "iki", "ika")
 NODE3 = 2  # index of tracked node 3 ("the second node from the back")
@@ -49,6 +50,21 @@ def test_recorded_moduli_are_the_activation_stiffened_moduli(runs, model):
         E = r.youngs_modulus_pa
         assert E.min() >= p.E_passive_pa * (1 - 1e-12) and E.max() <= p.E_max_pa * (1 + 1e-12), s
         assert np.all(E[:, ~in_muscle] == p.E_passive_pa), s
+
+
+def test_recorded_moduli_follow_the_stiffening_law(runs, model):
+    # NumPy reference: E = E_p + (E_max − E_p)·max over the element's muscles of
+    # min(1, F/F_sat)^p, from the recorded forces (recorded at the same state as E)
+    p = model.params
+    share = np.zeros((model.mesh.n_elements, len(MUSCLES)), bool)
+    for k, m in enumerate(MUSCLES):
+        share[np.asarray(model.muscles.elements[m], int), k] = True
+    for s in ("aka", "iki"):
+        r = runs[s]
+        ratio = np.minimum(1.0, r.muscle_force_n / np.asarray(p.F_sat_n))  # (T, 7)
+        level = np.where(share[None], ratio[:, None, :], 0.0).max(axis=2) ** p.stiffening_exponent
+        E = p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * level
+        assert np.allclose(r.youngs_modulus_pa, E, rtol=1e-12, atol=1e-6), s
 
 
 def test_every_sequence_touches_the_palate(runs):
@@ -91,8 +107,15 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
 
 
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
-    # BDF2 (the default): 0.008 mm; backward Euler gives 0.06 mm
+    # BDF2 (the default): 0.007 mm; backward Euler gives 0.06 mm
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05
+
+
+def test_halving_dt_changes_the_slides_by_less_than_005_mm(runs, aka_half_dt):
+    # the measure, not only the trajectory: 0.01 mm (a closure edge at whole records and 1 µm
+    # moved [aka]'s node 3 by 0.12 mm at dt/4; docs S13)
+    assert np.abs(runs["aka"].forward_slide_mm() - aka_half_dt.forward_slide_mm()).max() < 0.05
+    assert abs(runs["aka"].closure_s[0] - aka_half_dt.closure_s[0]) < 2e-4
 
 
 def test_quarter_dt_stays_within_005_mm_of_the_default(runs):
@@ -101,6 +124,7 @@ def test_quarter_dt_stays_within_005_mm_of_the_default(runs):
     # and from a converged run
     fine = tongue_ti.simulate("uku", dt_s=runs["uku"].dt_s / 4)
     assert np.abs(runs["uku"].tracked_path_mm() - fine.tracked_path_mm()).max() < 0.05
+    assert np.abs(runs["uku"].forward_slide_mm() - fine.forward_slide_mm()).max() < 0.05
 
 
 def test_without_palate_the_virtual_target_is_reached(model):
@@ -137,19 +161,28 @@ def test_every_newton_step_converges(runs):
 
 # ---- the paper's claims ---------------------------------------------------------------------
 def test_aka_slides_forward_more_than_uku(runs):
-    aka, uku = runs["aka"].forward_slide_mm()[NODE3], runs["uku"].forward_slide_mm()[NODE3]
-    assert aka > SLIDE_MIN_MM and aka > uku > 0
+    # node 3: [aka] +0.34 mm, [uku] +0.25 mm (dt and tolerance converged to 0.03 mm); nodes 1–3
+    # of [aka] all forward (+0.50 +0.55 +0.34)
+    aka, uku = runs["aka"].forward_slide_mm(), runs["uku"].forward_slide_mm()
+    assert aka[NODE3] > uku[NODE3] > 0
+    assert np.all(aka[:3] > 0)
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.30 mm (0.31 at dt/2; paper "
-                   "≈ 3 mm): [u] needs a few hundredths of a newton and lies 1.3 mm behind k_back")
+@pytest.mark.xfail(strict=True, reason="[aka] node 3 slides forward by 0.34 mm (paper ≈ 5 mm); it was "
+                   "0.81 mm with the linear stiffening law, whose active tissue is softer (docs S13)")
+def test_aka_slide_counts(runs):
+    assert runs["aka"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
+
+
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.25 mm (paper ≈ 3 mm): [u] "
+                   "needs a few hundredths of a newton")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
 def test_uku_slides_forward_at_nodes_1_to_3(runs):
-    # +0.56 +0.69 +0.30 mm (dt/2: +0.60 +0.65 +0.31, dt/4: +0.56 +0.69 +0.30): [u] lies behind
-    # k_back; node 4 (+0.01, +0.06, +0.01) is too small to count
+    # +0.39 +0.57 +0.25 mm (dt/2 and dt/4 within 0.01 mm): [u] lies behind k_back; node 4
+    # slides back (−0.09)
     assert np.all(runs["uku"].forward_slide_mm()[:3] > 0)
 
 
@@ -172,13 +205,13 @@ def test_i_context_moves_backward_during_closure(runs):
 
 
 def test_i_context_slides_backward(runs):
-    # node 3: −2.3 mm in [iki], −3.3 mm in [ika] (paper ≈ 2 mm)
+    # node 3: −2.26 mm in [iki], −3.24 mm in [ika] (paper ≈ 2 mm)
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="GGp 0.6–1.4 N and STY 0.5–0.8 N are in the band, but GGa "
-                   "(0.12 N) and HG (0.14 N) peak below 0.5 N (report)")
+@pytest.mark.xfail(strict=True, reason="GGp 1.0–1.25 N and STY 0.70–0.77 N are in the band, but GGa "
+                   "(0.12 N) and HG (0.25 N) peak below 0.5 N (report)")
 def test_main_muscle_forces_in_paper_band(runs):
     from tongue_ti.muscles import MUSCLES
 
@@ -187,14 +220,14 @@ def test_main_muscle_forces_in_paper_band(runs):
     assert np.all((peak[main] >= 0.5) & (peak[main] <= 1.5))
 
 
-@pytest.mark.xfail(strict=True, reason="GGp elements reach 32 kPa at GGp's 0.60 N in [aka]/[uku] "
-                   "(the linear stiffening law with F_sat 2.8 N gives 40 kPa only at 0.9 N); "
-                   "STY 35 kPa")
 def test_main_muscle_moduli_in_paper_band(runs, model):
-    # the paper's 40–75 kPa at the speech forces, for the muscles that carry them here
+    # the paper's 40–75 kPa at the speech forces (0.5–1.5 N), for every main muscle whose peak
+    # lies in that range (GGp 1.0–1.25 N, STY 0.70–0.77 N: 56–63 kPa); GGp and STY always do
     from tongue_ti.paper import peak_forces_and_moduli
 
     for s, r in runs.items():
         pm = peak_forces_and_moduli(r, model)
-        for m in ("GGp", "STY"):
+        speech = [m for m in ("GGp", "GGa", "STY", "HG") if 0.5 <= pm[m][0] <= 1.5]
+        assert {"GGp", "STY"} <= set(speech), (s, pm)
+        for m in speech:
             assert 40e3 <= pm[m][1] <= 75e3, (s, m, pm[m])

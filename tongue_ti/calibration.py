@@ -53,6 +53,9 @@ class ShapeGoal:
     # (x grows backwards) are rejected; that target is calibrated first
     posterior_to: str = None
     anterior_to: str = None
+    # the paper's main muscles work at 0.5–1.5 N in speech (§2.2.3): candidates whose equilibrium
+    # asks more of any muscle than this (N) are rejected; None = no such constraint
+    max_force_n: float = None
 
     def __post_init__(self):
         if self.posterior_to and self.anterior_to:
@@ -80,22 +83,26 @@ K_FIXED = None
 # [u] needs little force (its equilibrium holds with a few hundredths of a newton): a finer grid
 # near rest, where the candidates that lie behind k_back and below the palate are
 U_GRID = (0.82, 0.85, 0.88, 0.91, 0.94, 0.97)
+# no target may ask more of a muscle at equilibrium than the paper's speech forces (§2.2.3,
+# 0.5–1.5 N): with the concave stiffening law the best-cost k_front needed GGp 2.65 N (S13)
+MAX_FORCE_N = 1.5
 # the [k] targets come first: the vowels' placement is checked against them
 DEFAULT_GOALS = (
     ShapeGoal("k_back", ("STY", "GGp"), {7: (99.0, 116.0), 8: (91.0, 119.0)}, palate=False,
-              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED, max_force_n=MAX_FORCE_N,
               description="back [k]: virtual target beyond the velo-palatal junction"),
     ShapeGoal("k_front", ("STY", "GGp"), {9: (80.0, 122.0), 10: (72.0, 120.0)}, palate=False,
-              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED,
+              grid=K_GRID, max_gap_mm=K_MAX_GAP_MM, fixed=K_FIXED, max_force_n=MAX_FORCE_N,
               description="front [k]: virtual, higher and more anterior than the back one"),
     ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
-              palate=True, min_gap_mm=1.0, anterior_to="k_front",
+              palate=True, min_gap_mm=1.0, anterior_to="k_front", max_force_n=MAX_FORCE_N,
               description="[i]: high and front, close under the hard palate, in front of k_front"),
     ShapeGoal("a", ("HG", "GGa"), {8: (99.0, 103.0), 3: (114.0, 78.0)}, palate=True,
               min_gap_mm=1.5, grid=(0.70, 0.78, 0.86, 0.94, 1.02), posterior_to="k_back",
+              max_force_n=MAX_FORCE_N,
               description="[a]: low and back, the root pushed towards the pharynx, behind k_back"),
     ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
-              min_gap_mm=1.5, grid=U_GRID, posterior_to="k_back",
+              min_gap_mm=1.5, grid=U_GRID, posterior_to="k_back", max_force_n=MAX_FORCE_N,
               description="[u]: high and back, under the velum, behind k_back"),
 )
 
@@ -140,6 +147,8 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None):
                              "pass reference_nodes (that target's equilibrium)")
         dx = sim.state.x[:, list(model.tracked_nodes), 0] - reference_nodes[list(model.tracked_nodes), 0]
         ok &= np.all(dx >= 0.0 if goal.posterior_to else dx <= 0.0, axis=1)
+    if goal.max_force_n is not None:
+        ok &= np.asarray(sim.state.mforce).max(axis=1) <= goal.max_force_n
     # a candidate that folds an element is not a posture (docs/model_research.md S9-S10)
     from .geometry import worst_jacobian_ratio
 
@@ -241,6 +250,7 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             "max_gap_mm": goal.max_gap_mm,
             "posterior_to": goal.posterior_to,
             "anterior_to": goal.anterior_to,
+            "max_force_n": goal.max_force_n,
             "settled_with_palate": goal.palate,
             "description": goal.description,
         }

@@ -55,9 +55,15 @@ class ModelParams:
     # force capacity ρ per mm² of muscle cross-section (calibrated: 0.01 for a 1 mm slice)
     rho_n_per_mm2: float = 0.005
     force_cap_n_per_mm2: float = 0.11  # maximal muscle stress: cap of each muscle's force (0.22 per mm of thickness)
-    # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N, so
-    # that 0.5–1.5 N gives the paper's 40–75 kPa band; the thin intrinsic muscles 1 N
+    # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N; the
+    # thin intrinsic muscles 1 N
     F_sat_n: tuple = (2.8, 2.0, 0.8, 2.0, 1.0, 1.0, 1.0)
+    # activation stiffening E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p.  DESIGN §3's
+    # linear law (p = 1) cannot hold the paper's three statements together (§2.2.3: E_max at
+    # 2.8 N for GGp, 40–75 kPa at 0.5–1.5 N): it gives GGp 28 kPa at 0.5 N.  p is fitted to the
+    # band's low end, GGp 40 kPa at 0.5 N (p = ln(27.75/87.75)/ln(0.5/2.8) = 0.67), and the high
+    # end checks it: 70 kPa at 1.5 N.  Any p in [0.54, 0.67] meets both ends (docs S13)
+    stiffening_exponent: float = 2.0 / 3.0
     # tongue-palate contact, paper eq. 1 (N, mm, s)
     contact_alpha: float = 60.0
     contact_mu: float = 0.5
@@ -117,6 +123,9 @@ class ModelParams:
                 raise ValueError(f"{name}={value!r} must be a finite number > 0")
         if self.mu_reflex_s < 0 or self.contact_mu < 0:
             raise ValueError("mu_reflex_s and contact_mu must be >= 0")
+        if not (0.0 < self.stiffening_exponent <= 4.0):
+            raise ValueError(f"stiffening_exponent={self.stiffening_exponent!r} must lie in "
+                             "(0, 4] (1 = the linear law of DESIGN §3)")
         if not (0.0 <= self.activation_onset_mm <= 5.0):
             raise ValueError(f"activation_onset_mm={self.activation_onset_mm!r} must lie in [0, 5] mm")
         if not (0.0 <= self.nu < 0.5):

@@ -3,13 +3,21 @@
 Definitions shared by tests, notebooks and reports:
 
 * *closure*: the interval during which at least one dorsal node touches the palate: it
-  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM = 1 µm of it (a grazing closure
+  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM = 10 µm of it.  A grazing closure
   presses with a few mN, and whether such a node hovers 5 nm inside or outside flipped with
-  the solver tolerance; 0.1–1 µm gives the same slides for a tight and a default run of all
-  nine VCVs); only stretches with real contact count, and gaps of up to 5 ms are bridged (a
-  bounce at first touch);
+  the solver tolerance.  The tongue also glides in along the palate: its nearest node closes
+  the last micrometres slowly while the tracked nodes still move, so with 1 µm a dt change
+  that moves the trajectories by 0.008 mm moved the onset by 0.75 ms and the slide by up to
+  0.12 mm.  10 µm is above that error and a tenth of the paper's 0.1 mm contact tolerance: the
+  slides of [aka], [uku], [iki], [ika] then agree within 0.03 mm at dt, dt/2 and dt/4
+  (docs/model_research.md S13).  Gaps of up to 5 ms are bridged (a bounce at first touch),
+  and only stretches with real contact (p > 0) count;
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
-  is its −Δx component (x grows posteriorly);
+  is its −Δx component (x grows posteriorly).  Onset and release are the instants the smallest
+  palate distance crosses CLOSURE_DISTANCE_MM, interpolated linearly between the two records
+  around them, and the tracked nodes are interpolated there too: the tongue still moves
+  ~0.2 mm/ms when it reaches the palate, so taking the first record in contact made a slide
+  jump by up to 0.5 mm when the onset moved by one record (1 ms) with dt;
 * *loop orientation*: the sign of the signed (shoelace) area of the node's path; positive is
   counter-clockwise in the figure frame, the paper's "forward loop".
 """
@@ -24,7 +32,7 @@ from .muscles import MUSCLES
 
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
 CLOSURE_GAP_S = 0.005  # contact gaps up to this long do not end a closure
-CLOSURE_DISTANCE_MM = 1e-3  # a dorsal node within 1 µm of the palate touches it
+CLOSURE_DISTANCE_MM = 1e-2  # a dorsal node within 10 µm of the palate touches it
 
 
 @dataclass(eq=False)
@@ -86,8 +94,9 @@ class SimulationResult:
         near = self.touching
         edges = np.diff(np.concatenate([[0], near.astype(int), [0]]))
         starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
-        real = [c[a: z + 1].any() for a, z in zip(starts, ends)]
-        starts, ends = starts[real], ends[real]
+        # bridge the short gaps first, then keep the groups with real contact: a graze that
+        # only comes within CLOSURE_DISTANCE_MM just before the closure belongs to it whether
+        # or not it happened to penetrate by a nanometre
         keep_s, keep_e = [starts[0]], [ends[0]]
         for a, z in zip(starts[1:], ends[1:]):
             if self.time_s[a] - self.time_s[keep_e[-1]] <= CLOSURE_GAP_S + 1e-12:
@@ -95,16 +104,49 @@ class SimulationResult:
             else:
                 keep_s.append(a)
                 keep_e.append(z)
-        keep_s, keep_e = np.array(keep_s), np.array(keep_e)
+        real = [c[a: z + 1].any() for a, z in zip(keep_s, keep_e)]
+        keep_s, keep_e = np.array(keep_s)[real], np.array(keep_e)[real]
         k = int(np.argmax(keep_e - keep_s))
         return int(keep_s[k]), int(keep_e[k])
 
-    @property
-    def closure_s(self):
+    def _crossing(self, i_out, i_in):
+        """Fraction of the way from record i_out (not touching) to the adjacent record i_in
+        (touching) at which the palate distance reaches CLOSURE_DISTANCE_MM (1 where it is
+        not recorded)."""
+        d = self.palate_distance_mm
+        if d is None:
+            return 1.0
+        d_out, d_in = float(d[i_out]), float(d[i_in])
+        if not (np.isfinite(d_out) and np.isfinite(d_in)) or d_out <= d_in:
+            return 1.0
+        return float(np.clip((d_out - CLOSURE_DISTANCE_MM) / (d_out - d_in), 0.0, 1.0))
+
+    def _closure_ends(self):
+        """((onset s, release s), tracked nodes at onset (4, 2), at release (4, 2)), the ends
+        interpolated between records (module docstring), or None without closure."""
         idx = self.closure_index
         if idx is None:
+            return None
+        a, z = idx
+        t, p = self.time_s, self.tracked_path_mm()
+        ends = []
+        for inside, outside in ((a, a - 1), (z, z + 1)):
+            if 0 <= outside < len(t):
+                f = self._crossing(outside, inside)  # from outside towards inside
+                ends.append((t[outside] + f * (t[inside] - t[outside]),
+                             p[outside] + f * (p[inside] - p[outside])))
+            else:
+                ends.append((t[inside], p[inside]))
+        (t_on, p_on), (t_off, p_off) = ends
+        return (float(t_on), float(t_off)), p_on, p_off
+
+    @property
+    def closure_s(self):
+        """(onset, release) s, interpolated between records; NaN without closure."""
+        ends = self._closure_ends()
+        if ends is None:
             return (float("nan"), float("nan"))
-        return (float(self.time_s[idx[0]]), float(self.time_s[idx[1]]))
+        return ends[0]
 
     def tracked_path_mm(self, node=None) -> np.ndarray:
         """(T, 4, 2) positions of the tracked nodes, or (T, 2) of one node id."""
@@ -114,18 +156,18 @@ class SimulationResult:
     def slide_mm(self) -> np.ndarray:
         """(4, 2) displacement of each tracked node from closure onset to release (NaN without
         closure)."""
-        idx = self.closure_index
-        if idx is None:
+        ends = self._closure_ends()
+        if ends is None:
             return np.full((len(self.tracked_nodes), 2), np.nan)
-        p = self.tracked_path_mm()
-        return p[idx[1]] - p[idx[0]]
+        return ends[2] - ends[1]
 
     def slide_length_mm(self) -> np.ndarray:
         """(4,) distance travelled along the palate during closure by each tracked node."""
-        idx = self.closure_index
-        if idx is None:
+        ends = self._closure_ends()
+        if ends is None:
             return np.full(len(self.tracked_nodes), np.nan)
-        p = self.tracked_path_mm()[idx[0]: idx[1] + 1]
+        a, z = self.closure_index
+        p = np.concatenate([ends[1][None], self.tracked_path_mm()[a: z + 1], ends[2][None]])
         return np.linalg.norm(np.diff(p, axis=0), axis=2).sum(axis=0)
 
     def forward_slide_mm(self) -> np.ndarray:

@@ -16,6 +16,11 @@ from .runtime import ensure_init
 N_MUSCLES = len(MUSCLES)
 
 
+# status code of a simulation paused by Simulator.settle once it has settled (the kernel skips
+# every simulation whose status is not 0; failures are > 0)
+SETTLED = -1
+
+
 class SimulationDiverged(RuntimeError):
     """A run whose state became non-finite or whose palate penetration ran away."""
 
@@ -31,6 +36,7 @@ def _kernel_params(params):
                 max_cg=params.max_cg_iterations, newton_iterations=params.newton_iterations,
                 newton_tol_mm=params.newton_tol_mm, newton_tol_dt_s=params.newton_tol_dt_s,
                 max_speed_mm_s=params.max_speed_mm_s,
+                stiffening_exponent=params.stiffening_exponent,
                 preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
                 chord_check=params.chord_check,
@@ -162,7 +168,7 @@ class Simulator:
         s = self.state
         out = {}
         mesh = self.model.mesh
-        for b in np.nonzero(s.status[:, 0])[0]:
+        for b in np.nonzero(s.status[:, 0] > 0)[0]:
             b = int(b)
             who = labels[b] if labels is not None else f"simulation {b}"
             code, step, node, value, crushed, ratio = s.status[b]
@@ -202,10 +208,11 @@ class Simulator:
     def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
                check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None):
         """Hold constant λ (B, 7) from the current state until every node is slower than
-        ``tol_mm_s``; returns (time used s, final max speed mm/s) per simulation.  The command
+        ``tol_mm_s``; returns (time each took s, its final max speed mm/s), arrays (B,).  The command
         ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
-        ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] != 0``)
-        while the others go on."""
+        ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] > 0``)
+        while the others go on.  A simulation that has settled is paused (the kernel skips it)
+        while the others go on, so that its posture does not depend on the rest of the batch."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
         from .kernels.step import P_ALPHA, P_BDF2, P_TIME0
@@ -232,6 +239,7 @@ class Simulator:
         t = 0.0
         step = 0
         speed = np.full(self.batch, np.inf)
+        took = np.zeros(self.batch)
         s.status[:] = 0.0
         s.reset_solver()
         try:
@@ -241,15 +249,19 @@ class Simulator:
                     self.raise_on_failure(dt_s)
                 step += n_chunk
                 t += n_chunk * dt_s
-                speed = np.abs(s.v).max(axis=(1, 2))
-                ok = s.status[:, 0] == 0
-                if t > ramp_s and np.all((speed < tol_mm_s) | ~ok):
+                running = s.status[:, 0] == 0
+                speed[running] = np.abs(s.v[running]).max(axis=(1, 2))
+                took[running] = t
+                if t > ramp_s:
+                    s.status[running & (speed < tol_mm_s), 0] = SETTLED
+                if np.all(s.status[:, 0] != 0):
                     break
         finally:
+            s.status[s.status[:, 0] == SETTLED, 0] = 0
             s.par[:, P_ALPHA] = saved_alpha
             s.par[:, P_TIME0] = saved_t0
             s.par[:, P_BDF2] = saved_bdf2
-        return t, speed
+        return took, speed
 
     def muscle_forces_now(self):
         return self.state.mforce.copy()
@@ -339,7 +351,7 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
                              muscle_force_n=sim.state.mforce[j].copy(),
                              youngs_modulus_pa=sim.state.E[j].copy(),
                              penetration_mm=_full_penetration(sim, j),
-                             settle_time_s=float(t), residual_speed_mm_s=float(speed[j]),
+                             settle_time_s=float(t[j]), residual_speed_mm_s=float(speed[j]),
                              palate=bool(palate))
             _equilibrium_cache[key] = eq
             _save_disk_equilibrium(eq, models[i], palate)

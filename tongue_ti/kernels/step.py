@@ -63,7 +63,8 @@ P_NEWTON, P_NEWTON_TOL, P_PRECOND, P_REFACTOR, P_CHORD, P_BDF2 = 15, 16, 17, 18,
 P_ONSET = 21
 P_NEWTON_DT = 22
 P_VMAX = 23
-N_PAR = 24
+P_EEXP = 24  # activation-stiffening exponent p: E = E_p + (E_max − E_p)·min(1, F/F_sat)^p
+N_PAR = 25
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
 GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
@@ -221,15 +222,20 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
 @ti.func
 def update_moduli(E: ti.template(), elem_muscle: ti.template(), mforce: ti.template(),
                   par: ti.template(), mpar: ti.template(), b):
-    """E = E_passive + (E_max − E_passive)·min(1, F/F_sat), the largest over an element's muscles."""
+    """E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p, the largest over an element's
+    muscles (p = P_EEXP; 1 is the linear law)."""
     ep = par[b, P_EPASS]
     em = par[b, P_EMAX]
+    pw = par[b, P_EEXP]
     for e in range(E.shape[1]):
         s = 0.0
         for m in ti.static(range(N_MUSCLES)):
             if elem_muscle[e, m] > 0.0:
                 s = ti.max(s, ti.min(1.0, mforce[b, m] / mpar[b, m, 2]))
-        E[b, e] = ep + (em - ep) * s
+        sp = 0.0
+        if s > 0.0:
+            sp = ti.pow(s, pw)
+        E[b, e] = ep + (em - ep) * sp
 
 
 @ti.func
