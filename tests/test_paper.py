@@ -224,3 +224,29 @@ def test_figures_on_fabricated_results(tmp_path):
     with pytest.raises(ValueError):
         figures.animate_sequence(runs["aka"], tmp_path / "a.mp3")
     assert isinstance(figures.figure_timing(), Figure)
+
+
+def test_moduli_claim_judges_the_muscles_at_speech_forces():
+    # §2.2.3: 40–75 kPa *at* 0.5–1.5 N; a muscle peaking below 0.5 N is listed, not judged
+    model = TongueModel.default()
+    path = np.repeat(model.mesh.nodes[list(model.tracked_nodes)][None], T, axis=0)
+
+    def run(forces_n, moduli_pa):
+        r = fabricated(path)
+        r.muscle_force_n[200] = 0.0
+        E = r.youngs_modulus_pa
+        for m, f in forces_n.items():
+            r.muscle_force_n[200, MUSCLES.index(m)] = f
+            E[200, np.asarray(model.muscles.elements[m], int)] = moduli_pa[m]
+        return r
+
+    def moduli_claim(r):
+        return {c.id: c for c in paper._claims_forces({"aka": r}, model)}["moduli_main_muscles"]
+
+    forces = {"GGa": 0.1, "HG": 0.2, "GGp": 1.0, "STY": 0.7}  # shared elements: the last wins
+    ok = run(forces, {"GGp": 57e3, "STY": 56e3, "GGa": 30e3, "HG": 45e3})
+    c = moduli_claim(ok)
+    assert c.holds is True and "(at 0.10 N, not judged)" in c.measured
+    assert moduli_claim(run(forces, {"GGp": 32e3, "STY": 56e3, "GGa": 30e3, "HG": 45e3})).holds is False
+    weak = {m: 0.1 for m in forces}
+    assert moduli_claim(run(weak, {m: 30e3 for m in forces})).holds is None

@@ -33,7 +33,7 @@ class ModelParams:
     # those of a 1 mm slice times 0.5.  The paper's own numbers (F_sat, contact α = 60, the
     # 0.5–1.5 N band) belong to the paper's slice, whose forces this one reproduces: they do not
     # scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
-    # (GGp 0.7–1.4 N, STY 0.6–0.8 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
+    # (GGp 1.0–1.25 N, STY 0.70–0.77 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
     # 2.3 N, and saturated the moduli) (docs/model_research.md, S5)
     thickness_mm: float = 0.5
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3

@@ -943,7 +943,10 @@ def _claims_forces(results, model=None):
         best = max(results.values(), key=lambda r: r.muscle_force_n[:, MUSCLES.index(m)].max())
         E_at[m] = peak_forces_and_moduli(best, model)[m][1]
     f_ok = all(0.5 <= f <= 1.5 for f in peak.values())
-    e_ok = all(40e3 <= E <= 75e3 for E in E_at.values())
+    # the paper's band is the modulus *at* speech forces (0.5–1.5 N): a muscle that peaks outside
+    # them is listed but not judged (its force is judged by the row above)
+    judged = [m for m in MAIN_MUSCLES if 0.5 <= peak[m] <= 1.5]
+    e_ok = all(40e3 <= E_at[m] <= 75e3 for m in judged) if judged else None
     tag = ", ".join(f"[{s}]" for s in results)
     return [Claim("forces_main_muscles", "§2.2.3", sts[0],
                   measured="peak force " + ", ".join(f"{m} {f:.2f} N" for m, f in peak.items())
@@ -951,8 +954,11 @@ def _claims_forces(results, model=None):
                   tolerance="each peak in 0.5–1.5 N", holds=bool(f_ok)),
             Claim("moduli_main_muscles", "§2.2.3", sts[1],
                   measured="mean element modulus at the peak force " + ", ".join(
-                      f"{m} {E / 1e3:.0f} kPa" for m, E in E_at.items()),
-                  tolerance="each in 40–75 kPa", holds=bool(e_ok))]
+                      f"{m} {E_at[m] / 1e3:.0f} kPa" + ("" if m in judged else
+                                                        f" (at {peak[m]:.2f} N, not judged)")
+                      for m in MAIN_MUSCLES),
+                  tolerance="each muscle that peaks in 0.5–1.5 N: 40–75 kPa",
+                  holds=None if e_ok is None else bool(e_ok))]
 
 
 def _claims_fig3(actions):
