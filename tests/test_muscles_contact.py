@@ -210,3 +210,20 @@ def test_fibre_insertions_lie_in_their_muscle_tissue(model):
         for n in {on_mesh[0], on_mesh[-1]} - fixed:
             around = np.flatnonzero((mesh.quads == n).any(axis=1))
             assert set(around.tolist()) <= set(lay.elements[fib.muscle].tolist()), (fib.muscle, n)
+
+
+def test_figure3_falls_back_to_a_weaker_command_when_a_settle_fails(model):
+    # IL alone at 0.85 × rest pulls the tip into the mesh until a Newton step diverges; the
+    # Figure 3 helper settles it at the first weaker fraction that works and keeps the others
+    from tongue_ti import paper
+    from tongue_ti.simulate import SimulationDiverged, single_muscle_equilibria
+
+    plain = single_muscle_equilibria(0.85, model=model)
+    assert isinstance(plain["IL"], SimulationDiverged)
+    safe = paper.single_muscle_equilibria_safe(0.85, model=model)
+    assert paper.recruited_fraction(safe["IL"], "IL", model) == pytest.approx(0.88)
+    for m in mu.MUSCLES:
+        if m != "IL":
+            assert np.array_equal(safe[m].nodes_mm, plain[m].nodes_mm), m
+    tip = model.mesh.column_nodes(model.mesh.n_columns - 1)
+    assert (safe["IL"].nodes_mm[tip, 1] - model.mesh.nodes[tip, 1]).mean() < -0.2  # depressed

@@ -190,18 +190,28 @@ def test_constriction_x_and_muscle_actions_on_shapes():
     X[d[7], 1] += 40.0  # one dorsal node pushed far beyond the palate
     assert paper.constriction_x_mm(X, model) == pytest.approx(X[d[7], 0])
 
+    rest = model.muscles.rest_lambda_mm()
+
     class Eq:
-        def __init__(self, nodes):
+        def __init__(self, nodes, muscle, fraction=0.85):
             self.nodes_mm = nodes
+            self.lambda_mm = rest * 1.1
+            self.lambda_mm[MUSCLES.index(muscle)] = rest[MUSCLES.index(muscle)] * fraction
     shift = model.mesh.nodes.copy()
     free = np.setdiff1d(np.arange(model.mesh.n_nodes), model.mesh.fixed_nodes)
     shift[free] += [-2.0, 1.0]  # forward and up: GGp's action
-    acts = paper.muscle_actions({"GGp": Eq(shift), "HG": Eq(shift), "SL": RuntimeError("x")}, model)
+    eqs = {"GGp": Eq(shift, "GGp"), "HG": Eq(shift, "HG"), "STY": Eq(shift, "STY", 0.88),
+           "SL": RuntimeError("x")}
+    acts = paper.muscle_actions(eqs, model)
     assert acts["GGp"]["holds"] is True and acts["HG"]["holds"] is False
     assert acts["SL"]["holds"] is None and acts["VERT"]["holds"] is None
+    assert acts["GGp"]["fraction"] == pytest.approx(0.85) and acts["STY"]["fraction"] == pytest.approx(0.88)
     cl = {c.id: c for c in paper.claims(muscle_actions_=acts, groups=["fig3"])}
     assert cl["fig3_GGp"].holds is True and cl["fig3_HG"].holds is False
     assert cl["fig3_SL"].holds is None
+    # a muscle settled at a weaker command than the others says so
+    assert "at λ = 0.88 × rest; at the others' 0.85 its settle failed" in cl["fig3_STY"].measured
+    assert "×" not in cl["fig3_GGp"].measured
 
 
 def test_figures_on_fabricated_results(tmp_path):

@@ -351,7 +351,8 @@ def figure3_muscle_actions(equilibria, model=None, *, actions=None) -> Figure:
         else:
             draw_contour(ax, eq.nodes_mm, model.mesh, color=MUSCLE_COLOURS[m], lw=2.0)
             F = float(np.asarray(eq.muscle_force_n)[k])
-            txt = f"F = {F:.2f} N"
+            frac = float(np.asarray(eq.lambda_mm)[k] / model.muscles.rest_lambda_mm()[k])
+            txt = f"λ = {frac:.2f} × rest, F = {F:.2f} N"
             if actions and m in actions and actions[m].get("holds") is not None:
                 a = actions[m]
                 txt += f"\nbody dx {a['body_dx']:+.1f}, dorsum dy {a['dorsum_dy']:+.1f} mm"

@@ -35,7 +35,7 @@ __all__ = [
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
     "palate_comparison", "slide_amplitudes_mm", "slide_amplitude_by_v1_mm",
-    "single_muscle_equilibria_safe", "muscle_actions", "peak_forces_and_moduli",
+    "single_muscle_equilibria_safe", "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
     "closure_target_distances_mm", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
 ]
 
@@ -516,27 +516,36 @@ MUSCLE_ACTION_CLAIMS = {
 }
 
 
-def single_muscle_equilibria_safe(fraction=0.85, *, model=None) -> dict:
+def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
+                                  weaker=(0.88, 0.91, 0.94, 0.97)) -> dict:
     """:func:`tongue_ti.simulate.single_muscle_equilibria`, but a muscle whose settle fails is
-    returned as the exception (the batch is retried one muscle at a time)."""
+    settled again at the ``weaker`` fractions of its rest λ (those above ``fraction``, in order)
+    and the first that settles is kept; a muscle that fails at all of them is returned as the
+    last exception.  IL at 0.85 × rest pulls the tip into the mesh until a Newton step diverges,
+    while 0.88 settles with the tip depressed (docs/model_research.md S13).
+    :func:`muscle_actions` reports the fraction each muscle used."""
     from .calibration import SILENT_FRACTION
     from .simulate import SimulationDiverged, equilibria, single_muscle_equilibria
 
     model = _model(model)
-    try:
-        return single_muscle_equilibria(fraction, model=model)
-    except SimulationDiverged:
-        pass
+    out = single_muscle_equilibria(fraction, model=model)
     rest = model.muscles.rest_lambda_mm()
-    out = {}
     for k, m in enumerate(MUSCLES):
-        lam = rest * SILENT_FRACTION
-        lam[k] = rest[k] * fraction
-        try:
-            out[m] = equilibria([lam], palate=False, model=model, names=[m])[0]
-        except SimulationDiverged as exc:
-            out[m] = exc
+        for f in [f for f in weaker if f > fraction]:
+            if not isinstance(out[m], BaseException):
+                break
+            lam = rest * SILENT_FRACTION
+            lam[k] = rest[k] * f
+            out[m] = equilibria([lam], palate=False, model=model, names=[m],
+                                raise_on_failure=False)[0]
     return out
+
+
+def recruited_fraction(equilibrium, muscle, model=None) -> float:
+    """λ / rest λ of ``muscle`` in a single-muscle equilibrium."""
+    model = _model(model)
+    k = MUSCLES.index(muscle)
+    return float(np.asarray(equilibrium.lambda_mm)[k] / model.muscles.rest_lambda_mm()[k])
 
 
 def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
@@ -572,7 +581,8 @@ def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
                 "velar_dorsum_dy": float(dX[velar, 1].max()) if len(velar) else float("nan"),
                 "tip_dx": float(dX[tip, 0].mean()), "tip_dy": float(dX[tip, 1].mean())}
         ok = all(np.isfinite(desc[d]) and s * desc[d] > tol_mm for d, s in signs)
-        out[m] = {**desc, "statement": statement, "holds": bool(ok), "signs": signs}
+        out[m] = {**desc, "statement": statement, "holds": bool(ok), "signs": signs,
+                  "fraction": recruited_fraction(eq, m, model)}
     return out
 
 
@@ -974,6 +984,10 @@ def _claims_fig3(actions):
                              measured="not measured: " + (a or {}).get("reason", "no result")))
             continue
         meas = ", ".join(f"{d} {a[d]:+.2f} mm" for d, _ in signs)
+        common = float(np.median([b["fraction"] for b in actions.values() if "fraction" in b]))
+        if abs(a.get("fraction", common) - common) > 1e-9:
+            meas += (f" (at λ = {a['fraction']:.2f} × rest; at the others' {common:.2f} "
+                     "its settle failed)")
         tol = ", ".join(f"{d} {'>' if s > 0 else '<'} {'+' if s > 0 else '−'}0.2 mm"
                         for d, s in signs)
         out.append(Claim(f"fig3_{m}", "Fig 3, §2.1.1", f"{m} alone: {st}", measured=meas,
