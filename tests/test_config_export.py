@@ -179,7 +179,7 @@ def test_study_file_sets_everything(tmp_path):
     assert kw["sequence"] == "iki" and kw["palate"] is False
     assert kw["timing_ms"] == Timing(vc_transition_ms=40, cv_transition_ms=40, k_hold_ms=80)
     assert kw["E_max_pa"] == 1.2e5 and kw["dt_s"] == 1e-3 and kw["max_cg_iterations"] == 300
-    assert kw["F_sat_n"] == (2.8, 2.0, 1.0, 2.0, 1.0, 1.0, 1.0)
+    assert kw["F_sat_n"] == (2.8, 2.8, 1.0, 2.8, 1.0, 1.0, 1.0)
     shipped = load_targets()["k_front"]
     assert kw["targets"]["k_front"]["GGp"] == 25.0
     assert kw["targets"]["k_front"]["STY"] == shipped[MUSCLES.index("STY")]  # kept

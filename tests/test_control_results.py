@@ -84,6 +84,25 @@ def test_calibration_rejects_a_vowel_in_front_of_its_consonant_target():
         evaluate(u, [shipped], model)
 
 
+def test_targets_ask_at_most_the_papers_speech_forces():
+    # every shipped target's equilibrium keeps each muscle at or below MAX_FORCE_N (1.5 N,
+    # §2.2.3); a ceiling below a candidate's force rejects it, and no ceiling accepts it
+    from dataclasses import replace
+
+    from tongue_ti.calibration import DEFAULT_GOALS, MAX_FORCE_N, evaluate
+
+    assert MAX_FORCE_N == 1.5 and all(g.max_force_n == MAX_FORCE_N for g in DEFAULT_GOALS)
+    for t in ("a", "u", "i", "k_back", "k_front"):
+        assert tongue_ti.equilibrium(t, palate=t in "aiu").muscle_force_n.max() <= MAX_FORCE_N, t
+    model = tongue_ti.TongueModel.default()
+    k_front = next(g for g in DEFAULT_GOALS if g.target == "k_front")
+    shipped = control.target_document()["targets"]["k_front"]["fractions_of_rest"]
+    peak = tongue_ti.equilibrium("k_front", palate=False).muscle_force_n.max()  # GGp 1.23 N
+    costs, _, _ = evaluate(replace(k_front, max_force_n=0.9 * peak), [shipped], model)
+    free, _, _ = evaluate(replace(k_front, max_force_n=None), [shipped], model)
+    assert costs[0] == np.inf and np.isfinite(free[0])
+
+
 def test_a_folded_element_is_recorded_and_warned_about():
     from tongue_ti.simulate import _mesh_quality
 
@@ -265,9 +284,15 @@ def test_a_graze_just_before_the_closure_belongs_to_it():
     assert r.closure_index == (26, 59)
     r.penetration_mm[26, 116] = 1e-9
     assert r.closure_index == (26, 59)
-    # near the palate without any contact in the group: no closure there
-    gap[80:90] = 0.5 * d0
+    # near the palate without any contact, longer than the closure but 6 ms after it: no
+    # closure there (without the contact check it would be the longest stretch)
+    gap[65:101] = 0.5 * d0
     assert r.closure_index == (26, 59)
+    # a series of grazes 4 ms apart after the release: only the first joins the closure
+    gap[65:101] = 1.0
+    for a in (62, 66, 70, 74):
+        gap[a: a + 2] = 0.5 * d0
+    assert r.closure_index == (26, 63)
 
 
 def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path):
@@ -287,9 +312,9 @@ def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path)
     assert r.closure_index == (30, 59)
     gap[36:56] = 2 * CLOSURE_DISTANCE_MM  # twice as far: the tract opens
     assert r.closure_index == (30, 35)
-    # coming near without touching is no closure
+    # coming near without touching is no closure (35 records, longer than the closure's 30)
     gap[36:56] = 0.5 * CLOSURE_DISTANCE_MM
-    gap[70:90] = 0.0
+    gap[66:101] = 0.0
     assert r.closure_index == (30, 59)
     path = tmp_path / "r.npz"
     r.save(path)

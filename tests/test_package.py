@@ -5,6 +5,7 @@ import sys
 import pytest
 
 import tongue_ti
+from tongue_ti.muscles import MUSCLES
 
 
 def _clean_env():
@@ -62,16 +63,19 @@ def test_model_params_validate():
             tongue_ti.ModelParams(stiffening_exponent=bad)
 
 
-def test_stiffening_exponent_meets_the_paper_band_for_GGp():
-    # §2.2.3: E_max at F_sat = 2.8 N, and 40–75 kPa at the speech forces 0.5–1.5 N
+def test_stiffening_law_meets_the_paper_band_for_the_main_muscles():
+    # §2.2.3: E_max at F_sat = 2.8 N for GGp, and 40–75 kPa at the speech forces 0.5–1.5 N;
+    # GGa and STY share GGp's F_sat, HG saturates at the paper's 0.8 N (above 75 kPa from 0.48 N)
     p = tongue_ti.ModelParams()
-    F_sat = p.F_sat_n[0]
 
-    def E(force_n, exponent):
+    def E(muscle, force_n, exponent=p.stiffening_exponent):
+        F_sat = p.F_sat_n[MUSCLES.index(muscle)]
         return p.E_passive_pa + (p.E_max_pa - p.E_passive_pa) * min(1.0, force_n / F_sat) ** exponent
 
-    assert 40e3 <= E(0.5, p.stiffening_exponent) and E(1.5, p.stiffening_exponent) <= 75e3
-    assert E(0.5, 1.0) < 40e3  # why not the linear law: 28 kPa at 0.5 N
+    for m in ("GGp", "GGa", "STY"):
+        assert 40e3 <= E(m, 0.5) and E(m, 1.5) <= 75e3, m
+    assert E("GGp", 0.5, exponent=1.0) < 40e3  # why not the linear law: 28 kPa at 0.5 N
+    assert p.F_sat_n[MUSCLES.index("HG")] == 0.8 and E("HG", 0.5) > 75e3
 
 
 def test_static_solve_rejects_bad_input():

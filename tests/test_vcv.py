@@ -161,28 +161,28 @@ def test_every_newton_step_converges(runs):
 
 # ---- the paper's claims ---------------------------------------------------------------------
 def test_aka_slides_forward_more_than_uku(runs):
-    # node 3: [aka] +0.34 mm, [uku] +0.25 mm (dt and tolerance converged to 0.03 mm); nodes 1–3
-    # of [aka] all forward (+0.50 +0.55 +0.34)
+    # node 3: [aka] +0.48 mm, [uku] +0.38 mm (dt and tolerance converged to 0.03 mm); nodes 1–3
+    # of [aka] all forward (+0.69 +0.72 +0.48)
     aka, uku = runs["aka"].forward_slide_mm(), runs["uku"].forward_slide_mm()
     assert aka[NODE3] > uku[NODE3] > 0
     assert np.all(aka[:3] > 0)
 
 
-@pytest.mark.xfail(strict=True, reason="[aka] node 3 slides forward by 0.34 mm (paper ≈ 5 mm); it was "
+@pytest.mark.xfail(strict=True, reason="[aka] node 3 slides forward by 0.48 mm (paper ≈ 5 mm); it was "
                    "0.81 mm with the linear stiffening law, whose active tissue is softer (docs S13)")
 def test_aka_slide_counts(runs):
     assert runs["aka"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.25 mm (paper ≈ 3 mm): [u] "
+@pytest.mark.xfail(strict=True, reason="[uku] node 3 slides forward by 0.38 mm (paper ≈ 3 mm): [u] "
                    "needs a few hundredths of a newton")
 def test_uku_slides_forward(runs):
     assert runs["uku"].forward_slide_mm()[NODE3] > SLIDE_MIN_MM
 
 
 def test_uku_slides_forward_at_nodes_1_to_3(runs):
-    # +0.39 +0.57 +0.25 mm (dt/2 and dt/4 within 0.01 mm): [u] lies behind k_back; node 4
-    # slides back (−0.09)
+    # +0.57 +0.69 +0.38 mm (dt/2 and dt/4 within 0.02 mm): [u] lies behind k_back; node 4
+    # does not slide (−0.00)
     assert np.all(runs["uku"].forward_slide_mm()[:3] > 0)
 
 
@@ -205,12 +205,12 @@ def test_i_context_moves_backward_during_closure(runs):
 
 
 def test_i_context_slides_backward(runs):
-    # node 3: −2.26 mm in [iki], −3.24 mm in [ika] (paper ≈ 2 mm)
+    # node 3: −2.18 mm in [iki], −3.17 mm in [ika] (paper ≈ 2 mm)
     assert runs["iki"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
     assert runs["ika"].forward_slide_mm()[NODE3] < -SLIDE_MIN_MM
 
 
-@pytest.mark.xfail(strict=True, reason="GGp 1.0–1.25 N and STY 0.70–0.77 N are in the band, but GGa "
+@pytest.mark.xfail(strict=True, reason="GGp 1.00–1.23 N and STY 0.69–0.76 N are in the band, but GGa "
                    "(0.12 N) and HG (0.25 N) peak below 0.5 N (report)")
 def test_main_muscle_forces_in_paper_band(runs):
     from tongue_ti.muscles import MUSCLES
@@ -222,7 +222,7 @@ def test_main_muscle_forces_in_paper_band(runs):
 
 def test_main_muscle_moduli_in_paper_band(runs, model):
     # the paper's 40–75 kPa at the speech forces (0.5–1.5 N), for every main muscle whose peak
-    # lies in that range (GGp 1.0–1.25 N, STY 0.70–0.77 N: 56–63 kPa); GGp and STY always do
+    # lies in that range (GGp 1.00–1.23 N, STY 0.69–0.76 N: 52–63 kPa); GGp and STY always do
     from tongue_ti.paper import peak_forces_and_moduli
 
     for s, r in runs.items():

@@ -204,7 +204,8 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
                          "recruited muscles' λ (fractions of rest λ), then a finer grid; cost = "
                          "squared distance of the requested dorsal nodes to their goals; "
                          "candidates that break a goal's palate-gap or placement constraint, "
-                         "or fold an element, are rejected",
+                         "ask more than its max_force_n of a muscle, or fold an element, are "
+                         "rejected",
             "silent_fraction": SILENT_FRACTION,
             "model_params": {k: v for k, v in model.params.__dict__.items()
                              if isinstance(v, (int, float, str))},

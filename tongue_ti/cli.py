@@ -133,7 +133,7 @@ def _add_model_options(p, *, sequence=True):
                    help="force the [k] target (default: k_front after [i], else k_back)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="any model or solver parameter (tongue_ti.ModelParams field), e.g. "
-                        "E_max_pa=1.2e5 or F_sat_n=2.8,2,0.8,2,1,1,1; repeatable")
+                        "E_max_pa=1.2e5 or F_sat_n=2.8,2.8,0.8,2.8,1,1,1; repeatable")
     p.add_argument("--quiet", action="store_true", help="no summary and no progress bar")
 
 

@@ -109,7 +109,8 @@ def _finish(own, ok=True):
 def summary_row(result) -> dict:
     """The measures of DESIGN.md §5 as a flat {column: value} (units in the names)."""
     on, off = result.closure_s
-    # records fall on whole µs: rounding drops float noise such as 204.00000000000003
+    # rounding to a nanosecond drops float noise such as 204.00000000000003 (the closure ends
+    # are interpolated between records, so they need not fall on whole records)
     row = {"sequence": result.sequence, "palate": result.palate, "dt_s": result.dt_s,
            "closure_onset_ms": round(1e3 * on, 6), "closure_release_ms": round(1e3 * off, 6),
            "closure_duration_ms": round(1e3 * (off - on), 6)}

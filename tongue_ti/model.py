@@ -33,7 +33,7 @@ class ModelParams:
     # those of a 1 mm slice times 0.5.  The paper's own numbers (F_sat, contact α = 60, the
     # 0.5–1.5 N band) belong to the paper's slice, whose forces this one reproduces: they do not
     # scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
-    # (GGp 1.0–1.25 N, STY 0.70–0.77 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
+    # (GGp 1.00–1.23 N, STY 0.69–0.76 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
     # 2.3 N, and saturated the moduli) (docs/model_research.md, S5)
     thickness_mm: float = 0.5
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3
@@ -55,14 +55,17 @@ class ModelParams:
     # force capacity ρ per mm² of muscle cross-section (calibrated: 0.01 for a 1 mm slice)
     rho_n_per_mm2: float = 0.005
     force_cap_n_per_mm2: float = 0.11  # maximal muscle stress: cap of each muscle's force (0.22 per mm of thickness)
-    # force at which E reaches E_max: GGp and HG from the paper (§2.2.3); GGa and STY 2 N; the
-    # thin intrinsic muscles 1 N
-    F_sat_n: tuple = (2.8, 2.0, 0.8, 2.0, 1.0, 1.0, 1.0)
+    # force at which E reaches E_max: GGp 2.8 N and HG 0.8 N from the paper (§2.2.3).  The paper
+    # gives no value for GGa and STY; they take GGp's 2.8 N, the value for which the law below
+    # puts 0.5–1.5 N at 40–70 kPa, the paper's band for speech forces (with 2 N, chosen for the
+    # old linear law, STY passed 75 kPa from 1.21 N; docs S13).  Cross-sections cannot set them:
+    # the paper's HG, the largest, saturates first.  The thin intrinsic muscles 1 N
+    F_sat_n: tuple = (2.8, 2.8, 0.8, 2.8, 1.0, 1.0, 1.0)
     # activation stiffening E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p.  DESIGN §3's
     # linear law (p = 1) cannot hold the paper's three statements together (§2.2.3: E_max at
     # 2.8 N for GGp, 40–75 kPa at 0.5–1.5 N): it gives GGp 28 kPa at 0.5 N.  p is fitted to the
-    # band's low end, GGp 40 kPa at 0.5 N (p = ln(27.75/87.75)/ln(0.5/2.8) = 0.67), and the high
-    # end checks it: 70 kPa at 1.5 N.  Any p in [0.54, 0.67] meets both ends (docs S13)
+    # band's low end, GGp 40 kPa at 0.5 N (p ≤ ln(27.75/87.75)/ln(0.5/2.8) = 0.668), and the high
+    # end checks it: 70 kPa at 1.5 N.  Any p in [0.537, 0.668] meets both ends (docs S13)
     stiffening_exponent: float = 2.0 / 3.0
     # tongue-palate contact, paper eq. 1 (N, mm, s)
     contact_alpha: float = 60.0

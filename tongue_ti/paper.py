@@ -175,8 +175,10 @@ def _first_contact_x_mm(result):
     idx = result.closure_index
     if idx is None:
         return float("nan")
-    pen = result.penetration_mm[idx[0]]
-    return float(result.nodes_mm[idx[0], int(np.argmax(pen)), 0])
+    # the first record of the closure with real contact (its onset record may be a graze)
+    pen = result.penetration_mm[idx[0]: idx[1] + 1]
+    j = idx[0] + int(np.argmax((pen > 0).any(axis=1)))
+    return float(result.nodes_mm[j, int(np.argmax(result.penetration_mm[j])), 0])
 
 
 def _safe_batch(specs):

@@ -7,11 +7,12 @@ Definitions shared by tests, notebooks and reports:
   presses with a few mN, and whether such a node hovers 5 nm inside or outside flipped with
   the solver tolerance.  The tongue also glides in along the palate: its nearest node closes
   the last micrometres slowly while the tracked nodes still move, so with 1 µm a dt change
-  that moves the trajectories by 0.008 mm moved the onset by 0.75 ms and the slide by up to
-  0.12 mm.  10 µm is above that error and a tenth of the paper's 0.1 mm contact tolerance: the
-  slides of [aka], [uku], [iki], [ika] then agree within 0.03 mm at dt, dt/2 and dt/4
-  (docs/model_research.md S13).  Gaps of up to 5 ms are bridged (a bounce at first touch),
-  and only stretches with real contact (p > 0) count;
+  that moves the trajectories by 0.008 mm moved the onset by 0.75 ms and node 3's slide by up
+  to 0.28 mm (nine VCVs).  10 µm is above that error and a tenth of the paper's 0.1 mm contact
+  tolerance: node 3's slides in the nine VCVs then agree within 0.02 mm at dt, dt/2, dt/4 and
+  with tight tolerances (docs/model_research.md S13).  Stretches with real contact (p > 0)
+  separated by up to 5 ms are one closure (a bounce at first touch), and a graze (within the
+  touch distance, no penetration) up to 5 ms before or after a closure joins it;
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly).  Onset and release are the instants the smallest
   palate distance crosses CLOSURE_DISTANCE_MM, interpolated linearly between the two records
@@ -94,18 +95,33 @@ class SimulationResult:
         near = self.touching
         edges = np.diff(np.concatenate([[0], near.astype(int), [0]]))
         starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
-        # bridge the short gaps first, then keep the groups with real contact: a graze that
-        # only comes within CLOSURE_DISTANCE_MM just before the closure belongs to it whether
-        # or not it happened to penetrate by a nanometre
-        keep_s, keep_e = [starts[0]], [ends[0]]
-        for a, z in zip(starts[1:], ends[1:]):
-            if self.time_s[a] - self.time_s[keep_e[-1]] <= CLOSURE_GAP_S + 1e-12:
+        real = np.array([c[a: z + 1].any() for a, z in zip(starts, ends)])
+        t = self.time_s
+
+        def close(z, a):  # stretch ending at record z and one starting at a are one closure
+            return t[a] - t[z] <= CLOSURE_GAP_S + 1e-12
+
+        # stretches with real contact, short gaps bridged
+        rs, re_ = starts[real], ends[real]
+        keep_s, keep_e = [rs[0]], [re_[0]]
+        for a, z in zip(rs[1:], re_[1:]):
+            if close(keep_e[-1], a):
                 keep_e[-1] = z
             else:
                 keep_s.append(a)
                 keep_e.append(z)
-        real = [c[a: z + 1].any() for a, z in zip(keep_s, keep_e)]
-        keep_s, keep_e = np.array(keep_s)[real], np.array(keep_e)[real]
+        # then the graze (within CLOSURE_DISTANCE_MM, no penetration) right before or after a
+        # closure joins it, whether or not it happened to penetrate by a nanometre; one graze
+        # on each side, so that a series of grazes does not stretch the closure
+        graze_s, graze_e = starts[~real], ends[~real]
+        for k in range(len(keep_s)):
+            before = [a for a, z in zip(graze_s, graze_e) if z < keep_s[k] and close(z, keep_s[k])]
+            after = [z for a, z in zip(graze_s, graze_e) if a > keep_e[k] and close(keep_e[k], a)]
+            if before:
+                keep_s[k] = before[-1]
+            if after:
+                keep_e[k] = after[0]
+        keep_s, keep_e = np.array(keep_s), np.array(keep_e)
         k = int(np.argmax(keep_e - keep_s))
         return int(keep_s[k]), int(keep_e[k])
 
@@ -187,12 +203,12 @@ class SimulationResult:
 
     def first_move_after_release_mm(self, window_s=0.02) -> np.ndarray:
         """(4, 2) displacement of each tracked node during ``window_s`` after release."""
-        idx = self.closure_index
-        if idx is None:
+        ends = self._closure_ends()
+        if ends is None:
             return np.full((len(self.tracked_nodes), 2), np.nan)
-        j = min(len(self.time_s) - 1, int(np.searchsorted(self.time_s, self.time_s[idx[1]] + window_s)))
-        p = self.tracked_path_mm()
-        return p[j] - p[idx[1]]
+        (_, t_off), _, p_off = ends
+        j = min(len(self.time_s) - 1, int(np.searchsorted(self.time_s, t_off + window_s)))
+        return self.tracked_path_mm()[j] - p_off
 
     def max_penetration_mm(self) -> float:
         return float(self.penetration_mm.max())

@@ -248,7 +248,7 @@ class Simulator:
                 if raise_on_failure:
                     self.raise_on_failure(dt_s)
                 step += n_chunk
-                t += n_chunk * dt_s
+                t = step * dt_s
                 running = s.status[:, 0] == 0
                 speed[running] = np.abs(s.v[running]).max(axis=(1, 2))
                 took[running] = t

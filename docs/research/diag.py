@@ -19,7 +19,7 @@ X = mesh.nodes
 A0 = G.quad_signed_areas_mm2(X, mesh.quads)
 for b, n in enumerate(names):
     x = sim.state.x[b]
-    print(f"== {n}: t={t:.2f}s speed={speed[b]:.3g}", fails.get(b, "ok"))
+    print(f"== {n}: t={t[b]:.2f}s speed={speed[b]:.3g}", fails.get(b, "ok"))
     A = G.quad_signed_areas_mm2(x, mesh.quads)
     r = A / A0
     worst = np.argsort(r)[:6]

@@ -159,7 +159,7 @@ def measure(model, runs, label=""):
         pk = r.peak_muscle_force_n()
         area = max(abs(tongue_area_mm2(n, model.mesh) / A0 - 1) for n in r.nodes_mm[::5])
         pp = model.params
-        Emax = {mu: (pp.E_passive_pa + (pp.E_max_pa - pp.E_passive_pa) * min(1.0, pk[mu] / pp.F_sat_n[MUSCLES.index(mu)])) / 1e3
+        Emax = {mu: (pp.E_passive_pa + (pp.E_max_pa - pp.E_passive_pa) * min(1.0, pk[mu] / pp.F_sat_n[MUSCLES.index(mu)]) ** pp.stiffening_exponent) / 1e3
                 for mu in MAIN}  # E(F) at the muscle's peak force
         minA = min(float((quad_signed_areas_mm2(n, model.mesh.quads) / qa0).min()) for n in r.nodes_mm)
         on, off = r.closure_s

@@ -154,7 +154,7 @@ class BatchState:
                    corotational=True, cg_tol=1e-8, max_cg=500, time0_s=0.0, newton_iterations=1,
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
                    chord_check=True, integrator="backward_euler", onset_mm=0.0,
-                   newton_tol_dt_s=0.5e-3, max_speed_mm_s=1.0e4, stiffening_exponent=1.0,
+                   newton_tol_dt_s=0.5e-3, max_speed_mm_s=1.0e4, stiffening_exponent=2.0 / 3.0,
                    rows=slice(None)):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
