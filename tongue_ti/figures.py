@@ -337,6 +337,7 @@ def figure3_muscle_actions(equilibria, model=None, *, actions=None) -> Figure:
     :func:`tongue_ti.simulate.single_muscle_equilibria`; ``actions`` (optional) the descriptors of
     :func:`tongue_ti.paper.muscle_actions`, printed in each panel."""
     from .muscles import MUSCLE_NAMES, MUSCLES
+    from .paper import recruited_fraction
 
     model = _model(model)
     fig = Figure(figsize=(15, 7.2))
@@ -351,8 +352,7 @@ def figure3_muscle_actions(equilibria, model=None, *, actions=None) -> Figure:
         else:
             draw_contour(ax, eq.nodes_mm, model.mesh, color=MUSCLE_COLOURS[m], lw=2.0)
             F = float(np.asarray(eq.muscle_force_n)[k])
-            frac = float(np.asarray(eq.lambda_mm)[k] / model.muscles.rest_lambda_mm()[k])
-            txt = f"λ = {frac:.2f} × rest, F = {F:.2f} N"
+            txt = f"λ = {recruited_fraction(eq, m, model):.2f} × rest, F = {F:.2f} N"
             if actions and m in actions and actions[m].get("holds") is not None:
                 a = actions[m]
                 txt += f"\nbody dx {a['body_dx']:+.1f}, dorsum dy {a['dorsum_dy']:+.1f} mm"

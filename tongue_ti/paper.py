@@ -527,7 +527,7 @@ def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
     while 0.88 settles with the tip depressed (docs/model_research.md S13).
     :func:`muscle_actions` reports the fraction each muscle used."""
     from .calibration import SILENT_FRACTION
-    from .simulate import SimulationDiverged, equilibria, single_muscle_equilibria
+    from .simulate import equilibria, single_muscle_equilibria
 
     model = _model(model)
     out = single_muscle_equilibria(fraction, model=model)
@@ -979,6 +979,8 @@ def _claims_fig3(actions):
                       measured=_NOT_RUN.format("the single-muscle equilibria"))
                 for m, (st, _) in MUSCLE_ACTION_CLAIMS.items()]
     out = []
+    # the command most muscles used (a muscle settled at a weaker one says so)
+    common = float(np.median([b["fraction"] for b in actions.values() if "fraction" in b] or [0.0]))
     for m, (st, signs) in MUSCLE_ACTION_CLAIMS.items():
         a = actions.get(m)
         if a is None or a.get("holds") is None:
@@ -986,7 +988,6 @@ def _claims_fig3(actions):
                              measured="not measured: " + (a or {}).get("reason", "no result")))
             continue
         meas = ", ".join(f"{d} {a[d]:+.2f} mm" for d, _ in signs)
-        common = float(np.median([b["fraction"] for b in actions.values() if "fraction" in b]))
         if abs(a.get("fraction", common) - common) > 1e-9:
             meas += (f" (at λ = {a['fraction']:.2f} × rest; at the others' {common:.2f} "
                      "its settle failed)")
