@@ -222,14 +222,59 @@ def test_root_in_front_of_pharynx(mesh, vt):
     assert gap.min() >= 10.0 and gap.max() <= 18.0
 
 
+# The generator's floats come from numpy's transcendental functions, whose SIMD code paths
+# differ between CPUs in the last bit (4e-14 mm seen without AVX-512). The packaged file is what
+# every machine simulates, so it must match the generator to far below any modelled length, not
+# bit for bit: 1e-9 mm is 10^4 times the spread seen and 10^5 times below the contact's 0.1 mm.
+ACROSS_MACHINES_MM = 1e-9
+
+
+def _same_document(a, b, atol, where="doc"):
+    """JSON documents equal in structure, strings and integers; floats within ``atol``."""
+    assert type(a) is type(b) or {type(a), type(b)} <= {int, float}, where
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _same_document(a[k], b[k], atol, f"{where}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same_document(x, y, atol, f"{where}[{i}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert abs(a - b) <= atol, (where, a, b)
+    else:
+        assert a == b, where
+
+
 def test_json_round_trip_equals_generator(mesh, vt, tmp_path):
     m0, v0 = G.load_default_geometry()
-    assert m0.equals(mesh) and v0.equals(vt)
+    assert m0.equals(mesh, atol_mm=ACROSS_MACHINES_MM)
+    assert v0.equals(vt, atol_mm=ACROSS_MACHINES_MM)
     path = G.write_default_geometry(tmp_path / "g.json")
     m1, v1 = G.load_geometry(path)
+    # within one machine the round trip through JSON is exact (repr of a float round-trips)
     assert m1.equals(mesh) and v1.equals(vt)
-    # the packaged file is exactly what the generator writes now
-    assert path.read_text() == G.default_geometry_path().read_text()
+    # the packaged file is what the generator writes now, up to the last bits of another CPU
+    _same_document(json.loads(path.read_text()),
+                   json.loads(G.default_geometry_path().read_text()), ACROSS_MACHINES_MM)
+
+
+def test_equals_tolerance():
+    m, v = G.load_default_geometry()
+    nodes = np.array(m.nodes)
+    nodes[5, 0] += 1e-12
+    import dataclasses
+
+    nudged = dataclasses.replace(m, nodes=nodes)
+    assert not nudged.equals(m) and nudged.equals(m, atol_mm=1e-9)
+    nodes[5, 0] += 1e-6
+    assert not dataclasses.replace(m, nodes=nodes).equals(m, atol_mm=1e-9)
+    quads = np.array(m.quads)
+    quads[0] = quads[0][::-1]
+    assert not dataclasses.replace(m, quads=quads).equals(m, atol_mm=1.0)  # ids stay exact
+    palate = np.array(v.palate)
+    palate[0, 1] -= 1e-12
+    assert dataclasses.replace(v, palate=palate).equals(v, atol_mm=1e-9)
 
 
 def test_provenance(tmp_path):

@@ -247,9 +247,22 @@ class VocalTract:
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name).tolist() for f in fields(self)}
 
-    def equals(self, other: "VocalTract") -> bool:
-        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name))
+    def equals(self, other: "VocalTract", atol_mm: float = 0.0) -> bool:
+        """Same contours: bit for bit by default (right within one machine), or every
+        coordinate within ``atol_mm`` (across machines, whose maths libraries may differ in
+        the last bit)."""
+        return all(_arrays_match(getattr(self, f.name), getattr(other, f.name), atol_mm)
                    for f in fields(self))
+
+
+def _arrays_match(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
+    """Same dtype and shape, and equal (``atol`` 0) or within ``atol`` element-wise."""
+    a, b = np.asarray(a), np.asarray(b)
+    if a.dtype != b.dtype or a.shape != b.shape:
+        return False
+    if atol == 0.0:
+        return bool(np.array_equal(a, b))
+    return bool(np.all(np.abs(a - b) <= atol))
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,11 +335,14 @@ class Mesh:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
 
-    def equals(self, other: "Mesh") -> bool:
+    def equals(self, other: "Mesh", atol_mm: float = 0.0) -> bool:
+        """Same mesh: node sets, counts and connectivity exactly; node coordinates bit for bit
+        by default (right within one machine) or within ``atol_mm`` (across machines)."""
         for f in fields(self):
             a, b = getattr(self, f.name), getattr(other, f.name)
             if isinstance(a, np.ndarray):
-                if a.dtype != b.dtype or not np.array_equal(a, b):
+                tol = atol_mm if a.dtype.kind == "f" else 0.0
+                if not _arrays_match(a, b, tol):
                     return False
             elif a != b:
                 return False
