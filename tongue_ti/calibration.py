@@ -66,8 +66,9 @@ class ShapeGoal:
         return self.posterior_to or self.anterior_to
 
 
-# Requested shapes: DESIGN.md §4 and the paper's Figures 4-5 (palate at y ≈ 119 mm at x 75,
-# 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).  The vowels must stay at
+# Requested shapes: docs/model.md, Targets and control, after the paper's Figures 4-5 (palate
+# at y ≈ 119 mm at x 75, 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).
+# The vowels must stay at
 # least 1–1.5 mm below the palate (they are not closures); [a] is low and back (its dorsum behind
 # the rest position, the root towards the pharynx) and [u] high and back, so that both lie
 # behind the [k] targets, as in the paper's Figures 4–5; the [k] targets lie 3–4 mm beyond the

@@ -107,7 +107,8 @@ def _finish(own, ok=True):
 # summary measures (one flat row: simulate's summary and the sweep CSV share it)
 # --------------------------------------------------------------------------------------------
 def summary_row(result) -> dict:
-    """The measures of DESIGN.md §5 as a flat {column: value} (units in the names)."""
+    """The measures of docs/model.md, Measured outcomes, as a flat {column: value} (units in
+    the names)."""
     on, off = result.closure_s
     # rounding to a nanosecond drops float noise such as 204.00000000000003 (the closure ends
     # are interpolated between records, so they need not fall on whole records)

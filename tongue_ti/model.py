@@ -61,8 +61,8 @@ class ModelParams:
     # old linear law, STY passed 75 kPa from 1.21 N; docs S13).  Cross-sections cannot set them:
     # the paper's HG, the largest, saturates first.  The thin intrinsic muscles 1 N
     F_sat_n: tuple = (2.8, 2.8, 0.8, 2.8, 1.0, 1.0, 1.0)
-    # activation stiffening E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p.  DESIGN §3's
-    # linear law (p = 1) cannot hold the paper's three statements together (§2.2.3: E_max at
+    # activation stiffening E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p.  The original
+    # linear law (docs/model.md, Activation stiffening) (p = 1) cannot hold the paper's three statements together (§2.2.3: E_max at
     # 2.8 N for GGp, 40–75 kPa at 0.5–1.5 N): it gives GGp 28 kPa at 0.5 N.  p is fitted to the
     # band's low end, GGp 40 kPa at 0.5 N (p ≤ ln(27.75/87.75)/ln(0.5/2.8) = 0.668), and the high
     # end checks it: 70 kPa at 1.5 N.  Any p in [0.537, 0.668] meets both ends (docs S13)
@@ -128,7 +128,7 @@ class ModelParams:
             raise ValueError("mu_reflex_s and contact_mu must be >= 0")
         if not (0.0 < self.stiffening_exponent <= 4.0):
             raise ValueError(f"stiffening_exponent={self.stiffening_exponent!r} must lie in "
-                             "(0, 4] (1 = the linear law of DESIGN §3)")
+                             "(0, 4] (1 = the linear law)")
         if not (0.0 <= self.activation_onset_mm <= 5.0):
             raise ValueError(f"activation_onset_mm={self.activation_onset_mm!r} must lie in [0, 5] mm")
         if not (0.0 <= self.nu < 0.5):

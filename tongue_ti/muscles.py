@@ -8,7 +8,7 @@ T = ρ_f·(exp(c·A) − 1), capped at T_max,f.  ρ_f and T_max,f are the muscle
 force cap split equally over its fibres (``fibre_share``).  The muscle force is the sum of its
 fibre tensions.  The muscle's elements
 stiffen with its force: E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p (p =
-``ModelParams.stiffening_exponent``, 2/3; 1 is DESIGN §3's linear law).  With
+``ModelParams.stiffening_exponent``, 2/3; 1 is the linear law of docs/model.md).  With
 ``"insertion_elements": true`` in the layout file, a muscle's elements include every element
 around a free end node of its fibres (:func:`_with_insertion_elements`).
 

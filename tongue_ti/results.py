@@ -1,4 +1,4 @@
-"""SimulationResult: recorded arrays of one run and the measures of DESIGN.md §5.
+"""SimulationResult: recorded arrays of one run and its measures (docs/model.md, Measured outcomes).
 
 Definitions shared by tests, notebooks and reports:
 
