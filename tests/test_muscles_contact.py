@@ -1,4 +1,6 @@
 """Muscle and contact forces of the fused kernel against NumPy references of the same laws."""
+import importlib
+
 import numpy as np
 import pytest
 
@@ -212,18 +214,90 @@ def test_fibre_insertions_lie_in_their_muscle_tissue(model):
             assert set(around.tolist()) <= set(lay.elements[fib.muscle].tolist()), (fib.muscle, n)
 
 
-def test_figure3_falls_back_to_a_weaker_command_when_a_settle_fails(model):
-    # IL alone at 0.85 × rest pulls the tip into the mesh until a Newton step diverges; the
-    # Figure 3 helper settles it at the first weaker fraction that works and keeps the others
+def test_figure3_falls_back_to_a_weaker_command_when_a_settle_fails(model, monkeypatch):
+    # The fallback is tested with injected failures, not a real divergence: whether a marginal
+    # settle (IL alone at 0.85 x rest) diverges depends on the CPU's last bits. Here IL "fails"
+    # at 0.85 and at the first weaker fraction 0.88; the helper must move on to 0.91, keep every
+    # other muscle's settle as it was, and report the fraction it used.
     from tongue_ti import paper
-    from tongue_ti.simulate import SimulationDiverged, single_muscle_equilibria
 
-    plain = single_muscle_equilibria(0.85, model=model)
-    assert isinstance(plain["IL"], SimulationDiverged)
+    S = importlib.import_module("tongue_ti.simulate")  # the module, not the function
+
+    il = mu.MUSCLES.index("IL")
+    rest = model.muscles.rest_lambda_mm()
+    real_equilibria = S.equilibria
+    plain = S.single_muscle_equilibria(0.85, model=model)  # before anything is patched
+    tried = []
+
+    def single(fraction, *, model=None, palate=False):
+        return {**plain, "IL": S.SimulationDiverged("injected: IL at 0.85")}
+
+    def equilibria(lambdas_mm, **kw):
+        f = round(float(np.asarray(lambdas_mm)[0][il] / rest[il]), 6)
+        tried.append(f)
+        if f == 0.88:
+            return [S.SimulationDiverged("injected: IL at 0.88")]
+        return real_equilibria(lambdas_mm, **kw)
+
+    monkeypatch.setattr(S, "single_muscle_equilibria", single)
+    monkeypatch.setattr(S, "equilibria", equilibria)
     safe = paper.single_muscle_equilibria_safe(0.85, model=model)
-    assert paper.recruited_fraction(safe["IL"], "IL", model) == pytest.approx(0.88)
+    assert tried == [0.88, 0.91]  # in order, stopping at the first that settles
+    assert paper.recruited_fraction(safe["IL"], "IL", model) == pytest.approx(0.91)
     for m in mu.MUSCLES:
         if m != "IL":
             assert np.array_equal(safe[m].nodes_mm, plain[m].nodes_mm), m
     tip = model.mesh.column_nodes(model.mesh.n_columns - 1)
     assert (safe["IL"].nodes_mm[tip, 1] - model.mesh.nodes[tip, 1]).mean() < -0.2  # depressed
+
+
+def test_figure3_reports_a_muscle_that_fails_at_every_fraction(model, monkeypatch):
+    from tongue_ti import paper
+
+    S = importlib.import_module("tongue_ti.simulate")  # the module, not the function
+
+    plain = S.single_muscle_equilibria(0.85, model=model)
+
+    def single(fraction, *, model=None, palate=False):
+        return {**plain, "IL": S.SimulationDiverged("injected")}
+
+    monkeypatch.setattr(S, "single_muscle_equilibria", single)
+    monkeypatch.setattr(S, "equilibria",
+                        lambda lams, **kw: [S.SimulationDiverged("injected: still failing")])
+    safe = paper.single_muscle_equilibria_safe(0.85, model=model)
+    assert isinstance(safe["IL"], S.SimulationDiverged) and "still failing" in str(safe["IL"])
+    assert not isinstance(safe["GGp"], BaseException)
+
+
+def test_figure3_il_alone_settles_at_some_command(model):
+    # the real IL settle at 0.85 x rest is marginal (it settles or diverges depending on the
+    # CPU): whatever this machine gives, the helper returns a posture that has settled
+    from tongue_ti import paper
+    from tongue_ti.simulate import EQUILIBRIUM_TOL_MM_S
+
+    safe = paper.single_muscle_equilibria_safe(0.85, model=model)
+    assert not isinstance(safe["IL"], BaseException)
+    assert paper.recruited_fraction(safe["IL"], "IL", model) in [pytest.approx(f) for f in
+                                                                (0.85, 0.88, 0.91, 0.94, 0.97)]
+    assert safe["IL"].residual_speed_mm_s < EQUILIBRIUM_TOL_MM_S
+
+
+def test_figure3_an_unsettled_run_counts_as_a_failure(model, monkeypatch):
+    # a settle that ran out of time while still moving is not a posture: the helper moves on
+    from dataclasses import replace
+
+    from tongue_ti import paper
+
+    S = importlib.import_module("tongue_ti.simulate")
+    real_single = S.single_muscle_equilibria
+
+    def single(fraction, *, model=None, palate=False):
+        out = real_single(fraction, model=model, palate=palate)
+        out["IL"] = replace(out["GGp"], residual_speed_mm_s=137.0, settle_time_s=3.0)
+        return out
+
+    monkeypatch.setattr(S, "single_muscle_equilibria", single)
+    safe = paper.single_muscle_equilibria_safe(0.85, model=model)
+    assert paper.recruited_fraction(safe["IL"], "IL", model) > 0.85
+    votes = paper.single_muscle_votes((0.85,), model=model)
+    assert set(votes) == set(mu.MUSCLES) and all(list(v) == [0.85] for v in votes.values())

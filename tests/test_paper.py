@@ -260,3 +260,93 @@ def test_moduli_claim_judges_the_muscles_at_speech_forces():
     assert moduli_claim(run(forces, {"GGp": 32e3, "STY": 56e3, "GGa": 30e3, "HG": 45e3})).holds is False
     weak = {m: 0.1 for m in forces}
     assert moduli_claim(run(weak, {m: 30e3 for m in forces})).holds is None
+
+
+def _margin_value(claim):
+    return float(claim.margin.split()[0])
+
+
+def test_margin_rule():
+    # holds: the smallest distance; near the edge when any distance is within the band
+    m = paper._margin([("a", 0.5, "mm"), ("b", 0.004, "mm")])
+    assert m["margin"].startswith("+0.004 mm (b)") and m["near_edge"] is True
+    assert paper._margin([("a", 0.5, "mm"), ("b", 0.3, "mm²")])["near_edge"] is False
+    # fails: the worst broken condition; near the edge only if every broken one is within it
+    m = paper._margin([("a", -0.004, "mm"), ("b", 2.0, "mm")])
+    assert m["margin"].startswith("-0.004 mm (a)") and m["near_edge"] is True
+    m = paper._margin([("a", -0.004, "mm"), ("b", -0.3, "mm")])
+    assert m["margin"].startswith("-0.30 mm (b)") and m["near_edge"] is False
+    # the closest condition is chosen relative to its unit's band (0.04 mm² < 0.05, 0.02 mm > 0.01)
+    assert "(area)" in paper._margin([("slide", 0.02, "mm"), ("area", 0.04, "mm²")])["margin"]
+    assert paper._margin([("x", float("nan"), "mm")]) == {}
+
+
+def test_every_judged_claim_has_a_margin_of_its_verdicts_sign():
+    fwd = fabricated(loop_path("ccw", r=4.0), closure=(200, 300))
+    small = fabricated(loop_path("ccw", r=2.0), closure=(200, 300))
+    p = np.zeros((T, 2))
+    p[:, 0] = 90.0 + np.linspace(0, 3, T)
+    p[:, 1] = 100.0 + np.sin(np.linspace(0, np.pi, T))
+    back = fabricated(p, closure=(200, 300), sequence="iki")
+    deep = fabricated(loop_path("ccw"), closure=(200, 300), penetration=0.3)
+    judged = 0
+    for runs in ({"aka": fwd, "uku": small, "iki": back}, {"aka": deep}):
+        for c in paper.claims(runs, groups=["vcv_loops", "release", "contact", "mesh"]):
+            if c.holds is None:
+                continue
+            judged += 1
+            assert c.margin, c.id
+            assert (_margin_value(c) > 0) == c.holds, (c.id, c.margin)
+    assert judged >= 6
+    # a loop whose smallest area is a hair above zero is flagged
+    tiny = fabricated(loop_path("ccw", r=0.05), closure=(200, 300))
+    c = {c.id: c for c in paper.claims({"aka": fwd, "uku": tiny, "iki": back},
+                                       groups=["vcv_loops"])}["fig6_7_forward_loops"]
+    assert c.holds is True and c.near_edge is True and "uku" in c.margin
+
+
+def test_claims_page_shows_margin_and_edge(tmp_path):
+    from tongue_ti.claims import claims_from_json, claims_to_json, format_claim, render_claims_html
+
+    cl = [Claim("a", "§1", "x", "1 mm", "> 0", True, margin="+1.00 mm (x)"),
+          Claim("b", "§2", "y", "0.001 mm", "> 0", True, margin="+0.001 mm (y)", near_edge=True)]
+    back = claims_from_json(claims_to_json(cl, tmp_path / "c.claims.json"))
+    assert back == cl
+    text = render_claims_html(back, tmp_path / "c.html").read_text()
+    assert "+0.001 mm (y)" in text and text.count('class="edge" title') == 1
+    assert "1 near the edge" in text
+    assert "NEAR THE EDGE" in format_claim(cl[1]) and "NEAR" not in format_claim(cl[0])
+
+
+def test_figure3_vote_over_commands():
+    # IL's sign test ("depresses the tip": tip_dy < -0.2 mm) on fabricated postures: the verdict
+    # is the majority of the commands that settled, a split vote is near the edge, a tie is
+    # not measured
+    from types import SimpleNamespace
+
+    from tongue_ti.simulate import SimulationDiverged
+
+    model = TongueModel.default()
+    rest_lam = model.muscles.rest_lambda_mm()
+    tip = model.mesh.column_nodes(model.mesh.n_columns - 1)
+
+    def posture(tip_dy, f=0.85):
+        X = np.array(model.mesh.nodes)
+        X[tip, 1] += tip_dy
+        lam = np.array(rest_lam)
+        lam[MUSCLES.index("IL")] *= f
+        return SimpleNamespace(nodes_mm=X, lambda_mm=lam)
+
+    def claim(votes, shown=-0.5):
+        acts = paper.muscle_actions({"IL": posture(shown)}, model, votes={"IL": votes})
+        return {c.id: c for c in paper.claims(muscle_actions_=acts, groups=["fig3"])}["fig3_IL"]
+
+    c = claim({0.85: posture(-0.5), 0.88: posture(-0.4), 0.91: posture(-0.3)})
+    assert c.holds is True and not c.near_edge and c.margin.startswith("+0.20 mm")
+    c = claim({0.85: posture(+0.03), 0.88: posture(-0.41), 0.91: posture(-0.26)}, shown=+0.03)
+    assert c.holds is True and c.near_edge and "disagree" in c.margin
+    assert "0.85: fails, 0.88: holds, 0.91: holds" in c.measured
+    c = claim({0.85: SimulationDiverged("x"), 0.88: posture(-0.41), 0.91: posture(+0.1)})
+    assert c.holds is None and "no settle" in c.measured
+    c = claim({0.85: SimulationDiverged("x"), 0.88: posture(-0.41), 0.91: posture(-0.26)})
+    assert c.holds is True and c.near_edge  # a command that did not settle is not unanimous

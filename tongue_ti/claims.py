@@ -1,4 +1,4 @@
-"""The paper's claims next to the model's measured values (DESIGN.md §5).
+"""The paper's claims next to the model's measured values (docs/model.md, Measured outcomes).
 
 Notebooks measure claims and write them with :func:`claims_to_json` to
 ``<claims_dir>/<report name>.claims.json``; :func:`collect_claims` merges those files into one
@@ -13,7 +13,8 @@ import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-__all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", "collect_claims"]
+__all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", "collect_claims",
+           "format_claim"]
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,10 @@ class Claim:
 
     ``holds``: True (measured, holds), False (measured, does not hold), None (not measured).
     ``report``: the report that measured it (filled in by :func:`collect_claims` when empty).
+    ``margin``: how far the deciding measured value lies from its threshold (text with unit;
+    positive on the side of the verdict's "holds"), ``near_edge``: True when that distance is
+    so small that the verdict could flip with last-bit differences between machines or a
+    tighter solver (see :data:`tongue_ti.paper.EDGE_BAND`).
     """
 
     id: str
@@ -31,6 +36,8 @@ class Claim:
     tolerance: str = ""
     holds: bool | None = None
     report: str = ""
+    margin: str = ""
+    near_edge: bool = False
 
     @property
     def status(self) -> str:
@@ -48,10 +55,19 @@ class Claim:
         holds = kw.get("holds")
         # anything but a JSON true/false (a string, a number) is "not measured"
         kw["holds"] = holds if isinstance(holds, bool) else None
-        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report"):
+        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report", "margin"):
             if k in kw and kw[k] is not None and not isinstance(kw[k], str):
                 kw[k] = str(kw[k])
+        kw["near_edge"] = kw.get("near_edge") is True
         return cls(**kw)
+
+
+def format_claim(c: "Claim") -> str:
+    """One line for a notebook or a terminal: status, id, measured value and margin."""
+    line = f"{c.status:>12}  {c.id}: {c.measured}"
+    if c.margin:
+        line += f"  [margin {c.margin}" + ("; NEAR THE EDGE" if c.near_edge else "") + "]"
+    return line
 
 
 _LABEL = {"holds": "holds", "fails": "does not hold", "not-measured": "not measured"}
@@ -71,6 +87,8 @@ tr.holds td.st{border-left:5px solid #2da44e}
 tr.fails td.st{border-left:5px solid #cf222e}
 tr.not-measured td.st{border-left:5px solid #aaa}
 .summary span{margin-right:1rem}
+.edge{display:inline-block;margin-top:.2rem;padding:0 .4rem;border-radius:.5rem;background:#fff1c2;
+color:#7a5300;font-size:.8rem;font-weight:600}
 a{color:#0b57d0}
 """
 
@@ -86,6 +104,7 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
     path.parent.mkdir(parents=True, exist_ok=True)
     e = html.escape
     counts = {k: sum(c.status == k for c in claims) for k in _LABEL}
+    n_edge = sum(c.near_edge for c in claims)
     rows = []
     for c in claims:
         st = c.status
@@ -93,10 +112,14 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
             f'<tr class="{st}" data-status="{st}">'
             f"<td>{e(c.id)}</td><td>{e(c.section)}</td><td>{e(c.paper_statement)}</td>"
             f"<td>{e(c.measured) or '&mdash;'}</td><td>{e(c.tolerance) or '&mdash;'}</td>"
-            f'<td class="st"><span class="badge">{_LABEL[st]}</span></td>'
+            f"<td>{e(c.margin) or '&mdash;'}</td>"
+            f'<td class="st"><span class="badge">{_LABEL[st]}</span>'
+            + ('<br><span class="edge" title="the margin is within the band in which last-bit '
+               'differences could flip the verdict">near the edge</span>' if c.near_edge else "")
+            + "</td>"
             f"<td>{e(c.report)}</td></tr>")
     if not rows:
-        rows.append('<tr><td colspan="7"><em>no claims recorded</em></td></tr>')
+        rows.append('<tr><td colspan="8"><em>no claims recorded</em></td></tr>')
     now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
     back = f' &middot; <a href="{e(back_link)}">all reports</a>' if back_link else ""
     doc = f"""<!DOCTYPE html>
@@ -107,10 +130,15 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
 <h1>{e(title)}</h1>
 <p class="meta">{e(subtitle) + ' &middot; ' if subtitle else ''}generated {now}{back}</p>
 <p class="summary"><span>{counts['holds']} hold</span><span>{counts['fails']} do not hold</span>
-<span>{counts['not-measured']} not measured</span></p>
+<span>{counts['not-measured']} not measured</span>
+<span>{n_edge} near the edge</span></p>
+<p class="meta">margin: how far the deciding measured value lies from its threshold (positive: on
+the side of "holds"; for several conditions, the closest one). A verdict is marked
+<span class="edge">near the edge</span> when its margin is within the band in which last-bit
+differences between machines could flip it.</p>
 <table>
 <thead><tr><th>id</th><th>section</th><th>paper</th><th>measured</th><th>tolerance</th>
-<th>status</th><th>report</th></tr></thead>
+<th>margin</th><th>status</th><th>report</th></tr></thead>
 <tbody>
 {chr(10).join(rows)}
 </tbody></table>

@@ -14,7 +14,8 @@ Experiments (Perrier et al.):
 * :func:`muscle_actions` — Figure 3 descriptors of each muscle's action alone (§2.1.1).
 
 :func:`claims` turns those results into :class:`tongue_ti.claims.Claim` rows, one group per row
-of DESIGN.md §5; a group whose inputs were not run gives ``holds=None`` with the reason.
+of the claims table in docs/model.md, Measured outcomes; a group whose inputs were not run gives
+``holds=None`` with the reason.
 
 Conventions: x grows posteriorly, so *forward* is −x; the tracked nodes are numbered 1–4 from
 front to back; "node 3" (index 2 of ``tracked_nodes``) is the paper's "second node from the back".
@@ -35,7 +36,8 @@ __all__ = [
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
     "palate_comparison", "slide_amplitudes_mm", "slide_amplitude_by_v1_mm",
-    "single_muscle_equilibria_safe", "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
+    "single_muscle_equilibria_safe", "single_muscle_votes", "FIG3_VOTE_FRACTIONS",
+    "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
     "closure_target_distances_mm", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
 ]
 
@@ -518,19 +520,39 @@ MUSCLE_ACTION_CLAIMS = {
 }
 
 
+# Figure 3's verdicts are votes over three command strengths fixed in advance: the settle of a
+# single muscle near its strongest commands can depend on the CPU's last bits (IL alone at
+# 0.85 × rest settles on one machine and diverges on another, and 0.86 never settles), so a
+# verdict read from one command alone could flip between machines.
+FIG3_VOTE_FRACTIONS = (0.85, 0.88, 0.91)
+
+
+def _unsettled_as_failure(eq, muscle, fraction):
+    """A settle that ran out of time above the equilibrium tolerance is not a posture."""
+    from .simulate import EQUILIBRIUM_TOL_MM_S, SimulationDiverged
+
+    if isinstance(eq, BaseException) or eq.residual_speed_mm_s < EQUILIBRIUM_TOL_MM_S:
+        return eq
+    return SimulationDiverged(
+        f"{muscle} alone at λ = {fraction:.2f} × rest did not settle: nodes still move at "
+        f"{eq.residual_speed_mm_s:.3g} mm/s after {eq.settle_time_s:.2f} s (tolerance "
+        f"{EQUILIBRIUM_TOL_MM_S} mm/s)")
+
+
 def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
                                   weaker=(0.88, 0.91, 0.94, 0.97)) -> dict:
-    """:func:`tongue_ti.simulate.single_muscle_equilibria`, but a muscle whose settle fails is
-    settled again at the ``weaker`` fractions of its rest λ (those above ``fraction``, in order)
-    and the first that settles is kept; a muscle that fails at all of them is returned as the
-    last exception.  IL at 0.85 × rest pulls the tip into the mesh until a Newton step diverges,
-    while 0.88 settles with the tip depressed (docs/model_research.md S13).
+    """:func:`tongue_ti.simulate.single_muscle_equilibria`, but a muscle whose settle fails
+    (diverges, or does not settle in time) is settled again at the ``weaker`` fractions of its
+    rest λ (those above ``fraction``, in order) and the first that settles is kept; a muscle that
+    fails at all of them is returned as the last exception.  Whether IL alone at 0.85 × rest
+    settles depends on the machine (docs/model_research.md S13, S14).
     :func:`muscle_actions` reports the fraction each muscle used."""
     from .calibration import SILENT_FRACTION
     from .simulate import equilibria, single_muscle_equilibria
 
     model = _model(model)
     out = single_muscle_equilibria(fraction, model=model)
+    out = {m: _unsettled_as_failure(eq, m, fraction) for m, eq in out.items()}
     rest = model.muscles.rest_lambda_mm()
     for k, m in enumerate(MUSCLES):
         for f in [f for f in weaker if f > fraction]:
@@ -538,8 +560,32 @@ def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
                 break
             lam = rest * SILENT_FRACTION
             lam[k] = rest[k] * f
-            out[m] = equilibria([lam], palate=False, model=model, names=[m],
-                                raise_on_failure=False)[0]
+            out[m] = _unsettled_as_failure(
+                equilibria([lam], palate=False, model=model, names=[m],
+                           raise_on_failure=False)[0], m, f)
+    return out
+
+
+def single_muscle_votes(fractions=FIG3_VOTE_FRACTIONS, *, model=None) -> dict:
+    """{muscle: {fraction: Equilibrium, or the exception of a settle that failed or did not
+    settle}}: each muscle alone at each fraction of its rest λ (the others silent), one batch."""
+    from .calibration import SILENT_FRACTION
+    from .simulate import equilibria
+
+    model = _model(model)
+    rest = model.muscles.rest_lambda_mm()
+    lams, keys = [], []
+    for k, m in enumerate(MUSCLES):
+        for f in fractions:
+            lam = rest * SILENT_FRACTION
+            lam[k] = rest[k] * f
+            lams.append(lam)
+            keys.append((m, f))
+    eqs = equilibria(lams, palate=False, model=model, names=[m for m, _ in keys],
+                     raise_on_failure=False)
+    out = {m: {} for m in MUSCLES}
+    for (m, f), eq in zip(keys, eqs):
+        out[m][f] = _unsettled_as_failure(eq, m, f)
     return out
 
 
@@ -550,7 +596,7 @@ def recruited_fraction(equilibrium, muscle, model=None) -> float:
     return float(np.asarray(equilibrium.lambda_mm)[k] / model.muscles.rest_lambda_mm()[k])
 
 
-def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
+def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2, votes=None) -> dict:
     """Figure 3 descriptors from {muscle: Equilibrium} (:func:`single_muscle_equilibria`):
     {muscle: {descriptor: mm, ..., "holds": bool|None, "statement": str}}.
 
@@ -561,6 +607,23 @@ def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
     an exception (a failed settle) gives holds=None.
     """
     model = _model(model)
+    out = {}
+    for m, (statement, signs) in MUSCLE_ACTION_CLAIMS.items():
+        eq = equilibria_by_muscle.get(m)
+        if eq is None or isinstance(eq, BaseException):
+            out[m] = {"statement": statement, "holds": None,
+                      "reason": f"no equilibrium ({eq!r})"}
+            continue
+        desc = _action_descriptors(eq.nodes_mm, model)
+        ok = all(np.isfinite(desc[d]) and s * desc[d] > tol_mm for d, s in signs)
+        out[m] = {**desc, "statement": statement, "holds": bool(ok), "signs": signs,
+                  "fraction": recruited_fraction(eq, m, model)}
+        if votes is not None and votes.get(m):
+            out[m].update(_action_vote(votes[m], signs, tol_mm, model))
+    return out
+
+
+def _action_descriptors(nodes_mm, model) -> dict:
     mesh = model.mesh
     X0 = mesh.nodes
     free = np.setdiff1d(np.arange(mesh.n_nodes), mesh.fixed_nodes)
@@ -569,32 +632,70 @@ def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2) -> dict:
     pns_x = float(model.vocal_tract.hard_palate[-1, 0])
     velar = dors[X0[dors, 0] > pns_x]
     tip = mesh.column_nodes(mesh.n_columns - 1)
-    out = {}
-    for m, (statement, signs) in MUSCLE_ACTION_CLAIMS.items():
-        eq = equilibria_by_muscle.get(m)
-        if eq is None or isinstance(eq, BaseException):
-            out[m] = {"statement": statement, "holds": None,
-                      "reason": f"no equilibrium ({eq!r})"}
+    dX = np.asarray(nodes_mm) - X0
+    return {"body_dx": float(dX[free, 0].mean()), "dorsum_dy": float(dX[dors, 1].mean()),
+            "front_dorsum_dy": float(dX[front, 1].mean()),
+            "velar_dorsum_dy": float(dX[velar, 1].max()) if len(velar) else float("nan"),
+            "tip_dx": float(dX[tip, 0].mean()), "tip_dy": float(dX[tip, 1].mean())}
+
+
+def _action_vote(by_fraction: dict, signs, tol_mm, model) -> dict:
+    """The sign test at each command of {fraction: Equilibrium|exception}: the verdict is the
+    majority of the commands that settled (None on a tie), its margin the median of their
+    smallest signed distances to the ±tol_mm thresholds."""
+    margins = {}
+    for f, eq in sorted(by_fraction.items()):
+        if isinstance(eq, BaseException):
+            margins[f] = None
             continue
-        X = np.asarray(eq.nodes_mm)
-        dX = X - X0
-        desc = {"body_dx": float(dX[free, 0].mean()), "dorsum_dy": float(dX[dors, 1].mean()),
-                "front_dorsum_dy": float(dX[front, 1].mean()),
-                "velar_dorsum_dy": float(dX[velar, 1].max()) if len(velar) else float("nan"),
-                "tip_dx": float(dX[tip, 0].mean()), "tip_dy": float(dX[tip, 1].mean())}
-        ok = all(np.isfinite(desc[d]) and s * desc[d] > tol_mm for d, s in signs)
-        out[m] = {**desc, "statement": statement, "holds": bool(ok), "signs": signs,
-                  "fraction": recruited_fraction(eq, m, model)}
-    return out
+        d = _action_descriptors(eq.nodes_mm, model)
+        margins[f] = min(s * d[k] - tol_mm for k, s in signs)
+    settled = [v for v in margins.values() if v is not None and np.isfinite(v)]
+    n_hold = sum(v > 0 for v in settled)
+    n_fail = len(settled) - n_hold
+    holds = None if n_hold == n_fail else n_hold > n_fail
+    return {"vote_margins_mm": margins, "vote_holds": holds,
+            "vote_median_mm": float(np.median(settled)) if settled else float("nan"),
+            "vote_unanimous": bool(settled) and (n_hold == 0 or n_fail == 0)
+            and len(settled) == len(margins)}
 
 
 # ============================================================================================
-# Claims (DESIGN.md §5)
+# Claims (docs/model.md, Measured outcomes)
 # ============================================================================================
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "fig12", "fig13",
                 "fig14", "contact", "forces", "fig3", "targets", "mesh")
 
 _NOT_RUN = "not measured: this report did not run {}"
+
+
+# A verdict is "near the edge" when a deciding value lies closer to its threshold than this
+# (per unit). Last-bit differences between CPUs reach a trajectory mostly through the solver's
+# discrete decisions (Newton stops at its 1e-3 mm tolerance, a factor is refreshed or not), so
+# lengths are banded at 10x the Newton tolerance, areas at 0.05 mm² (a loop of 5 mm by 0.01 mm),
+# forces at 0.01 N, moduli at 0.5 kPa, λ changes at 0.1 % of rest, det J ratios at 0.01.
+EDGE_BAND = {"mm": 0.01, "mm²": 0.05, "N": 0.01, "kPa": 0.5, "%": 0.1, "": 0.01}
+
+
+def _margin(conditions) -> dict:
+    """``margin`` and ``near_edge`` of a Claim judged by all of ``conditions``: (label, signed
+    distance to the threshold, unit) with the distance > 0 where the condition holds.
+
+    The claim holds iff every distance is positive; the margin shown is the smallest one (the
+    condition closest to breaking, or the worst broken one). It is near the edge when it holds
+    with some distance within :data:`EDGE_BAND`, or fails with every broken distance within it
+    (only then could a tiny change make it hold)."""
+    conds = [(lab, float(d), u) for lab, d, u in conditions if np.isfinite(d)]
+    if not conds:
+        return {}
+    lab, d, u = min(conds, key=lambda c: c[1] / EDGE_BAND[c[2]])
+    broken = [c for c in conds if c[1] <= 0]
+    if broken:
+        edge = all(-c[1] <= EDGE_BAND[c[2]] for c in broken)
+    else:
+        edge = any(c[1] <= EDGE_BAND[c[2]] for c in conds)
+    nd = 3 if abs(d) < 0.1 else 2
+    return {"margin": f"{d:+.{nd}f} {u}".strip() + f" ({lab})", "near_edge": bool(edge)}
 
 
 def _fmt(x, unit="mm", nd=2):
@@ -631,12 +732,15 @@ def _claims_vcv_loops(results):
                      "[aka] and [uku]: forward (counter-clockwise) loops at all four nodes",
                      measured=f"signed loop areas nodes 1–4: aka {_nodes_fmt(areas['aka'], 'mm²')}, "
                               f"uku {_nodes_fmt(areas['uku'], 'mm²')}",
-                     tolerance="all eight areas > 0 (counter-clockwise)", holds=bool(ok)))
+                     tolerance="all eight areas > 0 (counter-clockwise)", holds=bool(ok),
+                     **_margin([(f"{s} node {n + 1} area", areas[s][n], "mm²")
+                                for s in ("aka", "uku") for n in range(len(areas[s]))])))
     a, u = np.abs(areas["aka"]).mean(), np.abs(areas["uku"]).mean()
     out.append(Claim("fig6_7_a_larger_than_u", "§3.2.1, Fig 6–7",
                      "the loops are clearly larger in [a] context than in [u] context",
                      measured=f"mean |loop area| aka {a:.1f} mm², uku {u:.1f} mm²",
-                     tolerance="aka > uku", holds=bool(a > u)))
+                     tolerance="aka > uku", holds=bool(a > u),
+                     **_margin([("aka − uku", a - u, "mm²")])))
     r = results["iki"]
     ext = {s: float(np.ptp(results[s].tracked_path_mm()[..., 0], axis=0).mean())
            for s in ("aka", "uku", "iki")}
@@ -657,7 +761,12 @@ def _claims_vcv_loops(results):
                                   f"step during closure {worst_forward:.3f} mm; mean x extent "
                                   f"iki {ext['iki']:.1f}, aka {ext['aka']:.1f}, uku {ext['uku']:.1f} mm",
                          tolerance="all nodes backward, no forward step > 0.05 mm, iki extent "
-                                   "smallest", holds=ok))
+                                   "smallest", holds=ok,
+                         **_margin([(f"node {n + 1} backward slide", v, "mm")
+                                    for n, v in enumerate(net)]
+                                   + [("0.05 mm − largest forward step", 0.05 - worst_forward, "mm"),
+                                      ("smallest other extent − iki extent",
+                                       min(ext["aka"], ext["uku"]) - ext["iki"], "mm")])))
     return out
 
 
@@ -677,7 +786,9 @@ def _claims_ika(results):
     return [Claim("fig9_ika_backward_2mm", "§3.2.2, Fig 9", st,
                   measured=f"node 3 backward slide {back:.2f} mm; largest forward step "
                            f"{worst_forward:.3f} mm",
-                  tolerance="backward slide 1–3 mm, no forward step > 0.05 mm", holds=ok)]
+                  tolerance="backward slide 1–3 mm, no forward step > 0.05 mm", holds=ok,
+                  **_margin([("slide − 1 mm", back - 1.0, "mm"), ("3 mm − slide", 3.0 - back, "mm"),
+                             ("0.05 mm − largest forward step", 0.05 - worst_forward, "mm")]))]
 
 
 _V1_SLIDE = {"a": (5.0, 3.5, 6.5), "u": (3.0, 2.0, 4.0), "i": (2.0, 1.0, 3.0)}
@@ -707,8 +818,10 @@ def _claims_slide_by_v1(results):
                          measured=f"node 3 net slide, mean {_fmt(m)} ("
                                   + ", ".join(f"{s} {_fmt(a, '')}" for s, a in vals.items()) + ")",
                          tolerance=f"{lo:g}–{hi:g} mm",
-                         holds=None if not np.isfinite(m) else bool(lo <= m <= hi)))
-    parts, ok, measurable = [], True, True
+                         holds=None if not np.isfinite(m) else bool(lo <= m <= hi),
+                         **_margin([(f"mean − {lo:g} mm", m - lo, "mm"),
+                                    (f"{hi:g} mm − mean", hi - m, "mm")])))
+    parts, ok, measurable, gaps = [], True, True, []
     for v2 in ("i", "a", "u"):
         a, u, i = amp[f"ak{v2}"], amp[f"uk{v2}"], amp[f"ik{v2}"]
         parts.append(f"V2=[{v2}]: a {_fmt(a, '')}, u {_fmt(u, '')}, i {_fmt(i, '')}")
@@ -716,12 +829,14 @@ def _claims_slide_by_v1(results):
             measurable = False
         else:
             ok &= bool(a > u > i)
+            gaps += [(f"ak{v2} − uk{v2}", a - u, "mm"), (f"uk{v2} − ik{v2}", u - i, "mm")]
     out.append(Claim("slide_order_a_u_i", "§3.3.1.3",
                      "slide amplitude ordered a > u > i for every V2 (set by V1)",
                      measured="; ".join(parts) + " mm" + ("" if measurable else
                                                           " (some sequences make no contact)"),
                      tolerance="strict order for all three V2",
-                     holds=bool(ok) if measurable else None))
+                     holds=bool(ok) if measurable else None,
+                     **(_margin(gaps) if measurable else {})))
     return out
 
 
@@ -741,7 +856,8 @@ def _claims_release(results):
     return [Claim("release_forward", "§3.3.1.2", st,
                   measured="mean forward (−x) motion of nodes 1–4 in the 20 ms after release: "
                            + ", ".join(f"{s} {v:+.2f} mm" for s, v in fm.items()),
-                  tolerance="> 0 for all three", holds=bool(ok))]
+                  tolerance="> 0 for all three", holds=bool(ok),
+                  **_margin([(f"{s} forward motion", v, "mm") for s, v in fm.items()]))]
 
 
 def _claims_fig11(results, model=None):
@@ -762,7 +878,19 @@ def _claims_fig11(results, model=None):
     return [Claim("fig11_distance_vs_slide", "§3.3.1.3, Fig 11", st,
                   measured=", ".join(f"{s}: C–V {dist[s]:.1f} mm, slide {amp[s]:.1f} mm"
                                      for s in ("aka", "uku", "iki")),
-                  tolerance="same ranking of C–V distance and slide", holds=order_d == order_a)]
+                  tolerance="same ranking of C–V distance and slide", holds=order_d == order_a,
+                  **_margin(_ranking_margins(dist, amp)))]
+
+
+def _ranking_margins(dist, amp):
+    """Per pair of sequences: ±(the smaller of its C–V distance gap and its slide gap), + where
+    both rank the pair alike; a pair flips with the smaller change."""
+    seqs, out = list(dist), []
+    for j, s in enumerate(seqs):
+        for t in seqs[j + 1:]:
+            dd, da = dist[s] - dist[t], amp[s] - amp[t]
+            out.append((f"{s}/{t} ranking", np.sign(dd * da) * min(abs(dd), abs(da)), "mm"))
+    return out
 
 
 def closure_target_distances_mm(results: dict, model=None) -> dict:
@@ -840,13 +968,18 @@ def _claims_reversal(rev, which, model=None):
         ok = bool(rel >= LARGE_SHIFT and rev.boundary_constriction_x_mm > rev.pns_x_mm)
         return [Claim(cid, sec, st, measured=common,
                       tolerance=f"reversal needs ≥ {100 * LARGE_SHIFT:.0f}% λ change; boundary "
-                                f"constriction behind the PNS (soft palate)", holds=ok)]
+                                f"constriction behind the PNS (soft palate)", holds=ok,
+                      **_margin([("λ change − 10 %", 100 * (rel - LARGE_SHIFT), "%"),
+                                 ("constriction behind PNS",
+                                  rev.boundary_constriction_x_mm - rev.pns_x_mm, "mm")]))]
     area = float(b.signed_loop_area_mm2()[NODE3])
     f_b = rev.forward_mm[rev.boundary_index]
     ok = bool(rel <= SMALL_SHIFT and f_b > 0 and area > 0)
     return [Claim(cid, sec, st, measured=common + f"; node 3 loop area {area:+.1f} mm²",
                   tolerance=f"reversal with ≤ {100 * SMALL_SHIFT:.0f}% λ change, then forward "
-                            f"and counter-clockwise (area > 0)", holds=ok)]
+                            f"and counter-clockwise (area > 0)", holds=ok,
+                  **_margin([("5 % − λ change", 100 * (SMALL_SHIFT - rel), "%"),
+                             ("node 3 forward", f_b, "mm"), ("node 3 loop area", area, "mm²")]))]
 
 
 def _claims_fig14(cmp):
@@ -874,7 +1007,9 @@ def _claims_fig14(cmp):
                                   f"contact {cmp.max_gap_before_mm:.2f} mm, after "
                                   f"{cmp.max_gap_after_mm:.2f} mm",
                          tolerance="before < 0.2 mm, after > 0.5 mm",
-                         holds=bool(cmp.max_gap_before_mm < 0.2 and cmp.max_gap_after_mm > 0.5)))
+                         holds=bool(cmp.max_gap_before_mm < 0.2 and cmp.max_gap_after_mm > 0.5),
+                         **_margin([("0.2 mm − before", 0.2 - cmp.max_gap_before_mm, "mm"),
+                                    ("after − 0.5 mm", cmp.max_gap_after_mm - 0.5, "mm")])))
     return out
 
 
@@ -882,12 +1017,14 @@ def _claims_fig14_reached(cmp, ids):
     out = [Claim(ids[0][0], "§3.4, Fig 14", ids[0][1],
                  measured=f"RMS dorsal distance to the virtual target at the end of the [k] "
                           f"hold {cmp.target_distance_mm:.2f} mm",
-                 tolerance="< 1 mm", holds=bool(cmp.target_distance_mm < 1.0))]
+                 tolerance="< 1 mm", holds=bool(cmp.target_distance_mm < 1.0),
+                 **_margin([("1 mm − distance", 1.0 - cmp.target_distance_mm, "mm")]))]
     a_p, a_n = cmp.loop_area_mm2
     out.append(Claim(ids[1][0], "§3.4, Fig 14", ids[1][1],
                      measured=f"node 3 loop area without palate {a_n:+.1f} mm² (with palate "
                               f"{a_p:+.1f} mm²)",
-                     tolerance="|area| ≥ 1 mm²", holds=bool(abs(a_n) >= 1.0)))
+                     tolerance="|area| ≥ 1 mm²", holds=bool(abs(a_n) >= 1.0),
+                     **_margin([("|area| − 1 mm²", abs(a_n) - 1.0, "mm²")])))
     return out
 
 
@@ -907,18 +1044,21 @@ def _claims_contact(results):
                   measured=f"max penetration {pen[ps]:.3f} mm ([{ps}]), max oscillation "
                            f"{osc[os_]:.3f} mm ([{os_}]) over {len(pen)} run(s), "
                            f"{len(closed)} with closure",
-                  tolerance="both < 0.1 mm", holds=bool(pen[ps] < 0.1 and osc[os_] < 0.1))]
+                  tolerance="both < 0.1 mm", holds=bool(pen[ps] < 0.1 and osc[os_] < 0.1),
+                  **_margin([("0.1 mm − penetration", 0.1 - pen[ps], "mm"),
+                             ("0.1 mm − oscillation", 0.1 - osc[os_], "mm")]))]
 
 
 def _claims_mesh(results, model=None):
-    """A model check, not a claim of the paper: no element folds (DESIGN.md §2 asks for positive
+    """A model check, not a claim of the paper: no element folds (docs/model.md, Geometry: tests
+    ask for positive
     Jacobians at every Gauss point of the rest mesh; a run should keep them)."""
     from .geometry import worst_jacobian_ratio
 
     st = ("model check (not a claim of the paper): every element's Jacobian stays positive at "
           "every Gauss point (no folded element)")
     if not results:
-        return [Claim("mesh_no_folded_element", "DESIGN §2", st, measured=_NOT_RUN.format("a VCV"))]
+        return [Claim("mesh_no_folded_element", "model check", st, measured=_NOT_RUN.format("a VCV"))]
     model = _model(model)
     worst = {}
     for s, r in results.items():
@@ -938,8 +1078,9 @@ def _claims_mesh(results, model=None):
                 f"element {w['element']} (column {w['column']}, row {w['row']}); "
                 + (f"folded in {', '.join(f'[{s}]' for s in folded)}" if folded
                    else f"no folded element in {len(worst)} run(s)"))
-    return [Claim("mesh_no_folded_element", "DESIGN §2", st, measured=measured,
-                  tolerance="> 0 in every run", holds=not folded)]
+    return [Claim("mesh_no_folded_element", "model check", st, measured=measured,
+                  tolerance="> 0 in every run", holds=not folded,
+                  **_margin([(f"[{s}] det J ratio", w["ratio"], "") for s, w in worst.items()]))]
 
 
 def _claims_forces(results, model=None):
@@ -963,14 +1104,18 @@ def _claims_forces(results, model=None):
     return [Claim("forces_main_muscles", "§2.2.3", sts[0],
                   measured="peak force " + ", ".join(f"{m} {f:.2f} N" for m, f in peak.items())
                            + f" over {tag}",
-                  tolerance="each peak in 0.5–1.5 N", holds=bool(f_ok)),
+                  tolerance="each peak in 0.5–1.5 N", holds=bool(f_ok),
+                  **_margin([(f"{m} {'− 0.5 N' if f < 1.0 else 'to 1.5 N'}",
+                              min(f - 0.5, 1.5 - f), "N") for m, f in peak.items()])),
             Claim("moduli_main_muscles", "§2.2.3", sts[1],
                   measured="mean element modulus at the peak force " + ", ".join(
                       f"{m} {E_at[m] / 1e3:.0f} kPa" + ("" if m in judged else
                                                         f" (at {peak[m]:.2f} N, not judged)")
                       for m in MAIN_MUSCLES),
                   tolerance="each muscle that peaks in 0.5–1.5 N: 40–75 kPa",
-                  holds=None if e_ok is None else bool(e_ok))]
+                  holds=None if e_ok is None else bool(e_ok),
+                  **_margin([(f"{m} modulus in band",
+                              min(E_at[m] - 40e3, 75e3 - E_at[m]) / 1e3, "kPa") for m in judged]))]
 
 
 def _claims_fig3(actions):
@@ -993,13 +1138,29 @@ def _claims_fig3(actions):
                      "its settle failed)")
         tol = ", ".join(f"{d} {'>' if s > 0 else '<'} {'+' if s > 0 else '−'}0.2 mm"
                         for d, s in signs)
+        if "vote_margins_mm" not in a:
+            out.append(Claim(f"fig3_{m}", "Fig 3, §2.1.1", f"{m} alone: {st}", measured=meas,
+                             tolerance=tol, holds=bool(a["holds"]),
+                             **_margin([(d, s * a[d] - 0.2, "mm") for d, s in signs])))
+            continue
+        votes = a["vote_margins_mm"]
+        meas += "; sign test at λ / rest λ = " + ", ".join(
+            f"{f:.2f}: " + ("no settle" if v is None else "holds" if v > 0 else "fails")
+            for f, v in votes.items())
+        mg = _margin([(f"median over {sum(v is not None for v in votes.values())} commands",
+                       a["vote_median_mm"], "mm")])
+        if mg and not a["vote_unanimous"]:
+            mg["near_edge"] = True
+            mg["margin"] += "; the commands disagree"
         out.append(Claim(f"fig3_{m}", "Fig 3, §2.1.1", f"{m} alone: {st}", measured=meas,
-                         tolerance=tol, holds=bool(a["holds"])))
+                         tolerance=tol + "; verdict: the majority of the settled commands",
+                         holds=a["vote_holds"], **mg))
     return out
 
 
 def target_checks(vowel_eqs: dict | None, consonant_eqs: dict | None, model=None) -> list:
-    """DESIGN.md §4: vowel equilibria (with palate) sit below the palate; consonant targets
+    """docs/model.md, Targets and control: vowel equilibria (with palate) sit below the palate;
+    consonant targets
     (no palate) are virtual, i.e. reach beyond the palatal contour."""
     from . import geometry
 
@@ -1016,7 +1177,8 @@ def target_checks(vowel_eqs: dict | None, consonant_eqs: dict | None, model=None
         ok = all(p <= 0 for p in pen.values())
         out.append(Claim("targets_vowels_below", "§3.1.3", st_v,
                          measured=", ".join(f"[{n}] min gap {g:.2f} mm" for n, g in gaps.items()),
-                         tolerance="no penetration at equilibrium", holds=bool(ok)))
+                         tolerance="no penetration at equilibrium", holds=bool(ok),
+                         **_margin([(f"[{n}] gap", g, "mm") for n, g in gaps.items()])))
     if not consonant_eqs:
         out.append(Claim("targets_k_virtual", "§3.1.3", st_c, measured=_NOT_RUN.format("the [k] targets")))
     else:
@@ -1026,14 +1188,15 @@ def target_checks(vowel_eqs: dict | None, consonant_eqs: dict | None, model=None
                          measured=", ".join(f"{n}: smallest gap to the palate {g:+.2f} mm (negative: beyond)"
                                             for n, g in gaps.items()),
                          tolerance="each reaches > 0 mm beyond the palate",
-                         holds=bool(all(g < 0 for g in gaps.values()))))
+                         holds=bool(all(g < 0 for g in gaps.values())),
+                         **_margin([(f"{n} beyond the palate", -g, "mm") for n, g in gaps.items()])))
     return out
 
 
 def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
            palate=None, muscle_actions_=None, vowel_eqs=None, consonant_eqs=None,
            groups=None, model=None, suffix="") -> list:
-    """The paper's claims (DESIGN.md §5) measured from whatever was run.
+    """The paper's claims (docs/model.md, Measured outcomes) measured from whatever was run.
 
     ``results`` {sequence: SimulationResult} (VCV runs with palate); ``reversal_aka`` /
     ``reversal_iki`` :class:`ReversalSearch`; ``palate`` :class:`PalateComparison`;
