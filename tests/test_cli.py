@@ -131,6 +131,8 @@ BAD = [
     (["simulate", "aka", "--timing", "hold150"], "expected KEY=VALUE pairs"),
     (["simulate", "aka", "--timing", "hodl=3"], "unknown key 'hodl'; valid: hold, trans"),
     (["simulate", "aka", "--timing", "hold=-5"], "finite duration >= 0 ms"),
+    (["simulate", "aka", "--timing", "hold=1e9"], "at most 60000 ms"),
+    (["simulate", "aka", "--set", "newton_iterations=0"], "newton_iterations=0 is out of range"),
     (["simulate", "aka", "--config", "missing.toml"], "'missing.toml' not found"),
     (["simulate", "--config", "unknown.toml"], "unknown key 'E_maxx_pa' in [model]"),
     (["simulate", "aka", "--config", "broken.toml"], "not valid TOML"),

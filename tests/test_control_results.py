@@ -156,7 +156,7 @@ def test_bad_targets_are_rejected():
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     bad = rest.copy()
     bad[3] = np.nan
-    with pytest.raises(ValueError, match="λ of \\['STY'\\] is not a finite number"):
+    with pytest.raises(ValueError, match="λ_STY=nan is not a finite number"):
         control.resolve_targets({"a": bad}, rest)
     bad = rest.copy()
     bad[0] = 0.1
@@ -164,7 +164,7 @@ def test_bad_targets_are_rejected():
         control.resolve_targets({"a": bad}, rest)
     with pytest.raises(KeyError, match="unknown muscle"):
         control.as_lambda_vector({"GG": 1.0})
-    with pytest.raises(ValueError, match="needs 7 values"):
+    with pytest.raises(ValueError, match="has 2 values"):
         control.as_lambda_vector([1.0, 2.0])
 
 

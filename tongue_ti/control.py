@@ -8,12 +8,13 @@ between targets, all muscles synchronously, with Table I's timing.
 from __future__ import annotations
 
 import json
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError, InputTypeError, check_real, distinct_format
 from .muscles import MUSCLES
 
 TARGETS_PATH = Path(__file__).with_name("data") / "targets.json"
@@ -22,6 +23,7 @@ CONSONANTS = ("k",)
 TARGET_NAMES = ("a", "i", "u", "k_front", "k_back")
 # λ must stay within this fraction of each muscle's rest λ (outside, the model is meaningless)
 LAMBDA_RANGE_OF_REST = (0.4, 1.6)
+MAX_TOTAL_MS = 60_000.0  # the longest sequence a run accepts (its records are kept in memory)
 
 
 @dataclass(frozen=True)
@@ -36,11 +38,11 @@ class Timing:
 
     def __post_init__(self):
         for f in fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"timing {f.name}={value!r} must be a finite duration >= 0 ms")
-        if self.total_ms <= 0:
-            raise ValueError("timing: the total duration must be > 0 ms")
+            check_real(f"timing {f.name}", getattr(self, f.name), "a finite duration >= 0 ms",
+                       lo=0.0)
+        if not 0 < self.total_ms <= MAX_TOTAL_MS:
+            raise InputError("timing (total duration, ms)", self.total_ms,
+                             f"more than 0 and at most {MAX_TOTAL_MS:g} ms (a minute of speech)")
 
     @property
     def total_ms(self) -> float:
@@ -70,9 +72,11 @@ class Timing:
         for key, value in timing.items():
             if key in aliases:
                 for name in aliases[key]:
-                    changes[name] = float(value)
+                    changes[name] = check_real(f"timing_ms[{key!r}]", value,
+                                               "a finite duration >= 0 ms", lo=0.0)
             elif key in valid:
-                changes[key] = float(value)
+                changes[key] = check_real(f"timing_ms[{key!r}]", value,
+                                          "a finite duration >= 0 ms", lo=0.0)
             else:
                 raise KeyError(f"unknown timing key {key!r}; valid: {valid + sorted(aliases)}")
         return replace(Timing(), **changes)
@@ -132,10 +136,16 @@ def as_lambda_vector(value, name="target") -> np.ndarray:
         if missing:
             raise KeyError(f"{name}: λ missing for {missing}")
         value = [value[m] for m in MUSCLES]
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape != (len(MUSCLES),):
-        raise ValueError(f"{name}: λ needs {len(MUSCLES)} values ({', '.join(MUSCLES)}), got {arr.size}")
-    return arr
+    if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
+        raise InputTypeError(name, value, f"{len(MUSCLES)} λ values in mm ({', '.join(MUSCLES)}) "
+                             "or a {muscle: λ} dict", "is not a λ vector")
+    flat = list(np.asarray(value, dtype=object).reshape(-1))
+    if len(flat) != len(MUSCLES):
+        raise InputError(name, value, f"{len(MUSCLES)} λ values ({', '.join(MUSCLES)})",
+                         f"has {len(flat)} values")
+    # each λ must be a number: a string such as '30' is refused, not converted
+    return np.array([check_real(f"{name}: λ_{m}", v, "a number in mm", finite=False)
+                     for m, v in zip(MUSCLES, flat)], float)
 
 
 def check_lambda(lam, rest_lambda_mm, name="target"):
@@ -146,8 +156,9 @@ def check_lambda(lam, rest_lambda_mm, name="target"):
     lo, hi = (np.asarray(rest_lambda_mm) * f for f in LAMBDA_RANGE_OF_REST)
     for i, m in enumerate(MUSCLES):
         if not lo[i] <= lam[i] <= hi[i]:
-            raise ValueError(f"{name}: λ_{m} = {lam[i]:.2f} mm is outside the allowed range "
-                             f"[{lo[i]:.2f}, {hi[i]:.2f}] mm ({LAMBDA_RANGE_OF_REST[0]:g}–"
+            v, a, b = distinct_format(lam[i], lo[i], hi[i])
+            raise ValueError(f"{name}: λ_{m} = {v} mm is outside the allowed range "
+                             f"[{a}, {b}] mm ({LAMBDA_RANGE_OF_REST[0]:g}–"
                              f"{LAMBDA_RANGE_OF_REST[1]:g} × its rest length)")
     return lam
 
@@ -155,6 +166,13 @@ def check_lambda(lam, rest_lambda_mm, name="target"):
 def resolve_targets(targets, rest_lambda_mm) -> dict:
     """Default targets updated with ``targets`` ({name: λ vector or {muscle: λ}}), checked."""
     out = load_targets()
+    if targets is not None and not isinstance(targets, Mapping):
+        raise InputTypeError("targets", targets, "None or a dict {target name: λ}",
+                             f"is a {type(targets).__name__}")
+    unknown = sorted(set(targets or {}) - set(out), key=str)
+    if unknown:
+        # a sequence only ever uses these names: an unknown one would be silently ignored
+        raise InputError("targets", unknown, f"target names {sorted(out)}", "names no target")
     for name, value in (targets or {}).items():
         out[name] = as_lambda_vector(value, f"target {name!r}")
     for name, lam in out.items():

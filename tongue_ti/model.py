@@ -107,6 +107,25 @@ class ModelParams:
     max_speed_mm_s: float = 1.0e4
 
     def __post_init__(self):
+        import numbers
+        from dataclasses import fields
+
+        from .errors import InputTypeError, check_bool, check_real
+
+        # every parameter's kind first: '0.0005' or True where a number belongs is refused
+        for f in fields(self):
+            value, default = getattr(self, f.name), f.default
+            if isinstance(default, bool):
+                check_bool(f.name, value)
+            elif isinstance(default, int):
+                if isinstance(value, bool) or not float(check_real(f.name, value)).is_integer():
+                    raise InputTypeError(f.name, value, "a whole number", "is not a whole number")
+            elif isinstance(default, float) and (isinstance(value, bool)
+                                                 or not isinstance(value, numbers.Real)):
+                raise InputTypeError(f.name, value, "a number",
+                                     f"is a {type(value).__name__}, not a number")
+        for name in ("newton_iterations", "max_cg_iterations", "refactor_cg_iterations"):
+            check_real(name, getattr(self, name), "a whole number >= 1", lo=1)
         checks = {
             "E_passive_pa": (self.E_passive_pa, 0.0, None),
             "E_max_pa": (self.E_max_pa, self.E_passive_pa, None),

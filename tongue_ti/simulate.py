@@ -306,8 +306,11 @@ def _model_with(model, overrides):
 
 
 def _check_dt(dt_s):
+    from .errors import check_real
+
     lo, hi = DT_RANGE_S
-    if not isinstance(dt_s, (int, float)) or not np.isfinite(dt_s) or not lo <= dt_s <= hi:
+    check_real("dt_s", dt_s, f"a time step in seconds within [{lo:g}, {hi:g}]")
+    if not lo <= dt_s <= hi:
         raise ValueError(f"dt_s={dt_s!r} is outside the range the integrator handles: "
                          f"{lo:g}–{hi:g} s")
     return float(dt_s)
@@ -502,6 +505,23 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
                                 timing_ms=timing_ms, model=model, k_target=k_target, **overrides)])[0]
 
 
+MAX_RECORD_BYTES = 4 * 2 ** 30  # a batch's recorded states, allocated before it runs
+
+
+def _check_record_size(batch, n_records, model, t_end_s):
+    from .errors import InputError
+
+    mesh = model.mesh
+    per_record = 8 * (2 * mesh.n_nodes + N_MUSCLES + 2 * mesh.n_nodes + mesh.n_elements + 1)
+    need = batch * n_records * per_record
+    if need > MAX_RECORD_BYTES:
+        raise InputError("timing_ms (total duration)", round(1e3 * t_end_s, 3),
+                         f"runs whose records fit in {MAX_RECORD_BYTES / 2 ** 30:g} GiB (here "
+                         f"about {MAX_RECORD_BYTES / (per_record * batch) * RECORD_INTERVAL_S:.0f}"
+                         f" s per run for a batch of {batch})",
+                         f"would record {need / 2 ** 30:.1f} GiB")
+
+
 def simulate_batch(specs, *, model=None, on_failure="raise"):
     """Run several simulations in one batched launch; returns one SimulationResult each.
 
@@ -514,6 +534,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
     if on_failure not in ("raise", "return"):
         raise ValueError(f"on_failure={on_failure!r}: allowed values are 'raise' and 'return'")
     from .control import Timing, parse_sequence, resolve_targets, sequence_schedule
+    from .errors import check_bool
     from .results import SimulationResult
 
     prepared = []
@@ -522,7 +543,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         sequence = kw.pop("sequence")
         m = kw.pop("model", None) or model
         dt = kw.pop("dt_s", None)
-        pal = bool(kw.pop("palate", True))
+        pal = check_bool("palate", kw.pop("palate", True))
         targets = kw.pop("targets", None)
         timing = Timing.from_any(kw.pop("timing_ms", None))
         k_target = kw.pop("k_target", None)
@@ -539,6 +560,10 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         par = p["model"].params
         key = (p["dt"], p["palate"], par.thickness_mm, par.nu, par.density_kg_m3, id(p["model"].mesh))
         groups.setdefault(key, []).append(i)
+    for key, idx in groups.items():  # every group's records fit before anything runs
+        t_end = max(prepared[i]["knots"][-1] for i in idx)
+        n_rec = int(round(t_end / key[0])) // max(1, int(round(RECORD_INTERVAL_S / key[0]))) + 1
+        _check_record_size(len(idx), n_rec, prepared[idx[0]]["model"], t_end)
     for key, idx in groups.items():
         dt, pal = key[0], key[1]
         models = [prepared[i]["model"] for i in idx]

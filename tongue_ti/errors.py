@@ -1,0 +1,59 @@
+"""The package's own input errors: each names the parameter, the value as given and what is
+allowed, so that a user (or the CLI's one-line message) can fix the call without a traceback.
+
+:class:`InputError` is a ``ValueError`` and :class:`InputTypeError` also a ``TypeError``, so
+code that catches the built-in kinds keeps working.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+
+__all__ = ["InputError", "InputTypeError", "check_real", "check_bool", "distinct_format"]
+
+
+class InputError(ValueError):
+    """A bad value: ``parameter``, ``value`` (as given) and ``allowed`` (text)."""
+
+    def __init__(self, parameter: str, value, allowed: str, problem: str | None = None):
+        self.parameter, self.value, self.allowed = parameter, value, allowed
+        what = problem or "is not allowed"
+        super().__init__(f"{parameter}={value!r} {what}; allowed: {allowed}")
+
+
+class InputTypeError(InputError, TypeError):
+    """A value of the wrong kind (a string where a number belongs, …)."""
+
+
+def check_real(parameter: str, value, allowed: str = "a finite number", *,
+               lo: float | None = None, hi: float | None = None, finite: bool = True) -> float:
+    """``value`` as a float when it is a real number (not a string or bool) within [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputTypeError(parameter, value, allowed, f"is a {type(value).__name__}, not a number")
+    x = float(value)
+    if math.isnan(x) or (finite and math.isinf(x)):
+        raise InputError(parameter, value, allowed, "is not a finite number")
+    if (lo is not None and x < lo) or (hi is not None and x > hi):
+        raise InputError(parameter, value, allowed, "is out of range")
+    return x
+
+
+def check_bool(parameter: str, value) -> bool:
+    """True/False (a NumPy bool too); anything else, such as the string 'no', is refused."""
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InputTypeError(parameter, value, "True or False",
+                         f"is a {type(value).__name__}, not a bool")
+
+
+def distinct_format(value: float, *limits: float, digits: int = 2) -> list[str]:
+    """``value`` and ``limits`` formatted with the fewest decimals (≥ ``digits``) that tell the
+    value apart from every limit it differs from (so 17.6457 against 17.6501 is not shown as
+    '17.65 is outside [17.65, …]')."""
+    for nd in range(digits, 12):
+        texts = [f"{v:.{nd}f}" for v in (value, *limits)]
+        if all(texts[0] != t or value == lim for t, lim in zip(texts[1:], limits)):
+            return texts
+    return [repr(float(v)) for v in (value, *limits)]
