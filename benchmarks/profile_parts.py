@@ -45,10 +45,11 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
             elif what == 2:
                 update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale,
                              fib_share, elem_muscle, con_node, palate, n_contact, lam_t, lam_v,
-                             par, mpar, seg, fstate, mforce, cstate, pen, b, t)
+                             par, mpar, seg, fstate, mforce, cstate, pen, b, t, 1, 0.0)
             elif what == 3:
                 total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True)
+                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True,
+                            0, 0.0)
             elif what == 4:
                 acc += band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y,
                                      fib_start, pt_node, seg, fstate, con_node, n_contact,

@@ -1,4 +1,6 @@
 """Sequence strings, timing, target checks and the result measures (no simulation needed)."""
+import re
+
 import numpy as np
 import pytest
 
@@ -322,18 +324,23 @@ def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path)
 
 
 def test_a_diverged_newton_step_is_reported_as_such():
-    # a k_back-like command with strong STY and GGp (no palate): one Newton step sends the tip
-    # to ~10^5-10^6 mm/s about 90 ms into the settle (docs/model_research.md S11); the run stops
-    # there, named as a divergence (it used to read as a crushed tip element)
-    from tongue_ti.calibration import _lambda_for
-    from tongue_ti.simulate import SimulationDiverged, equilibria
+    # the divergence watch's report (status code 4: a node faster than max_speed_mm_s), from an
+    # injected status: whether a given strong command diverges depends on the CPU's last bits
+    # (docs/model_research.md S11, S14), so no test relies on a real divergence
+    import importlib
 
+    S = importlib.import_module("tongue_ti.simulate")
     model = tongue_ti.TongueModel.default()
-    lam = _lambda_for(model.muscles.rest_lambda_mm(), {"STY": 0.56, "GGp": 0.72})
-    with pytest.raises(SimulationDiverged,
-                       match=r"stopped at t = \d+\.\d+ ms: a Newton step diverged, node \d+ "
-                             r"\(column \d+, row \d+\) moving at [0-9.e+]+ mm/s"):
-        equilibria([lam], palate=False, model=model)
+    sim = S.Simulator(model, 1, palate=False)
+    dt = model.params.dt_s
+    node = model.mesh.node_id(14, 12)
+    sim.state.status[0] = [4, 180, node, 3.2e5, 0, 0]
+    err = sim.failures(dt, labels=["settle 0 [k_back]"])[0]
+    assert isinstance(err, S.SimulationDiverged)
+    assert re.search(rf"settle 0 \[k_back\] stopped at t = 90\.00 ms: a Newton step diverged, "
+                     rf"node {node} \(column 14, row 12\) moving at 3\.2e\+05 mm/s", str(err))
+    sim.state.status[0] = [5, 180, 0, dt / 512, 0, 0]
+    assert "even split into sub-steps of" in str(sim.failures(dt)[0])
 
 
 def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():

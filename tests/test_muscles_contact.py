@@ -120,7 +120,7 @@ def test_muscle_force_is_gradient_of_potential(model):
         total = 0.0
         for i, fib in enumerate(model.muscles.fibres):
             k = mu.MUSCLES.index(fib.muscle)
-            A = max(fib.length_mm(nodes) - lam[k] * scale[i], 0.0)
+            A = max(fib.length_mm(nodes, mu.SEGMENT_EPS_MM) - lam[k] * scale[i], 0.0)
             r = rho[k] * share[i]
             total += r * (np.expm1(0.112 * A) / 0.112 - A)
         return total

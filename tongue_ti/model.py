@@ -45,6 +45,10 @@ class ModelParams:
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 25.0  # one-sided mouth-floor support (penalty; 50 per mm of thickness)
     formulation: str = "corotational"  # or "linear" (strict small strain)
+    # the volumetric energy per unit E·k_v: "log_barrier" J − 1 − ln J (unbounded as det F → 0,
+    # ½(J − 1)² to second order) or "quadratic" ½(J − 1)² (finite at J = 0: an element can
+    # invert); the linear formulation always uses the quadratic one
+    volumetric_energy: str = "quadratic"
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
@@ -91,6 +95,12 @@ class ModelParams:
     # "bdf2" (second order, backward Euler on a run's first step: halving dt from 0.5 ms moves
     # [aka]'s tracked nodes by 0.007 mm) or "backward_euler" (first order: 0.06 mm)
     integrator: str = "bdf2"
+    # "incremental_potential": each implicit step minimises its incremental potential (inertia,
+    # tissue, floor, muscle and contact potentials, damping as dissipation) by Newton with a
+    # back-tracking (Armijo) line search that accepts only iterates lowering it and folding no
+    # element, splitting the step when no step along the Newton direction does; "newton": the
+    # undamped Newton iterations of the force balance (may diverge under strong commands)
+    time_step: str = "newton"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
     # 0.004 mm of a converged run, tests/test_band.py)
@@ -162,6 +172,12 @@ class ModelParams:
                 f"preconditioner={self.preconditioner!r}: allowed values are 'band', 'jacobi'")
         if self.refactor_cg_iterations < 1 or self.max_cg_iterations < 1:
             raise ValueError("refactor_cg_iterations and max_cg_iterations must be >= 1")
+        if self.volumetric_energy not in ("log_barrier", "quadratic"):
+            raise ValueError(f"volumetric_energy={self.volumetric_energy!r}: allowed values are "
+                             "'log_barrier', 'quadratic'")
+        if self.time_step not in ("incremental_potential", "newton"):
+            raise ValueError(f"time_step={self.time_step!r}: allowed values are "
+                             "'incremental_potential', 'newton'")
         if self.formulation not in ("corotational", "linear"):
             raise ValueError(
                 f"formulation={self.formulation!r}: allowed values are 'corotational', 'linear'"

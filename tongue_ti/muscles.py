@@ -46,8 +46,11 @@ class Fibre:
                        self.bony_mm)
         return pts
 
-    def length_mm(self, nodes_mm):
-        return float(np.linalg.norm(np.diff(self.points_mm(nodes_mm), axis=0), axis=1).sum())
+    def length_mm(self, nodes_mm, eps_mm=0.0):
+        """Polyline length; with ``eps_mm`` each segment's smoothed √(|d|² + ε²) − ε (the force
+        law's, :data:`SEGMENT_EPS_MM`)."""
+        d = np.diff(self.points_mm(nodes_mm), axis=0)
+        return float(np.sum(np.sqrt(np.sum(d * d, axis=1) + eps_mm ** 2) - eps_mm))
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,6 +218,12 @@ def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.
     return np.minimum(rho_n * np.expm1(c_per_mm * recruitment(A, onset_mm)), cap_n)
 
 
+# A fibre segment's length is √(|d|² + ε²) − ε in the force law: smooth where an element edge
+# crossed by a fibre is crushed to a point (its plain length has a kink there); rest lengths
+# (λ at rest) keep |d|, from which this differs by ε²/2|d| ≈ 5e-7 mm for the shortest segment
+SEGMENT_EPS_MM = 1.0e-3
+
+
 def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n, cap_n,
                             c_per_mm=0.112, mu_s=0.01, onset_mm=0.0):
     """(muscle forces (7,), nodal forces (N, 2)) of the λ model at one state, in NumPy."""
@@ -228,9 +237,10 @@ def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n,
         pts = fib.points_mm(nodes_mm)
         v = np.where(fib.nodes[:, None] >= 0, vel[np.maximum(fib.nodes, 0)], 0.0)
         d = np.diff(pts, axis=0)
-        L = np.linalg.norm(d, axis=1)
-        t = d / L[:, None]
-        length = L.sum()
+        # the kernel's smoothed segment length √(|d|² + ε²) − ε (kernels.step.SEG_EPS_MM)
+        rho_d = np.sqrt(np.sum(d * d, axis=1) + SEGMENT_EPS_MM ** 2)
+        t = d / rho_d[:, None]
+        length = float(np.sum(rho_d - SEGMENT_EPS_MM))
         rate = np.sum(t * np.diff(v, axis=0))
         T = fibre_tension_n(length, rate, lambda_mm[k] * scale[i], rho_n[k] * share[i],
                             cap_n[k] * share[i], c_per_mm, mu_s, onset_mm)

@@ -40,7 +40,9 @@ def _kernel_params(params):
                 preconditioner=params.preconditioner,
                 refactor_cg_iterations=params.refactor_cg_iterations,
                 chord_check=params.chord_check,
-                integrator=params.integrator, onset_mm=params.activation_onset_mm)
+                integrator=params.integrator, onset_mm=params.activation_onset_mm,
+                incremental_potential=params.time_step == "incremental_potential",
+                volume_barrier=params.volumetric_energy == "log_barrier")
 
 
 _MESH_CACHE: list = []  # [(mesh, nu, thickness, density, MeshArrays)], newest last
@@ -187,6 +189,10 @@ class Simulator:
                     ecol, erow = divmod(int(crushed) - 1, mesh.n_rows - 1)
                     msg += (f"; in the same step element {int(crushed) - 1} (column {ecol}, row "
                             f"{erow}) was crushed or inverted (area ratio {ratio:.3f})")
+            elif code == 5:
+                msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: no step along the Newton "
+                       f"direction lowers the incremental potential, even split into sub-steps "
+                       f"of {value:.3g} s (dt_s {dt_s:g} s / 2^{int(np.log2(dt_s / value))})")
             elif code == 3:
                 ecol, erow = divmod(int(node), mesh.n_rows - 1)
                 msg = (f"{who} failed at t = {1e3 * t:.2f} ms: element {int(node)} "
@@ -608,6 +614,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                      "factorizations": int(sim.state.stats[b, 5]),
                      "chord_steps": int(sim.state.stats[b, 6]),
                      "unconverged_steps": int(sim.state.stats[b, 7]),
+                     "line_search_backtracks": int(sim.state.stats[b, 8]),
+                     "split_steps": int(sim.state.stats[b, 9]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
             stats.update(_mesh_quality(sim.state.rec_x[b], p["model"].mesh, time_s, p["seq"].text))

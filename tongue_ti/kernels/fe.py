@@ -10,7 +10,9 @@ with a leading batch index ``b`` wherever a quantity differs between simulations
   centre, row 4 = (centre-point volumetric coefficient λ·t·A0 per Pa, 0); ``mass`` (N,) lumped nodal mass in N·s²/mm (= tonnes); ``free`` (N, 2)
   1.0 for a free DOF, 0.0 for a fixed one.
 * state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``rot`` (B, E, 11)
-  each element's linearisation: cos/sin of its corotation, q = ∂e_v/∂x (8), E·k_v.  Force and vector arguments carry a slot index after
+  each element's linearisation: cos/sin of its corotation, q = ∂e_v/∂x (8), U''(J)·E·k_v; the
+  time step keeps a copy of those taken at the step's start in columns 11–21 (B, E, 22) for
+  its Rayleigh damping matrix.  Force and vector arguments carry a slot index after
   the batch index (see ``tongue_ti.kernels.step``).
 
 Loops inside a ``@ti.func`` run serially for one simulation ``b``; the kernels put the batch
@@ -23,6 +25,37 @@ import taichi as ti
 
 NDF = ti.types.ndarray(dtype=ti.f64)
 NDI = ti.types.ndarray(dtype=ti.i32)
+
+# Gauss-point barrier of the barrier law: below this ratio of a Gauss point's det ∂x/∂ξ to its
+# rest value the element gains the energy (k_v/4)·b(r), b = −(r − r̂)² ln(r / r̂), C² at r̂ and
+# unbounded as r → 0, so that no Gauss point can fold (the centre-point volumetric term alone
+# guards only the centre); above r̂ it is zero (the default runs stay above 0.18; a barrier at
+# the corners instead would act in them: their corner ratios go below 0 in [iki], [ika]).
+FOLD_BARRIER_RATIO = 0.1
+ROT_BARRIER = 22  # rot[b, e, 22]: active Gauss barriers; then per Gauss point b''(r), ∂r/∂x (8)
+ROT_WIDTH = ROT_BARRIER + 1 + 4 * 9
+GAUSS_XI = 0.5773502691896257
+GAUSS_SIGN_XI = (-1.0, 1.0, 1.0, -1.0)
+GAUSS_SIGN_ETA = (-1.0, -1.0, 1.0, 1.0)
+
+
+@ti.func
+def gauss_jacobian(p0, p1, p2, p3, gi: ti.template(), at: ti.template()):
+    """(det ∂x/∂ξ at (ξ, η) = ``at``·(±1, ±1), point gi (the Gauss point for at = 1/√3, the
+    corner for 1) of the quad p0..p3 (corners (−1,−1), (1,−1), (1,1), (−1,1)), then its
+    gradient with respect to the corners (8)) as one vector of 9."""
+    xi = at * GAUSS_SIGN_XI[gi]
+    eta = at * GAUSS_SIGN_ETA[gi]
+    ca = ti.Vector([-0.25 * (1.0 - eta), 0.25 * (1.0 - eta), 0.25 * (1.0 + eta), -0.25 * (1.0 + eta)])
+    cb = ti.Vector([-0.25 * (1.0 - xi), -0.25 * (1.0 + xi), 0.25 * (1.0 + xi), 0.25 * (1.0 - xi)])
+    a = ca[0] * p0 + ca[1] * p1 + ca[2] * p2 + ca[3] * p3
+    bb = cb[0] * p0 + cb[1] * p1 + cb[2] * p2 + cb[3] * p3
+    out = ti.Vector.zero(ti.f64, 9)
+    out[0] = a[0] * bb[1] - a[1] * bb[0]
+    for i in ti.static(range(4)):
+        out[1 + 2 * i] = ca[i] * bb[1] - cb[i] * a[1]
+        out[2 + 2 * i] = -ca[i] * bb[0] + cb[i] * a[0]
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -41,21 +74,51 @@ def deformation_gradient(x: ti.template(), quads: ti.template(), grad0: ti.templ
 
 
 @ti.func
+def volumetric_energy(J, volume_law):
+    """U(J) per unit E k_v, its slope and curvature: ½(J − 1)² (volume_law 0), or the barrier
+    J − 1 − ln J (1), equal to it to second order at J = 1 and unbounded as J → 0 (+inf for
+    J ≤ 0: an inverted element has no energy)."""
+    U = 0.5 * (J - 1.0) * (J - 1.0)
+    dU = J - 1.0
+    d2U = 1.0
+    if volume_law == 1:
+        if J > 0.0:
+            U = J - 1.0 - ti.log(J)
+            dU = 1.0 - 1.0 / J
+            d2U = 1.0 / (J * J)
+        else:
+            U = ti.math.inf
+    return ti.Vector([U, dU, d2U])
+
+
+@ti.func
 def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.template(),
                        quads: ti.template(), khat: ti.template(), grad0: ti.template(),
                        E: ti.template(), rot: ti.template(), b, corotational: ti.i32, sign,
-                       v: ti.template(), beta, damping: ti.template()):
+                       v: ti.template(), beta, damping: ti.template(), volume_law,
+                       lag_damping):
     """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``; with
-    ``damping`` (static) also sign · β K_t v (the stiffness-proportional damping force, with
-    the K_t of add_stiffness_action, in the same element loop).
+    ``damping`` (static) also sign · β K v (the stiffness-proportional damping force, in the
+    same element loop), with K the current K_t, or with ``lag_damping`` the one stored at the
+    step's start in rot[b, e, 11:22] (a constant matrix, so that damping is a dissipation
+    potential of the step); ``lag_damping`` 2 stores the current one there first (the first
+    evaluation of a step, at its predictor: the matrix is then second-order accurate).  Returns (W, D, smallest centre det F): the elastic energy and
+    D = ½ β vᵀK v (N·mm·s⁻¹ — the step multiplies it by its h).
 
-    Energy per element: W = ½ u_lᵀ (E K̂) u_l + ½ (E k_v) e_v², with
+    Energy per element: W = ½ u_lᵀ (E K̂) u_l + E k_v U(e_v + 1), with
     corotational: u_l = Rᵀx − X (R the polar rotation of F at the centre) and e_v = det F − 1,
     the exact area change (so large stretches cannot lose area as they do with tr ε);
-    linear: u_l = x − X and e_v = m·B(0)(x − X).  The force is the exact gradient of W,
-    including the rotation's dependence on x.  ``rot[b, e]`` = (cos θ, sin θ, q (8), E k_v) with
-    q = ∂e_v/∂x, used by the Gauss–Newton tangent.
+    linear: u_l = x − X and e_v = m·B(0)(x − X) (always U = ½ e_v²).  U is
+    :func:`volumetric_energy` by ``volume_law``.  The force is the exact gradient of W,
+    including the rotation's dependence on x.  ``rot[b, e]`` = (cos θ, sin θ, q (8),
+    U''·E k_v) with q = ∂e_v/∂x, used by the Gauss–Newton tangent.
     """
+    W = 0.0
+    D = 0.0
+    jmin = 1.0e30
+    barrier = 0
+    if corotational != 0 and volume_law == 1 and rot.shape[2] >= ROT_WIDTH:
+        barrier = 1
     cor = 0.0
     if corotational != 0:
         cor = 1.0
@@ -74,11 +137,19 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             ul[2 * i] = c * x[b, n, 0] + s * x[b, n, 1] - X[n, 0]
             ul[2 * i + 1] = -s * x[b, n, 0] + c * x[b, n, 1] - X[n, 1]
         vl = ti.Vector.zero(ti.f64, 8)
+        cd = c  # the damping matrix's rotation: the current one or the step's start's
+        sdm = s
         if ti.static(damping):
+            if lag_damping == 2:  # this evaluation fixes the step's damping matrix
+                rot[b, e, 11] = c
+                rot[b, e, 12] = s
+            if lag_damping != 0:
+                cd = rot[b, e, 11]
+                sdm = rot[b, e, 12]
             for i in ti.static(range(4)):
                 n = quads[e, i]
-                vl[2 * i] = c * v[b, n, 0] + s * v[b, n, 1]
-                vl[2 * i + 1] = -s * v[b, n, 0] + c * v[b, n, 1]
+                vl[2 * i] = cd * v[b, n, 0] + sdm * v[b, n, 1]
+                vl[2 * i + 1] = -sdm * v[b, n, 0] + cd * v[b, n, 1]
         fl = ti.Vector.zero(ti.f64, 8)
         dl = ti.Vector.zero(ti.f64, 8)
         Ee = E[b, e]
@@ -91,6 +162,10 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
                     accv += khat[e, i, j] * vl[j]
             fl[i] = Ee * acc
             dl[i] = beta * Ee * accv
+        for i in ti.static(range(8)):
+            W += 0.5 * ul[i] * fl[i]
+            if ti.static(damping):
+                D += 0.5 * vl[i] * dl[i]
         moment = 0.0
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -109,25 +184,81 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             q[2 * i + 1] = cor * (-F[0, 1] * g0 + F[0, 0] * g1) + (1.0 - cor) * g1
             ev_lin += g0 * (x[b, n, 0] - X[n, 0]) + g1 * (x[b, n, 1] - X[n, 1])
         ev = cor * (F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0] - 1.0) + (1.0 - cor) * ev_lin
+        jmin = ti.min(jmin, ev + 1.0)
+        law = 0
+        if corotational != 0:
+            law = volume_law
+        u = volumetric_energy(ev + 1.0, law)
+        W += kv * u[0]
         for k in ti.static(range(8)):
             rot[b, e, 2 + k] = q[k]
-        rot[b, e, 10] = kv
-        inv = 1.0 / (fa * fa + fb * fb)
-        pv = kv * ev  # the volumetric pressure term, plus β k_v (q·v) with damping
+        rot[b, e, 10] = kv * u[2]
         if ti.static(damping):
+            if lag_damping == 2:
+                for k in ti.static(range(9)):
+                    rot[b, e, 13 + k] = rot[b, e, 2 + k]
+        inv = 1.0 / (fa * fa + fb * fb)
+        pv = kv * u[1]  # the volumetric pressure term
+        pd = 0.0  # β k_v (q·v) of the damping, along q (the current or the start's)
+        qd = ti.Vector.zero(ti.f64, 8)
+        if ti.static(damping):
+            kvd = kv
+            for k in ti.static(range(8)):
+                qd[k] = q[k]
+            if lag_damping != 0:
+                kvd = rot[b, e, 21]
+                for k in ti.static(range(8)):
+                    qd[k] = rot[b, e, 13 + k]
             qv = 0.0
             for i in ti.static(range(4)):
                 n = quads[e, i]
-                qv += q[2 * i] * v[b, n, 0] + q[2 * i + 1] * v[b, n, 1]
-            pv += beta * kv * qv
+                qv += qd[2 * i] * v[b, n, 0] + qd[2 * i + 1] * v[b, n, 1]
+            pd = beta * kvd * qv
+            D += 0.5 * pd * qv
+        # the Gauss-point fold barrier (its force joins pv's loop below as gb)
+        gb = ti.Vector.zero(ti.f64, 8)
+        if barrier != 0:
+            n_active = 0
+            n0, n1, n2, n3 = quads[e, 0], quads[e, 1], quads[e, 2], quads[e, 3]
+            x0 = ti.Vector([x[b, n0, 0], x[b, n0, 1]])
+            x1 = ti.Vector([x[b, n1, 0], x[b, n1, 1]])
+            x2 = ti.Vector([x[b, n2, 0], x[b, n2, 1]])
+            x3 = ti.Vector([x[b, n3, 0], x[b, n3, 1]])
+            X0 = ti.Vector([X[n0, 0], X[n0, 1]])
+            X1 = ti.Vector([X[n1, 0], X[n1, 1]])
+            X2 = ti.Vector([X[n2, 0], X[n2, 1]])
+            X3 = ti.Vector([X[n3, 0], X[n3, 1]])
+            for gi in ti.static(range(4)):
+                d_rest = gauss_jacobian(X0, X1, X2, X3, gi, GAUSS_XI)[0]
+                gj = gauss_jacobian(x0, x1, x2, x3, gi, GAUSS_XI)
+                r = gj[0] / d_rest
+                col = ROT_BARRIER + 1 + 9 * gi
+                rot[b, e, col] = 0.0
+                if r < FOLD_BARRIER_RATIO:
+                    kap = 0.25 * kv
+                    rh = FOLD_BARRIER_RATIO
+                    if r > 0.0:
+                        lg = ti.log(r / rh)
+                        W += -kap * (r - rh) * (r - rh) * lg
+                        db = kap * (-2.0 * (r - rh) * lg - (r - rh) * (r - rh) / r)
+                        d2b = kap * (-2.0 * lg - 4.0 * (r - rh) / r + (r - rh) * (r - rh) / (r * r))
+                        rot[b, e, col] = d2b
+                        for k in ti.static(range(8)):
+                            gb[k] += db * gj[1 + k] / d_rest
+                            rot[b, e, col + 1 + k] = gj[1 + k] / d_rest
+                        n_active += 1
+                    else:
+                        W = ti.math.inf
+            rot[b, e, ROT_BARRIER] = n_active
         for i in ti.static(range(4)):
             n = quads[e, i]
             g0 = grad0[e, i, 0]
             g1 = grad0[e, i, 1]
-            fx = c * (fl[2 * i] + dl[2 * i]) - s * (fl[2 * i + 1] + dl[2 * i + 1]) + pv * q[2 * i] + moment * (fb * (-g1) - fa * g0) * inv
-            fy = s * (fl[2 * i] + dl[2 * i]) + c * (fl[2 * i + 1] + dl[2 * i + 1]) + pv * q[2 * i + 1] + moment * (fb * g0 - fa * g1) * inv
+            fx = gb[2 * i] + c * fl[2 * i] - s * fl[2 * i + 1] + cd * dl[2 * i] - sdm * dl[2 * i + 1] + pv * q[2 * i] + pd * qd[2 * i] + moment * (fb * (-g1) - fa * g0) * inv
+            fy = gb[2 * i + 1] + s * fl[2 * i] + c * fl[2 * i + 1] + sdm * dl[2 * i] + cd * dl[2 * i + 1] + pv * q[2 * i + 1] + pd * qd[2 * i + 1] + moment * (fb * g0 - fa * g1) * inv
             fout[b, slot, n, 0] = fout[b, slot, n, 0] + sign * fx
             fout[b, slot, n, 1] = fout[b, slot, n, 1] + sign * fy
+    return ti.Vector([W, D, jmin])
 
 
 @ti.func
@@ -167,6 +298,17 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
                 ay += khat[e, 2 * i + 1, j] * pl[j]
             out[2 * i] = w * (c * ax - s * ay) + sv * q[2 * i]
             out[2 * i + 1] = w * (s * ax + c * ay) + sv * q[2 * i + 1]
+        if rot.shape[2] >= ROT_WIDTH:
+            if rot[b, e, ROT_BARRIER] > 0.0:  # Gauss–Newton part b''(r) ∇r ∇rᵀ of the barrier
+                for gi in ti.static(range(4)):
+                    col = ROT_BARRIER + 1 + 9 * gi
+                    d2b = rot[b, e, col]
+                    if d2b != 0.0:
+                        gp = 0.0
+                        for k in ti.static(range(8)):
+                            gp += rot[b, e, col + 1 + k] * pg[k]
+                        for k in ti.static(range(8)):
+                            out[k] += scale * d2b * gp * rot[b, e, col + 1 + k]
         for i in ti.static(range(4)):
             yout[b, yslot, nd[i], 0] = yout[b, yslot, nd[i], 0] + out[2 * i]
             yout[b, yslot, nd[i], 1] = yout[b, yslot, nd[i], 1] + out[2 * i + 1]
@@ -205,7 +347,7 @@ def internal_force(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, ro
             out[b, 0, n, 0] = 0.0
             out[b, 0, n, 1] = 0.0
         add_internal_force(out, 0, x, X, quads, khat, grad0, E, rot, b, corotational, 1.0,
-                           x, 0.0, False)
+                           x, 0.0, False, 0, 0)
 
 
 @ti.kernel

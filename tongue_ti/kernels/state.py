@@ -110,7 +110,8 @@ class BatchState:
         self.xp = np.zeros((B, N, 2))
         self.vp = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
-        self.rot = np.zeros((B, n_el, 11))
+        # linearisation, its copy at the step's start, the Gauss barriers (fe.ROT_WIDTH)
+        self.rot = np.zeros((B, n_el, 59))
         self.rot[..., 0] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
@@ -119,9 +120,9 @@ class BatchState:
         self.par = np.zeros((B, st.N_PAR))
         self.mpar = np.ones((B, N_MUSCLES, 3))
         self.seg = np.zeros((B, P, 3))
-        self.fstate = np.zeros((B, F, 3))
+        self.fstate = np.zeros((B, F, 5))  # T, dT/dl, dT/dl̇, l at the step's base, Ψ_f
         self.mforce = np.zeros((B, N_MUSCLES))
-        self.cstate = np.zeros((B, D, 7))
+        self.cstate = np.zeros((B, D, 9))  # …, p at the step's base, Ψ_c
         self.pen = np.zeros((B, D))
         self.rec_x = np.zeros((B, R, N, 2))
         self.rec_m = np.zeros((B, R, N_MUSCLES))
@@ -132,7 +133,7 @@ class BatchState:
         # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
         # none) and its area ratio, kept when another check stopped the run first
         self.status = np.zeros((B, 6))
-        self.stats = np.zeros((B, 8))
+        self.stats = np.zeros((B, 10))  # …, line-search back-tracks, step splits
         self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
         self.reset_solver()
         hb = band_half_width(self.mesh.quads)
@@ -155,7 +156,7 @@ class BatchState:
                    newton_tol_mm=1e-5, preconditioner="band", refactor_cg_iterations=8,
                    chord_check=True, integrator="backward_euler", onset_mm=0.0,
                    newton_tol_dt_s=0.5e-3, max_speed_mm_s=1.0e4, stiffening_exponent=2.0 / 3.0,
-                   rows=slice(None)):
+                   incremental_potential=False, volume_barrier=False, rows=slice(None)):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
         if preconditioner not in PRECONDITIONERS:
@@ -186,6 +187,8 @@ class BatchState:
         p[..., st.P_NEWTON_DT] = newton_tol_dt_s
         p[..., st.P_VMAX] = max_speed_mm_s
         p[..., st.P_EEXP] = stiffening_exponent
+        p[..., st.P_POTENTIAL] = float(bool(incremental_potential))
+        p[..., st.P_VOLUME] = float(bool(volume_barrier))
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         m, mu, c = self.mesh, self.muscles, self.contact
@@ -201,3 +204,19 @@ class BatchState:
                      self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, self.solver, int(step0),
                      int(n_steps), int(rec_every), float(dt_s),
                      int(bool(implicit)), jacobi)
+
+    def step_potential(self, v, xo, vo, t_s, h_s, *, set_base=True):
+        """Diagnostic (tests): (Φ, smallest centre det F, smallest Gauss det ∂x/∂ξ, ∇Φ (N, 2))
+        of simulation 0's incremental potential at velocity ``v`` for a step of size ``h_s``
+        from (``xo``, ``vo``) ending at ``t_s`` (:func:`tongue_ti.kernels.step.step_potential`).
+        Overwrites x, v, xo, vo and the muscle and contact state of simulation 0."""
+        m, mu, c = self.mesh, self.muscles, self.contact
+        self.v[0], self.xo[0], self.vo[0] = v, xo, vo
+        out = np.zeros(3)
+        st.step_potential(self.x, self.v, self.xo, self.vo, self.E, self.rot, self.w, m.X,
+                          m.quads, m.khat, m.grad0, m.mass, m.floor_y, self.f_ext, mu.fib_start,
+                          mu.pt_node, mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share,
+                          mu.elem_muscle, c.con_node, c.palate, int(c.n_contact), self.lam_t,
+                          self.lam_v, self.par, self.mpar, self.seg, self.fstate, self.mforce,
+                          self.cstate, self.pen, float(t_s), float(h_s), int(bool(set_base)), out)
+        return out[0], out[1], out[2], -self.w[0, st.W_F].copy()

@@ -64,9 +64,20 @@ P_ONSET = 21
 P_NEWTON_DT = 22
 P_VMAX = 23
 P_EEXP = 24  # activation-stiffening exponent p: E = E_p + (E_max − E_p)·min(1, F/F_sat)^p
-N_PAR = 25
+P_POTENTIAL = 25  # 1: each implicit step minimises its incremental potential (line search)
+P_VOLUME = 26  # volumetric energy: 0 ½(J − 1)², 1 the barrier J − 1 − ln J (fe.volumetric_energy)
+N_PAR = 27
+ARMIJO_C = 1.0e-4  # sufficient decrease: Φ(v + a·dv) ≤ Φ(v) + c·a·∇Φ·dv
+MAX_BACKTRACKS = 20  # halvings of a Newton step before the time step is split
+MAX_SPLITS = 8  # a step is split into sub-steps down to dt / 2^MAX_SPLITS
+MIN_SUBSTEP = 0.5 ** MAX_SPLITS
+# Gauss points of the 2×2 rule (ξ, η = ±1/√3): a quad folds when det ∂x/∂ξ ≤ 0 at one of them
+GAUSS_XI = 0.5773502691896257
+GAUSS_SIGN_XI = (-1.0, 1.0, 1.0, -1.0)
+GAUSS_SIGN_ETA = (-1.0, -1.0, 1.0, 1.0)
 PRECOND_JACOBI, PRECOND_BAND = 0, 1
 N_MUSCLES = 7
+SEG_EPS_MM = 1.0e-3  # smoothing length of a fibre segment (muscle_update; muscles.SEGMENT_EPS_MM)
 GAP_NONE_MM = 1.0e3  # recorded palate distance of a node beyond the ends of the palate
 PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is singular at 0)
 
@@ -170,9 +181,14 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
                   pt_node: ti.template(), pt_xy: ti.template(), fib_muscle: ti.template(),
                   fib_scale: ti.template(), fib_share: ti.template(), lam_t: ti.template(),
                   lam_v: ti.template(), par: ti.template(), mpar: ti.template(),
-                  seg: ti.template(), fstate: ti.template(), mforce: ti.template(), b, t):
+                  seg: ti.template(), fstate: ti.template(), mforce: ti.template(), b, t, h_fd):
     """Fibre lengths, rates and tensions T = ρ_f (exp(c·s(A)) − 1), A = l − λ_f + μ l̇,
-    s the C¹ recruitment ramp of width δ = par[P_ONSET] (s = 0 for A ≤ 0)."""
+    s the C¹ recruitment ramp of width δ = par[P_ONSET] (s = 0 for A ≤ 0), capped.
+
+    With ``h_fd`` > 0 the rate is the step's difference l̇ = (l − l_s)/h_fd from the length
+    l_s = fstate[b, f, 3] at the step's base, so that the tension is the gradient of the
+    fibre potential Ψ_f(l) = ∫_{l_s}^{l} T ds, stored in fstate[b, f, 4] (N·mm); else
+    l̇ = ∂l/∂x · v and no potential."""
     c = par[b, P_C]
     mu = par[b, P_MU]
     for m in ti.static(range(N_MUSCLES)):
@@ -184,18 +200,30 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
         rate = 0.0
         for j in range(first, last):
             d = point_xy(x, pt_node, pt_xy, b, j + 1) - point_xy(x, pt_node, pt_xy, b, j)
-            L = d.norm()
-            tang = d / L
+            # smoothed length √(|d|² + ε²) − ε: a segment whose two nodes meet (a crushed
+            # element edge) has no kink; ε²/2L ≈ 5e-7 mm for the shortest rest segment
+            rho_d = ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM)
+            L = rho_d - SEG_EPS_MM
+            tang = d / rho_d
             seg[b, j, 0] = tang[0]
             seg[b, j, 1] = tang[1]
-            seg[b, j, 2] = 1.0 / L
+            seg[b, j, 2] = 1.0 / rho_d
             length += L
             rate += tang.dot(point_vec(v, pt_node, b, j + 1) - point_vec(v, pt_node, b, j))
         mi = fib_muscle[f]
         lam = lambda_at(lam_t, lam_v, b, mi, t) * fib_scale[f]
+        l_s = fstate[b, f, 3]
+        if h_fd > 0.0:
+            rate = (length - l_s) / h_fd
         act = length - lam + mu * rate
         rho = mpar[b, mi, 0] * fib_share[f]
         cap = mpar[b, mi, 1] * fib_share[f]
+        energy = 0.0
+        if h_fd > 0.0:
+            # A is linear in l: A = k·l − const, k = 1 + μ/h, so Ψ_f = (Θ(A) − Θ(A_s))/k
+            k = 1.0 + mu / h_fd
+            energy = (tension_integral(act, rho, cap, c, par[b, P_ONSET])
+                      - tension_integral(l_s - lam, rho, cap, c, par[b, P_ONSET])) / k
         T = 0.0
         dT = 0.0
         if act > 0.0:
@@ -216,7 +244,37 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
         fstate[b, f, 0] = T
         fstate[b, f, 1] = dT
         fstate[b, f, 2] = mu * dT
+        fstate[b, f, 4] = energy
         mforce[b, mi] = mforce[b, mi] + T
+
+
+@ti.func
+def tension_integral(A, rho, cap, c, d):
+    """Θ(A) = ∫_0^A T(a) da of the capped tension law of muscle_update (N·mm): the C¹ ramp
+    a²/2δ below δ by its exponential series (10 terms: exact to 1e-12 for c·δ ≤ 1), the
+    exponential closed form above, and cap·(A − A_cap) past the force cap."""
+    out = 0.0
+    if A > 0.0:
+        # where T reaches the cap: in the exponential part (the usual case) or in the ramp
+        a_cap = 0.5 * d + ti.log(1.0 + cap / rho) / c
+        if d > 0.0 and a_cap < d:
+            a_cap = ti.sqrt(2.0 * d * ti.log(1.0 + cap / rho) / c)
+        top = ti.min(A, a_cap)
+        if d > 0.0:
+            a1 = ti.min(top, d)
+            kap = c / (2.0 * d)
+            term = a1  # κ^k a^(2k+1) / k!, summed over k ≥ 1 with weights 1/(2k+1)
+            z = kap * a1 * a1
+            for k in ti.static(range(1, 11)):
+                term *= z / k
+                out += rho * term / (2.0 * k + 1.0)
+        if top > d:
+            lo = d
+            out += rho * ((ti.exp(c * (top - 0.5 * d)) - ti.exp(c * (lo - 0.5 * d))) / c
+                          - (top - lo))
+        if A > a_cap:
+            out += cap * (A - a_cap)
+    return out
 
 
 @ti.func
@@ -310,60 +368,84 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
 # Contact (paper eq. 1, Marhefka & Orin)
 # --------------------------------------------------------------------------------------------
 @ti.func
+def palate_distance(palate: ti.template(), px, py):
+    """(signed distance along the nearest segment's normal, > 0 on the oral side, 1e30
+    beyond the palate's ends; that normal) of the point (px, py) (segment projection)."""
+    S = palate.shape[0] - 1
+    best = 1.0e30
+    sd = 1.0e30
+    kx = 0.0
+    ky = -1.0
+    for s in range(S):
+        ax = palate[s, 0]
+        ay = palate[s, 1]
+        ex = palate[s + 1, 0] - ax
+        ey = palate[s + 1, 1] - ay
+        L2 = ex * ex + ey * ey
+        u = ((px - ax) * ex + (py - ay) * ey) / L2
+        inside = 1
+        if u < 0.0:
+            if s == 0:
+                inside = 0
+            u = 0.0
+        if u > 1.0:
+            if s == S - 1:
+                inside = 0
+            u = 1.0
+        qx = ax + u * ex - px
+        qy = ay + u * ey - py
+        dist = ti.sqrt(qx * qx + qy * qy)
+        if dist < best:
+            best = dist
+            L = ti.sqrt(L2)
+            nx = ey / L  # normal pointing to the oral side (below a front→back palate)
+            ny = -ex / L
+            signed = (px - (ax + u * ex)) * nx + (py - (ay + u * ey)) * ny
+            sd = 1.0e30
+            if inside == 1:
+                sd = signed
+            kx = nx
+            ky = ny
+    return ti.Vector([sd, kx, ky])
+
+
+@ti.func
 def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
                    palate: ti.template(), n_contact, par: ti.template(), cstate: ti.template(),
-                   pen: ti.template(), b):
+                   pen: ti.template(), b, h_fd):
     """Penetration p of each dorsal node beyond the palatal polyline (segment projection),
-    normal k into the oral cavity, F = p^n (α + μ ṗ) ≥ 0 with ṗ = −k·v, and its derivatives."""
+    normal k into the oral cavity, F = p^n (α + μ ṗ) ≥ 0 and its derivatives, with ṗ = −k·v,
+    or with ``h_fd`` > 0 the step's difference ṗ = (p − p_s)/h_fd from the penetration p_s =
+    cstate[b, d, 7] at the step's base; then F = dΨ_c/dp with Ψ_c = ∫_0^p F stored in
+    cstate[b, d, 8] (N·mm)."""
     alpha = par[b, P_CALPHA]
     mu = par[b, P_CMU]
     ne = par[b, P_CN]
-    S = palate.shape[0] - 1
     for d in range(n_contact):
         n = con_node[d]
-        px = x[b, n, 0]
-        py = x[b, n, 1]
-        best = 1.0e30
-        sd = 1.0e30
-        kx = 0.0
-        ky = -1.0
-        for s in range(S):
-            ax = palate[s, 0]
-            ay = palate[s, 1]
-            ex = palate[s + 1, 0] - ax
-            ey = palate[s + 1, 1] - ay
-            L2 = ex * ex + ey * ey
-            u = ((px - ax) * ex + (py - ay) * ey) / L2
-            inside = 1
-            if u < 0.0:
-                if s == 0:
-                    inside = 0
-                u = 0.0
-            if u > 1.0:
-                if s == S - 1:
-                    inside = 0
-                u = 1.0
-            qx = ax + u * ex - px
-            qy = ay + u * ey - py
-            dist = ti.sqrt(qx * qx + qy * qy)
-            if dist < best:
-                best = dist
-                L = ti.sqrt(L2)
-                nx = ey / L  # normal pointing to the oral side (below a front→back palate)
-                ny = -ex / L
-                signed = (px - (ax + u * ex)) * nx + (py - (ay + u * ey)) * ny
-                sd = 1.0e30
-                if inside == 1:
-                    sd = signed
-                kx = nx
-                ky = ny
+        near = palate_distance(palate, x[b, n, 0], x[b, n, 1])
+        sd = near[0]
+        kx = near[1]
+        ky = near[2]
         p = 0.0
         F = 0.0
         Fp = 0.0
         Fv = 0.0
+        energy = 0.0
         if sd < 0.0:
             p = -sd
             pdot = -(kx * v[b, n, 0] + ky * v[b, n, 1])
+            if h_fd > 0.0:
+                p_s = cstate[b, d, 7]
+                pdot = (p - p_s) / h_fd
+                # F(q) = q^n (a0 + bc q) on [q*, p], zero below q* (the damping's pull clamped)
+                bc = mu / h_fd
+                a0 = alpha - bc * p_s
+                q_lo = 0.0
+                if bc > 0.0:
+                    q_lo = ti.max(0.0, -a0 / bc)
+                if p > q_lo:
+                    energy = contact_primitive(p, a0, bc, ne) - contact_primitive(q_lo, a0, bc, ne)
             pn = ti.pow(p, ne)
             F = pn * (alpha + mu * pdot)
             if F > 0.0:
@@ -388,7 +470,55 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
         cstate[b, d, 3] = Fp
         cstate[b, d, 4] = Fv
         cstate[b, d, 6] = ti.min(sd, GAP_NONE_MM)
+        cstate[b, d, 8] = energy
         pen[b, d] = p
+
+
+@ti.func
+def contact_primitive(q, a0, bc, ne):
+    """∫_0^q s^n (a0 + bc·s) ds."""
+    out = 0.0
+    if q > 0.0:
+        qn1 = ti.pow(q, ne + 1.0)
+        out = a0 * qn1 / (ne + 1.0) + bc * qn1 * q / (ne + 2.0)
+    return out
+
+
+@ti.func
+def set_step_base(xo: ti.template(), fib_start: ti.template(), pt_node: ti.template(),
+                  pt_xy: ti.template(), fstate: ti.template(), con_node: ti.template(),
+                  palate: ti.template(), n_contact, cstate: ti.template(), b):
+    """The fibre lengths l_s and penetrations p_s at the step's base xo, from which the
+    incremental potential measures the reflex and contact damping."""
+    for f in range(fib_start.shape[0] - 1):
+        length = 0.0
+        for j in range(fib_start[f], fib_start[f + 1] - 1):
+            d = point_xy(xo, pt_node, pt_xy, b, j + 1) - point_xy(xo, pt_node, pt_xy, b, j)
+            length += ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM) - SEG_EPS_MM
+        fstate[b, f, 3] = length
+    for d in range(n_contact):
+        n = con_node[d]
+        sd = palate_distance(palate, xo[b, n, 0], xo[b, n, 1])[0]
+        cstate[b, d, 7] = ti.max(0.0, -sd)
+
+
+@ti.func
+def gauss_fold(x: ti.template(), quads: ti.template(), b):
+    """The smallest det ∂x/∂ξ over the 2×2 Gauss points of every element (mm², ≤ 0: folded)."""
+    worst = 1.0e30
+    for e in range(quads.shape[0]):
+        p0 = ti.Vector([x[b, quads[e, 0], 0], x[b, quads[e, 0], 1]])
+        p1 = ti.Vector([x[b, quads[e, 1], 0], x[b, quads[e, 1], 1]])
+        p2 = ti.Vector([x[b, quads[e, 2], 0], x[b, quads[e, 2], 1]])
+        p3 = ti.Vector([x[b, quads[e, 3], 0], x[b, quads[e, 3], 1]])
+        for gi in ti.static(range(4)):
+            xi = GAUSS_XI * GAUSS_SIGN_XI[gi]
+            eta = GAUSS_XI * GAUSS_SIGN_ETA[gi]
+            # corners (−1,−1), (1,−1), (1,1), (−1,1): ∂x/∂ξ and ∂x/∂η of the bilinear map
+            dxi = 0.25 * ((1.0 - eta) * (p1 - p0) + (1.0 + eta) * (p2 - p3))
+            deta = 0.25 * ((1.0 - xi) * (p3 - p0) + (1.0 + xi) * (p2 - p1))
+            worst = ti.min(worst, dxi[0] * deta[1] - dxi[1] * deta[0])
+    return worst
 
 
 @ti.func
@@ -725,24 +855,37 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
                 floor_y: ti.template(), f_ext: ti.template(), fib_start: ti.template(),
                 pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
                 con_node: ti.template(), n_contact, cstate: ti.template(), par: ti.template(),
-                b, damping: ti.template()):
-    """w[b, W_F] = f_ext − f_int − f_floor − (αM + βK_t)v + f_muscle + f_contact; without
-    ``damping`` (static) less the βK_t v term."""
+                b, damping: ti.template(), lag_damping, h_damp):
+    """w[b, W_F] = f_ext − f_int − f_floor − (αM + βK)v + f_muscle + f_contact; without
+    ``damping`` (static) less the βK v term (K the current K_t, or with ``lag_damping`` the
+    step's start one).  Returns (Ψ, smallest centre det F): the potential whose gradient is
+    minus this force without the αM v term, Ψ = W_tissue + h_damp·½βvᵀKv + Ψ_floor − f_ext·x
+    + Σ Ψ_fibre + Σ Ψ_contact (the fibre and contact terms as muscle_update and
+    contact_update stored them)."""
     k_floor = par[b, P_KFLOOR]
     alpha_r = par[b, P_ALPHA]
+    psi = 0.0
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             w[b, W_F, n, k] = f_ext[b, n, k] - alpha_r * mass[n] * v[b, n, k]
+            psi -= f_ext[b, n, k] * x[b, n, k]
         if floor_active(x, floor_y, b, n):
             w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-    add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b,
-                       ti.cast(par[b, P_CORO], ti.i32), -1.0, v, par[b, P_BETA], damping)
+            psi += 0.5 * k_floor * (floor_y[n] - x[b, n, 1]) ** 2
+    tissue = add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b,
+                                ti.cast(par[b, P_CORO], ti.i32), -1.0, v, par[b, P_BETA], damping,
+                                ti.cast(par[b, P_VOLUME], ti.i32), lag_damping)
+    psi += tissue[0] + h_damp * tissue[1]
     add_muscle_force(w, W_F, fib_start, pt_node, seg, fstate, b)
+    for f in range(fib_start.shape[0] - 1):
+        psi += fstate[b, f, 4]
     for d in range(n_contact):
         n = con_node[d]
         F = cstate[b, d, 2]
         w[b, W_F, n, 0] = w[b, W_F, n, 0] + F * cstate[b, d, 0]
         w[b, W_F, n, 1] = w[b, W_F, n, 1] + F * cstate[b, d, 1]
+        psi += cstate[b, d, 8]
+    return ti.Vector([psi, tissue[2]])
 
 
 @ti.func
@@ -773,12 +916,16 @@ def update_state(x: ti.template(), v: ti.template(), E: ti.template(), fib_start
                  con_node: ti.template(), palate: ti.template(), n_contact,
                  lam_t: ti.template(), lam_v: ti.template(), par: ti.template(),
                  mpar: ti.template(), seg: ti.template(), fstate: ti.template(),
-                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t):
-    """Muscle tensions, the activation-stiffened moduli, contact state."""
+                 mforce: ti.template(), cstate: ti.template(), pen: ti.template(), b, t,
+                 with_moduli, h_fd):
+    """Muscle tensions, the activation-stiffened moduli (unless ``with_moduli`` is 0: the
+    incremental potential keeps them at the step's start), contact state; ``h_fd`` > 0
+    measures the reflex and contact rates by the step's difference (muscle_update)."""
     muscle_update(x, v, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share, lam_t,
-                  lam_v, par, mpar, seg, fstate, mforce, b, t)
-    update_moduli(E, elem_muscle, mforce, par, mpar, b)
-    contact_update(x, v, con_node, palate, n_contact, par, cstate, pen, b)
+                  lam_v, par, mpar, seg, fstate, mforce, b, t, h_fd)
+    if with_moduli != 0:
+        update_moduli(E, elem_muscle, mforce, par, mpar, b)
+    contact_update(x, v, con_node, palate, n_contact, par, cstate, pen, b, h_fd)
 
 
 @ti.kernel
@@ -836,7 +983,19 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         # the tolerance holds for steps of length par[P_NEWTON_DT]; shorter steps scale it with dt
         newton_tol = par[b, P_NEWTON_TOL] * ti.min(1.0, dt / par[b, P_NEWTON_DT])
         bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
+        pot = ti.cast(par[b, P_POTENTIAL], ti.i32)
         h_prev = solver[b, 2]
+        # the line search and the sub-steps of the incremental potential (pot != 0)
+        ls_alpha = 1.0  # the fraction of the Newton step dv taken by the current trial
+        phi_acc = 0.0  # Φ at the last accepted iterate
+        gd = 0.0  # ∇Φ·dv at it
+        in_split = 0  # the step is being done as backward-Euler sub-steps from x_n
+        sub_t = 0.0  # time of the current sub-step's base within the step
+        n_bt = 0
+        n_bt_step = 0
+        still = 0  # the step's Newton iterations restarted from v = 0 (x = xo)
+        base_folded = 0
+        n_split = 0
         # One loop over phases keeps each big function at a single call site of the kernel
         # (Taichi inlines every call; LLVM re-optimises the whole kernel at each load):
         # phase 0 is the state at the start of step s (recorded), phase 1 a Newton iterate
@@ -854,14 +1013,23 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             g = step0 + s
             t = t0 + g * dt
             t_state = t
+            with_moduli = 1
+            h_fd = 0.0
             if phase != 0:
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
                         x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
                 t_state = t + dt
+                if in_split != 0:
+                    t_state = t + sub_t + h
+                if pot != 0:
+                    # the moduli are taken at the step's first iterate (its predictor) and kept
+                    if n_solves > 0:
+                        with_moduli = 0
+                    h_fd = h
             update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
                          elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                         fstate, mforce, cstate, pen, b, t_state)
+                         fstate, mforce, cstate, pen, b, t_state, with_moduli, h_fd)
             step_done = 0
             if phase == 0:
                 for d in range(n_contact):
@@ -908,24 +1076,109 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                                  h * h, h, h * h, h)
                     n_solves = 0
                     phase = 1
+                    if pot != 0:
+                        set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node, palate,
+                                      n_contact, cstate, b)
+                        in_split = 0
+                        sub_t = 0.0
+                        ls_alpha = 1.0
+                        still = 0
                 else:
                     total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
-                                par, b, True)
+                                par, b, True, 0, 0.0)
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
                             x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
                     step_done = 1
             else:
-                total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                            fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
-                            True)
-                # −G(v) = h·f − M (v − vo)
+                # the step's damping matrix is K_t at its first iterate (lag 2), then kept
+                lag = pot
+                if pot != 0 and n_solves == 0:
+                    lag = 2
+                tf = total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
+                                 par, b, True, lag, h)
+                # −G(v) = h·f − M (v − vo) = −∇Φ(v), with the incremental potential
+                # Φ(v) = ½|v − vo|²_M + ½hα|v|²_M + Ψ(xo + h v) (total_force's Ψ)
+                phi = tf[0]
                 for n in range(x.shape[1]):
                     for k in ti.static(range(2)):
-                        w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * (v[b, n, k] - vo[b, n, k])
-                if n_solves >= max_newton:
+                        dvo = v[b, n, k] - vo[b, n, k]
+                        phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
+                        w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
+                solve_now = 1
+                if pot != 0:
+                    feasible = tf[1] > 0.0 and phi == phi and phi < 1.0e300
+                    if feasible:
+                        feasible = gauss_fold(x, quads, b) > 0.0
+                    accept = feasible
+                    if n_solves > 0 and feasible:
+                        # Armijo on the trial v_acc + a·dv (round-off allowance 1e-12·|Φ|)
+                        accept = phi <= phi_acc + ARMIJO_C * ls_alpha * gd + 1.0e-12 * ti.abs(phi_acc)
+                    if accept:
+                        phi_acc = phi
+                    else:
+                        solve_now = 0
+                        if n_solves == 0 and still == 1:
+                            # x = xo itself folds: the step cannot start (a folded state
+                            # given to the run); the end-of-step check names the element
+                            solve_now = 0
+                            step_done = 1
+                            base_folded = 1
+                        elif n_solves == 0 and still == 0:
+                            # the first guess folds an element: start from the state the
+                            # step or sub-step starts from, which does not (x_n = xp, or the
+                            # sub-step's base xo; a BDF2 base xo itself is extrapolated)
+                            still = 1
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    v[b, n, k] = 0.0
+                                    if in_split == 0:
+                                        v[b, n, k] = (xp[b, n, k] - xo[b, n, k]) / h * free[n, k]
+                        elif n_solves > 0 and n_bt_step < MAX_BACKTRACKS:
+                            ls_alpha *= 0.5
+                            n_bt += 1
+                            n_bt_step += 1
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    v[b, n, k] = v[b, n, k] - ls_alpha * dv[b, n, k] * free[n, k]
+                        else:
+                            # no step along dv lowers Φ: split the step (backward Euler from
+                            # x_n in halves, or the current sub-step in halves)
+                            h_new = 0.5 * h
+                            if in_split == 0:
+                                h_new = 0.5 * dt
+                                sub_t = 0.0
+                                for n in range(x.shape[1]):
+                                    for k in ti.static(range(2)):
+                                        xo[b, n, k] = xp[b, n, k]
+                                        vo[b, n, k] = vp[b, n, k]
+                            in_split = 1
+                            n_split += 1
+                            if h_new < dt * MIN_SUBSTEP and status[b, 0] == 0:
+                                status[b, 0] = 5
+                                status[b, 1] = g
+                                status[b, 2] = 0
+                                status[b, 3] = h_new
+                            h = h_new
+                            h_prev = h
+                            factor_age = -1
+                            a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
+                                         h * h, h * h, h, h * h, h)
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    v[b, n, k] = vo[b, n, k] * free[n, k]
+                            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node,
+                                          palate, n_contact, cstate, b)
+                            n_solves = 0
+                            n_bt_step = 0
+                            ls_alpha = 1.0
+                            still = 0
+                if solve_now == 0:
+                    pass
+                elif n_solves >= max_newton:
                     n_unconverged += 1  # the last correction was not below newton_tol_mm
                     step_done = 1
                 else:
@@ -985,11 +1238,29 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     max_it = ti.max(max_it, it)
                     worst = ti.max(worst, rel)
                     corr = 0.0
+                    gd = 0.0
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
+                            gd -= w[b, W_F, n, k] * dv[b, n, k] * free[n, k]
                             v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
                             corr = ti.max(corr, ti.abs(dv[b, n, k]))
                     n_solves += 1
+                    ls_alpha = 1.0
+                    n_bt_step = 0
+                    if pot != 0 and corr * h < newton_tol:
+                        # the last, small correction is taken without a new evaluation: it
+                        # must still fold no element (halved until it does not)
+                        for _ in range(MAX_BACKTRACKS):
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+                            if gauss_fold(x, quads, b) > 0.0:
+                                break
+                            ls_alpha *= 0.5
+                            n_bt += 1
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    v[b, n, k] = v[b, n, k] - ls_alpha * dv[b, n, k] * free[n, k]
                     if corr * h < newton_tol:
                         step_done = 1
                     elif n_solves == 3:
@@ -1001,6 +1272,30 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+                    if in_split != 0 and status[b, 0] == 0:
+                        sub_t += h
+                        if sub_t < dt * (1.0 - 1.0e-9):
+                            # the next sub-step, from the end of this one
+                            step_done = 0
+                            for n in range(x.shape[1]):
+                                for k in ti.static(range(2)):
+                                    xo[b, n, k] = x[b, n, k]
+                                    vo[b, n, k] = v[b, n, k]
+                            h_new = ti.min(h, dt - sub_t)
+                            if h_new != h:
+                                factor_age = -1
+                            h = h_new
+                            h_prev = h
+                            a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
+                                         h * h, h * h, h, h * h, h)
+                            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node,
+                                          palate, n_contact, cstate, b)
+                            for d in range(n_contact):
+                                cstate[b, d, 5] = cstate[b, d, 7]
+                            n_solves = 0
+                            n_bt_step = 0
+                            ls_alpha = 1.0
+                            still = 0
             if step_done != 0:
                 # divergence watch: non-finite state, a diverged Newton step (a node far faster
                 # than a tongue moves), crushed element
@@ -1033,7 +1328,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     if detj < worst_det:
                         worst_det = detj
                         worst_e = e
-                if worst_det <= 0.05 and status[b, 0] == 0:
+                if (worst_det <= 0.05 or base_folded != 0) and status[b, 0] == 0:
                     status[b, 0] = 3
                     status[b, 1] = g + 1
                     status[b, 2] = worst_e
@@ -1051,6 +1346,8 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         stats[b, 5] = stats[b, 5] + n_factor
         stats[b, 6] = stats[b, 6] + n_chord
         stats[b, 7] = stats[b, 7] + n_unconverged
+        stats[b, 8] = stats[b, 8] + n_bt
+        stats[b, 9] = stats[b, 9] + n_split
         solver[b, 0] = factor_age
         solver[b, 1] = factor_sig
         solver[b, 2] = h_prev
@@ -1082,7 +1379,7 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                 if floor_active(x, floor_y, b, n):
                     w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
             add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0, x,
-                               0.0, False)
+                               0.0, False, 0, 0)
             r2 = 0.0
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
@@ -1124,11 +1421,17 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
         b = 0
         a = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt, dt * dt,
                  dt, dt * dt, dt)
+        # with the incremental potential (par[P_POTENTIAL]), its form: rates by the step's
+        # difference from the base stored by step_potential, moduli as they are
+        pot = ti.cast(par[b, P_POTENTIAL], ti.i32)
+        h_fd = 0.0
+        if pot != 0:
+            h_fd = dt
         update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
                      elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                     fstate, mforce, cstate, pen, b, t)
+                     fstate, mforce, cstate, pen, b, t, 1 - pot, h_fd)
         total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
-                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True)
+                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True, pot, dt)
         ok = band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
                            pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
                            b, a, fib_long, seg_long, slot_fib, slot_seg, ut, wb, sfac)
@@ -1151,3 +1454,44 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
                 A_out[i, j] = w[b, W_Q, i // 2, i % 2]
                 Pinv_out[i, j] = w[b, W_Z, i // 2, i % 2]
     return ok
+
+
+@ti.kernel
+def step_potential(x: NDF, v: NDF, xo: NDF, vo: NDF, E: NDF, rot: NDF, w: NDF, X: NDF,
+                   quads: NDI, khat: NDF, grad0: NDF, mass: NDF, floor_y: NDF, f_ext: NDF,
+                   fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF,
+                   fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
+                   n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
+                   fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, t: ti.f64, h: ti.f64,
+                   set_base: ti.i32, out: NDF):
+    """Diagnostic (tests): the incremental potential Φ(v) of the step from (xo, vo) of size h
+    at the end time t, for simulation 0, with x = xo + h·v: out[0] = Φ, out[1] the smallest
+    centre det F, out[2] the smallest Gauss-point det ∂x/∂ξ; w[0, W_F] = −∇Φ(v) (on every DOF,
+    fixed ones included).  ``set_base`` 1 first takes the fibre lengths and penetrations at xo
+    and the damping matrix from the current ``rot`` (as a step's start does)."""
+    for _ in range(1):
+        b = 0
+        if set_base != 0:
+            for e in range(quads.shape[0]):
+                for k in ti.static(range(11)):
+                    rot[b, e, 11 + k] = rot[b, e, k]
+            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node, palate, n_contact,
+                          cstate, b)
+        for n in range(x.shape[1]):
+            for k in ti.static(range(2)):
+                x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+        update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
+                     elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
+                     fstate, mforce, cstate, pen, b, t, 0, h)
+        tf = total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                         fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
+                         True, 1, h)
+        phi = tf[0]
+        for n in range(x.shape[1]):
+            for k in ti.static(range(2)):
+                dvo = v[b, n, k] - vo[b, n, k]
+                phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
+                w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
+        out[0] = phi
+        out[1] = tf[1]
+        out[2] = gauss_fold(x, quads, b)

@@ -1,0 +1,128 @@
+"""The incremental-potential time step (ModelParams.time_step = "incremental_potential") and the
+barrier volumetric law: its potential's gradient and Hessian against finite differences, the
+barrier's tangent at rest against the linear law's, and strong commands that the plain Newton
+step cannot carry settling without a folded element."""
+import importlib
+
+import numpy as np
+import pytest
+
+import tongue_ti
+from tongue_ti import geometry
+from tongue_ti.calibration import SILENT_FRACTION
+from tongue_ti.kernels import step as st
+from tongue_ti.muscles import MUSCLES
+
+S = importlib.import_module("tongue_ti.simulate")
+POTENTIAL = dict(time_step="incremental_potential", volumetric_energy="log_barrier")
+
+
+def strong_command(model, sty=0.5, ggp=0.6):
+    rest = model.muscles.rest_lambda_mm()
+    lam = rest * SILENT_FRACTION
+    lam[MUSCLES.index("STY")] = sty * rest[MUSCLES.index("STY")]
+    lam[MUSCLES.index("GGp")] = ggp * rest[MUSCLES.index("GGp")]
+    return lam
+
+
+@pytest.fixture(scope="module")
+def loaded():
+    """A simulator 80 ms into a strong STY + GGp command ramped from rest (its palate on),
+    stepped by the incremental potential; returns (sim, t_s, dt_s)."""
+    model = tongue_ti.TongueModel.default().with_params(**POTENTIAL)
+    rest = model.muscles.rest_lambda_mm()
+    sim = S.Simulator(model, batch=1, palate=True)
+    lam = strong_command(model, 0.5, 0.6)
+    sim.set_schedule(0, np.array([0.0, 0.05, 1.0]), np.array([rest, lam, lam]))
+    dt = 1e-3
+    sim.run(80, dt, rec_every=10 ** 6, chunk_steps=10 ** 6, raise_on_failure=True)
+    return sim, 0.08 + dt, dt
+
+
+def _matrices(sim, t_s, dt_s):
+    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
+    n = 2 * mesh.n_nodes
+    A, Pinv = np.zeros((n, n)), np.zeros((n, n))
+    st.system_matrices(
+        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
+        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
+        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
+        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
+        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, dt_s, A, Pinv)
+    return A
+
+
+def test_potential_gradient_matches_finite_differences(loaded):
+    # every term of Φ (inertia, tissue with the barriers, damping as dissipation, muscles with
+    # the reflex as a difference, floor, contact) at a loaded state, in random directions
+    sim, t, dt = loaded
+    s, free = sim.state, sim.mesh_arrays.free
+    x0, v0 = s.x[0].copy(), s.v[0].copy()
+    rng = np.random.default_rng(3)
+    v = v0 + rng.normal(0.0, 2.0, v0.shape) * free
+    phi, j_centre, j_gauss, grad = s.step_potential(v, x0, v0, t, dt)
+    assert np.isfinite(phi) and j_centre > 0 and j_gauss > 0
+    for _ in range(3):
+        d = rng.normal(0.0, 1.0, v0.shape) * free
+        eps = 2e-4
+        fd = (s.step_potential(v + eps * d, x0, v0, t, dt, set_base=False)[0]
+              - s.step_potential(v - eps * d, x0, v0, t, dt, set_base=False)[0]) / (2 * eps)
+        assert fd == pytest.approx(float((grad * d).sum()), rel=2e-5, abs=1e-12)
+
+
+def test_step_matrix_is_the_potentials_hessian(loaded):
+    # the Newton matrix of the step (the operator the CG solves with) against the difference of
+    # the potential's gradient: equal up to what it leaves out or approximates (the rotation
+    # terms of the corotational force, the chord slope of the contact's p^0.8, the barrier's
+    # b'·∂²r): 8 % measured at this loaded, touching state; it must stay positive definite
+    sim, t, dt = loaded
+    s, free = sim.state, sim.mesh_arrays.free
+    x0, v0 = s.x[0].copy(), s.v[0].copy()
+    s.step_potential(np.zeros_like(v0), x0, v0, t, dt)
+    A = _matrices(sim, t, dt)
+    fr = free.reshape(-1) > 0
+    rng = np.random.default_rng(4)
+    for _ in range(2):
+        d = rng.normal(0.0, 1.0, v0.shape) * free
+        eps = 1e-4
+        gp = s.step_potential(eps * d, x0, v0, t, dt, set_base=False)[3]
+        gm = s.step_potential(-eps * d, x0, v0, t, dt, set_base=False)[3]
+        Hd = ((gp - gm) / (2 * eps)).reshape(-1)[fr]
+        Ad = (A @ d.reshape(-1))[fr]
+        assert np.linalg.norm(Hd - Ad) < 0.15 * np.linalg.norm(Hd)
+    eig = np.linalg.eigvalsh(0.5 * (A[np.ix_(fr, fr)] + A[np.ix_(fr, fr)].T))
+    assert eig.min() > 0  # positive definite: every Newton direction lowers Φ
+
+
+def test_barrier_law_has_the_linear_tangent_at_rest():
+    # U(J) = J − 1 − ln J equals ½(J − 1)² to second order: at rest the two laws give the same
+    # step matrix (to 1e-10), and the same forces for a small strain (to second order)
+    mats = {}
+    for law in ("quadratic", "log_barrier"):
+        model = tongue_ti.TongueModel.default().with_params(
+            time_step="incremental_potential", volumetric_energy=law)
+        sim = S.Simulator(model, batch=1, palate=False)
+        rest = model.muscles.rest_lambda_mm()
+        sim.set_schedule(0, np.array([0.0, 1.0]), np.array([rest, rest]))
+        s = sim.state
+        x0 = sim.mesh_arrays.X.copy()
+        s.x[0] = x0
+        s.step_potential(np.zeros_like(x0), x0, np.zeros_like(x0), 0.0, 1e-3)
+        mats[law] = _matrices(sim, 0.0, 1e-3)
+    a, b = mats["quadratic"], mats["log_barrier"]
+    assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max()
+
+
+@pytest.mark.parametrize("sty, ggp, palate, settles", [
+    (0.4, 0.4, False, True), (0.5, 0.6, False, True),
+    # these two finish unfolded but still creep after the 3 s the settle allows (0.65 and
+    # 0.16 mm/s measured): the Gauss-point barrier holds an element near 0.06
+    (0.72, 0.4, False, False), (0.6, 0.4, True, False)])
+def test_strong_commands_finish_without_a_folded_element(sty, ggp, palate, settles):
+    # STY and GGp well below rest together: the commands that press the dorsum up and back
+    # and that the plain Newton step cannot carry (docs/model_research.md S11)
+    model = tongue_ti.TongueModel.default().with_params(**POTENTIAL)
+    eq = S.equilibria([strong_command(model, sty, ggp)], palate=palate, model=model,
+                      raise_on_failure=True)[0]  # no SimulationDiverged
+    assert geometry.worst_jacobian_ratio(eq.nodes_mm[None], model.mesh)["ratio"] > 0.0
+    assert eq.residual_speed_mm_s < (S.EQUILIBRIUM_TOL_MM_S if settles else 1.0)
