@@ -1,6 +1,6 @@
 """S14: how far a last-bit change of the rest geometry moves the nine VCVs and their claims.
 
-    python docs/research/s14_last_bit.py [--mm 1e-12] [--seeds 2]
+    python research/s14_last_bit.py [--mm 1e-12] [--seeds 2]
 
 Runs the nine V1-[k]-V2 sequences on the packaged geometry and on copies whose mesh nodes and
 palate points are moved by independent uniform noise in [-mm, +mm] (what another CPU's maths

@@ -22,7 +22,7 @@ tangent is untouched).  The contact penetration is the true distance to the pala
 (continuous; ``--contact kernel`` for the kernel's segment rule, which jumps at vertices).
 Newton: PSD Hessian (element eigenvalue projection or the kernel's Gauss–Newton tangent),
 Armijo back-tracking that accepts only unfolded iterates (corner det J > 0) that lower Φ, and
-step halving when a step cannot be carried.  Findings: docs/research/s15_notes.md.
+step halving when a step cannot be carried.  Findings: research/s15_notes.md.
 
 Modes:  --check  (finite-difference gradient and Hessian, tangent at rest, references)
         --one    (one settle, verbose)       --grid (the robustness grid, results JSON)

@@ -1,18 +1,37 @@
-"""S5 harness: model variants for the tubercle / thinner-tissue study (docs/model_research.md, S5).
+"""S5 harness (docs/model_research.md S5): model variants for the tubercle / thinner-tissue study.
 
-Run from the repository root:
-    XDG_CACHE_HOME=/tmp/wtfloor-cache PYTHONPATH=. /work/main/.venv/bin/python docs/research/s5.py VARIANT [targets.json]
-VARIANT names are the keys of VARIANTS below.
+    python research/s5.py VARIANT [TARGETS.json] [--out RESULTS.json] [--dt S]
+
+runs [aka], [uku], [iki], [ika] in one batch on the variant and prints the measures of
+tests/test_vcv.py (peak forces, E(F) at the peak force, area change, node slides, loops, closure,
+penetration, unconverged steps, smallest element area ratio).  The other s5_*.py scripts import
+``variant`` and ``load_targets`` from here.
+
+VARIANT is '+'-joined tokens applied in order to ``old_default()`` (the S5-era 1 mm slice: 1 mm
+force parameters, no insertion elements) or, with the token ``new``, to the package's default:
+  T0.5        thickness 0.5 mm, every per-slice force parameter scaled (ρ, force cap, contact α, floor)
+  t0.5        thickness 0.5 mm with ρ scaled alike        fsat2     F_sat of every muscle x 2
+  dt0.000125  the model's time step (s)                   layout:F  a layout (path or research/data/ name)
+  nostiff     no activation stiffening                     Emax…, Ep…, mu…  E_max, E_passive, μ reflex
+  jacobi, nochord, be, linear   preconditioner, chord check, backward Euler, linear formulation
+  styend      STY's insertion elements (11, 9), (11, 10)   endsets, endsets2  insertion elements (S5.2)
+  gg0, gg0all column-0 elements rows 0-4 / 0-9 in GGp      fix2      floor nodes (0, 1), (0, 2) fixed
+The tokens ``nmax…`` (damped Newton) and ``lag`` (moduli held through a step) of S5.1 needed kernel
+patches that were reverted; they are gone.  ``old_default()`` is today's model with S5's 1 mm
+parameters, not the whole model of 884b3c3: later changes (the solver of S6 and S9, node (16, 1)
+fixed in S10, the concave stiffening law and F_sat of S13, ...) are in it, so the S5 tables are not
+reproduced to the digit; with the default targets ``new`` is the shipped model.
 """
-import json, sys, time
+import argparse
+import json
+import os
+import time
 from dataclasses import replace
-import numpy as np
-import tongue_ti
-from tongue_ti.model import TongueModel
-from tongue_ti.muscles import MUSCLES
-from tongue_ti.geometry import tongue_area_mm2, quad_signed_areas_mm2
-from tongue_ti.simulate import SimulationDiverged
 
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.join(HERE, "data")
 SEQS = ("aka", "uku", "iki", "ika")
 MAIN = ("GGp", "GGa", "STY", "HG")
 
@@ -69,9 +88,10 @@ def col0(model, rows):
 
 
 def old_default():
-    """The model of main at 884b3c3 (before S5): 1 mm slice, the force parameters of a 1 mm slice,
-    the muscle layout without insertion elements."""
-    import os, tempfile
+    """The S5-era 1 mm slice (the model of main at 884b3c3 in S5): the package's model with the
+    force parameters of a 1 mm slice and the muscle layout without insertion elements."""
+    import tempfile
+    from tongue_ti.model import TongueModel
     from tongue_ti.muscles import LAYOUT_PATH, load_layout
     m = TongueModel.default()
     doc = json.load(open(LAYOUT_PATH))
@@ -90,6 +110,7 @@ def old_default():
 def variant(name):
     """'default' = the model before S5 (old_default), tokens joined by '+' modify it; 'new' =
     the package's current default (TongueModel.default())."""
+    from tongue_ti.model import TongueModel
     m = old_default()
     parts = name.split("+")
     for p in parts:
@@ -106,9 +127,9 @@ def variant(name):
             m = thin(m, float(p[1:]))
         elif p.startswith("dt"):  # dt0.000125: the model's time step (s)
             m = m.with_params(dt_s=float(p[2:]))
-        elif p.startswith("layout:"):  # layout:docs/research/layout_sty5.json
+        elif p.startswith("layout:"):  # layout:sty5 or layout:research/data/layout_sty5.json
             from tongue_ti.muscles import load_layout
-            m = replace(m, muscles=load_layout(m.mesh, p[7:]))
+            m = replace(m, muscles=load_layout(m.mesh, layout_file(p[7:])))
         elif p == "nostiff":  # no activation stiffening (E = E_passive everywhere)
             m = m.with_params(E_max_pa=m.params.E_passive_pa * 1.0000001)
         elif p.startswith("Emax"):  # Emax40000
@@ -131,10 +152,6 @@ def variant(name):
             m = with_end_elements(m, both=True)
         elif p == "endsets":  # every fibre's end node lies inside its muscle's element set
             m = with_end_elements(m)
-        elif p.startswith("nmax"):  # nmax0.02: damped Newton (a kernel patch, since reverted)
-            m = m.with_params(newton_max_step_mm=float(p[4:]))
-        elif p == "lag":  # moduli E(F) held through each step's Newton iterations (kernel patch, reverted)
-            m = m.with_params(moduli_update="step")
         elif p == "gg0":  # column-0 elements rows 0-4 belong to GGp
             m = with_elements(m, "GGp", col0(m, range(0, 5)))
         elif p == "gg0all":  # column-0 elements rows 0-9 belong to GGp
@@ -147,11 +164,21 @@ def variant(name):
     return m
 
 
-def measure(model, runs, label=""):
+def layout_file(name):
+    """A layout path, or a name of research/data/ (``sty5``, ``layout_sty5.json``)."""
+    for cand in (name, os.path.join(DATA, name), os.path.join(DATA, f"layout_{name}.json")):
+        if os.path.exists(cand):
+            return cand
+    raise FileNotFoundError(f"layout {name!r}")
+
+
+def measure(model, runs, label="", seqs=SEQS):
+    from tongue_ti.geometry import quad_signed_areas_mm2, tongue_area_mm2
+    from tongue_ti.muscles import MUSCLES
     A0 = tongue_area_mm2(model.mesh.nodes, model.mesh)
     qa0 = quad_signed_areas_mm2(model.mesh.nodes, model.mesh.quads)
     out = {}
-    for s, r in zip(SEQS, runs):
+    for s, r in zip(seqs, runs):
         if isinstance(r, Exception):
             print(f"[{s}] FAILED: {str(r)[:400]}", flush=True)
             out[s] = dict(failed=str(r))
@@ -175,27 +202,76 @@ def measure(model, runs, label=""):
     return out
 
 
-def run(model, targets=None, label=""):
+def run(model, targets=None, label="", dt=None, seqs=SEQS):
+    import tongue_ti
     t0 = time.time()
-    import os
-    dt = float(os.environ["DT"]) if "DT" in os.environ else None
-    specs = [dict(sequence=s, targets=targets, dt_s=dt) for s in SEQS]
+    specs = [dict(sequence=s, targets=targets, dt_s=dt) for s in seqs]
     runs = tongue_ti.simulate_batch(specs, model=model, on_failure="return")
     print(f"-- {label}: {time.time()-t0:.0f} s", flush=True)
-    return measure(model, runs, label)
+    return measure(model, runs, label, seqs)
 
 
 def load_targets(path):
-    if path is None:
+    """{target: λ (mm)} of a targets JSON (a path or a name of research/data/); None for None/"-"."""
+    if path in (None, "-"):
         return None
-    doc = json.load(open(path))
+    if not os.path.exists(path) and os.path.exists(os.path.join(DATA, path)):
+        path = os.path.join(DATA, path)
+    with open(path) as fh:
+        doc = json.load(fh)
     return {k: v["lambda_mm"] for k, v in doc["targets"].items()}
 
 
-if __name__ == "__main__":
+def system_matrices(sim, t_s, h_s):
+    """The implicit step's matrix A = M + h C + h² K and the preconditioner's inverse at the state of
+    simulation 0 of ``sim`` (full 2N x 2N, fixed DOFs included), from the kernel's diagnostic
+    ``system_matrices``.  The one place the research scripts call a kernel directly: when the
+    kernel's arguments change, change them here (tests/test_band.py's ``_matrices`` is the same call)."""
+    from tongue_ti.kernels import step as st
+    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
+    N = 2 * mesh.n_nodes
+    A, P = np.zeros((N, N)), np.zeros((N, N))
+    st.system_matrices(
+        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
+        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
+        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
+        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
+        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, h_s, A, P)
+    return A, P
+
+
+def start_vcv(m, seqname, targets=None, palate=True):
+    """A one-simulation Simulator at the start of sequence ``seqname`` (its V1 equilibrium) on model
+    ``m``: (sim, dt)."""
+    from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
+    from tongue_ti.simulate import Simulator, equilibria
+    seq = parse_sequence(seqname)
+    knots, lam = sequence_schedule(seq, resolve_targets(targets, m.muscles.rest_lambda_mm()), Timing())
+    eq = equilibria([lam[0]], palate=palate, model=m, names=[seq.v1])[0]
+    sim = Simulator(m, batch=1, palate=palate, n_records=1)
+    sim.set_schedule(0, knots, lam)
+    sim.set_positions(0, eq.nodes_mm)
+    return sim, m.params.dt_s
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 epilog=__doc__[__doc__.index("VARIANT is"):],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("variant", help="'+'-joined tokens, e.g. T0.5+endsets2, new, default (see below)")
+    ap.add_argument("targets", nargs="?", default=None,
+                    help="a targets JSON (path or name of research/data/, e.g. targets_884b3c3.json)")
+    ap.add_argument("--out", default=None, help="write the measures as JSON here")
+    ap.add_argument("--dt", type=float, default=None, help="time step of the runs, s (default: the model's)")
+    ap.add_argument("--sequences", nargs="+", default=list(SEQS), help="default: aka uku iki ika")
+    a = ap.parse_args(argv)
+    import tongue_ti
     tongue_ti.init("cpu")
-    name = sys.argv[1]
-    tg = sys.argv[2] if len(sys.argv) > 2 else None
-    res = run(variant(name), load_targets(tg), label=name)
-    if len(sys.argv) > 3:
-        json.dump(res, open(sys.argv[3], "w"), indent=1)
+    res = run(variant(a.variant), load_targets(a.targets), label=a.variant, dt=a.dt, seqs=a.sequences)
+    if a.out:
+        with open(a.out, "w") as fh:
+            json.dump(res, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
