@@ -172,21 +172,70 @@ def test_contact_force_matches_paper_equation(model):
     p = model.params
     for d, node in enumerate(model.mesh.dorsal_nodes):
         x = model.mesh.nodes[node] + [0.0, lift]
-        # NumPy: nearest point on the palate polyline, penetration along the segment normal
-        best = (np.inf, None)
-        for a, b in zip(palate[:-1], palate[1:]):
-            e = b - a
-            u = np.clip(np.dot(x - a, e) / np.dot(e, e), 0, 1)
-            q = a + u * e
-            if np.linalg.norm(x - q) < best[0]:
-                best = (np.linalg.norm(x - q), (q, np.array([e[1], -e[0]]) / np.linalg.norm(e)))
-        q, n = best[1]
-        depth = max(0.0, -np.dot(x - q, n))
+        depth, n, at_vertex = true_penetration(palate, x)
         assert pen[d] == pytest.approx(depth, abs=1e-9)
         if depth > 0 and node not in set(model.mesh.fixed_nodes.tolist()):
             expected = p.contact_alpha * depth ** p.contact_n * n
             assert np.allclose(f[0, node], expected, rtol=1e-8, atol=1e-9)
             assert n[1] < 0  # the palate pushes down, into the mouth
+
+
+def true_penetration(palate, x):
+    """NumPy: (depth, unit direction of the contact force, nearest point is a vertex) of point
+    x: the distance to the nearest point of the palate polyline, inside by the segment's
+    normal or, at a vertex, by the mean of its two segments' normals; no contact beyond the
+    palate's ends."""
+    seg = []
+    for s, (a, b) in enumerate(zip(palate[:-1], palate[1:])):
+        e = b - a
+        u_raw = np.dot(x - a, e) / np.dot(e, e)
+        u = np.clip(u_raw, 0, 1)
+        seg.append((np.linalg.norm(x - a - u * e), s, u, u_raw))
+    dist, s, u, u_raw = min(seg, key=lambda r: r[0])
+    S = len(palate) - 1
+    if (s == 0 and u_raw < 0) or (s == S - 1 and u_raw > 1):
+        return 0.0, None, False
+    normal = lambda k: np.array([palate[k + 1, 1] - palate[k, 1], palate[k, 0] - palate[k + 1, 0]]) / np.linalg.norm(palate[k + 1] - palate[k])
+    if 0 < u < 1:
+        n = normal(s)
+        return max(0.0, -np.dot(x - palate[s], n)), n, False
+    v = s if u == 0 else s + 1
+    pseudo = normal(v - 1) + normal(v)
+    inside = np.dot(x - palate[v], pseudo) < 0
+    if not inside:
+        return 0.0, None, True
+    return dist, (palate[v] - x) / dist, True
+
+
+def test_palate_distance_is_continuous_across_a_vertex(model):
+    """The penetration is the distance to the polyline: a node swept across a palate vertex's
+    wedge (where the nearest segment switches) sees no jump in it (the nearest segment's
+    normal distance jumped there, which no potential can do)."""
+    sim = Simulator(model, palate=True)
+    sim.set_schedule(0, [0.0], (model.muscles.rest_lambda_mm() * 1.5)[None])
+    palate = model.vocal_tract.palate
+    # a vertex where the palate turns: sweep a point 0.3 mm above it from one side to the other
+    turn = [abs(np.arctan2(*(palate[i + 1] - palate[i])[::-1])
+                - np.arctan2(*(palate[i] - palate[i - 1])[::-1])) for i in range(1, len(palate) - 1)]
+    k = int(np.argmax(turn)) + 1
+    d = sim.state.contact.con_node.tolist().index(model.mesh.dorsal_nodes[8])
+    node = model.mesh.dorsal_nodes[8]
+    depths, at_vertex = [], 0
+    for t in np.linspace(-1.0, 1.0, 201):
+        tang = palate[k + 1] - palate[k - 1]
+        x = palate[k] + 0.3 * np.array([tang[1], -tang[0]]) / -np.linalg.norm(tang) + 0.05 * t * tang
+        sim.state.x[0] = model.mesh.nodes
+        sim.state.x[0, node] = x
+        sim.state.v[0] = 0.0
+        sim.state.run(0, 0, 1e-4, rec_every=1)
+        depths.append(sim.state.pen[0, d])
+        ref, _, vertex = true_penetration(palate, x)
+        at_vertex += vertex
+        assert sim.state.pen[0, d] == pytest.approx(ref, abs=1e-9)
+    assert 10 < at_vertex < 190  # the sweep crosses the vertex's wedge
+    assert min(depths) > 0.2
+    steps = np.abs(np.diff(depths))
+    assert steps.max() < 3 * np.median(steps)  # no jump: every step as smooth as the rest
 
 
 def test_contact_is_frictionless_and_one_sided(model):

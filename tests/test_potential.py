@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import geometry
+from tongue_ti import robustness
 from tongue_ti.calibration import SILENT_FRACTION
 from tongue_ti.kernels import step as st
 from tongue_ti.muscles import MUSCLES
@@ -113,16 +113,28 @@ def test_barrier_law_has_the_linear_tangent_at_rest():
     assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max()
 
 
-@pytest.mark.parametrize("sty, ggp, palate, settles", [
-    (0.4, 0.4, False, True), (0.5, 0.6, False, True),
-    # these two finish unfolded but still creep after the 3 s the settle allows (0.65 and
-    # 0.16 mm/s measured): the Gauss-point barrier holds an element near 0.06
-    (0.72, 0.4, False, False), (0.6, 0.4, True, False)])
-def test_strong_commands_finish_without_a_folded_element(sty, ggp, palate, settles):
-    # STY and GGp well below rest together: the commands that press the dorsum up and back
-    # and that the plain Newton step cannot carry (docs/model_research.md S11)
-    model = tongue_ti.TongueModel.default().with_params(**POTENTIAL)
-    eq = S.equilibria([strong_command(model, sty, ggp)], palate=palate, model=model,
-                      raise_on_failure=True)[0]  # no SimulationDiverged
-    assert geometry.worst_jacobian_ratio(eq.nodes_mm[None], model.mesh)["ratio"] > 0.0
-    assert eq.residual_speed_mm_s < (S.EQUILIBRIUM_TOL_MM_S if settles else 1.0)
+def test_quick_robustness_grid_settles_every_command_soundly():
+    # the corners of the STY x GGp grid (0.40-0.72 x 0.40-0.90 x rest), GGp and HG alone at 0.5,
+    # all seven at 0.6, each with and without the palate, and an [aka] with 1 ms transitions
+    # (tongue_ti.robustness; the full grid: benchmarks/robustness.py): every run finishes,
+    # settles, folds no element, accepts no unconverged step, and no accepted Newton iterate
+    # raised its step's incremental potential beyond round-off (1e-12 relative).  The plain
+    # Newton step finished 3 of these 15 unfolded.
+    model = tongue_ti.TongueModel.default()
+    rows = robustness.grid(model, quick=True)
+    assert len(rows) == 15
+    unsound = [(r["command"], r["palate"], r["error"], r["worst_jacobian_ratio"],
+                r["residual_speed_mm_s"], r.get("unconverged_steps"), r.get("potential_rise_rel"))
+               for r in rows if not robustness.sound(r)]
+    assert not unsound
+    # the strong commands do lean on the line search: it is exercised, not idle
+    assert sum(r.get("line_search_backtracks", 0) for r in rows) > 0
+
+
+def test_robustness_rows_flag_an_unsound_run():
+    ok = dict(finished=True, settled=True, worst_jacobian_ratio=0.2, unconverged_steps=0,
+              potential_rise_rel=0.0)
+    assert robustness.sound(ok)
+    for bad in (dict(finished=False), dict(settled=False), dict(worst_jacobian_ratio=-0.01),
+                dict(unconverged_steps=1), dict(potential_rise_rel=1e-9)):
+        assert not robustness.sound({**ok, **bad})

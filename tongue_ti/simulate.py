@@ -190,9 +190,10 @@ class Simulator:
                     msg += (f"; in the same step element {int(crushed) - 1} (column {ecol}, row "
                             f"{erow}) was crushed or inverted (area ratio {ratio:.3f})")
             elif code == 5:
-                msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: no step along the Newton "
-                       f"direction lowers the incremental potential, even split into sub-steps "
-                       f"of {value:.3g} s (dt_s {dt_s:g} s / 2^{int(np.log2(dt_s / value))})")
+                msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: the incremental potential's "
+                       f"Newton iterations find no step that lowers it, or do not converge "
+                       f"within newton_iterations, even split into sub-steps of {value:.3g} s "
+                       f"(dt_s {dt_s:g} s / 2^{int(np.log2(dt_s / value))})")
             elif code == 3:
                 ecol, erow = divmod(int(node), mesh.n_rows - 1)
                 msg = (f"{who} failed at t = {1e3 * t:.2f} ms: element {int(node)} "
@@ -214,7 +215,11 @@ class Simulator:
     def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
                check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None):
         """Hold constant λ (B, 7) from the current state until every node is slower than
-        ``tol_mm_s``; returns (time each took s, its final max speed mm/s), arrays (B,).  The command
+        ``tol_mm_s``; returns (time each took s, its final max speed mm/s), arrays (B,).  A node's
+        speed is its mean over the last check interval (``check_every_s``: the distance it moved
+        over that time): the end-of-step velocity of an implicit step carries its Newton
+        tolerance's noise, up to newton_tol_mm / dt (1 mm/s at 1 ms), larger than the
+        tolerance of a settle, while the posture it leaves stands still.  The command
         ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
         ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] > 0``)
         while the others go on.  A simulation that has settled is paused (the kernel skips it)
@@ -250,13 +255,15 @@ class Simulator:
         s.reset_solver()
         try:
             while t < max_time_s:
+                before = s.x.copy()
                 s.run(step, n_chunk, dt_s, rec_every=1 << 30)
                 if raise_on_failure:
                     self.raise_on_failure(dt_s)
                 step += n_chunk
                 t = step * dt_s
                 running = s.status[:, 0] == 0
-                speed[running] = np.abs(s.v[running]).max(axis=(1, 2))
+                moved = np.linalg.norm(s.x[running] - before[running], axis=-1).max(axis=-1)
+                speed[running] = moved / (n_chunk * dt_s)
                 took[running] = t
                 if t > ramp_s:
                     s.status[running & (speed < tol_mm_s), 0] = SETTLED
@@ -616,6 +623,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                      "unconverged_steps": int(sim.state.stats[b, 7]),
                      "line_search_backtracks": int(sim.state.stats[b, 8]),
                      "split_steps": int(sim.state.stats[b, 9]),
+                     "potential_rise_rel": float(sim.state.stats[b, 10]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
             stats.update(_mesh_quality(sim.state.rec_x[b], p["model"].mesh, time_s, p["seq"].text))

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import fe
 from . import step as st
 from .band import band_half_width
 from .problem import MeshArrays
@@ -111,7 +112,7 @@ class BatchState:
         self.vp = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
         # linearisation, its copy at the step's start, the Gauss barriers (fe.ROT_WIDTH)
-        self.rot = np.zeros((B, n_el, 59))
+        self.rot = np.zeros((B, n_el, fe.ROT_WIDTH))
         self.rot[..., 0] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
@@ -122,7 +123,7 @@ class BatchState:
         self.seg = np.zeros((B, P, 3))
         self.fstate = np.zeros((B, F, 5))  # T, dT/dl, dT/dl̇, l at the step's base, Ψ_f
         self.mforce = np.zeros((B, N_MUSCLES))
-        self.cstate = np.zeros((B, D, 9))  # …, p at the step's base, Ψ_c
+        self.cstate = np.zeros((B, D, 10))  # columns: kernels.step's header
         self.pen = np.zeros((B, D))
         self.rec_x = np.zeros((B, R, N, 2))
         self.rec_m = np.zeros((B, R, N_MUSCLES))
@@ -133,7 +134,7 @@ class BatchState:
         # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
         # none) and its area ratio, kept when another check stopped the run first
         self.status = np.zeros((B, 6))
-        self.stats = np.zeros((B, 10))  # …, line-search back-tracks, step splits
+        self.stats = np.zeros((B, 11))  # …, line-search back-tracks, step splits, Φ's largest rise
         self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
         self.reset_solver()
         hb = band_half_width(self.mesh.quads)

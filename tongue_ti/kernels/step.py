@@ -29,19 +29,25 @@ Array arguments (internal units N, mm, s):
   control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear)
   params   par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
   state    x, v, dv (B,N,2), xo, vo (B,N,2) the step's base state (start of step, or the BDF2
-           combination); xp, vp (B,N,2) the start of the previous step (BDF2 history); E (B,E) Pa; rot (B,E,2); w (B,6,N,2) CG scratch;
+           combination); xp, vp (B,N,2) the start of the previous step (BDF2 history); E (B,E) Pa;
+           rot (B,E,fe.ROT_WIDTH) each element's linearisation (fe.add_internal_force); w (B,6,N,2) CG scratch;
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
-           fstate (B,F,3) tension T, dT/dl, dT/dl̇; mforce (B,7); cstate (B,D,7) normal k,
-           force F, dF/dp, dF/dṗ, the step's start penetration p0, signed distance to the
-           palate (mm, < 0 inside); pen (B,D) penetration mm
+           fstate (B,F,5) tension T, dT/dl, dT/dl̇, l at the step's base, Ψ_f; mforce (B,7);
+           cstate (B,D,10) per contact node: 0–1 k (the gradient of the signed palate
+           distance, into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the penetration p0 of the
+           contact chord, 6 signed distance to the palate (mm, < 0 inside), 7 p at the step's
+           base, 8 Ψ_c, 9 tangential stiffness F/p at a palate vertex; pen (B,D) penetration mm
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E),
            rec_gap (B,R) the smallest signed palate distance of a contact node (mm)
-  out      status (B,4): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
-           element's area ratio det F below 0.05 at its centre), step, node or element,
-           node, value; stats (B,8): steps, CG iterations, worst CG residual, max CG its per
-           solve, Newton iterations (solves), band factorisations, chord steps that ended a
-           time step's iterations, steps whose Newton iterations stopped at P_NEWTON
-           without converging
+  out      status (B,6): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
+           element's area ratio det F below 0.05 at its centre, 4 a Newton step diverged, 5
+           no sub-step lowers the incremental potential), step, node or element, value, the
+           crushed element + 1 of a diverged step, its area ratio; stats (B,10): steps, CG
+           iterations, worst CG residual, max CG its per solve, Newton iterations (solves),
+           band factorisations, chord steps that ended a time step's iterations, steps whose
+           Newton iterations stopped at P_NEWTON without converging, line-search back-tracks,
+           step splits, the largest relative rise of the incremental potential from one accepted
+           Newton iterate to the next (round-off: Armijo allows 1e-12·|Φ|)
   precond  chol (B, 2N, 2(hb+1)) banded Cholesky factor by rows and by columns (band.py);
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
            geometric term too wide for the band, else −1 (state.long_terms); slot_fib (m,)
@@ -370,44 +376,89 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
 # --------------------------------------------------------------------------------------------
 @ti.func
 def palate_distance(palate: ti.template(), px, py):
-    """(signed distance along the nearest segment's normal, > 0 on the oral side, 1e30
-    beyond the palate's ends; that normal) of the point (px, py) (segment projection)."""
+    """(signed distance to the palatal polyline, > 0 on the oral side, 1e30 beyond the palate's
+    ends; its gradient k (unit, into the oral cavity); 1/distance where the nearest point is an
+    interior vertex, else 0) of the point (px, py).
+
+    The distance is the true one, continuous in (px, py): along a segment's normal where the
+    nearest point is inside that segment, |x − v| where it is a vertex v (signed by the
+    pseudo-normal, the mean of the two segments' normals).  Taking the nearest segment's normal
+    distance there instead jumps where the nearest segment switches, which is no potential: a
+    line search on a node near a vertex could then never lower it (docs S15).  The curvature
+    (I − k kᵀ)/|x − v| of the vertex distance is the contact's tangential stiffness."""
     S = palate.shape[0] - 1
     best = 1.0e30
-    sd = 1.0e30
-    kx = 0.0
-    ky = -1.0
+    best_s = 0
+    best_u = 0.0
+    beyond = 0
     for s in range(S):
         ax = palate[s, 0]
         ay = palate[s, 1]
         ex = palate[s + 1, 0] - ax
         ey = palate[s + 1, 1] - ay
-        L2 = ex * ex + ey * ey
-        u = ((px - ax) * ex + (py - ay) * ey) / L2
-        inside = 1
+        u = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+        out = 0
         if u < 0.0:
-            if s == 0:
-                inside = 0
             u = 0.0
+            if s == 0:
+                out = 1
         if u > 1.0:
-            if s == S - 1:
-                inside = 0
             u = 1.0
+            if s == S - 1:
+                out = 1
         qx = ax + u * ex - px
         qy = ay + u * ey - py
         dist = ti.sqrt(qx * qx + qy * qy)
         if dist < best:
             best = dist
-            L = ti.sqrt(L2)
-            nx = ey / L  # normal pointing to the oral side (below a front→back palate)
-            ny = -ex / L
-            signed = (px - (ax + u * ex)) * nx + (py - (ay + u * ey)) * ny
-            sd = 1.0e30
-            if inside == 1:
-                sd = signed
-            kx = nx
-            ky = ny
-    return ti.Vector([sd, kx, ky])
+            best_s = s
+            best_u = u
+            beyond = out
+    s = best_s
+    ax = palate[s, 0]
+    ay = palate[s, 1]
+    ex = palate[s + 1, 0] - ax
+    ey = palate[s + 1, 1] - ay
+    L = ti.sqrt(ex * ex + ey * ey)
+    nx = ey / L  # normal pointing to the oral side (below a front→back palate)
+    ny = -ex / L
+    sd = 1.0e30
+    kx = nx
+    ky = ny
+    curv = 0.0
+    if beyond == 0:
+        vtx = -1  # the nearest point is vertex vtx (interior), else inside segment s
+        if best_u == 0.0:
+            vtx = s
+        elif best_u == 1.0:
+            vtx = s + 1
+        if vtx < 0:
+            sd = (px - ax) * nx + (py - ay) * ny
+        else:
+            # pseudo-normal at the vertex: the mean of its two segments' normals
+            ox = palate[vtx, 0] - palate[vtx - 1, 0]
+            oy = palate[vtx, 1] - palate[vtx - 1, 1]
+            lo = ti.sqrt(ox * ox + oy * oy)
+            fx = palate[vtx + 1, 0] - palate[vtx, 0]
+            fy = palate[vtx + 1, 1] - palate[vtx, 1]
+            lf = ti.sqrt(fx * fx + fy * fy)
+            mx = oy / lo + fy / lf
+            my = -ox / lo - fx / lf
+            dx = px - palate[vtx, 0]
+            dy = py - palate[vtx, 1]
+            sign = 1.0
+            if dx * mx + dy * my < 0.0:
+                sign = -1.0
+            sd = sign * best
+            if best > 1.0e-12:
+                kx = sign * dx / best
+                ky = sign * dy / best
+                curv = 1.0 / best
+            else:
+                ml = ti.sqrt(mx * mx + my * my)
+                kx = mx / ml
+                ky = my / ml
+    return ti.Vector([sd, kx, ky, curv])
 
 
 @ti.func
@@ -432,6 +483,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
         F = 0.0
         Fp = 0.0
         Fv = 0.0
+        Ft = 0.0
         energy = 0.0
         if sd < 0.0:
             p = -sd
@@ -463,6 +515,9 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
                 Fp = slope * (alpha + mu * pdot)
                 Fv = mu * pn
                 Fp = ti.max(Fp, 0.0)
+                if near[3] > 0.0:
+                    # a vertex's distance turns its force with the node: F (I − k kᵀ)/p
+                    Ft = F / ti.max(p, PEN_FLOOR_MM)
             else:
                 F = 0.0
         cstate[b, d, 0] = kx
@@ -472,6 +527,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
         cstate[b, d, 4] = Fv
         cstate[b, d, 6] = ti.min(sd, GAP_NONE_MM)
         cstate[b, d, 8] = energy
+        cstate[b, d, 9] = Ft
         pen[b, d] = p
 
 
@@ -486,21 +542,38 @@ def contact_primitive(q, a0, bc, ne):
 
 
 @ti.func
-def set_step_base(xo: ti.template(), fib_start: ti.template(), pt_node: ti.template(),
-                  pt_xy: ti.template(), fstate: ti.template(), con_node: ti.template(),
-                  palate: ti.template(), n_contact, cstate: ti.template(), b):
-    """The fibre lengths l_s and penetrations p_s at the step's base xo, from which the
-    incremental potential measures the reflex and contact damping."""
+def fibre_length(xa: ti.template(), pt_node: ti.template(), pt_xy: ti.template(), b, f,
+                 fib_start: ti.template()):
+    """Length (mm) of fibre f at the positions xa[b], its segments smoothed as in muscle_update."""
+    length = 0.0
+    for j in range(fib_start[f], fib_start[f + 1] - 1):
+        d = point_xy(xa, pt_node, pt_xy, b, j + 1) - point_xy(xa, pt_node, pt_xy, b, j)
+        length += ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM) - SEG_EPS_MM
+    return length
+
+
+@ti.func
+def set_step_base(xa: ti.template(), xq: ti.template(), cq, fib_start: ti.template(),
+                  pt_node: ti.template(), pt_xy: ti.template(), fstate: ti.template(),
+                  con_node: ti.template(), palate: ti.template(), n_contact,
+                  cstate: ti.template(), b):
+    """The fibre lengths l_s and penetrations p_s at the step's base, from which the
+    incremental potential measures the reflex and contact damping: (1 + cq)·l(xa) − cq·l(xq),
+    i.e. l at xa (cq = 0, backward Euler from xa), or BDF2's (4 l_n − l_n−1)/3 (xa = x_n,
+    xq = x_n−1, cq = 1/3): its rate (l − l_s)/h is then BDF2's second-order derivative of l,
+    which the length at the combined positions (4 x_n − x_n−1)/3 is not (l is not linear)."""
     for f in range(fib_start.shape[0] - 1):
-        length = 0.0
-        for j in range(fib_start[f], fib_start[f + 1] - 1):
-            d = point_xy(xo, pt_node, pt_xy, b, j + 1) - point_xy(xo, pt_node, pt_xy, b, j)
-            length += ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM) - SEG_EPS_MM
+        length = fibre_length(xa, pt_node, pt_xy, b, f, fib_start)
+        if cq != 0.0:
+            length = (1.0 + cq) * length - cq * fibre_length(xq, pt_node, pt_xy, b, f, fib_start)
         fstate[b, f, 3] = length
     for d in range(n_contact):
         n = con_node[d]
-        sd = palate_distance(palate, xo[b, n, 0], xo[b, n, 1])[0]
-        cstate[b, d, 7] = ti.max(0.0, -sd)
+        p_a = ti.max(0.0, -palate_distance(palate, xa[b, n, 0], xa[b, n, 1])[0])
+        if cq != 0.0:
+            p_q = ti.max(0.0, -palate_distance(palate, xq[b, n, 0], xq[b, n, 1])[0])
+            p_a = (1.0 + cq) * p_a - cq * p_q
+        cstate[b, d, 7] = p_a
 
 
 @ti.func
@@ -527,17 +600,20 @@ def add_contact_operator(w: ti.template(), yslot, pslot, con_node: ti.template()
                          cstate: ti.template(), b, a_ck, a_cc, diag_only: ti.template()):
     for d in range(n_contact):
         k = a_ck * cstate[b, d, 3] + a_cc * cstate[b, d, 4]
-        if k != 0.0:
+        kt = a_ck * cstate[b, d, 9]  # tangential: k_t (I − k kᵀ) at a palate vertex
+        if k != 0.0 or kt != 0.0:
             n = con_node[d]
             kx = cstate[b, d, 0]
             ky = cstate[b, d, 1]
             if ti.static(diag_only):
-                w[b, W_DIAG, n, 0] = w[b, W_DIAG, n, 0] + k * kx * kx
-                w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + k * ky * ky
+                w[b, W_DIAG, n, 0] = w[b, W_DIAG, n, 0] + k * kx * kx + kt * (1.0 - kx * kx)
+                w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + k * ky * ky + kt * (1.0 - ky * ky)
             else:
-                s = k * (kx * w[b, pslot, n, 0] + ky * w[b, pslot, n, 1])
-                w[b, yslot, n, 0] = w[b, yslot, n, 0] + s * kx
-                w[b, yslot, n, 1] = w[b, yslot, n, 1] + s * ky
+                px = w[b, pslot, n, 0]
+                py = w[b, pslot, n, 1]
+                s = (k - kt) * (kx * px + ky * py)
+                w[b, yslot, n, 0] = w[b, yslot, n, 0] + s * kx + kt * px
+                w[b, yslot, n, 1] = w[b, yslot, n, 1] + s * ky + kt * py
 
 
 # --------------------------------------------------------------------------------------------
@@ -639,12 +715,14 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                      a[4])
     for d in range(n_contact):
         k = a[5] * cstate[b, d, 3] + a[6] * cstate[b, d, 4]
-        if k != 0.0:
+        kt = a[5] * cstate[b, d, 9]
+        if k != 0.0 or kt != 0.0:
             n = con_node[d]
             kx = cstate[b, d, 0]
             ky = cstate[b, d, 1]
-            band_add_block(chol, b, n, n, k * kx * kx, k * kx * ky, k * kx * ky, k * ky * ky,
-                           free[n, 0], free[n, 1], free[n, 0], free[n, 1])
+            kd = k - kt
+            band_add_block(chol, b, n, n, kd * kx * kx + kt, kd * kx * ky, kd * kx * ky,
+                           kd * ky * ky + kt, free[n, 0], free[n, 1], free[n, 0], free[n, 1])
     ok = band_factor(chol, free, b)
     for i in range(slot_fib.shape[0]):
         for k in range(ut.shape[2]):
@@ -997,6 +1075,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         still = 0  # the step's Newton iterations restarted from v = 0 (x = xo)
         base_folded = 0
         n_split = 0
+        rise = 0.0  # the largest relative rise of Φ from one accepted iterate to the next
         # One loop over phases keeps each big function at a single call site of the kernel
         # (Taichi inlines every call; LLVM re-optimises the whole kernel at each load):
         # phase 0 is the state at the start of step s (recorded), phase 1 a Newton iterate
@@ -1056,6 +1135,13 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     h = dt
                     if use_bdf2:
                         h = dt * 2.0 / 3.0
+                    if pot != 0:
+                        # l_s, p_s from x_n (and x_n−1 = xp, before it is overwritten)
+                        cq = 0.0
+                        if use_bdf2:
+                            cq = 1.0 / 3.0
+                        set_step_base(x, xp, cq, fib_start, pt_node, pt_xy, fstate, con_node,
+                                      palate, n_contact, cstate, b)
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             xn = x[b, n, k]
@@ -1078,8 +1164,6 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     n_solves = 0
                     phase = 1
                     if pot != 0:
-                        set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node, palate,
-                                      n_contact, cstate, b)
                         in_split = 0
                         sub_t = 0.0
                         ls_alpha = 1.0
@@ -1110,6 +1194,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
                         w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
                 solve_now = 1
+                do_split = 0
                 if pot != 0:
                     feasible = tf[1] > 0.0 and phi == phi and phi < 1.0e300
                     if feasible:
@@ -1119,6 +1204,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         # Armijo on the trial v_acc + a·dv (round-off allowance 1e-12·|Φ|)
                         accept = phi <= phi_acc + ARMIJO_C * ls_alpha * gd + 1.0e-12 * ti.abs(phi_acc)
                     if accept:
+                        if n_solves > 0 and phi > phi_acc:
+                            # Armijo's round-off allowance let Φ rise: by how much (relative)
+                            rise = ti.max(rise, (phi - phi_acc) / ti.max(ti.abs(phi_acc), 1.0e-300))
                         phi_acc = phi
                     else:
                         solve_now = 0
@@ -1146,37 +1234,44 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                                 for k in ti.static(range(2)):
                                     v[b, n, k] = v[b, n, k] - ls_alpha * dv[b, n, k] * free[n, k]
                         else:
-                            # no step along dv lowers Φ: split the step (backward Euler from
-                            # x_n in halves, or the current sub-step in halves)
-                            h_new = 0.5 * h
-                            if in_split == 0:
-                                h_new = 0.5 * dt
-                                sub_t = 0.0
-                                for n in range(x.shape[1]):
-                                    for k in ti.static(range(2)):
-                                        xo[b, n, k] = xp[b, n, k]
-                                        vo[b, n, k] = vp[b, n, k]
-                            in_split = 1
-                            n_split += 1
-                            if h_new < dt * MIN_SUBSTEP and status[b, 0] == 0:
-                                status[b, 0] = 5
-                                status[b, 1] = g
-                                status[b, 2] = 0
-                                status[b, 3] = h_new
-                            h = h_new
-                            h_prev = h
-                            factor_age = -1
-                            a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
-                                         h * h, h * h, h, h * h, h)
-                            for n in range(x.shape[1]):
-                                for k in ti.static(range(2)):
-                                    v[b, n, k] = vo[b, n, k] * free[n, k]
-                            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node,
-                                          palate, n_contact, cstate, b)
-                            n_solves = 0
-                            n_bt_step = 0
-                            ls_alpha = 1.0
-                            still = 0
+                            do_split = 1  # no step along dv lowers Φ
+                if pot != 0 and solve_now != 0 and n_solves >= max_newton and max_newton > 1:
+                    # the iterations did not converge: the step is split too (never
+                    # accepted unconverged)
+                    do_split = 1
+                    solve_now = 0
+                if do_split != 0:
+                    # split the step (backward Euler from x_n in halves, or the current
+                    # sub-step in halves)
+                    h_new = 0.5 * h
+                    if in_split == 0:
+                        h_new = 0.5 * dt
+                        sub_t = 0.0
+                        for n in range(x.shape[1]):
+                            for k in ti.static(range(2)):
+                                xo[b, n, k] = xp[b, n, k]
+                                vo[b, n, k] = vp[b, n, k]
+                    in_split = 1
+                    n_split += 1
+                    if h_new < dt * MIN_SUBSTEP and status[b, 0] == 0:
+                        status[b, 0] = 5
+                        status[b, 1] = g
+                        status[b, 2] = 0
+                        status[b, 3] = h_new
+                    h = h_new
+                    h_prev = h
+                    factor_age = -1
+                    a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
+                                 h * h, h * h, h, h * h, h)
+                    for n in range(x.shape[1]):
+                        for k in ti.static(range(2)):
+                            v[b, n, k] = vo[b, n, k] * free[n, k]
+                    set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node,
+                                  palate, n_contact, cstate, b)
+                    n_solves = 0
+                    n_bt_step = 0
+                    ls_alpha = 1.0
+                    still = 0
                 if solve_now == 0:
                     pass
                 elif n_solves >= max_newton:
@@ -1289,7 +1384,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             h_prev = h
                             a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
                                          h * h, h * h, h, h * h, h)
-                            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node,
+                            set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node,
                                           palate, n_contact, cstate, b)
                             for d in range(n_contact):
                                 cstate[b, d, 5] = cstate[b, d, 7]
@@ -1349,6 +1444,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         stats[b, 7] = stats[b, 7] + n_unconverged
         stats[b, 8] = stats[b, 8] + n_bt
         stats[b, 9] = stats[b, 9] + n_split
+        stats[b, 10] = ti.max(stats[b, 10], rise)
         solver[b, 0] = factor_age
         solver[b, 1] = factor_sig
         solver[b, 2] = h_prev
@@ -1476,7 +1572,7 @@ def step_potential(x: NDF, v: NDF, xo: NDF, vo: NDF, E: NDF, rot: NDF, w: NDF, X
             for e in range(quads.shape[0]):
                 for k in ti.static(range(11)):
                     rot[b, e, 11 + k] = rot[b, e, k]
-            set_step_base(xo, fib_start, pt_node, pt_xy, fstate, con_node, palate, n_contact,
+            set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node, palate, n_contact,
                           cstate, b)
         for n in range(x.shape[1]):
             for k in ti.static(range(2)):
