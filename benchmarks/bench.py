@@ -305,11 +305,13 @@ def scipy_backward_euler(prob: PassiveProblem, n_steps, dt_s, solver="splu_once"
 def passive_model(model=None, *, newton_iterations=1, **changes):
     """``model`` (default tongue) with ``formulation="linear"``; ``newton_iterations=1`` makes
     tongue_ti's step the linearly implicit backward Euler step that SciPy solves (the integrator
-    is set to backward Euler for that); other keywords are further
-    :class:`~tongue_ti.ModelParams` fields (e.g. ``cg_tol``)."""
+    is set to backward Euler and the time step to the plain Newton iteration for that: the
+    incremental potential's line search has nothing to add on a linear problem); other keywords
+    are further :class:`~tongue_ti.ModelParams` fields (e.g. ``cg_tol``)."""
     model = model or tongue_ti.TongueModel.default()
+    extra = {"time_step": "newton"} if has_param("time_step") else {}
     return model.with_params(formulation="linear", newton_iterations=newton_iterations,
-                             **{"integrator": "backward_euler", **changes})
+                             **{"integrator": "backward_euler", **extra, **changes})
 
 
 def has_param(name):

@@ -127,7 +127,7 @@ def test_an_equilibrium_does_not_depend_on_its_batch():
 
     model = tongue_ti.TongueModel.default()
     table = resolve_targets(None, model.muscles.rest_lambda_mm())
-    lams = np.array([table["a"], table["i"]])  # [a] settles sooner than [i]
+    lams = np.array([table["a"], table["u"]])  # [a] settles sooner than [u]
     both = Simulator(model, batch=2)
     took, _ = both.settle(lams, dt_s=1e-3, tol_mm_s=0.05)
     assert took[0] != took[1]
@@ -152,8 +152,21 @@ def test_a_run_does_not_depend_on_how_it_is_cut_into_kernel_launches():
 
 
 def test_unconverged_newton_steps_are_counted():
-    ok = tongue_ti.simulate("aka", timing_ms=SHORT)
+    # the plain Newton step accepts a step whose iterations ran out, and counts it
+    plain = dict(time_step="newton", volumetric_energy="quadratic")
+    ok = tongue_ti.simulate("aka", timing_ms=SHORT, **plain)
     assert ok.stats["unconverged_steps"] == 0
     capped = tongue_ti.simulate("aka", timing_ms=SHORT, newton_iterations=1, chord_check=False,
-                                newton_tol_mm=1e-9)
+                                newton_tol_mm=1e-9, **plain)
     assert capped.stats["unconverged_steps"] == capped.stats["steps"]
+
+
+def test_an_unconverged_potential_step_is_split_not_accepted():
+    # the incremental-potential step never accepts a step whose iterations ran out: it redoes
+    # it as backward-Euler sub-steps (counted); the run stays close to the converged one
+    ok = tongue_ti.simulate("aka", timing_ms=SHORT)
+    assert ok.stats["unconverged_steps"] == 0 and ok.stats["split_steps"] == 0
+    capped = tongue_ti.simulate("aka", timing_ms=SHORT, newton_iterations=2)
+    assert capped.stats["unconverged_steps"] == 0
+    assert capped.stats["split_steps"] > 0
+    assert np.abs(capped.nodes_mm - ok.nodes_mm).max() < 0.05

@@ -356,7 +356,9 @@ def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
     sim.set_schedule(0, [0.0, 1.0], np.array([model.muscles.rest_lambda_mm()] * 2))
     x = rest.copy()
     q = model.mesh.quads[150]
-    x[q[2]] += 1.5 * (rest[q[0]] - rest[q[2]])  # folds element 150 and its neighbours
+    x[q[2]] += 1.5 * (rest[q[0]] - rest[q[2]])  # folds element 150
+    q = model.mesh.quads[20]
+    x[q[2]] += 0.97 * (rest[q[0]] - rest[q[2]])  # crushes element 20, less
     sim.set_positions(0, x)
     with pytest.raises(SimulationDiverged, match="crushed or inverted") as err:
         sim.run(1, model.params.dt_s)

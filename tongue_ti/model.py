@@ -47,8 +47,9 @@ class ModelParams:
     formulation: str = "corotational"  # or "linear" (strict small strain)
     # the volumetric energy per unit E·k_v: "log_barrier" J − 1 − ln J (unbounded as det F → 0,
     # ½(J − 1)² to second order) or "quadratic" ½(J − 1)² (finite at J = 0: an element can
-    # invert); the linear formulation always uses the quadratic one
-    volumetric_energy: str = "quadratic"
+    # invert; the default with the "newton" time step before issue 14); the linear formulation
+    # always uses the quadratic one
+    volumetric_energy: str = "log_barrier"
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
@@ -98,9 +99,10 @@ class ModelParams:
     # "incremental_potential": each implicit step minimises its incremental potential (inertia,
     # tissue, floor, muscle and contact potentials, damping as dissipation) by Newton with a
     # back-tracking (Armijo) line search that accepts only iterates lowering it and folding no
-    # element, splitting the step when no step along the Newton direction does; "newton": the
-    # undamped Newton iterations of the force balance (may diverge under strong commands)
-    time_step: str = "newton"
+    # element, splitting the step when no step along the Newton direction does or when its
+    # iterations do not converge; "newton": the undamped Newton iterations of the force balance
+    # (the default before issue 14; they diverge under strong commands, docs S11, S15)
+    time_step: str = "incremental_potential"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within
     # 0.004 mm of a converged run, tests/test_band.py)
