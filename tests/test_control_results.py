@@ -367,3 +367,61 @@ def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
     worst, first = int(np.argmin(det)), int(np.flatnonzero(det <= 0.05)[0])
     assert first != worst  # (naming the first would be wrong here)
     assert f"element {worst} " in str(err.value)
+
+
+def test_quality_on_the_result_and_its_summary_row(tmp_path):
+    from tongue_ti.export import summary_row
+
+    r = synthetic_result(+1)
+    assert r.ok and r.quality_warnings() == [] and r.worst_jacobian_ratio is None  # not recorded
+    r.stats.update(worst_jacobian_ratio=-0.05, worst_jacobian_element=139,
+                   worst_jacobian_time_s=0.333, unconverged_steps=3, steps=920, split_steps=2)
+    r.config = {"params": {"newton_iterations": 10}}
+    assert r.folded and not r.ok and r.unconverged_steps == 3 and r.split_steps == 2
+    assert r.quality() == {"ok": False, "folded": True, "worst_jacobian_ratio": -0.05,
+                           "unconverged_steps": 3, "split_steps": 2}
+    notes = r.quality_warnings()
+    assert notes[0].startswith("element 139 folded (Gauss-point det J / rest -0.05 at 333 ms)")
+    assert notes[1] == "Newton did not converge in 3 of 920 steps (newton_iterations=10)"
+    row = summary_row(r)
+    assert {k: row[k] for k in r.quality()} == r.quality() and r.summary()["folded"] is True
+    # split steps alone (the robust step's sub-steps converged) leave a result ok
+    r.stats.update(worst_jacobian_ratio=0.4, unconverged_steps=0)
+    assert r.ok and not r.folded and r.split_steps == 2
+    # a partial result is never ok, and says where it stopped, also after a round trip
+    r.stats.update(partial=True, failed_at_s=0.186, failure="palate penetration ran away")
+    r.save(tmp_path / "p.npz")
+    back = SimulationResult.load(tmp_path / "p.npz")
+    assert back.partial and not back.ok and back.failed_at_ms == pytest.approx(186.0)
+    assert back.quality()["failed_at_ms"] == pytest.approx(186.0)
+    assert back.quality_warnings()[0] == "partial: the run failed at t = 186.00 ms"
+
+
+def test_a_fold_warns_with_the_package_warning_class():
+    from tongue_ti.errors import QualityWarning
+    from tongue_ti.simulate import _mesh_quality
+
+    mesh = tongue_ti.TongueModel.default().mesh
+    q = mesh.quads[100]
+    folded = mesh.nodes.copy()
+    folded[q[2]] = folded[q[0]] - 0.3 * (folded[q[2]] - folded[q[0]])
+    with pytest.warns(QualityWarning):  # a RuntimeWarning subclass the CLI turns into one line
+        _mesh_quality(np.array([mesh.nodes, folded]), mesh, np.array([0.0, 1e-3]), "t")
+    assert issubclass(QualityWarning, RuntimeWarning)
+
+
+def test_a_failed_run_carries_its_partial_result():
+    from tongue_ti.simulate import SimulationDiverged
+
+    short = dict(dt_s=1e-3, timing_ms={"hold": 60, "k_hold": 60})
+    failed, = tongue_ti.simulate_batch([dict(sequence="aka", max_penetration_mm=1e-6, **short)],
+                                       on_failure="return")
+    assert isinstance(failed, SimulationDiverged)
+    assert failed.reason.startswith("palate penetration ran away at t = ")
+    assert "simulation" not in failed.reason and str(failed).startswith("simulation 0")
+    part = failed.partial
+    assert part.partial and not part.ok and part.failed_at_ms == pytest.approx(1e3 * failed.time_s)
+    assert part.time_s[-1] == pytest.approx(failed.time_s)  # up to the failing record
+    assert len(part.time_s) == part.nodes_mm.shape[0] == part.penetration_mm.shape[0]
+    assert part.max_penetration_mm() > 1e-6  # the record that broke the limit is the last one
+    assert (part.penetration_mm[:-1].max(axis=1) <= 1e-6).all()

@@ -84,3 +84,104 @@ def test_model_params_defaults_pass_their_own_checks():
     p = ModelParams()
     assert p.replace(newton_iterations=3).newton_iterations == 3
     assert p.replace(thickness_mm=1).thickness_mm == 1  # an int where a float belongs is fine
+
+
+@pytest.mark.parametrize("call, kind, words", [
+    (lambda: tongue_ti.simulate("aka", timing_ms=[150, 30]), InputTypeError,
+     ["timing_ms=[150, 30]", "is a list", "a dict of durations in ms"]),
+    (lambda: tongue_ti.simulate(123), InputTypeError, ["sequence=123", "not a string"]),
+    (lambda: tongue_ti.simulate_batch("aka"), InputTypeError,
+     ["specs='aka'", "is a single str", "a list of sequence strings"]),
+    (lambda: tongue_ti.simulate_batch({"sequence": "aka"}), InputTypeError, ["is a single dict"]),
+    (lambda: tongue_ti.simulate("aka", model="default"), InputTypeError,
+     ["model='default'", "tongue_ti.TongueModel"]),
+    (lambda: tongue_ti.equilibrium("a", palate="yes"), InputTypeError,
+     ["palate='yes'", "True or False"]),
+])
+def test_bad_api_arguments_are_refused_before_anything_runs(call, kind, words, monkeypatch):
+    import importlib
+
+    S = importlib.import_module("tongue_ti.simulate")
+    monkeypatch.setattr(S, "equilibria", lambda *a, **k: pytest.fail("settled before the check"))
+    with pytest.raises(kind) as err:
+        call()
+    assert isinstance(err.value, (ValueError, TypeError))
+    for w in words:
+        assert w in str(err.value), str(err.value)
+
+
+# -- SimulationResult.load on files it cannot read ---------------------------------------------
+ARRAYS = ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
+          "youngs_modulus_pa", "lambda_mm")
+
+
+def _write_bad_file(path, kind):
+    if kind == "text":
+        path.write_text("time_s,node1_x_mm\n0.0,88.5\n")
+    elif kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "binary":
+        path.write_bytes(bytes(range(256)) * 4)
+    elif kind == "foreign":
+        np.savez(path, a=np.arange(3))
+    elif kind == "npy":
+        with open(path, "wb") as fh:
+            np.save(fh, np.arange(3))
+    elif kind in ("truncated", "meta"):
+        meta = "{not json" if kind == "meta" else '{"tracked_nodes": [1]}'
+        np.savez_compressed(path, meta=np.array(meta), **{k: np.zeros((50, 3, 2)) for k in ARRAYS})
+        if kind == "truncated":
+            path.write_bytes(path.read_bytes()[:400])
+    elif kind == "directory":
+        path.mkdir()
+
+
+@pytest.mark.parametrize("kind, problem", [
+    ("text", "is a text file, not a .npz archive"),
+    ("empty", "is empty"),
+    ("binary", "is not a .npz archive"),
+    ("foreign", "is a .npz of other arrays (missing meta, time_s"),
+    ("npy", "holds a single array (.npy)"),
+    ("truncated", "is a truncated or damaged .npz archive"),
+    ("meta", "has unreadable metadata"),
+    ("directory", "is a directory"),
+    ("missing", "does not exist"),
+])
+def test_load_names_the_file_and_what_it_expected(tmp_path, kind, problem):
+    path = tmp_path / f"{kind}.npz"
+    _write_bad_file(path, kind)
+    with pytest.raises(InputError) as err:
+        tongue_ti.SimulationResult.load(path)
+    msg = str(err.value)
+    assert f"path={str(path)!r} {problem}" in msg, msg
+    assert "a .npz file written by SimulationResult.save" in msg
+    for leak in ("allow_pickle", "BadZipFile", "EOFError", "KeyError"):
+        assert leak not in msg, msg
+
+
+def test_a_truncated_member_is_reported_not_raised_raw(tmp_path):
+    # the archive's directory is intact but a member's compressed data is cut short
+    import zipfile
+
+    path = tmp_path / "r.npz"
+    np.savez_compressed(path, meta=np.array("{}"), **{k: np.random.default_rng(0).random((50, 30, 2))
+                                                       for k in ARRAYS})
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as z:
+        info = z.getinfo("nodes_mm.npy")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 200
+    data[start: start + 500] = bytes(500)  # zeros inside the deflate stream
+    path.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="damaged or truncated|unreadable metadata"):
+        tongue_ti.SimulationResult.load(path)
+
+
+def test_config_file_not_utf8_names_the_file(tmp_path):
+    from tongue_ti.config import ConfigError, load_config
+
+    path = tmp_path / "study.toml"
+    path.write_bytes("# Zunge: Lösung\nsequence = 'aka'\n".encode("latin-1"))
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(path) in str(err.value) and "is not UTF-8 text" in str(err.value)
+    assert "codec" not in str(err.value)

@@ -23,6 +23,7 @@ A study file (every section and key optional; unknown keys are errors that list 
 
     [sweep]                   # only used by `tongue-ti sweep` (see parse_sweep_axis)
     params = ["k_back.GGp=-4:4:9"]
+    out = "aka_sweep.csv"     # the CSV, beside this file (what `tongue-ti sweep` writes here)
 
 From Python: ``tongue_ti.simulate(**load_config("study.toml"))`` or ``Config`` directly.
 :func:`config_from_result` turns a result's ``config`` dict back into a :class:`Config`, and
@@ -147,7 +148,8 @@ class Config:
 
     ``timing`` a :class:`~tongue_ti.control.Timing` (ms); ``targets`` {name: {muscle: λ mm}}
     (full vectors, overriding the shipped ones); ``params`` :class:`ModelParams` overrides
-    (physics and solver); ``sweep`` the sweep axes as strings (see :func:`parse_sweep_axis`).
+    (physics and solver); ``sweep`` the sweep axes as strings (see :func:`parse_sweep_axis`);
+    ``sweep_out`` the sweep CSV's name, relative to the configuration file's folder.
     """
 
     sequence: str | None = None
@@ -157,6 +159,7 @@ class Config:
     targets: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
     sweep: tuple = ()
+    sweep_out: str | None = None
 
     # -- reading --------------------------------------------------------------------------
     @staticmethod
@@ -193,7 +196,12 @@ class Config:
             params.update({k: _check_param(k, v, section) for k, v in table.items()})
         out["params"] = check_params(params)
         sweep = doc.get("sweep", {})
-        _check_keys(sweep, ("params",), f"[sweep] of {source}")
+        _check_keys(sweep, ("params", "out"), f"[sweep] of {source}")
+        if "out" in sweep:
+            if not isinstance(sweep["out"], str) or not sweep["out"].lower().endswith(".csv"):
+                raise ConfigError(f"[sweep] out = {sweep['out']!r} of {source} must be a file "
+                                  "name ending in .csv")
+            out["sweep_out"] = sweep["out"]
         axes = sweep.get("params", [])
         if isinstance(axes, str):
             axes = [axes]
@@ -212,7 +220,7 @@ class Config:
 
     # -- combining ------------------------------------------------------------------------
     def merged(self, *, sequence=None, palate=None, k_target=None, timing=None, targets=None,
-               params=None, sweep=()) -> "Config":
+               params=None, sweep=(), sweep_out=None) -> "Config":
         """A copy with later settings (e.g. command-line options) on top; ``timing`` a dict of
         Timing keys, ``targets`` {name: partial λ table}, ``params`` ModelParams overrides."""
         t = timing_from_dict(timing, "timing", base=self.timing) if timing else self.timing
@@ -225,7 +233,8 @@ class Config:
         return replace(self, sequence=sequence if sequence is not None else self.sequence,
                        palate=self.palate if palate is None else bool(palate),
                        k_target=k_target or self.k_target, timing=t, targets=new_targets,
-                       params=new_params, sweep=tuple(self.sweep) + tuple(sweep))
+                       params=new_params, sweep=tuple(self.sweep) + tuple(sweep),
+                       sweep_out=sweep_out or self.sweep_out)
 
     # -- using ----------------------------------------------------------------------------
     def simulate_kwargs(self) -> dict:
@@ -259,8 +268,10 @@ class Config:
             doc["solver"] = solver
         if self.targets:
             doc["targets"] = {n: dict(t) for n, t in self.targets.items()}
-        if self.sweep:
+        if self.sweep or self.sweep_out:
             doc["sweep"] = {"params": list(self.sweep)}
+            if self.sweep_out:
+                doc["sweep"]["out"] = self.sweep_out
         return doc
 
     def to_toml(self, header: str = "") -> str:
@@ -309,10 +320,20 @@ def read_config(path) -> Config:
 def _read_toml(path: Path, what: str, hint: str) -> dict:
     """The parsed TOML document at ``path``; a missing file or bad TOML is a ConfigError that
     says what the file was for and how to fix it."""
+    if path.is_dir():
+        raise ConfigError(f"{what} {str(path)!r} is a directory; give a .toml file")
     if not path.is_file():
         raise ConfigError(f"{what} {str(path)!r} not found; check the path")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{what} {str(path)!r} is not UTF-8 text (byte "
+                          f"0x{exc.object[exc.start]:02x} at position {exc.start}); save it as "
+                          "UTF-8") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {str(path)!r} cannot be read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc}); {hint}") from None
 

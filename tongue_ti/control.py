@@ -64,7 +64,8 @@ class Timing:
         if isinstance(timing, Timing):
             return timing
         if not isinstance(timing, dict):
-            raise TypeError(f"timing_ms must be None, a Timing or a dict, got {type(timing).__name__}")
+            raise InputTypeError("timing_ms", timing, "None, a Timing or a dict of durations in ms",
+                                 f"is a {type(timing).__name__}")
         aliases = {"hold": ("v1_hold_ms", "v2_hold_ms"), "trans": ("vc_transition_ms", "cv_transition_ms"),
                    "k_hold": ("k_hold_ms",)}
         valid = [f.name for f in fields(Timing)]
@@ -97,7 +98,8 @@ def parse_sequence(sequence: str, k_target: str | None = None) -> Sequence:
     ("k_front" or "k_back") says otherwise.
     """
     if not isinstance(sequence, str):
-        raise TypeError(f"sequence must be a string like 'aka', got {type(sequence).__name__}")
+        raise InputTypeError("sequence", sequence, "a V1-k-V2 string like 'aka'",
+                             f"is a {type(sequence).__name__}, not a string")
     s = sequence.strip().lower()
     if len(s) != 3 or s[0] not in VOWELS or s[1] not in CONSONANTS or s[2] not in VOWELS:
         bad = [c for c in s if c not in VOWELS + CONSONANTS]

@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["InputError", "InputTypeError", "check_real", "check_bool", "distinct_format"]
+__all__ = ["InputError", "InputTypeError", "QualityWarning", "check_real", "check_bool",
+           "distinct_format"]
 
 
 class InputError(ValueError):
@@ -57,3 +58,8 @@ def distinct_format(value: float, *limits: float, digits: int = 2) -> list[str]:
         if all(texts[0] != t or value == lim for t, lim in zip(texts[1:], limits)):
             return texts
     return [repr(float(v)) for v in (value, *limits)]
+
+
+class QualityWarning(RuntimeWarning):
+    """A result that finished but should not be trusted everywhere (a folded element, Newton
+    steps that did not converge); the result's ``ok`` and ``quality()`` say the same."""

@@ -113,6 +113,7 @@ def summary_row(result) -> dict:
     # rounding to a nanosecond drops float noise such as 204.00000000000003 (the closure ends
     # are interpolated between records, so they need not fall on whole records)
     row = {"sequence": result.sequence, "palate": result.palate, "dt_s": result.dt_s,
+           **result.quality(),  # ok, folded, worst_jacobian_ratio, unconverged/split steps
            "closure_onset_ms": round(1e3 * on, 6), "closure_release_ms": round(1e3 * off, 6),
            "closure_duration_ms": round(1e3 * (off - on), 6)}
     slide = result.slide_mm()
@@ -183,7 +184,15 @@ def write_csv(result, path, *, stage=None) -> Path:
     """One row per record (1 ms): ``time_s, node1_x_mm, node1_y_mm, …, GGp_force_n, …,
     GGp_lambda_mm, …, contact_force_n, max_penetration_mm, in_contact``."""
     names, table = timeseries_table(result)
-    return _write_table(path, stage, names, table)
+    return _write_table(path, stage, names, table, _partial_note(result))
+
+
+def _partial_note(result) -> list:
+    """Header lines that mark the records before a failure (empty for a finished run)."""
+    if not getattr(result, "partial", False):
+        return []
+    return [f"partial: the run failed at t = {result.failed_at_ms:.2f} ms; these are the records "
+            f"up to the failure ({result.stats.get('failure', '')})"]
 
 
 def read_csv(path) -> dict:
@@ -248,7 +257,7 @@ def write_ema_csv(result, path, *, sample_rate_hz=None, sensors=EMA_SENSORS, sta
     table = np.column_stack([rec.time_s, rec.positions_mm.reshape(len(rec.time_s), -1)])
     comments = ["source: tongue_ti virtual EMA sensors (simulated tracked dorsal nodes)",
                 f"sample_rate_hz: {rec.sample_rate_hz:g}"]
-    comments += [f"{k}: {v}" for k, v in rec.meta.items()]
+    comments += [f"{k}: {v}" for k, v in rec.meta.items()] + _partial_note(result)
     return _write_table(path, stage, names, table, comments)
 
 

@@ -236,13 +236,82 @@ class SimulationResult:
     def summary(self) -> dict:
         on, off = self.closure_s
         return {
-            "sequence": self.sequence, "palate": self.palate, "dt_s": self.dt_s,
+            "sequence": self.sequence, "palate": self.palate, "dt_s": self.dt_s, **self.quality(),
             "closure_onset_ms": 1e3 * on, "closure_release_ms": 1e3 * off,
             "slide_mm": self.slide_mm().tolist(), "forward_slide_mm": self.forward_slide_mm().tolist(),
             "loop_orientation": self.loop_orientation(),
             "peak_muscle_force_n": self.peak_muscle_force_n(),
             "max_penetration_mm": self.max_penetration_mm(),
         }
+
+    # -- how far to trust it ---------------------------------------------------------------
+    @property
+    def worst_jacobian_ratio(self):
+        """The smallest Gauss-point det J / rest over the run (≤ 0: an element folded), or None
+        when the file predates the measure."""
+        w = self.stats.get("worst_jacobian_ratio")
+        return None if w is None else float(w)
+
+    @property
+    def folded(self) -> bool:
+        """True when an element folded somewhere in the run (worst Gauss-point det J ratio ≤ 0):
+        the tissue near it is not trustworthy."""
+        w = self.worst_jacobian_ratio
+        return w is not None and w <= 0
+
+    @property
+    def unconverged_steps(self) -> int:
+        """Time steps whose Newton iterations stopped at ``newton_iterations`` unconverged."""
+        return int(self.stats.get("unconverged_steps", 0))
+
+    @property
+    def split_steps(self) -> int:
+        """Time steps the incremental-potential step split into sub-steps (0 with the Newton
+        step); a split step converged, so it does not make the result less trustworthy."""
+        return int(self.stats.get("split_steps", 0))
+
+    @property
+    def partial(self) -> bool:
+        """True for the records before a failure (``SimulationDiverged.partial``)."""
+        return bool(self.stats.get("partial", False))
+
+    @property
+    def failed_at_ms(self):
+        """Simulated time of the failure of a partial result (ms), else None."""
+        t = self.stats.get("failed_at_s")
+        return None if t is None else 1e3 * float(t)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run finished, no element folded and every Newton step converged."""
+        return not (self.partial or self.folded or self.unconverged_steps)
+
+    def quality(self) -> dict:
+        """``ok``, ``folded``, ``worst_jacobian_ratio``, ``unconverged_steps``, ``split_steps``
+        and, for a partial result, ``failed_at_ms`` (the sweep CSV's quality columns)."""
+        out = {"ok": self.ok, "folded": self.folded,
+               "worst_jacobian_ratio": self.worst_jacobian_ratio,
+               "unconverged_steps": self.unconverged_steps, "split_steps": self.split_steps}
+        if self.partial:
+            out["failed_at_ms"] = self.failed_at_ms
+        return out
+
+    def quality_warnings(self) -> list:
+        """One short sentence per reason not to trust the result (empty when ``ok``)."""
+        out = []
+        if self.partial:
+            out.append(f"partial: the run failed at t = {self.failed_at_ms:.2f} ms")
+        if self.folded:
+            st = self.stats
+            out.append(f"element {int(st.get('worst_jacobian_element', -1))} folded (Gauss-point "
+                       f"det J / rest {self.worst_jacobian_ratio:+.2f} at "
+                       f"{1e3 * float(st.get('worst_jacobian_time_s', float('nan'))):.0f} ms): "
+                       "the tissue near it is not trustworthy")
+        if self.unconverged_steps:
+            n_iter = self.config.get("params", {}).get("newton_iterations", "?")
+            out.append(f"Newton did not converge in {self.unconverged_steps} of "
+                       f"{int(self.stats.get('steps', 0))} steps (newton_iterations={n_iter})")
+        return out
 
     # -- exports (tongue_ti.export) -----------------------------------------------------------
     def summary_row(self) -> dict:
@@ -277,10 +346,14 @@ class SimulationResult:
 
     # -- persistence --------------------------------------------------------------------------
     def save(self, path):
-        """Write a .npz (arrays exact, metadata as JSON)."""
+        """Write a .npz (arrays exact, metadata as JSON); a partial result says so in its
+        metadata (``partial``, ``failed_at_ms``)."""
         meta = {"tracked_nodes": list(map(int, self.tracked_nodes)), "dt_s": self.dt_s,
                 "sequence": self.sequence, "palate": self.palate, "config": self.config,
                 "stats": self.stats}
+        if self.partial:
+            meta.update(partial=True, failed_at_ms=self.failed_at_ms,
+                        failure=self.stats.get("failure", ""))
         extra = {}
         if self.palate_distance_mm is not None:
             extra["palate_distance_mm"] = self.palate_distance_mm
@@ -292,12 +365,61 @@ class SimulationResult:
 
     @staticmethod
     def load(path) -> "SimulationResult":
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n",
-                                        "penetration_mm", "youngs_modulus_pa", "lambda_mm")}
-            if "palate_distance_mm" in z.files:
-                arrays["palate_distance_mm"] = z["palate_distance_mm"]
-        return SimulationResult(tracked_nodes=tuple(meta["tracked_nodes"]), dt_s=meta["dt_s"],
-                                sequence=meta["sequence"], palate=meta["palate"],
-                                config=meta["config"], stats=meta["stats"], **arrays)
+        """The result saved at ``path`` by :meth:`save`.  A missing file, a file that is not a
+        .npz archive (a text file, a truncated download) or an archive of other arrays raises
+        :class:`~tongue_ti.errors.InputError` naming the file and what was expected."""
+        import zipfile
+        import zlib
+
+        from .errors import InputError
+
+        expected = "a .npz file written by SimulationResult.save (tongue-ti simulate --out)"
+
+        def bad(problem):
+            return InputError("SimulationResult.load path", str(path), expected, problem)
+
+        names = ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
+                 "youngs_modulus_pa", "lambda_mm")
+        try:
+            z = np.load(path, allow_pickle=False)
+        except FileNotFoundError:
+            raise bad("does not exist") from None
+        except IsADirectoryError:
+            raise bad("is a directory") from None
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+            # numpy takes anything that is neither a zip nor a .npy for a pickle
+            with open(path, "rb") as fh:
+                head = fh.read(512)
+            if not head:
+                raise bad("is empty") from None
+            if head.startswith(b"PK"):
+                raise bad("is a truncated or damaged .npz archive") from None
+            text = b"\0" not in head
+            raise bad("is a text file, not a .npz archive" if text
+                      else "is not a .npz archive") from None
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise bad("holds a single array (.npy), not a saved result")
+        try:
+            with z:
+                missing = [k for k in ("meta", *names) if k not in z.files]
+                if missing:
+                    raise bad(f"is a .npz of other arrays (missing {', '.join(missing)}; it has "
+                              f"{', '.join(z.files[:8]) or 'none'})")
+                meta = json.loads(str(z["meta"]))
+                arrays = {k: z[k] for k in names}
+                if "palate_distance_mm" in z.files:
+                    arrays["palate_distance_mm"] = z["palate_distance_mm"]
+                result = SimulationResult(tracked_nodes=tuple(meta["tracked_nodes"]),
+                                          dt_s=meta["dt_s"], sequence=meta["sequence"],
+                                          palate=meta["palate"], config=meta["config"],
+                                          stats=meta["stats"], **arrays)
+        except InputError:
+            raise
+        except (KeyError, TypeError, json.JSONDecodeError) as exc:
+            raise bad(f"has unreadable metadata ({type(exc).__name__}: {exc})") from None
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            raise bad(f"is damaged or truncated ({type(exc).__name__})") from None
+        T = len(result.time_s)
+        if result.nodes_mm.ndim != 3 or result.nodes_mm.shape[0] != T:
+            raise bad(f"has nodes_mm of shape {result.nodes_mm.shape} for {T} records")
+        return result

@@ -22,7 +22,17 @@ SETTLED = -1
 
 
 class SimulationDiverged(RuntimeError):
-    """A run whose state became non-finite or whose palate penetration ran away."""
+    """A run whose state became non-finite or whose palate penetration ran away.
+
+    ``reason`` is the message without the run's name (time, node and cause), ``time_s`` the
+    simulated time of the failure (None when unknown) and ``partial`` the
+    :class:`~tongue_ti.results.SimulationResult` of the records before it (``simulate_batch``
+    with ``on_failure="return"``; None otherwise)."""
+
+    def __init__(self, message, *, reason=None, time_s=None, step=None, partial=None):
+        super().__init__(message)
+        self.reason = reason or message
+        self.time_s, self.step, self.partial = time_s, step, partial
 
 
 def _kernel_params(params):
@@ -203,7 +213,8 @@ class Simulator:
                 msg = (f"{who}: palate penetration ran away at t = {1e3 * t:.2f} ms: "
                        f"{value:.3f} mm at {where} (limit max_penetration_mm); "
                        f"try a smaller dt_s (now {dt_s:g} s)")
-            out[b] = SimulationDiverged(msg)
+            out[b] = SimulationDiverged(msg, reason=msg[len(who):].lstrip(": "), time_s=float(t),
+                                        step=int(step) if code in (2, 5) else int(step) - 1)
         return out
 
     def raise_on_failure(self, dt_s):
@@ -305,9 +316,13 @@ class Equilibrium:
 
 
 def _model_with(model, overrides):
+    from .errors import InputTypeError
     from .model import TongueModel
 
     model = model or TongueModel.default()
+    if not isinstance(model, TongueModel):
+        raise InputTypeError("model", model, "None or a tongue_ti.TongueModel",
+                             f"is a {type(model).__name__}")
     return model.with_params(**overrides) if overrides else model
 
 
@@ -462,7 +477,9 @@ def _save_disk_equilibrium(eq, model, palate):
 def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -> Equilibrium:
     """The settled posture for a target name (``"a"``, ``"k_back"``, …) or a λ vector (mm)."""
     from .control import as_lambda_vector, check_lambda, resolve_targets
+    from .errors import check_bool
 
+    palate = check_bool("palate", palate)
     model = _model_with(model, overrides)
     rest = model.muscles.rest_lambda_mm()
     if isinstance(target, str):
@@ -539,6 +556,11 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
     """
     if on_failure not in ("raise", "return"):
         raise ValueError(f"on_failure={on_failure!r}: allowed values are 'raise' and 'return'")
+    if isinstance(specs, (str, dict)):
+        from .errors import InputTypeError
+
+        raise InputTypeError("specs", specs, "a list of sequence strings or simulate() keyword "
+                             "dicts, e.g. ['aka', 'iki']", f"is a single {type(specs).__name__}")
     from .control import Timing, parse_sequence, resolve_targets, sequence_schedule
     from .errors import check_bool
     from .results import SimulationResult
@@ -578,8 +600,10 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                             raise_on_failure=on_failure == "raise")
         for i, eq in zip(idx, starts):
             if isinstance(eq, SimulationDiverged):  # the V1 posture itself did not settle
-                results[i] = SimulationDiverged(f"the starting [{prepared[i]['seq'].v1}] "
-                                                f"posture of run {i} did not settle: {eq}")
+                v1 = prepared[i]['seq'].v1
+                results[i] = SimulationDiverged(
+                    f"the starting [{v1}] posture of run {i} did not settle: {eq}",
+                    reason=f"the starting [{v1}] posture did not settle (settle {eq.reason})")
         keep = [k for k, i in enumerate(idx) if results[i] is None]
         if not keep:
             continue
@@ -599,12 +623,13 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])
         for b, i in enumerate(idx):
             p = prepared[i]
+            n = n_rec  # a failed run keeps the records before its failure as its partial result
             if b in failed:
-                results[i] = failed[b]
-                continue
-            lam_t = np.array([np.interp(time_s, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
-            cf = _full_penetration(sim, b, sim.state.rec_cf[b]) if pal else np.zeros((n_rec, sim.model.mesh.n_nodes))
-            pen = _full_penetration(sim, b, sim.state.rec_pen[b]) if pal else np.zeros_like(cf)
+                n = min(n_rec, max(0, failed[b].step) // rec_every + 1)
+            t_b = time_s[:n]
+            lam_t = np.array([np.interp(t_b, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
+            cf = _full_penetration(sim, b, sim.state.rec_cf[b, :n]) if pal else np.zeros((n, sim.model.mesh.n_nodes))
+            pen = _full_penetration(sim, b, sim.state.rec_pen[b, :n]) if pal else np.zeros_like(cf)
             config = {"sequence": p["seq"].text, "k_target": p["seq"].consonant_target,
                       "dt_s": dt, "palate": pal, "timing_ms": asdict(p["timing"]),
                       "targets": {k: v.tolist() for k, v in p["targets"].items()},
@@ -618,13 +643,18 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                      "split_steps": int(sim.state.stats[b, 9]),
                      "worst_cg_residual": float(sim.state.stats[b, 2]),
                      "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
-            stats.update(_mesh_quality(sim.state.rec_x[b], p["model"].mesh, time_s, p["seq"].text))
-            results[i] = SimulationResult(
-                time_s=time_s, nodes_mm=sim.state.rec_x[b].copy(), muscle_force_n=sim.state.rec_m[b].copy(),
-                contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=sim.state.rec_E[b].copy(),
+            stats.update(_mesh_quality(sim.state.rec_x[b, :n], p["model"].mesh, t_b, p["seq"].text))
+            result = SimulationResult(
+                time_s=t_b, nodes_mm=sim.state.rec_x[b, :n].copy(), muscle_force_n=sim.state.rec_m[b, :n].copy(),
+                contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=sim.state.rec_E[b, :n].copy(),
                 lambda_mm=lam_t, tracked_nodes=p["model"].tracked_nodes, dt_s=dt,
                 sequence=p["seq"].text, palate=pal, config=config, stats=stats,
-                palate_distance_mm=_palate_distance(sim.state.rec_gap[b]) if pal else None)
+                palate_distance_mm=_palate_distance(sim.state.rec_gap[b, :n]) if pal else None)
+            if b in failed:
+                stats.update(partial=True, failed_at_s=failed[b].time_s, failure=failed[b].reason)
+                failed[b].partial = result
+                result = failed[b]
+            results[i] = result
     return results
 
 
@@ -634,6 +664,7 @@ def _mesh_quality(nodes_series, mesh, time_s, label):
     trustworthy (a fold is not a divergence: the element's area may be intact)."""
     import warnings
 
+    from .errors import QualityWarning
     from .geometry import worst_jacobian_ratio
 
     w = worst_jacobian_ratio(nodes_series, mesh)
@@ -642,7 +673,7 @@ def _mesh_quality(nodes_series, mesh, time_s, label):
         warnings.warn(f"[{label}] element {w['element']} (column {w['column']}, row {w['row']}) "
                       f"folded at t = {1e3 * t:.1f} ms (Gauss-point det J / rest "
                       f"{w['ratio']:+.2f}, {w['folded_frames']} recorded frames): the results "
-                      "near it are not trustworthy", RuntimeWarning, stacklevel=4)
+                      "near it are not trustworthy", QualityWarning, stacklevel=4)
     return {"worst_jacobian_ratio": w["ratio"], "worst_jacobian_element": w["element"],
             "worst_jacobian_time_s": t}
 
