@@ -10,6 +10,11 @@ problem and the fix, exit code 2, and no file.  Results are written under tempor
 moved into place only when all of them are complete; each gets its effective configuration
 beside it (``<name>.config.toml``, which ``--config`` reads back).  Set ``TONGUE_TI_DEBUG=1`` to
 get the traceback instead of the one-line message.
+
+Exit codes: 0 done (a result that should not be trusted everywhere, e.g. a folded element, is
+written with a one-line warning on stderr), 1 a report page failed, 2 bad input (or an output
+that cannot be written), 3 the simulation failed (one line: the run, the time, the node and the
+cause; ``sweep --fail-on-warning`` also when a run failed or warned), 130 interrupted.
 """
 from __future__ import annotations
 
@@ -18,17 +23,25 @@ import math
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from .config import (SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, _check_param,
                      config_from_result, read_target_file, sweep_runs, validate_simulate_kwargs)
+from .errors import QualityWarning
 from .export import MissingDependency, OutputStage
 from .simulate import DT_RANGE_S, SimulationDiverged
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 ANIMATION_SUFFIXES = (".gif", ".html", ".htm")
-USER_ERRORS = (ConfigError, ValueError, KeyError, FileNotFoundError, SimulationDiverged,
-               MissingDependency)
+USER_ERRORS = (ConfigError, ValueError, KeyError, FileNotFoundError, MissingDependency)
+# a file the CLI writes beyond this size needs --allow-large-output (estimated before the run)
+MAX_OUTPUT_BYTES = 100 * 2 ** 20
+EMA_ROW_BYTES = 9 * 19  # time + 4 sensors x (x, y) as exact float text
+
+
+class RunFailed(Exception):
+    """A simulation failed (exit code 3); the message names the run, the time, node and cause."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -144,6 +157,8 @@ def _parse_pairs(text, option, example):
         if not sep or not key.strip() or not value.strip():
             raise ConfigError(f"{option} {text!r}: expected KEY=VALUE pairs separated by commas, "
                               f"e.g. {example}")
+        if key.strip() in pairs:
+            raise ConfigError(f"{option} {text!r}: {key.strip()} is given twice; give it once")
         pairs[key.strip()] = value.strip()
     return pairs
 
@@ -177,6 +192,8 @@ def _set_option(items):
         if name not in PARAM_DEFAULTS:
             raise ConfigError(f"--set: unknown model parameter {name!r}; valid: "
                               + ", ".join(PARAM_DEFAULTS))
+        if name in params:
+            raise ConfigError(f"--set {name}= is given twice; give it once")
         default = PARAM_DEFAULTS[name]
         if isinstance(default, (str, bool)):  # booleans as true/false
             parsed = value
@@ -191,13 +208,17 @@ def _set_option(items):
 
 
 def _target_options(items):
-    targets = {}
+    targets, seen = {}, {}
     for item in items:
         name, sep, path = item.partition("=")
         if not sep or not name or not path:
             raise ConfigError(f"--target {item!r}: expected NAME=FILE.toml, e.g. "
                               "--target k_back=my_k.toml")
+        if name in targets:
+            raise ConfigError(f"--target {name}= is given twice ({seen[name]!r} and {path!r}); "
+                              "put the target's λ in one file")
         targets[name] = read_target_file(path, name)
+        seen[name] = path
     return targets
 
 
@@ -241,6 +262,8 @@ def _check_dir_output(path, option):
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{option} {str(path)!r} exists and is not a directory")
     existing = next((p for p in [path, *path.parents] if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise ConfigError(f"{option} {str(path)!r}: {str(existing)!r} is a file, not a directory")
     if not os.access(existing, os.W_OK):
         raise ConfigError(f"{option} {str(path)!r}: {str(existing)!r} is not writable")
     return path
@@ -310,18 +333,75 @@ def format_summary(result, wall_s=None) -> str:
                      f"(element {int(result.stats['worst_jacobian_element'])}, "
                      f"{1e3 * float(result.stats['worst_jacobian_time_s']):.0f} ms)"
                      + ("  FOLDED: the tissue near it is not trustworthy" if worst <= 0 else ""))
-    bad = int(result.stats.get("unconverged_steps", 0))
-    if bad:
-        lines.append(f"warning            Newton did not converge in {bad} of "
-                     f"{int(result.stats.get('steps', 0))} steps (newton_iterations="
-                     f"{result.config.get('params', {}).get('newton_iterations', '?')}); "
-                     f"treat those parts of the run with care")
     return "\n".join(lines)
 
 
+def _num(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def run_name(cfg, values=None) -> str:
+    """The run as a user named it: ``[aka]`` and what differs from the defaults, e.g.
+    ``[aka] (no palate, trans=0 ms, k_back.STY=70 mm)``, or the swept ``values`` of a sweep run."""
+    from dataclasses import asdict
+
+    from .config import default_target_lambdas
+    from .control import Timing
+
+    if values is not None:
+        parts = [f"{c}={_num(v)}" for c, v in values.items()]
+    else:
+        parts = [] if cfg.palate else ["no palate"]
+        if cfg.k_target:
+            parts.append(f"k_target={cfg.k_target}")
+        default_timing = asdict(Timing())
+        parts += [f"{k.removesuffix('_ms')}={v:g} ms" for k, v in asdict(cfg.timing).items()
+                  if v != default_timing[k]]
+        shipped = default_target_lambdas()
+        for name, table in cfg.targets.items():
+            parts += [f"{name}.{m}={v:g} mm" for m, v in table.items() if v != shipped[name][m]]
+        for k, v in cfg.params.items():
+            parts.append(f"dt {1e3 * v:g} ms" if k == "dt_s" else
+                         f"{k}={','.join(map(_num, v)) if isinstance(v, tuple) else _num(v)}")
+    return f"[{cfg.sequence}]" + (f" ({', '.join(parts)})" if parts else "")
+
+
+def _warn(command, text, bar=None):
+    line = f"tongue-ti {command}: warning: {text}"
+    if bar is not None:
+        bar.write(line, stream=sys.stderr)
+    else:
+        print(line, file=sys.stderr, flush=True)
+
+
+def _check_ema_size(args, cfg):
+    """--ema-rate needs --csv, and its file must stay under MAX_OUTPUT_BYTES unless
+    --allow-large-output (checked before the run)."""
+    if args.ema_rate is None:
+        return
+    if args.ema_rate <= 0:
+        raise ConfigError(f"--ema-rate {args.ema_rate:g}: give a sample rate > 0 Hz")
+    if not args.csv:
+        raise ConfigError(f"--ema-rate {args.ema_rate:g} resamples the EMA file of --csv DIR; "
+                          "give --csv DIR too")
+    rows = cfg.timing.total_ms * 1e-3 * args.ema_rate + 1
+    size = rows * EMA_ROW_BYTES
+    if size > MAX_OUTPUT_BYTES and not args.allow_large_output:
+        limit = (MAX_OUTPUT_BYTES / EMA_ROW_BYTES - 1) / (cfg.timing.total_ms * 1e-3)
+        raise ConfigError(f"--ema-rate {args.ema_rate:g} Hz would write about "
+                          f"{size / 2 ** 20:.0f} MiB of EMA samples ({rows:.0f} rows); the limit "
+                          f"is {MAX_OUTPUT_BYTES / 2 ** 20:g} MiB (about {limit:.0f} Hz for this "
+                          f"run): give a lower rate or --allow-large-output")
+
+
+def _partial_path(path: Path) -> Path:
+    """r.npz -> r.partial.npz: the mark of a file that holds the records before a failure."""
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
 def cmd_simulate(args) -> int:
-    import tongue_ti
     from .export import require_meshio
+    from .simulate import simulate_batch
 
     cfg = build_config(args)
     kwargs = cfg.simulate_kwargs()
@@ -336,21 +416,38 @@ def cmd_simulate(args) -> int:
         require_meshio()
         vtk = (_check_file_output(args.vtk, (".xdmf",), "--vtk") if args.vtk.lower().endswith(".xdmf")
                else _check_dir_output(args.vtk, "--vtk"))
-    if args.ema_rate is not None and args.ema_rate <= 0:
-        raise ConfigError(f"--ema-rate {args.ema_rate:g}: give a sample rate > 0 Hz")
+    _check_ema_size(args, cfg)
     if args.vtk_every < 1:
         raise ConfigError("--vtk-every must be >= 1")
+    name = run_name(cfg)
 
     status = Progress(None, f"simulating [{cfg.sequence}]", _progress_enabled(args))
     status.update(0)
     t0 = time.perf_counter()
     try:
-        result = tongue_ti.simulate(**kwargs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", QualityWarning)  # said below, naming the run
+            result = simulate_batch([kwargs], on_failure="return")[0]
     finally:
         status.clear()
     wall = time.perf_counter() - t0
+    failure = result if isinstance(result, SimulationDiverged) else None
+    if failure is not None:
+        if not args.keep_partial:
+            raise RunFailed(f"{name} failed: {failure.reason}; nothing written (--keep-partial "
+                            "writes the records up to the failure)")
+        if failure.partial is None:
+            raise RunFailed(f"{name} failed: {failure.reason}; nothing written: it failed before "
+                            "its first record")
+        result = failure.partial
+        out, plot, anim = (_partial_path(p) if p else None for p in (out, plot, anim))
+        if vtk is not None and vtk.suffix.lower() == ".xdmf":
+            vtk = _partial_path(vtk)
 
     header = _config_header(args.argv, result.sequence)
+    if failure is not None:
+        header += (f"\nPartial result: the run failed at t = {result.failed_at_ms:.2f} ms "
+                   f"({failure.reason})")
     config_text = _effective_config(result).to_toml(header)
     made = [d for d in (csv_dir, vtk if vtk is not None and vtk.suffix.lower() != ".xdmf" else None)
             if d is not None and not d.exists()]
@@ -362,17 +459,24 @@ def cmd_simulate(args) -> int:
             if d.is_dir() and not any(d.iterdir()):
                 d.rmdir()
         raise
+    files = ", ".join(str(p) for p in written) + (f" (+ {n_vtu} .vtu frames)" if n_vtu else "")
+    if failure is not None:
+        raise RunFailed(f"{name} failed: {failure.reason}; kept the {len(result.time_s)} records "
+                        f"up to the failure in {files or 'no file (give --out or --csv)'}")
     if not args.quiet:
         print(format_summary(result, wall))
         if written:
-            extra = f" (+ {n_vtu} .vtu frames)" if n_vtu else ""
-            print("wrote " + ", ".join(str(p) for p in written) + extra)
+            print("wrote " + files)
+    if not result.ok:
+        _warn("simulate", f"{name}: " + "; ".join(result.quality_warnings())
+              + "; treat the result with care")
     return 0
 
 
 def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, anim):
     from .export import write_csv, write_ema_csv, write_vtk, write_xdmf
 
+    tag = ".partial" if result.partial else ""
     with OutputStage() as stage:
         configs = []
 
@@ -389,16 +493,17 @@ def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, 
             if folder is not None:
                 folder.mkdir(parents=True, exist_ok=True)
         if csv_dir is not None:
-            write_csv(result, csv_dir / f"{result.sequence}.csv", stage=stage)
-            write_ema_csv(result, csv_dir / f"{result.sequence}_ema.csv",
+            write_csv(result, csv_dir / f"{result.sequence}{tag}.csv", stage=stage)
+            write_ema_csv(result, csv_dir / f"{result.sequence}_ema{tag}.csv",
                           sample_rate_hz=args.ema_rate, stage=stage)
-            beside(csv_dir / f"{result.sequence}.csv")
+            beside(csv_dir / f"{result.sequence}{tag}.csv")
         if vtk is not None:
             if vtk.suffix.lower() == ".xdmf":
                 write_xdmf(result, vtk, every=args.vtk_every, stage=stage)
                 beside(vtk)
             else:
-                pvd = write_vtk(result, vtk, every=args.vtk_every, stage=stage)
+                pvd = write_vtk(result, vtk, stem=f"{result.sequence}{tag}", every=args.vtk_every,
+                                stage=stage)
                 beside(pvd)
         if plot:
             from .figures import figure_vcv_trajectories
@@ -417,46 +522,31 @@ def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, 
 # ============================================================================================
 # sweep
 # ============================================================================================
-def cmd_sweep(args) -> int:
+FRONT_COLUMNS = ("status", "sequence", "palate", "dt_s", "ok", "folded", "worst_jacobian_ratio",
+                 "unconverged_steps", "split_steps", "failed_at_ms")
+
+
+def _sweep_out(args, cfg) -> Path:
+    """--out, else the [sweep] out of the --config file (a rerun from a sweep's own config
+    writes to the same file), else <seq>_sweep.csv."""
+    if args.out:
+        return Path(args.out)
+    if cfg.sweep_out and args.config:
+        return Path(args.config).parent / cfg.sweep_out
+    return Path(f"{cfg.sequence}_sweep.csv")
+
+
+def _write_sweep(out, rows, value_columns, sweep_cfg, header):
+    """The sweep CSV (run, swept values, status and quality, the summary measures, warning,
+    error) and its configuration beside it, moved into place together."""
     import csv
 
-    from .export import summary_row
-    from .simulate import simulate_batch
-
-    cfg = build_config(args)
-    if cfg.sequence is None:
-        raise ConfigError("no sequence given: e.g. 'tongue-ti sweep aka --param k_back.GGp=-4:4:9'")
-    runs = sweep_runs(cfg, list(cfg.sweep) + list(args.param))  # checks every point first
-    out = Path(args.out or f"{cfg.sequence}_sweep.csv")
-    _check_file_output(out, (".csv",), "--out")
-
-    bar = Progress(len(runs), f"sweep [{cfg.sequence}]", _progress_enabled(args))
-    bar.update(0)
-    rows, failed = [], 0
-    t0 = time.perf_counter()
-    for start in range(0, len(runs), args.batch_size):
-        chunk = runs[start: start + args.batch_size]
-        # a diverged run keeps its place as a SimulationDiverged; the others finish
-        results = simulate_batch([kw for _, kw in chunk], on_failure="return")
-        for k, ((values, _), res) in enumerate(zip(chunk, results)):
-            row = {"run": start + k, **values}
-            if isinstance(res, Exception):
-                failed += 1
-                row.update(status="failed", error=" ".join(str(res).split()))
-            else:
-                row.update(status="ok", error="", **summary_row(res))
-            rows.append(row)
-        bar.update(len(rows))
-    bar.clear()
-    wall = time.perf_counter() - t0
-
-    columns = []
+    seen = []
     for row in rows:
-        columns += [c for c in row if c not in columns]
-    columns = [c for c in columns if c != "error"] + ["error"]
-    sweep_cfg = cfg.merged(sweep=tuple(args.param))
-    header = (_config_header(args.argv, cfg.sequence, "sweep")
-              + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
+        seen += [c for c in row if c not in seen]
+    head = ["run", *value_columns, *[c for c in FRONT_COLUMNS if c in seen]]
+    columns = head + [c for c in seen if c not in head and c not in ("warning", "error")]
+    columns += ["warning", "error"]
     with OutputStage() as stage:
         with open(stage.path(out), "w", newline="", encoding="utf-8") as fh:
             w = csv.DictWriter(fh, fieldnames=columns, restval="")
@@ -464,9 +554,87 @@ def cmd_sweep(args) -> int:
             for row in rows:
                 w.writerow({c: (repr(v) if isinstance(v, float) else v) for c, v in row.items()})
         stage.path(_config_path(out)).write_text(sweep_cfg.to_toml(header), encoding="utf-8")
+
+
+def cmd_sweep(args) -> int:
+    from .export import summary_row
+    from .model import ModelParams
+    from .simulate import simulate_batch
+
+    cfg = build_config(args)
+    if cfg.sequence is None:
+        raise ConfigError("no sequence given: e.g. 'tongue-ti sweep aka --param k_back.GGp=-4:4:9'")
+    runs = sweep_runs(cfg, list(cfg.sweep) + list(args.param))  # checks every point first
+    out = _sweep_out(args, cfg)
+    _check_file_output(out, (".csv",), "--out")
+    columns = list(runs[0][0])
+
+    bar = Progress(len(runs), f"sweep [{cfg.sequence}]", _progress_enabled(args))
+    bar.update(0)
+    rows, counts = [], {"ok": 0, "warning": 0, "failed": 0}
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        for start in range(0, len(runs), args.batch_size):
+            chunk = runs[start: start + args.batch_size]
+            # a diverged run keeps its place as a SimulationDiverged; the others finish
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", QualityWarning)  # said below, naming the run
+                results = simulate_batch([kw for _, kw in chunk], on_failure="return")
+            for k, ((values, kw), res) in enumerate(zip(chunk, results)):
+                n = start + k
+                row = {"run": n, **values}
+                who = f"run {n} " + run_name(cfg, values)
+                if isinstance(res, SimulationDiverged):
+                    quality = res.partial.quality() if res.partial is not None else {}
+                    row.update(status="failed", sequence=cfg.sequence, palate=kw["palate"],
+                               dt_s=kw.get("dt_s", ModelParams().dt_s), **quality)
+                    row.update(ok=False, warning="", error=" ".join(res.reason.split()))
+                    _warn("sweep", f"{who} failed: {row['error']}", bar)
+                else:
+                    notes = res.quality_warnings()
+                    row.update(status="ok" if res.ok else "warning", warning="; ".join(notes),
+                               error="")
+                    for c, v in summary_row(res).items():  # a swept max_penetration_mm stays
+                        row[f"{c}_measured" if c in values and c != "dt_s" else c] = v
+                    if notes:
+                        _warn("sweep", f"{who}: {row['warning']}", bar)
+                counts[row["status"]] += 1
+                rows.append(row)
+            bar.update(len(rows))
+    except KeyboardInterrupt:
+        interrupted = True
+    bar.clear()
+    wall = time.perf_counter() - t0
+
+    sweep_cfg = cfg.merged(sweep=tuple(args.param), sweep_out=out.name)
+    header = (_config_header(args.argv, cfg.sequence, "sweep")
+              + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
+    if interrupted:
+        if not rows:
+            print("tongue-ti sweep: interrupted before the first run finished; no result written",
+                  file=sys.stderr)
+            return 130
+        for n, (values, kw) in enumerate(runs[len(rows):], start=len(rows)):
+            rows.append({"run": n, **values, "status": "not run", "sequence": cfg.sequence,
+                         "palate": kw["palate"], "dt_s": kw.get("dt_s", ModelParams().dt_s),
+                         "warning": "", "error": "interrupted before this run"})
+        part = _partial_path(out)
+        done = len(runs) - sum(r["status"] == "not run" for r in rows)
+        _write_sweep(part, rows, columns, sweep_cfg,
+                     header + f"\nPartial: interrupted after {done} of {len(runs)} runs.")
+        print(f"tongue-ti sweep: interrupted after {done} of {len(runs)} runs; wrote the finished "
+              f"rows to {part} (the others marked 'not run') and {_config_path(part)}; "
+              f"{out} is untouched", file=sys.stderr)
+        return 130
+    _write_sweep(out, rows, columns, sweep_cfg, header)
     if not args.quiet:
-        print(f"{len(rows)} runs ({len(rows) - failed} ok, {failed} failed) in {wall:.1f} s; "
-              f"wrote {out} and {_config_path(out)}")
+        print(f"{len(rows)} runs ({counts['ok']} ok, {counts['warning']} with warnings, "
+              f"{counts['failed']} failed) in {wall:.1f} s; wrote {out} and {_config_path(out)}")
+    bad = counts["warning"] + counts["failed"]
+    if args.fail_on_warning and bad:
+        raise RunFailed(f"{bad} of {len(rows)} runs failed or gave warnings (--fail-on-warning); "
+                        f"their rows in {out} say why")
     return 0
 
 
@@ -479,6 +647,7 @@ def cmd_report(args) -> int:
     if args.list:
         return report.main(["--list"])
     report.select_reports(report.REPORTS, args.only)  # a bad --only fails here, before running
+    _check_dir_output(args.out, "--out")
     try:
         import nbformat  # noqa: F401
         import papermill  # noqa: F401
@@ -590,6 +759,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="Figures 6–9 style trajectory plot "
                    "(.png, .pdf, .svg)")
     p.add_argument("--animate", metavar="FILE.gif|FILE.html", help="animation of the run")
+    p.add_argument("--keep-partial", action="store_true",
+                   help="when the run fails, write the records before the failure to the "
+                        "requested outputs, named NAME.partial.* (exit code 3 all the same)")
+    p.add_argument("--allow-large-output", action="store_true",
+                   help=f"write an output estimated above {MAX_OUTPUT_BYTES // 2 ** 20} MiB "
+                        "(e.g. a high --ema-rate)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("sweep", help="batched parameter sweep, one CSV row per run",
@@ -602,6 +777,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="SWEEP.csv", help="output CSV (default <seq>_sweep.csv)")
     p.add_argument("--batch-size", type=_positive_int, default=8, metavar="N",
                    help="simulations per batched launch (default 8; larger on a GPU)")
+    p.add_argument("--fail-on-warning", action="store_true",
+                   help="exit with code 3 when a run failed or gave a warning (a folded element, "
+                        "unconverged Newton steps); the CSV is written all the same")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("report", help="execute the report notebooks (what 'make report' runs)",
@@ -639,12 +817,32 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     args.argv = argv
+    debug = bool(os.environ.get("TONGUE_TI_DEBUG"))
     try:
         return args.func(args)
+    except (RunFailed, SimulationDiverged) as exc:
+        if debug:
+            raise
+        text = exc.reason if isinstance(exc, SimulationDiverged) else str(exc)
+        print(f"tongue-ti {args.command}: error: {_message(text)}", file=sys.stderr)
+        return 3
     except USER_ERRORS as exc:
-        if os.environ.get("TONGUE_TI_DEBUG"):
+        if debug:
             raise
         print(f"tongue-ti {args.command}: error: {_message(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output that cannot be written: read-only, full disk, …
+        if debug:
+            raise
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"tongue-ti {args.command}: error: cannot write{where}: "
+              f"{exc.strerror or _message(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        if debug:
+            raise
+        print(f"tongue-ti {args.command}: error: out of memory; shorten the run or use a smaller "
+              "--batch-size", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"tongue-ti {args.command}: interrupted; no result written", file=sys.stderr)
