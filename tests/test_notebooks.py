@@ -33,3 +33,10 @@ def test_all_notebooks_run_quick(tmp_path):
     assert summary.failures == 0, failed
     assert len(summary.results) == len(REPORTS)
     assert summary.claims is not None and summary.claims.exists()
+    # the pages work offline and print plain numbers
+    import re
+
+    for page in [*tmp_path.glob("*.html")]:
+        text = page.read_text(encoding="utf-8")
+        assert not re.search(r"(href|src)=[\"']?https?://", text), page.name
+        assert not re.search(r"np\.(float|int)\d*\(", text), page.name

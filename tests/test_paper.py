@@ -350,3 +350,40 @@ def test_figure3_vote_over_commands():
     assert c.holds is None and "no settle" in c.measured
     c = claim({0.85: SimulationDiverged("x"), 0.88: posture(-0.41), 0.91: posture(-0.26)})
     assert c.holds is True and c.near_edge  # a command that did not settle is not unanimous
+
+
+def _palate_comparison(node3_up):
+    runs = fabricated(loop_path("ccw"), closure=(200, 300))
+    return paper.PalateComparison(
+        sequence="aka", with_palate=runs, without_palate=replace(runs, palate=False),
+        instants={"node3_up": node3_up, "node2_up": None, "node3_down": None},
+        target_nodes=TongueModel.default().mesh.nodes, first_contact_index=200,
+        max_gap_before_mm=0.0, max_gap_after_mm=1.06, target_distance_mm=0.004,
+        loop_area_mm2=(2.0, 0.9))
+
+
+@pytest.mark.parametrize("node3_up", [None, 210])
+def test_fig14_rows_are_judged_by_what_they_state(node3_up):
+    # the rows used to say "not measured" while giving the measured RMS distance, both in the
+    # same words; each row is now judged by its own measure, the crossing only adds context
+    cl = paper.claims(palate=_palate_comparison(node3_up), groups=["fig14"])
+    by = {c.id: c for c in cl}
+    reached, separate = by["fig14_target_reached"], by["fig14_paths_separate"]
+    assert reached.holds is True and "RMS dorsal distance" in reached.measured
+    assert "0.00 mm" in reached.measured and reached.tolerance == "< 1 mm"
+    assert separate.holds is False and "loop area without palate +0.9 mm²" in separate.measured
+    assert reached.measured != separate.measured
+    assert ("never passes the palate line" in reached.measured) == (node3_up is None)
+    for c in cl:  # a status always agrees with its text
+        assert (c.holds is None) == c.measured.startswith("not measured"), c
+
+
+def test_animation_html_loads_nothing_from_the_network():
+    import re
+
+    html = figures.sequence_animation_html(fabricated(loop_path("ccw"), closure=(200, 300)),
+                                           max_frames=3)
+    assert not re.search(r"(href|src)=[\"']?https?://", html), "a network asset"
+    assert "font-awesome" not in html and 'class="fa' not in html
+    buttons = re.findall(r"<button[^>]*>(.*?)</button>", html, re.S)
+    assert len(buttons) == 9 and all(re.sub(r"<[^>]+>", "", b).strip() for b in buttons)

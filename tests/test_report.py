@@ -25,11 +25,12 @@ def _notebook(path, *sources):
     nbformat.write(new_notebook(cells=cells, metadata={"kernelspec": KERNELSPEC}), path)
 
 
-def test_fig01_quick_report(tmp_path):
+def test_fig01_quick_report(tmp_path, capfd):
     assert any(s.name == "fig01" for s in REPORTS)
     out = tmp_path / "rep"
     failures = run_reports(out_dir=out, only=["fig01"], quick=True, progress=False)
     assert failures == 0
+    assert "KeyboardInterrupt" not in capfd.readouterr().err  # the kernel's shutdown is quiet
 
     page = (out / "fig01.html").read_text(encoding="utf-8")
     assert re.search(r'<img[^>]+src="data:image/png;base64,', page), "no embedded figure"
@@ -141,3 +142,26 @@ def test_claims_html_statuses(tmp_path):
     text = merged.read_text()
     assert text.count('data-status="holds"') == 1 and "figX" in text
     assert collect_claims(tmp_path / "empty") is None
+
+
+def test_the_kernel_is_not_interrupted_when_it_is_shut_down():
+    # jupyter_client interrupts (SIGINT) before a shutdown request: a kernel still flushing its
+    # last message then printed "KeyboardInterrupt caught in kernel" after a run of ok pages
+    import asyncio
+
+    from tongue_ti.report import quiet_shutdown_kernel_manager
+
+    Manager = quiet_shutdown_kernel_manager()
+    km = Manager(kernel_name="python3")
+    sent = []
+
+    async def signal_kernel(signum):
+        sent.append(signum)
+
+    km._async_signal_kernel = signal_kernel
+    km.shutting_down = True
+    asyncio.run(km._async_interrupt_kernel())
+    assert sent == []
+    km.shutting_down = False  # a cell timeout still interrupts (here: no kernel to interrupt)
+    with pytest.raises(RuntimeError, match="No kernel is running"):
+        asyncio.run(km._async_interrupt_kernel())

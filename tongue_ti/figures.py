@@ -615,7 +615,29 @@ def sequence_animation_html(result, model=None, *, max_frames=60, interval_ms=80
     anim, _ = sequence_animation(result, model, max_frames=max_frames, interval_ms=interval_ms,
                                  view=view)
     with matplotlib.rc_context({"animation.frame_format": "jpeg"}):  # ~5x smaller than PNG
-        return anim.to_jshtml(default_mode="once")
+        return offline_player_html(anim.to_jshtml(default_mode="once"))
+
+
+# matplotlib's player draws its buttons with an icon font loaded from a CDN: without internet
+# they are blank boxes; plain characters need nothing from the network
+_PLAYER_LABELS = {"fa-minus": "&minus;", "fa-fast-backward": "|&#9664;&#9664;",
+                  "fa-step-backward": "|&#9664;", "fa-play fa-flip-horizontal": "&#9664;",
+                  "fa-pause": "||", "fa-play": "&#9654;", "fa-step-forward": "&#9654;|",
+                  "fa-fast-forward": "&#9654;&#9654;|", "fa-plus": "+"}
+
+
+def offline_player_html(html: str) -> str:
+    """``FuncAnimation.to_jshtml`` output without its network asset: the icon-font stylesheet
+    link is dropped and each icon becomes a plain-text label (the buttons keep their titles)."""
+    import re
+
+    html = re.sub(r'<link[^>]*font-awesome[^>]*>\s*', "", html)
+
+    def label(m):
+        key = m.group(1).removeprefix("fa ").strip()
+        return f'<span class="tt-anim-label">{_PLAYER_LABELS.get(key, "?")}</span>'
+
+    return re.sub(r'<i class="(fa [^"]*)"></i>', label, html)
 
 
 def animate_sequence(result, path, model=None, *, max_frames=60, interval_ms=80, view=None):

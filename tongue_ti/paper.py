@@ -22,7 +22,7 @@ front to back; "node 3" (index 2 of ``tracked_nodes``) is the paper's "second no
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -991,13 +991,12 @@ def _claims_fig14(cmp):
     if cmp is None:
         return [Claim(i, "§3.4, Fig 14", s, measured=_NOT_RUN.format("the no-palate comparison"))
                 for i, s in ids]
+    # both rows are judged by their own measure (a run whose node 3 stays below the palate line
+    # still has an RMS distance to the target and a loop area); the crossing is context
+    out = _claims_fig14_reached(cmp, ids)
     if cmp.instants.get("node3_up") is None:
-        why = ("not measured: without palate node 3 never passes the palate line "
-               f"(RMS distance to the virtual target {cmp.target_distance_mm:.2f} mm, node 3 loop "
-               f"area {cmp.loop_area_mm2[1]:+.1f} mm²)")
-        out = [Claim(i, "§3.4, Fig 14", s, measured=why) for i, s in ids[:2]]
-    else:
-        out = _claims_fig14_reached(cmp, ids)
+        out[0] = replace(out[0], measured=out[0].measured + " (node 3 itself never passes the "
+                                                           "palate line)")
     if cmp.first_contact_index is None:
         out.append(Claim(ids[2][0], "§3.4, Fig 14", ids[2][1],
                          measured="not measured: the palate run makes no contact"))

@@ -180,6 +180,29 @@ def _error_line(exc: BaseException) -> str:
     return text[:300] + ("…" if len(text) > 300 else "")
 
 
+_QUIET_MANAGER = []
+
+
+def quiet_shutdown_kernel_manager():
+    """A jupyter kernel manager that does not interrupt the kernel when shutting it down.
+
+    jupyter_client sends SIGINT before its shutdown request; a kernel still finishing its last
+    message (say, flushing a figure) then logs ``KeyboardInterrupt caught in kernel`` on stderr
+    although every cell succeeded.  The shutdown request alone stops an idle kernel (a cell
+    timeout still interrupts: the manager is not shutting down then)."""
+    if not _QUIET_MANAGER:
+        from jupyter_client.manager import AsyncKernelManager
+
+        class QuietShutdownKernelManager(AsyncKernelManager):
+            async def _async_interrupt_kernel(self):
+                if getattr(self, "shutting_down", False):
+                    return
+                await super()._async_interrupt_kernel()
+
+        _QUIET_MANAGER.append(QuietShutdownKernelManager)
+    return _QUIET_MANAGER[0]
+
+
 def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
              cwd: Path, progress: bool, cell_timeout: float | None) -> None:
     import papermill as pm
@@ -192,6 +215,7 @@ def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
             cwd=str(cwd), progress_bar=progress, log_output=False,
             execution_timeout=cell_timeout, report_mode=False,
             extra_arguments=["--IPKernelApp.log_level=ERROR"],  # no TCP-encryption banner
+            kernel_manager_class=quiet_shutdown_kernel_manager(),
         )
 
 
