@@ -225,19 +225,8 @@ def load_targets(path):
 def system_matrices(sim, t_s, h_s):
     """The implicit step's matrix A = M + h C + h² K and the preconditioner's inverse at the state of
     simulation 0 of ``sim`` (full 2N x 2N, fixed DOFs included), from the kernel's diagnostic
-    ``system_matrices``.  The one place the research scripts call a kernel directly: when the
-    kernel's arguments change, change them here (tests/test_band.py's ``_matrices`` is the same call)."""
-    from tongue_ti.kernels import step as st
-    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
-    N = 2 * mesh.n_nodes
-    A, P = np.zeros((N, N)), np.zeros((N, N))
-    st.system_matrices(
-        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
-        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
-        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
-        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
-        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, h_s, A, P)
-    return A, P
+    (``BatchState.system_matrices``)."""
+    return sim.state.system_matrices(t_s, h_s)[1:]
 
 
 def start_vcv(m, seqname, targets=None, palate=True):

@@ -12,7 +12,6 @@ import pytest
 
 import tongue_ti
 from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
-from tongue_ti.kernels import step as st
 from tongue_ti.kernels.band import band_half_width
 from tongue_ti.kernels.state import long_terms
 from tongue_ti.muscles import to_kernel_arrays
@@ -32,16 +31,8 @@ def _aka_simulator(model):
 
 
 def _matrices(sim, t_s, dt_s):
-    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
-    n = 2 * mesh.n_nodes
-    A, Pinv = np.zeros((n, n)), np.zeros((n, n))
-    ok = st.system_matrices(
-        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
-        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
-        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
-        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
-        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, dt_s, A, Pinv)
-    free = mesh.free.reshape(-1) > 0
+    ok, A, Pinv = sim.state.system_matrices(t_s, dt_s)
+    free = sim.state.mesh.free.reshape(-1) > 0
     return ok, A[np.ix_(free, free)], Pinv[np.ix_(free, free)]
 
 

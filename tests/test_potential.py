@@ -10,7 +10,6 @@ import pytest
 import tongue_ti
 from tongue_ti import robustness
 from tongue_ti.calibration import SILENT_FRACTION
-from tongue_ti.kernels import step as st
 from tongue_ti.muscles import MUSCLES
 
 S = importlib.import_module("tongue_ti.simulate")
@@ -40,16 +39,7 @@ def loaded():
 
 
 def _matrices(sim, t_s, dt_s):
-    s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
-    n = 2 * mesh.n_nodes
-    A, Pinv = np.zeros((n, n)), np.zeros((n, n))
-    st.system_matrices(
-        s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
-        mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
-        mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
-        s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,
-        s.fib_long, s.seg_long, s.slot_fib, s.slot_seg, s.ut, s.wb, s.sfac, t_s, dt_s, A, Pinv)
-    return A
+    return sim.state.system_matrices(t_s, dt_s)[1]
 
 
 def test_potential_gradient_matches_finite_differences(loaded):

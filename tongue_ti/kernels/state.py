@@ -221,3 +221,19 @@ class BatchState:
                           self.lam_v, self.par, self.mpar, self.seg, self.fstate, self.mforce,
                           self.cstate, self.pen, float(t_s), float(h_s), int(bool(set_base)), out)
         return out[0], out[1], out[2], -self.w[0, st.W_F].copy()
+
+    def system_matrices(self, t_s, h_s):
+        """Diagnostic (tests, research): (SPD flag, A, P⁻¹) for simulation 0 at its current state:
+        the implicit step's matrix A = M + h C + h² K and the banded preconditioner's inverse,
+        full 2N × 2N with the fixed DOFs included (:func:`tongue_ti.kernels.step.system_matrices`)."""
+        m, mu, c = self.mesh, self.muscles, self.contact
+        n = 2 * m.X.shape[0]
+        A, Pinv = np.zeros((n, n)), np.zeros((n, n))
+        ok = st.system_matrices(
+            self.x, self.v, self.E, self.rot, self.w, m.X, m.quads, m.khat, m.grad0, m.mass,
+            m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
+            mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
+            self.lam_t, self.lam_v, self.par, self.mpar, self.seg, self.fstate, self.mforce,
+            self.cstate, self.pen, self.chol, self.fib_long, self.seg_long, self.slot_fib,
+            self.slot_seg, self.ut, self.wb, self.sfac, float(t_s), float(h_s), A, Pinv)
+        return ok, A, Pinv
