@@ -49,6 +49,23 @@ def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
     assert tongue_ti.runtime.cache_dir() == tmp_path / "tongue_ti" / "taichi"
 
 
+def test_a_stale_taichi_cache_lock_is_removed(tmp_path):
+    # a process killed while Taichi held its cache lock leaves it behind: every later process
+    # then warned on stderr and recompiled the kernel; a recent lock may be a live one: kept
+    import os
+    import time
+
+    from tongue_ti import runtime
+
+    lock = tmp_path / "ticache.lock"
+    lock.write_text("")
+    assert not runtime.clear_stale_cache_lock(tmp_path) and lock.exists()
+    old = time.time() - runtime.STALE_CACHE_LOCK_S - 60
+    os.utime(lock, (old, old))
+    assert runtime.clear_stale_cache_lock(tmp_path) and not lock.exists()
+    assert not runtime.clear_stale_cache_lock(tmp_path)  # nothing to remove
+
+
 def test_model_params_validate():
     p = tongue_ti.ModelParams()
     assert p.nu == 0.49 and p.E_passive_pa == 12250.0 and p.E_max_pa == 100000.0

@@ -24,6 +24,27 @@ def cache_dir() -> Path:
     return Path(base) / "tongue_ti" / "taichi"
 
 
+# Taichi's offline cache takes ticache.lock for the moment it reads or writes its index; a process
+# killed meanwhile leaves the lock behind, and from then on every process warns on stderr and
+# recompiles the kernel (≈ 20 s) without caching it.  A lock older than this cannot be a live one.
+STALE_CACHE_LOCK_S = 600.0
+
+
+def clear_stale_cache_lock(path, max_age_s=STALE_CACHE_LOCK_S) -> bool:
+    """Remove ``path``/ticache.lock when it is older than ``max_age_s`` (a killed process's);
+    returns whether it did."""
+    import time
+
+    lock = Path(path) / "ticache.lock"
+    try:
+        if time.time() - lock.stat().st_mtime > max_age_s:
+            lock.unlink()
+            return True
+    except OSError:  # no lock, or another process removed it first
+        pass
+    return False
+
+
 def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, **kwargs):
     """Start Taichi for tongue_ti (float64).
 
@@ -44,6 +65,8 @@ def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, 
         )
     path = cache_dir()
     path.mkdir(parents=True, exist_ok=True)
+    if offline_cache:
+        clear_stale_cache_lock(path)
     ti_arch = ti.cpu if arch == "cpu" else ti.gpu
     extra = dict(kwargs)
     if "TI_LOG_LEVEL" not in os.environ:  # an explicit environment setting wins
