@@ -19,6 +19,9 @@ from tongue_ti.config import tomllib  # tomli on Python 3.10
 from tongue_ti.export import read_csv, read_ema_csv
 
 
+PLAIN_NEWTON = ("--set", "time_step=newton", "--set", "volumetric_energy=quadratic")
+
+
 def run_cli(*args, cwd, timeout=240):
     env = dict(os.environ, MPLBACKEND="Agg", ENABLE_TAICHI_HEADER_PRINT="0",
                TI_SKIP_VERSION_CHECK="on")
@@ -95,7 +98,8 @@ def test_sweep_writes_one_row_per_run(tmp_path):
 def test_sweep_keeps_the_row_of_a_failed_run(tmp_path):
     # a 1 nm penetration limit stops a run at first contact; two Newton iterations leave steps
     # unconverged: one row failed, one with a warning, one ok per newton_iterations value
-    r = run_cli("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
+    # (the plain Newton step: the default incremental-potential step splits such steps instead)
+    r = run_cli("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60", *PLAIN_NEWTON,
                 "--param", "newton_iterations=2,10", "--param", "max_penetration_mm=1e-6:2:2",
                 "--out", "sw.csv", "--quiet", "--fail-on-warning", cwd=tmp_path)
     assert r.returncode == 3, r.stderr  # --fail-on-warning; the CSV is written all the same
@@ -199,14 +203,16 @@ def test_keep_partial_writes_the_records_up_to_the_failure(tmp_path):
 
 def test_unconverged_run_warns_in_one_line_naming_it(tmp_path):
     # two Newton iterations cannot reach a 1e-9 mm tolerance: the run finishes, unconverged
-    r = run_cli("simulate", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60", "--set",
-                "newton_iterations=2", "--set", "newton_tol_mm=1e-9", "--out", "r.npz",
+    # (the plain Newton step: the default incremental-potential step splits such steps instead)
+    r = run_cli("simulate", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60", *PLAIN_NEWTON,
+                "--set", "newton_iterations=2", "--set", "newton_tol_mm=1e-9", "--out", "r.npz",
                 "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "RuntimeWarning" not in r.stderr and "Traceback" not in r.stderr
     assert lines[0].startswith("tongue-ti simulate: warning: [aka] (v1_hold=60 ms, k_hold=60 ms, "
-                               "v2_hold=60 ms, newton_iterations=2, newton_tol_mm=1e-09, dt 1 ms): "
+                               "v2_hold=60 ms, time_step=newton, volumetric_energy=quadratic, "
+                               "newton_iterations=2, newton_tol_mm=1e-09, dt 1 ms): "
                                "Newton did not converge in "), lines[0]
     res = SimulationResult.load(tmp_path / "r.npz")
     assert not res.ok and res.unconverged_steps > 0 and not res.folded
