@@ -6,6 +6,7 @@ import pytest
 
 import tongue_ti
 from tongue_ti import control
+from tongue_ti.errors import InputError
 from tongue_ti.results import SimulationResult
 
 
@@ -32,7 +33,8 @@ def test_timing_table_one_and_overrides():
     assert (t2.vc_transition_ms, t2.cv_transition_ms, t2.k_hold_ms) == (60, 60, 50)
     with pytest.raises(ValueError, match="v1_hold_ms"):
         control.Timing(v1_hold_ms=-5)
-    with pytest.raises(KeyError, match="unknown timing key 'holdd'"):
+    # the package's own error, still a KeyError for code that caught those
+    with pytest.raises(InputError, match="timing_ms key='holdd' is not a timing key; allowed: .*hold"):
         control.Timing.from_any({"holdd": 3})
 
 
@@ -164,7 +166,7 @@ def test_bad_targets_are_rejected():
     bad[0] = 0.1
     with pytest.raises(ValueError, match="λ_GGp = 0.10 mm is outside the allowed range"):
         control.resolve_targets({"a": bad}, rest)
-    with pytest.raises(KeyError, match="unknown muscle"):
+    with pytest.raises(KeyError, match="muscle=.GG. is not a muscle; allowed: GGp, GGa"):
         control.as_lambda_vector({"GG": 1.0})
     with pytest.raises(ValueError, match="has 2 values"):
         control.as_lambda_vector([1.0, 2.0])
@@ -177,7 +179,7 @@ def test_simulate_rejects_bad_arguments_before_running():
         tongue_ti.simulate("aka", dt_s=-1)
     with pytest.raises(ValueError, match="unknown phoneme 'o'"):
         tongue_ti.simulate("oko")
-    with pytest.raises(KeyError, match="unknown model parameter"):
+    with pytest.raises(InputError, match="is not a model parameter; allowed: E_max_pa"):
         tongue_ti.simulate("aka", stiffness=3)
     with pytest.raises(ValueError, match="k_hold_ms"):
         tongue_ti.simulate("aka", timing_ms={"k_hold_ms": float("nan")})

@@ -73,7 +73,7 @@ def test_model_params_validate():
         tongue_ti.ModelParams(nu=0.5)
     with pytest.raises(ValueError, match="thickness_mm"):
         tongue_ti.ModelParams(thickness_mm=-1.0)
-    with pytest.raises(KeyError, match="unknown model parameter"):
+    with pytest.raises(KeyError, match="is not a model parameter"):
         p.replace(youngs=1.0)
     for bad in (0.0, -1.0, 5.0, float("nan")):
         with pytest.raises(ValueError, match=r"stiffening_exponent=.* must lie in \(0, 4\]"):

@@ -42,6 +42,25 @@ def test_bad_simulate_arguments(kwargs, kind, words):
         assert w in str(err.value), str(err.value)
 
 
+@pytest.mark.parametrize("call, words", [
+    (lambda: tongue_ti.simulate("aka", timing_ms={"holdx": 1.0}), "timing_ms key='holdx'"),
+    (lambda: tongue_ti.simulate("aka", stiffness=3), "model parameter='stiffness'"),
+    (lambda: tongue_ti.simulate("aka", targets={"a": {"GGp": 30.0, "XX": 1.0}}), "muscle='XX'"),
+    (lambda: tongue_ti.equilibrium("zz"), "target='zz' is not a known target"),
+    (lambda: tongue_ti.simulate_batch([{"seq": "aka"}]), "has no 'sequence' key"),
+    (lambda: tongue_ti.TongueModel.default().with_params(foo=1), "model parameter='foo'"),
+])
+def test_unknown_names_are_input_errors_and_key_errors(call, words):
+    # an unknown name is the package's input error (one line in the CLI), and still a KeyError
+    from tongue_ti.errors import UnknownNameError
+
+    with pytest.raises(UnknownNameError) as err:
+        call()
+    assert isinstance(err.value, InputError) and isinstance(err.value, KeyError)
+    assert words in str(err.value) and "allowed: " in str(err.value)
+    assert not str(err.value).startswith(("'", '"'))  # not KeyError's quoted form
+
+
 def test_lambda_range_message_tells_the_value_from_its_limit():
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     lam = k_back().copy()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, InputTypeError, check_real, distinct_format
+from .errors import InputError, InputTypeError, UnknownNameError, check_real, distinct_format
 from .muscles import MUSCLES
 
 TARGETS_PATH = Path(__file__).with_name("data") / "targets.json"
@@ -79,7 +79,8 @@ class Timing:
                 changes[key] = check_real(f"timing_ms[{key!r}]", value,
                                           "a finite duration >= 0 ms", lo=0.0)
             else:
-                raise KeyError(f"unknown timing key {key!r}; valid: {valid + sorted(aliases)}")
+                raise UnknownNameError("timing_ms key", key, ", ".join(valid + sorted(aliases)),
+                                       "is not a timing key")
         return replace(Timing(), **changes)
 
 
@@ -133,10 +134,12 @@ def as_lambda_vector(value, name="target") -> np.ndarray:
     if isinstance(value, dict):
         unknown = sorted(set(value) - set(MUSCLES))
         if unknown:
-            raise KeyError(f"{name}: unknown muscle(s) {unknown}; valid: {list(MUSCLES)}")
+            raise UnknownNameError(f"{name} muscle", unknown[0] if len(unknown) == 1 else unknown,
+                                   ", ".join(MUSCLES), "is not a muscle")
         missing = [m for m in MUSCLES if m not in value]
         if missing:
-            raise KeyError(f"{name}: λ missing for {missing}")
+            raise UnknownNameError(f"{name}", sorted(value), "a λ for each of " + ", ".join(MUSCLES),
+                                   f"has no λ for {', '.join(missing)}")
         value = [value[m] for m in MUSCLES]
     if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
         raise InputTypeError(name, value, f"{len(MUSCLES)} λ values in mm ({', '.join(MUSCLES)}) "
@@ -186,7 +189,7 @@ def sequence_schedule(seq: Sequence, targets: dict, timing: Timing):
     """(knot times s (6,), λ at the knots (6, 7)) for a V1-[k]-V2 sequence."""
     for name in (seq.v1, seq.consonant_target, seq.v2):
         if name not in targets:
-            raise KeyError(f"no target {name!r}; known: {sorted(targets)}")
+            raise UnknownNameError("target", name, ", ".join(sorted(targets)), "is not a known target")
     lam = np.array([targets[seq.v1], targets[seq.v1], targets[seq.consonant_target],
                     targets[seq.consonant_target], targets[seq.v2], targets[seq.v2]])
     return timing.knots_s(), lam

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["InputError", "InputTypeError", "QualityWarning", "check_real", "check_bool",
-           "distinct_format"]
+__all__ = ["InputError", "InputTypeError", "UnknownNameError", "QualityWarning", "check_real",
+           "check_bool", "distinct_format"]
 
 
 class InputError(ValueError):
@@ -24,6 +24,13 @@ class InputError(ValueError):
 
 class InputTypeError(InputError, TypeError):
     """A value of the wrong kind (a string where a number belongs, …)."""
+
+
+class UnknownNameError(InputError, KeyError):
+    """A name that is not one of the allowed ones (a model parameter, timing key, muscle,
+    target); also a ``KeyError``, as these were before."""
+
+    __str__ = BaseException.__str__  # (KeyError's would quote the message)
 
 
 def check_real(parameter: str, value, allowed: str = "a finite number", *,

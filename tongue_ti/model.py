@@ -188,9 +188,11 @@ class ModelParams:
     def replace(self, **changes) -> "ModelParams":
         unknown = sorted(set(changes) - set(self.__dataclass_fields__))
         if unknown:
-            raise KeyError(
-                f"unknown model parameter(s) {unknown}; valid: {sorted(self.__dataclass_fields__)}"
-            )
+            from .errors import UnknownNameError
+
+            raise UnknownNameError("model parameter", unknown[0] if len(unknown) == 1 else unknown,
+                                   ", ".join(sorted(self.__dataclass_fields__)),
+                                   "is not a model parameter")
         return replace(self, **changes)
 
 

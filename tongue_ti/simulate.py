@@ -492,7 +492,9 @@ def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -
     if isinstance(target, str):
         table = resolve_targets(targets, rest)
         if target not in table:
-            raise KeyError(f"unknown target {target!r}; known: {sorted(table)}")
+            from .errors import UnknownNameError
+
+            raise UnknownNameError("target", target, ", ".join(sorted(table)), "is not a known target")
         lam, name = table[target], target
     else:
         lam, name = check_lambda(as_lambda_vector(target), rest), "custom"
@@ -516,7 +518,10 @@ def _spec_kwargs(spec):
         return {"sequence": spec}
     if isinstance(spec, dict):
         if "sequence" not in spec:
-            raise KeyError("a batch spec dict needs a 'sequence' key")
+            from .errors import UnknownNameError
+
+            raise UnknownNameError("spec", spec, "a dict with a 'sequence' key and simulate() keywords",
+                                   "has no 'sequence' key")
         return dict(spec)
     raise TypeError(f"a batch spec is a sequence string or a dict, got {type(spec).__name__}")
 
