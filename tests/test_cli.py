@@ -380,3 +380,23 @@ def test_read_only_folders_are_refused_before_anything_runs(argv, message, tmp_p
         (tmp_path / "ro").chmod(0o755)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert files_under(tmp_path) == []
+
+
+def test_interrupted_simulate_keeps_a_partial_result_with_keep_partial(tmp_path, monkeypatch):
+    # in-process, with Ctrl-C injected at the second kernel launch (test_control_results.py)
+    from test_control_results import _interrupt_second_chunk
+
+    from tongue_ti import cli
+
+    _interrupt_second_chunk(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["simulate", "aka", "--timing", "hold=400", "--out", "r.npz", "--quiet",
+                     "--keep-partial"]) == 130
+    assert files_under(tmp_path) == ["r.partial.config.toml", "r.partial.npz"]
+    res = SimulationResult.load(tmp_path / "r.partial.npz")
+    assert res.partial and len(res.time_s) == 501
+    assert "Partial result: interrupted (Ctrl-C)" in (tmp_path / "r.partial.config.toml").read_text()
+    # without --keep-partial nothing is written
+    _interrupt_second_chunk(monkeypatch)
+    assert cli.main(["simulate", "aka", "--timing", "hold=400", "--out", "s.npz", "--quiet"]) == 130
+    assert not (tmp_path / "s.npz").exists() and not (tmp_path / "s.partial.npz").exists()

@@ -429,3 +429,35 @@ def test_a_failed_run_carries_its_partial_result():
     assert len(part.time_s) == part.nodes_mm.shape[0] == part.penetration_mm.shape[0]
     assert part.max_penetration_mm() > 1e-6  # the record that broke the limit is the last one
     assert (part.penetration_mm[:-1].max(axis=1) <= 1e-6).all()
+
+
+def _interrupt_second_chunk(monkeypatch):
+    # Ctrl-C arriving during a run's second kernel launch (the settles, which record nothing,
+    # are not counted): Python raises it when the launch returns
+    from tongue_ti.kernels.state import BatchState
+
+    real, calls = BatchState.run, []
+
+    def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
+        out = real(self, step0, n_steps, dt_s, rec_every=rec_every, implicit=implicit)
+        if rec_every < 1 << 30:
+            calls.append(step0)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+        return out
+
+    monkeypatch.setattr(BatchState, "run", run)
+
+
+def test_an_interrupted_run_keeps_the_records_before_the_interrupt(monkeypatch):
+    long = dict(hold=400)  # 960 ms: two kernel launches of 0.5 s
+    full = tongue_ti.simulate("aka", timing_ms=long)
+    _interrupt_second_chunk(monkeypatch)
+    with pytest.raises(tongue_ti.SimulationInterrupted) as err:
+        tongue_ti.simulate("aka", timing_ms=long)
+    assert isinstance(err.value, KeyboardInterrupt)
+    part = err.value.partial[0]
+    assert part.partial and "interrupted (Ctrl-C) at t = 500 ms" in part.stats["failure"]
+    n = len(part.time_s)
+    assert n == 501 and part.failed_at_ms == pytest.approx(500.0)
+    assert np.array_equal(part.nodes_mm, full.nodes_mm[:n])  # the same run up to there

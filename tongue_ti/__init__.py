@@ -6,13 +6,13 @@ from .control import Timing, parse_sequence
 from .model import ModelParams, TongueModel
 from .results import SimulationResult
 from .runtime import init, reset
-from .simulate import (Equilibrium, SimulationDiverged, Simulator, equilibrium, simulate,
-                       simulate_batch)
+from .simulate import (Equilibrium, SimulationDiverged, SimulationInterrupted, Simulator,
+                       equilibrium, simulate, simulate_batch)
 
 __version__ = "0.1.0"
 
 __all__ = ["ModelParams", "TongueModel", "SimulationResult", "Simulator", "SimulationDiverged",
-           "Equilibrium", "Timing", "equilibrium", "init", "parse_sequence", "reset", "simulate",
+           "SimulationInterrupted", "Equilibrium", "Timing", "equilibrium", "init", "parse_sequence", "reset", "simulate",
            "simulate_batch", "__version__"]
 
 

@@ -30,7 +30,7 @@ from .config import (SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS, Config, ConfigErro
                      config_from_result, read_target_file, sweep_runs, validate_simulate_kwargs)
 from .errors import QualityWarning
 from .export import MissingDependency, OutputStage
-from .simulate import DT_RANGE_S, SimulationDiverged
+from .simulate import DT_RANGE_S, SimulationDiverged, SimulationInterrupted
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 ANIMATION_SUFFIXES = (".gif", ".html", ".htm")
@@ -424,10 +424,19 @@ def cmd_simulate(args) -> int:
     status = Progress(None, f"simulating [{cfg.sequence}]", _progress_enabled(args))
     status.update(0)
     t0 = time.perf_counter()
+    interrupted = False
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", QualityWarning)  # said below, naming the run
             result = simulate_batch([kwargs], on_failure="return")[0]
+    except SimulationInterrupted as stop:
+        # Ctrl-C: the records before it are a partial result (kept with --keep-partial)
+        if not args.keep_partial or stop.partial[0] is None:
+            raise KeyboardInterrupt from None
+        result, interrupted = stop.partial[0], True
+        out, plot, anim = (_partial_path(p) if p else None for p in (out, plot, anim))
+        if vtk is not None and vtk.suffix.lower() == ".xdmf":
+            vtk = _partial_path(vtk)
     finally:
         status.clear()
     wall = time.perf_counter() - t0
@@ -448,6 +457,8 @@ def cmd_simulate(args) -> int:
     if failure is not None:
         header += (f"\nPartial result: the run failed at t = {result.failed_at_ms:.2f} ms "
                    f"({failure.reason})")
+    elif interrupted:
+        header += f"\nPartial result: {result.stats['failure']}"
     config_text = _effective_config(result).to_toml(header)
     made = [d for d in (csv_dir, vtk if vtk is not None and vtk.suffix.lower() != ".xdmf" else None)
             if d is not None and not d.exists()]
@@ -460,6 +471,11 @@ def cmd_simulate(args) -> int:
                 d.rmdir()
         raise
     files = ", ".join(str(p) for p in written) + (f" (+ {n_vtu} .vtu frames)" if n_vtu else "")
+    if interrupted:
+        print(f"tongue-ti simulate: {name} {result.stats['failure']}; kept the "
+              f"{len(result.time_s)} records before it in {files or 'no file (give --out or --csv)'}",
+              file=sys.stderr)
+        return 130
     if failure is not None:
         raise RunFailed(f"{name} failed: {failure.reason}; kept the {len(result.time_s)} records "
                         f"up to the failure in {files or 'no file (give --out or --csv)'}")

@@ -35,6 +35,16 @@ class SimulationDiverged(RuntimeError):
         self.time_s, self.step, self.partial = time_s, step, partial
 
 
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`simulate_batch`: ``partial`` has, per spec, the
+    :class:`~tongue_ti.results.SimulationResult` of the records computed before the interrupt
+    (``result.partial`` True, ``stats["failure"]`` says so), or None for a run not started."""
+
+    def __init__(self, partial):
+        super().__init__("interrupted")
+        self.partial = partial
+
+
 def _kernel_params(params):
     return dict(alpha_per_s=params.rayleigh_alpha_per_s, beta_s=params.rayleigh_beta_s,
                 k_floor_n_per_mm=params.floor_stiffness_n_per_mm,
@@ -159,10 +169,12 @@ class Simulator:
         s.reset_solver()  # the chunks of one call share their factor (chunking-independent)
         chunk = int(chunk_steps or n_steps)
         done = 0
+        self.steps_done = 0  # (a Ctrl-C between chunks leaves the state of this many steps)
         while done < n_steps:
             k = min(chunk, n_steps - done)
             s.run(start_step + done, k, dt_s, rec_every=rec_every)
             done += k
+            self.steps_done = done
             failed = s.status[:, 0] != 0
             if failed.all() or (raise_on_failure and failed.any()):
                 break
@@ -629,8 +641,12 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
             sim.set_schedule(b, prepared[i]["knots"], prepared[i]["lam"])
             sim.set_positions(b, starts[b].nodes_mm)
         chunk_s = max(CHUNK_S / len(idx), MIN_CHUNK_S)
-        sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(chunk_s / dt)),
-                raise_on_failure=on_failure == "raise")
+        interrupted = None  # steps done when Ctrl-C came: keep what they computed
+        try:
+            sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(chunk_s / dt)),
+                    raise_on_failure=on_failure == "raise")
+        except KeyboardInterrupt:
+            interrupted = getattr(sim, "steps_done", 0)
         time_s = np.arange(n_rec) * rec_every * dt
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])
         for b, i in enumerate(idx):
@@ -638,6 +654,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
             n = n_rec  # a failed run keeps the records before its failure as its partial result
             if b in failed:
                 n = min(n_rec, max(0, failed[b].step) // rec_every + 1)
+            if interrupted is not None:
+                n = min(n, interrupted // rec_every + 1)
             t_b = time_s[:n]
             lam_t = np.array([np.interp(t_b, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
             cf = _full_penetration(sim, b, sim.state.rec_cf[b, :n]) if pal else np.zeros((n, sim.model.mesh.n_nodes))
@@ -667,7 +685,13 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                 stats.update(partial=True, failed_at_s=failed[b].time_s, failure=failed[b].reason)
                 failed[b].partial = result
                 result = failed[b]
+            elif interrupted is not None:
+                stats.update(partial=True, failed_at_s=float(t_b[-1]),
+                             failure=f"interrupted (Ctrl-C) at t = {1e3 * t_b[-1]:.0f} ms")
             results[i] = result
+        if interrupted is not None:
+            raise SimulationInterrupted([r.partial if isinstance(r, SimulationDiverged) else r
+                                         for r in results])
     return results
 
 
