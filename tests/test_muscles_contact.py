@@ -245,9 +245,9 @@ def test_contact_is_frictionless_and_one_sided(model):
     # moving fast away from the palate: the damping term would pull, the clamp keeps F >= 0
     sim.state.v[0] = [0.0, -1e4]
     sim.state.run(0, 0, 1e-4, rec_every=1)
-    assert sim.state.cstate[0, :, 2].min() >= 0.0
+    assert sim.state.cstate[0, :, st.C_F].min() >= 0.0
     assert sim.state.pen[0].max() > 0
-    assert (sim.state.cstate[0, sim.state.pen[0] > 0, 2] == 0).all()
+    assert (sim.state.cstate[0, sim.state.pen[0] > 0, st.C_F] == 0).all()
 
 
 def test_fibre_insertions_lie_in_their_muscle_tissue(model):

@@ -63,7 +63,7 @@ def _stat_row(stats):
 
 def settle_all(model, cmds, palate):
     """One row (dict) per command of ``cmds``, all settled in one batch."""
-    from .simulate import Simulator
+    from .simulate import Simulator, solver_stats
 
     sim = Simulator(model, batch=len(cmds), palate=palate)
     lam = np.array([c for _, c in cmds])
@@ -77,10 +77,7 @@ def settle_all(model, cmds, palate):
                          settled=bool(b not in failed and speed[b] < SETTLE_TOL_MM_S),
                          error=str(failed[b]) if b in failed else "",
                          worst_jacobian_ratio=float(ratio), residual_speed_mm_s=float(speed[b]),
-                         settle_time_s=float(t[b]),
-                         **_stat_row(dict(steps=st[0], newton_iterations=st[4],
-                                          unconverged_steps=st[7], line_search_backtracks=st[8],
-                                          split_steps=st[9], potential_rise_rel=st[10]))))
+                         settle_time_s=float(t[b]), **_stat_row(solver_stats(st))))
     return rows
 
 

@@ -664,16 +664,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                       "dt_s": dt, "palate": pal, "timing_ms": asdict(p["timing"]),
                       "targets": {k: v.tolist() for k, v in p["targets"].items()},
                       "params": _params_dict(p["model"].params)}
-            stats = {"steps": int(sim.state.stats[b, 0]), "cg_iterations": int(sim.state.stats[b, 1]),
-                     "newton_iterations": int(sim.state.stats[b, 4]),
-                     "factorizations": int(sim.state.stats[b, 5]),
-                     "chord_steps": int(sim.state.stats[b, 6]),
-                     "unconverged_steps": int(sim.state.stats[b, 7]),
-                     "line_search_backtracks": int(sim.state.stats[b, 8]),
-                     "split_steps": int(sim.state.stats[b, 9]),
-                     "potential_rise_rel": float(sim.state.stats[b, 10]),
-                     "worst_cg_residual": float(sim.state.stats[b, 2]),
-                     "start_residual_speed_mm_s": starts[b].residual_speed_mm_s}
+            stats = solver_stats(sim.state.stats[b])
+            stats["start_residual_speed_mm_s"] = starts[b].residual_speed_mm_s
             stats.update(_mesh_quality(sim.state.rec_x[b, :n], p["model"].mesh, t_b, p["seq"].text))
             result = SimulationResult(
                 time_s=t_b, nodes_mm=sim.state.rec_x[b, :n].copy(), muscle_force_n=sim.state.rec_m[b, :n].copy(),
@@ -693,6 +685,19 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
             raise SimulationInterrupted([r.partial if isinstance(r, SimulationDiverged) else r
                                          for r in results])
     return results
+
+
+def solver_stats(row) -> dict:
+    """The solver's counts of one simulation (a row of ``BatchState.stats``) by name
+    (``kernels.step.STATS``): the counts as ints, the residual and Φ's rise as floats."""
+    from .kernels.step import STATS
+
+    col = dict(zip(STATS, row))
+    order = ("steps", "cg_iterations", "newton_iterations", "factorizations", "chord_steps",
+             "unconverged_steps", "line_search_backtracks", "split_steps")
+    return {**{name: int(col[name]) for name in order},
+            "potential_rise_rel": float(col["potential_rise_rel"]),
+            "worst_cg_residual": float(col["worst_cg_residual"])}
 
 
 def _mesh_quality(nodes_series, mesh, time_s, label):

@@ -123,7 +123,7 @@ class BatchState:
         self.seg = np.zeros((B, P, 3))
         self.fstate = np.zeros((B, F, 5))  # T, dT/dl, dT/dl̇, l at the step's base, Ψ_f
         self.mforce = np.zeros((B, N_MUSCLES))
-        self.cstate = np.zeros((B, D, 10))  # columns: kernels.step's header
+        self.cstate = np.zeros((B, D, st.C_WIDTH))  # columns st.C_*
         self.pen = np.zeros((B, D))
         self.rec_x = np.zeros((B, R, N, 2))
         self.rec_m = np.zeros((B, R, N_MUSCLES))
@@ -133,8 +133,8 @@ class BatchState:
         self.rec_gap = np.zeros((B, R))
         # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
         # none) and its area ratio, kept when another check stopped the run first
-        self.status = np.zeros((B, 6))
-        self.stats = np.zeros((B, 11))  # …, line-search back-tracks, step splits, Φ's largest rise
+        self.status = np.zeros((B, st.ST_WIDTH))  # columns st.ST_*
+        self.stats = np.zeros((B, len(st.STATS)))  # columns st.S_*, named by st.STATS
         self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
         self.reset_solver()
         hb = band_half_width(self.mesh.quads)

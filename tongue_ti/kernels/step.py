@@ -33,16 +33,17 @@ Array arguments (internal units N, mm, s):
            rot (B,E,fe.ROT_WIDTH) each element's linearisation (fe.add_internal_force); w (B,6,N,2) CG scratch;
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
            fstate (B,F,5) tension T, dT/dl, dT/dl̇, l at the step's base, Ψ_f; mforce (B,7);
-           cstate (B,D,10) per contact node: 0–1 k (the gradient of the signed palate
+           cstate (B,D,C_WIDTH) per contact node, columns C_*: 0–1 k (the gradient of the signed palate
            distance, into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the penetration p0 of the
            contact chord, 6 signed distance to the palate (mm, < 0 inside), 7 p at the step's
            base, 8 Ψ_c, 9 tangential stiffness F/p at a palate vertex; pen (B,D) penetration mm
   records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E),
            rec_gap (B,R) the smallest signed palate distance of a contact node (mm)
-  out      status (B,6): code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
+  out      status (B,ST_WIDTH), columns ST_*: code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
            element's area ratio det F below 0.05 at its centre, 4 a Newton step diverged, 5
            no sub-step lowers the incremental potential), step, node or element, value, the
-           crushed element + 1 of a diverged step, its area ratio; stats (B,10): steps, CG
+           crushed element + 1 of a diverged step, its area ratio; stats (B,len(STATS)),
+           columns S_* named by STATS: steps, CG
            iterations, worst CG residual, max CG its per solve, Newton iterations (solves),
            band factorisations, chord steps that ended a time step's iterations, steps whose
            Newton iterations stopped at P_NEWTON without converging, line-search back-tracks,
@@ -74,6 +75,16 @@ P_EEXP = 24  # activation-stiffening exponent p: E = E_p + (E_max − E_p)·min(
 P_POTENTIAL = 25  # 1: each implicit step minimises its incremental potential (line search)
 P_VOLUME = 26  # volumetric energy: 0 ½(J − 1)², 1 the barrier J − 1 − ln J (fe.volumetric_energy)
 N_PAR = 27
+# columns of the state arrays (the header says what each holds)
+(C_KX, C_KY, C_F, C_DFDP, C_DFDV, C_P_CHORD, C_GAP, C_P_BASE, C_PSI, C_KT) = range(10)
+C_WIDTH = 10  # cstate (B, D, C_WIDTH): per contact node
+(ST_CODE, ST_STEP, ST_WHERE, ST_VALUE, ST_CRUSHED, ST_RATIO) = range(6)
+ST_WIDTH = 6  # status (B, ST_WIDTH)
+STATS = ("steps", "cg_iterations", "worst_cg_residual", "max_cg_per_solve", "newton_iterations",
+         "factorizations", "chord_steps", "unconverged_steps", "line_search_backtracks",
+         "split_steps", "potential_rise_rel")  # stats (B, len(STATS)), by column
+(S_STEPS, S_CG, S_WORST_CG, S_MAX_CG, S_NEWTON, S_FACTOR, S_CHORD, S_UNCONV, S_BACKTRACK,
+ S_SPLIT, S_RISE) = range(len(STATS))
 ARMIJO_C = 1.0e-4  # sufficient decrease: Φ(v + a·dv) ≤ Φ(v) + c·a·∇Φ·dv
 MAX_BACKTRACKS = 20  # halvings of a Newton step before the time step is split
 MAX_SPLITS = 8  # a step is split into sub-steps down to dt / 2^MAX_SPLITS
@@ -117,7 +128,7 @@ def active_set(x: ti.template(), floor_y: ti.template(), cstate: ti.template(), 
         if floor_active(x, floor_y, b, n):
             sig += n + 1.0
     for d in range(n_contact):
-        if cstate[b, d, 3] > 0.0:
+        if cstate[b, d, C_DFDP] > 0.0:
             sig += 1000.0 * (d + 1.0)
     return sig
 
@@ -468,8 +479,8 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
     """Penetration p of each dorsal node beyond the palatal polyline (segment projection),
     normal k into the oral cavity, F = p^n (α + μ ṗ) ≥ 0 and its derivatives, with ṗ = −k·v,
     or with ``h_fd`` > 0 the step's difference ṗ = (p − p_s)/h_fd from the penetration p_s =
-    cstate[b, d, 7] at the step's base; then F = dΨ_c/dp with Ψ_c = ∫_0^p F stored in
-    cstate[b, d, 8] (N·mm)."""
+    cstate[b, d, C_P_BASE] at the step's base; then F = dΨ_c/dp with Ψ_c = ∫_0^p F stored in
+    cstate[b, d, C_PSI] (N·mm)."""
     alpha = par[b, P_CALPHA]
     mu = par[b, P_CMU]
     ne = par[b, P_CN]
@@ -489,7 +500,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
             p = -sd
             pdot = -(kx * v[b, n, 0] + ky * v[b, n, 1])
             if h_fd > 0.0:
-                p_s = cstate[b, d, 7]
+                p_s = cstate[b, d, C_P_BASE]
                 pdot = (p - p_s) / h_fd
                 # F(q) = q^n (a0 + bc q) on [q*, p], zero below q* (the damping's pull clamped)
                 bc = mu / h_fd
@@ -505,7 +516,7 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
                 # chord of p^n from the step's start penetration p0 (the secant through 0
                 # when the step started out of contact): close to the tangent in steady
                 # contact (fast Newton), never shallower than the tangent at p0
-                p0 = cstate[b, d, 5]
+                p0 = cstate[b, d, C_P_CHORD]
                 slope = ti.pow(ti.max(p, PEN_FLOOR_MM), ne - 1.0)
                 if p0 > 0.0:
                     if ti.abs(p - p0) > 1.0e-3 * p0:
@@ -520,14 +531,14 @@ def contact_update(x: ti.template(), v: ti.template(), con_node: ti.template(),
                     Ft = F / ti.max(p, PEN_FLOOR_MM)
             else:
                 F = 0.0
-        cstate[b, d, 0] = kx
-        cstate[b, d, 1] = ky
-        cstate[b, d, 2] = F
-        cstate[b, d, 3] = Fp
-        cstate[b, d, 4] = Fv
-        cstate[b, d, 6] = ti.min(sd, GAP_NONE_MM)
-        cstate[b, d, 8] = energy
-        cstate[b, d, 9] = Ft
+        cstate[b, d, C_KX] = kx
+        cstate[b, d, C_KY] = ky
+        cstate[b, d, C_F] = F
+        cstate[b, d, C_DFDP] = Fp
+        cstate[b, d, C_DFDV] = Fv
+        cstate[b, d, C_GAP] = ti.min(sd, GAP_NONE_MM)
+        cstate[b, d, C_PSI] = energy
+        cstate[b, d, C_KT] = Ft
         pen[b, d] = p
 
 
@@ -573,7 +584,7 @@ def set_step_base(xa: ti.template(), xq: ti.template(), cq, fib_start: ti.templa
         if cq != 0.0:
             p_q = ti.max(0.0, -palate_distance(palate, xq[b, n, 0], xq[b, n, 1])[0])
             p_a = (1.0 + cq) * p_a - cq * p_q
-        cstate[b, d, 7] = p_a
+        cstate[b, d, C_P_BASE] = p_a
 
 
 @ti.func
@@ -599,12 +610,12 @@ def gauss_fold(x: ti.template(), quads: ti.template(), b):
 def add_contact_operator(w: ti.template(), yslot, pslot, con_node: ti.template(), n_contact,
                          cstate: ti.template(), b, a_ck, a_cc, diag_only: ti.template()):
     for d in range(n_contact):
-        k = a_ck * cstate[b, d, 3] + a_cc * cstate[b, d, 4]
-        kt = a_ck * cstate[b, d, 9]  # tangential: k_t (I − k kᵀ) at a palate vertex
+        k = a_ck * cstate[b, d, C_DFDP] + a_cc * cstate[b, d, C_DFDV]
+        kt = a_ck * cstate[b, d, C_KT]  # tangential: k_t (I − k kᵀ) at a palate vertex
         if k != 0.0 or kt != 0.0:
             n = con_node[d]
-            kx = cstate[b, d, 0]
-            ky = cstate[b, d, 1]
+            kx = cstate[b, d, C_KX]
+            ky = cstate[b, d, C_KY]
             if ti.static(diag_only):
                 w[b, W_DIAG, n, 0] = w[b, W_DIAG, n, 0] + k * kx * kx + kt * (1.0 - kx * kx)
                 w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + k * ky * ky + kt * (1.0 - ky * ky)
@@ -714,12 +725,12 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
     band_add_muscles(chol, fib_start, pt_node, fib_long, seg_long, seg, fstate, free, b, a[3],
                      a[4])
     for d in range(n_contact):
-        k = a[5] * cstate[b, d, 3] + a[6] * cstate[b, d, 4]
-        kt = a[5] * cstate[b, d, 9]
+        k = a[5] * cstate[b, d, C_DFDP] + a[6] * cstate[b, d, C_DFDV]
+        kt = a[5] * cstate[b, d, C_KT]
         if k != 0.0 or kt != 0.0:
             n = con_node[d]
-            kx = cstate[b, d, 0]
-            ky = cstate[b, d, 1]
+            kx = cstate[b, d, C_KX]
+            ky = cstate[b, d, C_KY]
             kd = k - kt
             band_add_block(chol, b, n, n, kd * kx * kx + kt, kd * kx * ky, kd * kx * ky,
                            kd * ky * ky + kt, free[n, 0], free[n, 1], free[n, 0], free[n, 1])
@@ -960,10 +971,10 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
         psi += fstate[b, f, 4]
     for d in range(n_contact):
         n = con_node[d]
-        F = cstate[b, d, 2]
-        w[b, W_F, n, 0] = w[b, W_F, n, 0] + F * cstate[b, d, 0]
-        w[b, W_F, n, 1] = w[b, W_F, n, 1] + F * cstate[b, d, 1]
-        psi += cstate[b, d, 8]
+        F = cstate[b, d, C_F]
+        w[b, W_F, n, 0] = w[b, W_F, n, 0] + F * cstate[b, d, C_KX]
+        w[b, W_F, n, 1] = w[b, W_F, n, 1] + F * cstate[b, d, C_KY]
+        psi += cstate[b, d, C_PSI]
     return ti.Vector([psi, tissue[2]])
 
 
@@ -978,11 +989,11 @@ def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti
     for m in ti.static(range(N_MUSCLES)):
         rec_m[b, r, m] = mforce[b, m]
     for d in range(n_contact):
-        rec_cf[b, r, d] = cstate[b, d, 2]
+        rec_cf[b, r, d] = cstate[b, d, C_F]
         rec_pen[b, r, d] = pen[b, d]
     gap = GAP_NONE_MM
     for d in range(n_contact):
-        gap = ti.min(gap, cstate[b, d, 6])
+        gap = ti.min(gap, cstate[b, d, C_GAP])
     rec_gap[b, r] = gap
     for e in range(E.shape[1]):
         rec_E[b, r, e] = E[b, e]
@@ -1088,7 +1099,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         wb_pending = ti.cast(solver[b, 3], ti.i32)  # a new factor's Woodbury part is pending
         factor_sig = solver[b, 1]  # active_set() when the factor was built
         while True:
-            if status[b, 0] != 0:
+            if status[b, ST_CODE] != 0:
                 break
             g = step0 + s
             t = t0 + g * dt
@@ -1113,18 +1124,18 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             step_done = 0
             if phase == 0:
                 for d in range(n_contact):
-                    cstate[b, d, 5] = pen[b, d]  # p0 of the contact chord (contact_update)
+                    cstate[b, d, C_P_CHORD] = pen[b, d]  # p0 of the contact chord (contact_update)
                 if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
                     record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
                            rec_E, rec_gap, b, g // rec_every)
                 # runaway penetration, checked on the state the step starts from (= recorded)
                 for d in range(n_contact):
-                    if pen[b, d] > par[b, P_PENMAX] and status[b, 0] == 0:
-                        status[b, 0] = 2
-                        status[b, 1] = g
-                        status[b, 2] = con_node[d]
-                        status[b, 3] = pen[b, d]
-                if s == n_steps or status[b, 0] != 0:
+                    if pen[b, d] > par[b, P_PENMAX] and status[b, ST_CODE] == 0:
+                        status[b, ST_CODE] = 2
+                        status[b, ST_STEP] = g
+                        status[b, ST_WHERE] = con_node[d]
+                        status[b, ST_VALUE] = pen[b, d]
+                if s == n_steps or status[b, ST_CODE] != 0:
                     break
                 if ti.static(implicit):
                     # backward Euler: x = xo + h·v, M (v − vo) = h·f with xo, vo the step's
@@ -1253,11 +1264,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                                 vo[b, n, k] = vp[b, n, k]
                     in_split = 1
                     n_split += 1
-                    if h_new < dt * MIN_SUBSTEP and status[b, 0] == 0:
-                        status[b, 0] = 5
-                        status[b, 1] = g
-                        status[b, 2] = 0
-                        status[b, 3] = h_new
+                    if h_new < dt * MIN_SUBSTEP and status[b, ST_CODE] == 0:
+                        status[b, ST_CODE] = 5
+                        status[b, ST_STEP] = g
+                        status[b, ST_WHERE] = 0
+                        status[b, ST_VALUE] = h_new
                     h = h_new
                     h_prev = h
                     factor_age = -1
@@ -1363,12 +1374,12 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         # slow to converge (a node entering or leaving the palate): the rest
                         # of the step takes the secant through 0, which always converges
                         for d in range(n_contact):
-                            cstate[b, d, 5] = 0.0
+                            cstate[b, d, C_P_CHORD] = 0.0
                 if step_done != 0:
                     for n in range(x.shape[1]):
                         for k in ti.static(range(2)):
                             x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-                    if in_split != 0 and status[b, 0] == 0:
+                    if in_split != 0 and status[b, ST_CODE] == 0:
                         sub_t += h
                         if sub_t < dt * (1.0 - 1.0e-9):
                             # the next sub-step, from the end of this one
@@ -1387,7 +1398,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node,
                                           palate, n_contact, cstate, b)
                             for d in range(n_contact):
-                                cstate[b, d, 5] = cstate[b, d, 7]
+                                cstate[b, d, C_P_CHORD] = cstate[b, d, C_P_BASE]
                             n_solves = 0
                             n_bt_step = 0
                             ls_alpha = 1.0
@@ -1400,20 +1411,20 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                 for n in range(x.shape[1]):
                     val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
                     if not (val == val and ti.abs(val) < 1.0e9):
-                        if status[b, 0] == 0:
-                            status[b, 0] = 1
-                            status[b, 1] = g + 1
-                            status[b, 2] = n
-                            status[b, 3] = val
+                        if status[b, ST_CODE] == 0:
+                            status[b, ST_CODE] = 1
+                            status[b, ST_STEP] = g + 1
+                            status[b, ST_WHERE] = n
+                            status[b, ST_VALUE] = val
                     speed = ti.sqrt(v[b, n, 0] * v[b, n, 0] + v[b, n, 1] * v[b, n, 1])
                     if speed > fastest:
                         fastest = speed
                         fastest_n = n
-                if fastest > par[b, P_VMAX] and status[b, 0] == 0:
-                    status[b, 0] = 4
-                    status[b, 1] = g + 1
-                    status[b, 2] = fastest_n
-                    status[b, 3] = fastest
+                if fastest > par[b, P_VMAX] and status[b, ST_CODE] == 0:
+                    status[b, ST_CODE] = 4
+                    status[b, ST_STEP] = g + 1
+                    status[b, ST_WHERE] = fastest_n
+                    status[b, ST_VALUE] = fastest
                 # the most crushed element is named (when the mesh breaks at once, the
                 # first one below the bound is only the lowest-numbered)
                 worst_det = 1.0e30
@@ -1424,27 +1435,27 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     if detj < worst_det:
                         worst_det = detj
                         worst_e = e
-                if (worst_det <= 0.05 or base_folded != 0) and status[b, 0] == 0:
-                    status[b, 0] = 3
-                    status[b, 1] = g + 1
-                    status[b, 2] = worst_e
-                    status[b, 3] = worst_det
-                if worst_det <= 0.05 and status[b, 1] == g + 1 and status[b, 4] == 0:
-                    status[b, 4] = worst_e + 1
-                    status[b, 5] = worst_det
+                if (worst_det <= 0.05 or base_folded != 0) and status[b, ST_CODE] == 0:
+                    status[b, ST_CODE] = 3
+                    status[b, ST_STEP] = g + 1
+                    status[b, ST_WHERE] = worst_e
+                    status[b, ST_VALUE] = worst_det
+                if worst_det <= 0.05 and status[b, ST_STEP] == g + 1 and status[b, ST_CRUSHED] == 0:
+                    status[b, ST_CRUSHED] = worst_e + 1
+                    status[b, ST_RATIO] = worst_det
                 s += 1
                 phase = 0
-        stats[b, 0] = stats[b, 0] + n_steps
-        stats[b, 1] = stats[b, 1] + total_cg
-        stats[b, 2] = ti.max(stats[b, 2], worst)
-        stats[b, 3] = ti.max(stats[b, 3], max_it)
-        stats[b, 4] = stats[b, 4] + total_newton
-        stats[b, 5] = stats[b, 5] + n_factor
-        stats[b, 6] = stats[b, 6] + n_chord
-        stats[b, 7] = stats[b, 7] + n_unconverged
-        stats[b, 8] = stats[b, 8] + n_bt
-        stats[b, 9] = stats[b, 9] + n_split
-        stats[b, 10] = ti.max(stats[b, 10], rise)
+        stats[b, S_STEPS] = stats[b, S_STEPS] + n_steps
+        stats[b, S_CG] = stats[b, S_CG] + total_cg
+        stats[b, S_WORST_CG] = ti.max(stats[b, S_WORST_CG], worst)
+        stats[b, S_MAX_CG] = ti.max(stats[b, S_MAX_CG], max_it)
+        stats[b, S_NEWTON] = stats[b, S_NEWTON] + total_newton
+        stats[b, S_FACTOR] = stats[b, S_FACTOR] + n_factor
+        stats[b, S_CHORD] = stats[b, S_CHORD] + n_chord
+        stats[b, S_UNCONV] = stats[b, S_UNCONV] + n_unconverged
+        stats[b, S_BACKTRACK] = stats[b, S_BACKTRACK] + n_bt
+        stats[b, S_SPLIT] = stats[b, S_SPLIT] + n_split
+        stats[b, S_RISE] = ti.max(stats[b, S_RISE], rise)
         solver[b, 0] = factor_age
         solver[b, 1] = factor_sig
         solver[b, 2] = h_prev
@@ -1495,9 +1506,9 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
                 for k in ti.static(range(2)):
                     x[b, n, k] = x[b, n, k] + du[b, n, k] * free[n, k]
             newton += 1
-        stats[b, 0] = newton
-        stats[b, 1] = total_cg
-        stats[b, 2] = res
+        stats[b, S_STEPS] = newton
+        stats[b, S_CG] = total_cg
+        stats[b, S_WORST_CG] = res
 
 
 @ti.kernel
