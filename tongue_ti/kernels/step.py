@@ -979,6 +979,21 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
 
 
 @ti.func
+def add_step_inertia(w: ti.template(), v: ti.template(), vo: ti.template(), mass: ti.template(),
+                     par: ti.template(), b, h, psi):
+    """Turns w[b, W_F] = f (total_force's) into −∇Φ(v) = h·f − M (v − vo) and returns
+    Φ(v) = ½|v − vo|²_M + ½hα|v|²_M + ψ, with ψ = Ψ(xo + h v) from total_force (added in this
+    order, term by term, so that Φ's rounding is one thing)."""
+    phi = psi
+    for n in range(v.shape[1]):
+        for k in ti.static(range(2)):
+            dvo = v[b, n, k] - vo[b, n, k]
+            phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
+            w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
+    return phi
+
+
+@ti.func
 def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti.template(),
            pen: ti.template(), n_contact, rec_x: ti.template(), rec_m: ti.template(),
            rec_cf: ti.template(), rec_pen: ti.template(), rec_E: ti.template(),
@@ -1198,12 +1213,7 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                                  par, b, True, lag, h)
                 # −G(v) = h·f − M (v − vo) = −∇Φ(v), with the incremental potential
                 # Φ(v) = ½|v − vo|²_M + ½hα|v|²_M + Ψ(xo + h v) (total_force's Ψ)
-                phi = tf[0]
-                for n in range(x.shape[1]):
-                    for k in ti.static(range(2)):
-                        dvo = v[b, n, k] - vo[b, n, k]
-                        phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
-                        w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
+                phi = add_step_inertia(w, v, vo, mass, par, b, h, tf[0])
                 solve_now = 1
                 do_split = 0
                 if pot != 0:
@@ -1594,12 +1604,7 @@ def step_potential(x: NDF, v: NDF, xo: NDF, vo: NDF, E: NDF, rot: NDF, w: NDF, X
         tf = total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
                          fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
                          True, 1, h)
-        phi = tf[0]
-        for n in range(x.shape[1]):
-            for k in ti.static(range(2)):
-                dvo = v[b, n, k] - vo[b, n, k]
-                phi += 0.5 * mass[n] * (dvo * dvo + h * par[b, P_ALPHA] * v[b, n, k] ** 2)
-                w[b, W_F, n, k] = h * w[b, W_F, n, k] - mass[n] * dvo
+        phi = add_step_inertia(w, v, vo, mass, par, b, h, tf[0])
         out[0] = phi
         out[1] = tf[1]
         out[2] = gauss_fold(x, quads, b)
