@@ -11,6 +11,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--grid", default="0.4,0.5,0.6,0.7,0.8",
                     help="fractions of rest λ for STY and for GGp (comma separated)")
+    ap.add_argument("--sty", default=None, help="STY's fractions, when they differ from --grid")
+    ap.add_argument("--ggp", default=None, help="GGp's fractions, when they differ from --grid")
     ap.add_argument("--il", type=float, default=0.95, help="IL's fixed fraction of rest λ")
     ap.add_argument("--max-time-s", type=float, default=2.0, help="settle time limit (s)")
     a = ap.parse_args(argv)
@@ -28,7 +30,9 @@ def main(argv=None):
     model = TongueModel.default()
     rest = model.muscles.rest_lambda_mm()
     grid = [float(v) for v in a.grid.split(",")]
-    cands = list(itertools.product(grid, grid))
+    sty_grid = [float(v) for v in a.sty.split(",")] if a.sty else grid
+    ggp_grid = [float(v) for v in a.ggp.split(",")] if a.ggp else grid
+    cands = list(itertools.product(sty_grid, ggp_grid))
     lams = []
     for sty, ggp in cands:
         lam = rest * 1.1

@@ -47,3 +47,46 @@ def test_set_params_writes_the_encoded_values():
     sim.state.set_params(model.params, rows=1, time0_s=0.25, preconditioner="jacobi")
     assert par[1, st.P_PRECOND] == st.PRECOND_JACOBI and par[1, st.P_TIME0] == 0.25
     assert par[1, st.P_CORO] == 1.0 and np.array_equal(par[0], row0)  # only row 1 changed
+
+
+def test_every_argpack_member_is_an_array_of_its_source_with_the_packs_type():
+    # the kernels' argpacks (kernels.step.PACK_MEMBERS) are filled by name from MeshArrays,
+    # MuscleArrays, ContactArrays and BatchState: each name exists there with the dtype the
+    # pack declares, and run_steps stays within the 64 argument slots Taichi allows on x64
+    import tongue_ti
+    from tongue_ti.engine import Simulator
+
+    sim = Simulator(tongue_ti.TongueModel.default(), batch=2)
+    s = sim.state
+    sources = {"mesh": s.mesh, "muscles": s.muscles, "contact": s.contact}
+    names = [n for members in st.PACK_MEMBERS.values() for n in members]
+    assert len(set(names)) == len(names)
+    for group, members in st.PACK_MEMBERS.items():
+        for name in members:
+            value = getattr(sources.get(group, s), name)
+            if name == "n_contact":
+                assert isinstance(value, int)
+                continue
+            assert isinstance(value, np.ndarray), (group, name)
+            want = np.int32 if name in st._INT_MEMBERS else np.float64
+            assert value.dtype == want, (group, name, value.dtype)
+    scalars = 4  # step0, n_steps, rec_every, dt (the template arguments take no slot)
+    assert len(st.PACK_MEMBERS) + len(names) + scalars <= 64
+
+
+def test_the_record_views_are_the_columns_of_one_record_array():
+    import tongue_ti
+    from tongue_ti.engine import Simulator
+
+    sim = Simulator(tongue_ti.TongueModel.default(), batch=2)
+    s = sim.state
+    sim.resize_records(3)
+    layout = ks.record_layout(s.mesh.n_nodes, len(s.contact.con_node), s.mesh.n_elements)
+    assert s.rec.shape == (2, 3, max(sl.stop for sl, _ in layout.values()))
+    for name, (sl, shape) in layout.items():
+        view = getattr(s, name)
+        assert view.shape == (2, 3) + shape and np.shares_memory(view, s.rec)
+    s.rec[1, 2, layout["rec_m"][0].start + 4] = 7.0
+    assert s.rec_m[1, 2, 4] == 7.0
+    s.rec[0, 1, 2 * 5 + 1] = 3.0  # node 5's y
+    assert s.rec_x[0, 1, 5, 1] == 3.0

@@ -136,13 +136,8 @@ class Simulator:
         self.state.dv[b] = 0.0
 
     def resize_records(self, n_records):
-        from .kernels.state import BatchState
-
-        s = self.state
-        if s.rec_x.shape[1] != max(n_records, 1):
-            fresh = BatchState(s.mesh, s.muscles, s.contact, self.batch, n_records)
-            for name in ("rec_x", "rec_m", "rec_cf", "rec_pen", "rec_E", "rec_gap"):
-                setattr(s, name, getattr(fresh, name))
+        if self.state.rec.shape[1] != max(n_records, 1):
+            self.state.allocate_records(n_records)
 
     # -- running ------------------------------------------------------------------------------
     def run(self, n_steps, dt_s, *, rec_every=1, chunk_steps=None, start_step=0,

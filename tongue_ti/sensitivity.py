@@ -18,7 +18,6 @@ goes on.  The shipped default (:class:`tongue_ti.model.ModelParams`) is marked.
 """
 from __future__ import annotations
 
-import html
 import time
 from dataclasses import dataclass, field, replace
 
@@ -228,91 +227,39 @@ class SensitivityResult:
                 "not robust": sum(r["robust"] is False for r in rows),
                 "never measured": sum(r["robust"] is None for r in rows)}
 
-    # -- HTML -------------------------------------------------------------------------------
-    def _header_cells(self) -> str:
-        e = html.escape
-        out = []
-        for c in self.combinations:
-            cb = c.combination
-            txt = (f"{cb.inertia_width_mm:g} mm<br>{cb.mass_g:.0f} g<br>"
-                   f"α {cb.rayleigh_alpha_per_s:g}/s")
-            if cb.default:
-                txt += "<br><b>default</b>"
-            out.append(f'<th{_DEFAULT_ATTR if cb.default else ""} title="{e(cb.label)}">'
-                       f"{txt}</th>")
-        return "".join(out)
-
+    # -- HTML (templates/sensitivity_tables.html.j2) ---------------------------------------
     def verdict_html(self) -> str:
         """The verdict table as an HTML fragment (a style block and a table)."""
-        e = html.escape
+        from .templating import render
+
+        header = [dict(label=c.combination.label, default=c.combination.default,
+                       width_mm=c.combination.inertia_width_mm, mass_g=c.combination.mass_g,
+                       alpha_per_s=c.combination.rayleigh_alpha_per_s)
+                  for c in self.combinations]
         rows = []
         for r in self.verdict_table():
-            cells = []
-            for c, cl, v in zip(self.combinations, r["cells"], r["verdicts"]):
-                tip = "" if cl is None else cl.measured + (f" | margin {cl.margin}" if cl.margin
-                                                            else "")
-                mark = " ⚠" if cl is not None and cl.near_edge else ""
-                margin = f'<br><small>{e(cl.margin)}</small>' if cl is not None and cl.margin \
-                    else ""
-                cls = f"sv-{v}" + (" sv-default" if c.combination.default else "")
-                cells.append(f'<td class="{cls}" title="{e(tip)}">{_LABEL[v]}{mark}{margin}</td>')
-            rb = {True: "yes", False: "no", None: "never measured"}[r["robust"]]
-            rows.append(f'<tr><td><code>{e(r["id"])}</code><br><small>{e(r["section"])}</small>'
-                        f'</td><td>{e(r["statement"])}</td>{"".join(cells)}'
-                        f'<td class="sv-robust-{rb.split()[0]}">{rb}</td></tr>')
-        return (f"<style>{_CSS}</style>"
-                '<table class="sens"><thead><tr><th>claim</th><th>paper</th>'
-                f"{self._header_cells()}<th>robust</th></tr></thead><tbody>"
-                + "".join(rows) + "</tbody></table>"
-                + "<p><small>cell: verdict and margin (distance of the deciding value to its "
-                  "threshold; hover for the measured values); ⚠ near the edge. robust: the "
-                  "same verdict in every combination.</small></p>")
+            cells = [dict(verdict=v, label=_LABEL[v], default=c.combination.default,
+                          tip="" if cl is None else cl.measured
+                          + (f" | margin {cl.margin}" if cl.margin else ""),
+                          near_edge=cl is not None and cl.near_edge,
+                          margin=cl.margin if cl is not None else "")
+                     for c, cl, v in zip(self.combinations, r["cells"], r["verdicts"])]
+            rows.append(dict(id=r["id"], section=r["section"], statement=r["statement"],
+                             cells=cells,
+                             robust={True: "yes", False: "no", None: "never measured"}[r["robust"]]))
+        return render("sensitivity_tables.html.j2", table="verdicts", header=header, rows=rows)
 
     def slide_html(self, sequences=None) -> str:
         """The slide table as an HTML fragment: per combination, node 3's forward slide (mm,
         + forward) and the peak tracked-node speed (mm/s) of each sequence."""
-        e = html.escape
+        from .templating import render
+
         sequences = self.slide_sequences(sequences)
-        head = "".join(f"<th>[{e(s)}] slide<br>mm</th>" for s in sequences) + "".join(
-            f"<th>[{e(s)}] peak speed<br>mm/s</th>" for s in sequences)
-        rows = []
-
-        def num(x, nd):
-            return "—" if not np.isfinite(x) else f"{x:+.{nd}f}" if nd else f"{x:.0f}"
-
-        for r in self.slide_table(sequences):
-            attr = _DEFAULT_ATTR if r["default"] else ""
-            cells = "".join(
-                f'<td{attr} title="{e(r["failed"].get(s, "") or r["untrusted"].get(s, ""))}">'
-                + ("failed" if s in r["failed"] else num(r["slides_mm"][s], 2)
-                   + (" †" if s in r["untrusted"] else "")) + "</td>"
-                for s in sequences)
-            cells += "".join(f"<td{attr}>" + ("failed" if s in r["failed"] else
-                                               num(r["peak_speed_mm_s"][s], 0)) + "</td>"
-                             for s in sequences)
-            note = f"<br><small>{e(r['error'])}</small>" if r["error"] else ""
-            rows.append(f"<tr><td{attr}>{r['inertia_width_mm']:g}</td><td{attr}>"
-                        f"{r['mass_g']:.0f}</td><td{attr}>{r['rayleigh_alpha_per_s']:g}"
-                        + (" <b>default</b>" if r["default"] else "") + f"{note}</td>{cells}</tr>")
-        return (f"<style>{_CSS}</style>"
-                '<table class="sens"><thead><tr><th>width mm</th><th>mass g</th><th>α 1/s</th>'
-                f"{head}</tr></thead><tbody>" + "".join(rows) + "</tbody></table>"
-                "<p><small>slide: node 3's forward (−x) displacement from closure onset to "
-                "release (— no closure; † a run not to trust: a folded element or an "
-                "unconverged step, hover for why); peak speed: the fastest tracked node over "
-                "the run (1 ms records).</small></p>")
+        return render("sensitivity_tables.html.j2", table="slides", sequences=sequences,
+                      rows=self.slide_table(sequences))
 
 
 _LABEL = {"holds": "holds", "fails": "fails", "not-measured": "not measured"}
-_DEFAULT_ATTR = ' class="sv-default"'
-_CSS = (".sens{border-collapse:collapse;font-size:.85rem}"
-        ".sens th,.sens td{border:1px solid #ddd;padding:.25rem .4rem;vertical-align:top;"
-        "text-align:left}.sens th{background:#f4f4f4}"
-        ".sens td.sv-holds{background:#d7f5dd}.sens td.sv-fails{background:#fbdcdc}"
-        ".sens td.sv-not-measured{background:#eee;color:#555}"
-        ".sens .sv-default{outline:2px solid #0b57d0;outline-offset:-2px}"
-        ".sens td.sv-robust-yes{font-weight:600;color:#116b2a}"
-        ".sens td.sv-robust-no{font-weight:600;color:#9b1c1c}")
 
 
 def _combination(width, alpha, base):

@@ -1,7 +1,8 @@
 """The package's HTML pages come from Jinja2 templates in ``tongue_ti/templates/``.
 
 ``claims.html.j2`` (:func:`tongue_ti.claims.render_claims_html`), ``reports_index.html.j2`` and
-``report_banner.html.j2`` (:mod:`tongue_ti.report`) render with autoescaping on: every value is
+``report_banner.html.j2`` (:mod:`tongue_ti.report`) and ``sensitivity_tables.html.j2``
+(:mod:`tongue_ti.sensitivity`) render with autoescaping on: every value is
 HTML-escaped unless a template marks it safe. ``notebook_page.html.j2`` extends nbconvert's
 ``lab`` template and is rendered by nbconvert (:func:`template_source` hands it over).
 Jinja2 is imported on first use only.
@@ -24,7 +25,17 @@ def environment():
         trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
     )
     env.filters["repr"] = repr
+    env.filters["fmt"] = _fmt
     return env
+
+
+def _fmt(value, spec):
+    """``format(value, spec)``, an em dash for a missing or non-finite number."""
+    import math
+
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "—"
+    return format(value, spec)
 
 
 def render(name: str, **context) -> str:

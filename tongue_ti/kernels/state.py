@@ -105,6 +105,24 @@ def long_terms(muscles: MuscleArrays, half_width: int):
     return fib_long, seg_long, np.asarray(slot_fib, np.int32), np.asarray(slot_seg, np.int32)
 
 
+def pack(group, source):
+    """The kernels' argpack of ``group`` filled with ``source``'s attributes of the same names
+    (the members :data:`tongue_ti.kernels.step.PACK_MEMBERS` ``[group]``)."""
+    return st.PACK_TYPES[group](**{name: getattr(source, name) for name in st.PACK_MEMBERS[group]})
+
+
+def record_layout(n_nodes, n_dorsal, n_elements):
+    """{name: (slice of a record row, shape)} of ``BatchState.rec``'s last axis, as
+    kernels.step.record writes it."""
+    layout, at = {}, 0
+    for name, shape in (("rec_x", (n_nodes, 2)), ("rec_m", (N_MUSCLES,)), ("rec_cf", (n_dorsal,)),
+                        ("rec_pen", (n_dorsal,)), ("rec_E", (n_elements,)), ("rec_gap", ())):
+        size = int(np.prod(shape))
+        layout[name] = (slice(at, at + size), shape)
+        at += size
+    return layout
+
+
 @dataclass
 class ContactArrays:
     con_node: np.ndarray  # (D,) int32 dorsal nodes
@@ -160,12 +178,7 @@ class BatchState:
         self.mforce = np.zeros((B, N_MUSCLES))
         self.cstate = np.zeros((B, D, st.C_WIDTH))  # columns st.C_*
         self.pen = np.zeros((B, D))
-        self.rec_x = np.zeros((B, R, N, 2))
-        self.rec_m = np.zeros((B, R, N_MUSCLES))
-        self.rec_cf = np.zeros((B, R, D))
-        self.rec_pen = np.zeros((B, R, D))
-        self.rec_E = np.zeros((B, R, n_el))
-        self.rec_gap = np.zeros((B, R))
+        self.allocate_records(self.n_records)
         # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
         # none) and its area ratio, kept when another check stopped the run first
         self.status = np.zeros((B, st.ST_WIDTH))  # columns st.ST_*
@@ -179,6 +192,17 @@ class BatchState:
         self.ut = np.zeros((B, m, 2 * N))
         self.wb = np.zeros((B, m + 1, 2 * N))  # the last row: scratch of the band solve
         self.sfac = np.zeros((B, m, m + 4))  # chol(I + ŨᵀW), scratch, flag, range
+
+    def allocate_records(self, n_records):
+        """Room for ``n_records`` records of every simulation: ``rec`` (B, R, W), one row per
+        record (:func:`record_layout`), seen through the views rec_x (B,R,N,2), rec_m (B,R,7),
+        rec_cf, rec_pen (B,R,D), rec_E (B,R,E) and rec_gap (B,R)."""
+        self.n_records = n_records
+        layout = record_layout(self.mesh.n_nodes, len(self.contact.con_node), self.mesh.n_elements)
+        width = max(sl.stop for sl, _ in layout.values())
+        self.rec = np.zeros((self.batch, max(n_records, 1), width))
+        for name, (sl, shape) in layout.items():
+            setattr(self, name, self.rec[..., sl].reshape(self.rec.shape[:2] + shape))
 
     def reset_solver(self):
         """Forget the preconditioner factor: the next launch factors afresh (after the state
@@ -198,49 +222,36 @@ class BatchState:
             p[..., col] = encode(values[name])
         p[..., st.P_TIME0] = time0_s
 
+    def packs(self, *groups):
+        """The kernels' argpacks of ``groups`` (:data:`tongue_ti.kernels.step.PACK_MEMBERS`),
+        each filled with the arrays of the same names: the mesh's, the muscles', the contact's
+        and this state's own.  Built at each launch (a pack refers to the arrays it was given:
+        the kernels write into this state's arrays)."""
+        sources = {"mesh": self.mesh, "muscles": self.muscles, "contact": self.contact}
+        return [pack(g, sources.get(g, self)) for g in groups]
+
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
-        m, mu, c = self.mesh, self.muscles, self.contact
         # the Jacobi path is a separate kernel instance, compiled only when a row asks for it
         jacobi = int(bool((self.par[:, st.P_PRECOND] == st.PRECOND_JACOBI).any()))
-        st.run_steps(self.x, self.v, self.xo, self.vo, self.dv, self.E, self.rot, self.w, m.X, m.quads, m.khat,
-                     m.grad0, m.mass, m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node,
-                     mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share, mu.elem_muscle,
-                     c.con_node, c.palate, int(c.n_contact), self.lam_t, self.lam_v, self.par,
-                     self.mpar, self.seg, self.fstate, self.mforce, self.cstate, self.pen,
-                     self.rec_x, self.rec_m, self.rec_cf, self.rec_pen, self.rec_E, self.rec_gap, self.status,
-                     self.stats, self.chol, self.fib_long, self.seg_long, self.slot_fib,
-                     self.slot_seg, self.ut, self.wb, self.sfac, self.xp, self.vp, self.solver, int(step0),
-                     int(n_steps), int(rec_every), float(dt_s),
-                     int(bool(implicit)), jacobi)
+        st.run_steps(*self.packs(*st.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
+                     float(dt_s), int(bool(implicit)), jacobi)
 
     def step_potential(self, v, xo, vo, t_s, h_s, *, set_base=True):
         """Diagnostic (tests): (Φ, smallest centre det F, smallest Gauss det ∂x/∂ξ, ∇Φ (N, 2))
         of simulation 0's incremental potential at velocity ``v`` for a step of size ``h_s``
         from (``xo``, ``vo``) ending at ``t_s`` (:func:`tongue_ti.kernels.step.step_potential`).
         Overwrites x, v, xo, vo and the muscle and contact state of simulation 0."""
-        m, mu, c = self.mesh, self.muscles, self.contact
         self.v[0], self.xo[0], self.vo[0] = v, xo, vo
         out = np.zeros(3)
-        st.step_potential(self.x, self.v, self.xo, self.vo, self.E, self.rot, self.w, m.X,
-                          m.quads, m.khat, m.grad0, m.mass, m.floor_y, self.f_ext, mu.fib_start,
-                          mu.pt_node, mu.pt_xy, mu.fib_muscle, mu.fib_scale, mu.fib_share,
-                          mu.elem_muscle, c.con_node, c.palate, int(c.n_contact), self.lam_t,
-                          self.lam_v, self.par, self.mpar, self.seg, self.fstate, self.mforce,
-                          self.cstate, self.pen, float(t_s), float(h_s), int(bool(set_base)), out)
+        st.step_potential(*self.packs("mesh", "muscles", "contact", "control", "state"),
+                          float(t_s), float(h_s), int(bool(set_base)), out)
         return out[0], out[1], out[2], -self.w[0, st.W_F].copy()
 
     def system_matrices(self, t_s, h_s):
         """Diagnostic (tests, research): (SPD flag, A, P⁻¹) for simulation 0 at its current state:
         the implicit step's matrix A = M + h C + h² K and the banded preconditioner's inverse,
         full 2N × 2N with the fixed DOFs included (:func:`tongue_ti.kernels.step.system_matrices`)."""
-        m, mu, c = self.mesh, self.muscles, self.contact
-        n = 2 * m.X.shape[0]
+        n = 2 * self.mesh.X.shape[0]
         A, Pinv = np.zeros((n, n)), np.zeros((n, n))
-        ok = st.system_matrices(
-            self.x, self.v, self.E, self.rot, self.w, m.X, m.quads, m.khat, m.grad0, m.mass,
-            m.free, m.floor_y, self.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
-            mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
-            self.lam_t, self.lam_v, self.par, self.mpar, self.seg, self.fstate, self.mforce,
-            self.cstate, self.pen, self.chol, self.fib_long, self.seg_long, self.slot_fib,
-            self.slot_seg, self.ut, self.wb, self.sfac, float(t_s), float(h_s), A, Pinv)
+        ok = st.system_matrices(*self.packs(*st.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
         return ok, A, Pinv

@@ -5,7 +5,7 @@ import numpy as np
 
 from . import step
 from .problem import prepare_mesh
-from .state import ContactArrays, MuscleArrays
+from .state import ContactArrays, MuscleArrays, pack
 
 
 def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n, formulation,
@@ -26,8 +26,7 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     max_cg = int(max_iter) if max_iter is not None else 20 * 2 * n + 100
     mus, con = MuscleArrays.none(n_el), ContactArrays.none()
     seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 7))
-    step.static_newton(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, mesh.mass,
-                     mesh.free, mesh.floor_y, f, work, du, mus.fib_start, mus.pt_node, seg,
+    step.static_newton(pack("mesh", mesh), x, E, rot, f, work, du, mus.fib_start, mus.pt_node, seg,
                      fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)), np.zeros((1, 1, 2 * n)),
                      np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot, float(k_floor),
                      float(tol) if corot else 0.0, float(tol), int(max_newton) if corot else 2,

@@ -18,42 +18,49 @@ and dF/dṗ).  Every operator
 application is matrix-free; the preconditioner is the banded Cholesky + Woodbury factor of the
 same matrix (band.py), refreshed only when a solve needs it.
 
-Array arguments (internal units N, mm, s):
-  mesh     X (N,2), quads (E,4) i32, khat (E,8,8), grad0 (E,4,2), mass (N,), free (N,2),
+Array arguments (internal units N, mm, s), passed as one argpack per group (PACK_MEMBERS;
+the kernel bodies name them pack.member, e.g. state.x, mesh.free):
+  mesh     X (N,2), quads (E,4) i32, khat (E,8,8), grad0 (E,5,2), mass (N,), free (N,2),
            floor_y (N,)
   muscles  fib_start (F+1,) i32 first point of each fibre; pt_node (P,) i32 mesh node of each
            fibre point or −1 for a bony point at pt_xy (P,2); fib_muscle (F,) i32;
            fib_scale (F,) λ scale (rest length / longest rest fibre of the muscle);
            fib_share (F,) share of the muscle's capacity; elem_muscle (E,7) membership 0/1
-  contact  con_node (D,) i32 dorsal nodes tested; palate (S+1,2) polyline front→back
-  control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear)
-  params   par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
+  contact  con_node (D,) i32 dorsal nodes tested; palate (S+1,2) polyline front→back;
+           n_contact the number of them tested (0 without a palate)
+  control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear);
+           par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
   state    x, v, dv (B,N,2), xo, vo (B,N,2) the step's base state (start of step, or the BDF2
-           combination); xp, vp (B,N,2) the start of the previous step (BDF2 history); E (B,E) Pa;
-           rot (B,E,fe.ROT_WIDTH) each element's linearisation (fe.add_internal_force); w (B,6,N,2) CG scratch;
+           combination); xp, vp (B,N,2) the start of the previous step (BDF2 history);
+           E (B,E) Pa; rot (B,E,fe.ROT_WIDTH) each element's linearisation
+           (fe.add_internal_force); w (B,6,N,2) CG scratch; f_ext (B,N,2);
            seg (B,P,3) unit tangent and 1/length of the segment from point j to j+1;
            fstate (B,F,5) tension T, dT/dl, dT/dl̇, l at the step's base, Ψ_f; mforce (B,7);
-           cstate (B,D,C_WIDTH) per contact node, columns C_*: 0–1 k (the gradient of the signed palate
-           distance, into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the penetration p0 of the
-           contact chord, 6 signed distance to the palate (mm, < 0 inside), 7 p at the step's
-           base, 8 Ψ_c, 9 tangential stiffness F/p at a palate vertex; pen (B,D) penetration mm
-  records  rec_x (B,R,N,2), rec_m (B,R,7), rec_cf (B,R,D), rec_pen (B,R,D), rec_E (B,R,E),
-           rec_gap (B,R) the smallest signed palate distance of a contact node (mm)
-  out      status (B,ST_WIDTH), columns ST_*: code (0 ok, 1 non-finite state, 2 penetration beyond limit, 3 an
-           element's area ratio det F below 0.05 at its centre, 4 a Newton step diverged, 5
-           no sub-step lowers the incremental potential), step, node or element, value, the
-           crushed element + 1 of a diverged step, its area ratio; stats (B,len(STATS)),
-           columns S_* named by STATS: steps, CG
-           iterations, worst CG residual, max CG its per solve, Newton iterations (solves),
-           band factorisations, chord steps that ended a time step's iterations, steps whose
-           Newton iterations stopped at P_NEWTON without converging, line-search back-tracks,
-           step splits, the largest relative rise of the incremental potential from one accepted
-           Newton iterate to the next (round-off: Armijo allows 1e-12·|Φ|)
+           cstate (B,D,C_WIDTH) per contact node, columns C_*: 0–1 k (the gradient of the
+           signed palate distance, into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the
+           penetration p0 of the contact chord, 6 signed distance to the palate (mm, < 0
+           inside), 7 p at the step's base, 8 Ψ_c, 9 tangential stiffness F/p at a palate
+           vertex; pen (B,D) penetration mm
+  records  rec (B,R,W) one row per record (record(), kernels.state.record_layout): node
+           positions, muscle forces, contact forces, penetrations, moduli and the smallest
+           signed palate distance of a contact node (mm);
+           status (B,ST_WIDTH), columns ST_*: code (0 ok, 1 non-finite state, 2 penetration
+           beyond limit, 3 an element's area ratio det F below 0.05 at its centre, 4 a Newton
+           step diverged, 5 no sub-step lowers the incremental potential), step, node or
+           element, value, the crushed element + 1 of a diverged step, its area ratio;
+           stats (B,len(STATS)), columns S_* named by STATS: steps, CG iterations, worst CG
+           residual, max CG its per solve, Newton iterations (solves), band factorisations,
+           chord steps that ended a time step's iterations, steps whose Newton iterations
+           stopped at P_NEWTON without converging, line-search back-tracks, step splits, the
+           largest relative rise of the incremental potential from one accepted Newton iterate
+           to the next (round-off: Armijo allows 1e-12·|Φ|)
   precond  chol (B, 2N, 2(hb+1)) banded Cholesky factor by rows and by columns (band.py);
            fib_long (F,), seg_long (P,) i32 Woodbury slot of a fibre's g gᵀ or a segment's
            geometric term too wide for the band, else −1 (state.long_terms); slot_fib (m,)
-           the fibre of each slot, slot_seg (m,) its segment (−1: the fibre's g gᵀ term); ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and
-           a flat scratch row; sfac (B,m,m+2) Cholesky factor of I + ŨᵀW, scratch, flags
+           the fibre of each slot, slot_seg (m,) its segment (−1: the fibre's g gᵀ term);
+           ut (B,m,2N) Ũ, wb (B,m+1,2N) (L Lᵀ)⁻¹Ũ and a flat scratch row; sfac (B,m,m+4)
+           Cholesky factor of I + ŨᵀW, scratch, flags; solver (B,4) the factor's age, its
+           active set, its h, a pending Woodbury set-up
 """
 import taichi as ti
 
@@ -101,6 +108,34 @@ PEN_FLOOR_MM = 1.0e-4  # p^(n−1) in dF/dp is evaluated at max(p, this) (it is 
 
 Coef = ti.types.vector(7, ti.f64)  # a_m, a_kt, a_floor, a_mk, a_mc, a_ck, a_cc
 
+# The kernels' arguments, grouped as in the module docstring: one argpack per group, whose
+# member names are the names the kernel bodies use (kernels.state.pack fills them from
+# MeshArrays, MuscleArrays, ContactArrays and BatchState).  Taichi counts each pack and each
+# member as one of the 64 argument slots of the x64 backend: run_steps uses 63.
+PACK_MEMBERS = {
+    "mesh": ("X", "quads", "khat", "grad0", "mass", "free", "floor_y"),
+    "muscles": ("fib_start", "pt_node", "pt_xy", "fib_muscle", "fib_scale", "fib_share",
+                "elem_muscle"),
+    "contact": ("con_node", "palate", "n_contact"),
+    "control": ("lam_t", "lam_v", "par", "mpar"),
+    "state": ("x", "v", "dv", "xo", "vo", "xp", "vp", "E", "rot", "w", "f_ext", "seg", "fstate",
+              "mforce", "cstate", "pen"),
+    "records": ("rec", "status", "stats"),
+    "precond": ("chol", "fib_long", "seg_long", "slot_fib", "slot_seg", "ut", "wb", "sfac",
+                "solver"),
+}
+_INT_MEMBERS = {"quads", "fib_start", "pt_node", "fib_muscle", "con_node", "fib_long",
+                "seg_long", "slot_fib", "slot_seg"}
+
+
+def _pack_type(group):
+    return ti.types.argpack(**{name: ti.i32 if name == "n_contact" else
+                               NDI if name in _INT_MEMBERS else NDF
+                               for name in PACK_MEMBERS[group]})
+
+
+Mesh, Muscles, Contact, Control, State, Records, Precond = (_pack_type(g) for g in PACK_MEMBERS)
+PACK_TYPES = dict(zip(PACK_MEMBERS, (Mesh, Muscles, Contact, Control, State, Records, Precond)))
 
 # --------------------------------------------------------------------------------------------
 # Small helpers
@@ -368,7 +403,8 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
                             w[b, W_DIAG, n, 0] = w[b, W_DIAG, n, 0] + h * (1.0 - tx * tx)
                             w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + h * (1.0 - ty * ty)
                 else:
-                    d = point_slot(w, pslot, pt_node, b, j) - point_slot(w, pslot, pt_node, b, j + 1)
+                    d = point_slot(w, pslot, pt_node, b, j) - point_slot(w, pslot, pt_node, b,
+                                                                         j + 1)
                     dn = d[0] * tx + d[1] * ty
                     hx = h * (d[0] - dn * tx)
                     hy = h * (d[1] - dn * ty)
@@ -995,23 +1031,30 @@ def add_step_inertia(w: ti.template(), v: ti.template(), vo: ti.template(), mass
 
 @ti.func
 def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti.template(),
-           pen: ti.template(), n_contact, rec_x: ti.template(), rec_m: ti.template(),
-           rec_cf: ti.template(), rec_pen: ti.template(), rec_E: ti.template(),
-           rec_gap: ti.template(), b, r):
-    for n in range(x.shape[1]):
-        rec_x[b, r, n, 0] = x[b, n, 0]
-        rec_x[b, r, n, 1] = x[b, n, 1]
+           pen: ti.template(), n_contact, rec: ti.template(), b, r):
+    # one row of rec per record, laid out as kernels.state.record_layout says: the node
+    # positions (2N), the muscle forces (7), the contact forces (D), the penetrations (D), the
+    # moduli (E) and the smallest signed palate distance of a contact node (1)
+    n_nodes = x.shape[1]
+    n_dorsal = cstate.shape[1]
+    o_m = 2 * n_nodes
+    o_cf = o_m + N_MUSCLES
+    o_pen = o_cf + n_dorsal
+    o_E = o_pen + n_dorsal
+    for n in range(n_nodes):
+        rec[b, r, 2 * n] = x[b, n, 0]
+        rec[b, r, 2 * n + 1] = x[b, n, 1]
     for m in ti.static(range(N_MUSCLES)):
-        rec_m[b, r, m] = mforce[b, m]
+        rec[b, r, o_m + m] = mforce[b, m]
     for d in range(n_contact):
-        rec_cf[b, r, d] = cstate[b, d, C_F]
-        rec_pen[b, r, d] = pen[b, d]
+        rec[b, r, o_cf + d] = cstate[b, d, C_F]
+        rec[b, r, o_pen + d] = pen[b, d]
     gap = GAP_NONE_MM
     for d in range(n_contact):
         gap = ti.min(gap, cstate[b, d, C_GAP])
-    rec_gap[b, r] = gap
+    rec[b, r, o_E + E.shape[1]] = gap
     for e in range(E.shape[1]):
-        rec_E[b, r, e] = E[b, e]
+        rec[b, r, o_E + e] = E[b, e]
 
 
 @ti.func
@@ -1034,16 +1077,8 @@ def update_state(x: ti.template(), v: ti.template(), E: ti.template(), fib_start
 
 
 @ti.kernel
-def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: NDF, X: NDF,
-              quads: NDI, khat: NDF, grad0: NDF, mass: NDF, free: NDF, floor_y: NDF,
-              f_ext: NDF, fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI,
-              fib_scale: NDF, fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
-              n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
-              fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, rec_x: NDF, rec_m: NDF,
-              rec_cf: NDF, rec_pen: NDF, rec_E: NDF, rec_gap: NDF, status: NDF, stats: NDF,
-              chol: NDF,
-              fib_long: NDI, seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF,
-              sfac: NDF, xp: NDF, vp: NDF, solver: NDF, step0: ti.i32, n_steps: ti.i32,
+def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, state: State,
+              records: Records, precond: Precond, step0: ti.i32, n_steps: ti.i32,
               rec_every: ti.i32, dt: ti.f64,
               implicit: ti.template(), jacobi: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
@@ -1066,30 +1101,31 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
     failed factor (non-positive pivots replaced by 1, so L Lᵀ stays SPD) then stays the
     preconditioner until the next refresh.
     """
-    for b in range(x.shape[0]):
+    for b in range(state.x.shape[0]):
         total_cg = 0
         total_newton = 0
         n_factor = 0
-        use_band = ti.cast(par[b, P_PRECOND], ti.i32)
-        refactor_its = ti.cast(par[b, P_REFACTOR], ti.i32)
+        use_band = ti.cast(control.par[b, P_PRECOND], ti.i32)
+        refactor_its = ti.cast(control.par[b, P_REFACTOR], ti.i32)
         # the preconditioner's state carries over from the previous launch (``solver``), so
         # that a run does not depend on how it is cut into launches
-        factor_age = ti.cast(solver[b, 0], ti.i32)  # solves since the factorisation; −1: none
-        max_cg = ti.cast(par[b, P_MAXCG], ti.i32)
-        cg_tol = par[b, P_CGTOL]
-        chord = ti.cast(par[b, P_CHORD], ti.i32)
+        # solves since the factorisation; −1: none
+        factor_age = ti.cast(precond.solver[b, 0], ti.i32)
+        max_cg = ti.cast(control.par[b, P_MAXCG], ti.i32)
+        cg_tol = control.par[b, P_CGTOL]
+        chord = ti.cast(control.par[b, P_CHORD], ti.i32)
         n_chord = 0
         n_unconverged = 0
         worst = 0.0
         max_it = 0
-        k_floor = par[b, P_KFLOOR]
-        t0 = par[b, P_TIME0]
-        max_newton = ti.cast(par[b, P_NEWTON], ti.i32)
+        k_floor = control.par[b, P_KFLOOR]
+        t0 = control.par[b, P_TIME0]
+        max_newton = ti.cast(control.par[b, P_NEWTON], ti.i32)
         # the tolerance holds for steps of length par[P_NEWTON_DT]; shorter steps scale it with dt
-        newton_tol = par[b, P_NEWTON_TOL] * ti.min(1.0, dt / par[b, P_NEWTON_DT])
-        bdf2 = ti.cast(par[b, P_BDF2], ti.i32)
-        pot = ti.cast(par[b, P_POTENTIAL], ti.i32)
-        h_prev = solver[b, 2]
+        newton_tol = control.par[b, P_NEWTON_TOL] * ti.min(1.0, dt / control.par[b, P_NEWTON_DT])
+        bdf2 = ti.cast(control.par[b, P_BDF2], ti.i32)
+        pot = ti.cast(control.par[b, P_POTENTIAL], ti.i32)
+        h_prev = precond.solver[b, 2]
         # the line search and the sub-steps of the incremental potential (pot != 0)
         ls_alpha = 1.0  # the fraction of the Newton step dv taken by the current trial
         phi_acc = 0.0  # Φ at the last accepted iterate
@@ -1111,10 +1147,11 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
         h = dt
         a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         n_solves = 0
-        wb_pending = ti.cast(solver[b, 3], ti.i32)  # a new factor's Woodbury part is pending
-        factor_sig = solver[b, 1]  # active_set() when the factor was built
+        # a new factor's Woodbury part is pending
+        wb_pending = ti.cast(precond.solver[b, 3], ti.i32)
+        factor_sig = precond.solver[b, 1]  # active_set() when the factor was built
         while True:
-            if status[b, ST_CODE] != 0:
+            if records.status[b, ST_CODE] != 0:
                 break
             g = step0 + s
             t = t0 + g * dt
@@ -1122,9 +1159,9 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
             with_moduli = 1
             h_fd = 0.0
             if phase != 0:
-                for n in range(x.shape[1]):
+                for n in range(state.x.shape[1]):
                     for k in ti.static(range(2)):
-                        x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
+                        state.x[b, n, k] = state.xo[b, n, k] + h * state.v[b, n, k]
                 t_state = t + dt
                 if in_split != 0:
                     t_state = t + sub_t + h
@@ -1133,24 +1170,29 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     if n_solves > 0:
                         with_moduli = 0
                     h_fd = h
-            update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
-                         elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                         fstate, mforce, cstate, pen, b, t_state, with_moduli, h_fd)
+            update_state(state.x, state.v, state.E, muscles.fib_start, muscles.pt_node,
+                         muscles.pt_xy, muscles.fib_muscle, muscles.fib_scale, muscles.fib_share,
+                         muscles.elem_muscle, contact.con_node, contact.palate, contact.n_contact,
+                         control.lam_t, control.lam_v, control.par, control.mpar, state.seg,
+                         state.fstate, state.mforce, state.cstate, state.pen, b, t_state,
+                         with_moduli, h_fd)
             step_done = 0
             if phase == 0:
-                for d in range(n_contact):
-                    cstate[b, d, C_P_CHORD] = pen[b, d]  # p0 of the contact chord (contact_update)
-                if g % rec_every == 0 and g // rec_every < rec_x.shape[1]:
-                    record(x, E, mforce, cstate, pen, n_contact, rec_x, rec_m, rec_cf, rec_pen,
-                           rec_E, rec_gap, b, g // rec_every)
+                for d in range(contact.n_contact):
+                    # p0 of the contact chord (contact_update)
+                    state.cstate[b, d, C_P_CHORD] = state.pen[b, d]
+                if g % rec_every == 0 and g // rec_every < records.rec.shape[1]:
+                    record(state.x, state.E, state.mforce, state.cstate, state.pen,
+                           contact.n_contact, records.rec, b, g // rec_every)
                 # runaway penetration, checked on the state the step starts from (= recorded)
-                for d in range(n_contact):
-                    if pen[b, d] > par[b, P_PENMAX] and status[b, ST_CODE] == 0:
-                        status[b, ST_CODE] = 2
-                        status[b, ST_STEP] = g
-                        status[b, ST_WHERE] = con_node[d]
-                        status[b, ST_VALUE] = pen[b, d]
-                if s == n_steps or status[b, ST_CODE] != 0:
+                for d in range(contact.n_contact):
+                    if (state.pen[b, d] > control.par[b, P_PENMAX]
+                            and records.status[b, ST_CODE] == 0):
+                        records.status[b, ST_CODE] = 2
+                        records.status[b, ST_STEP] = g
+                        records.status[b, ST_WHERE] = contact.con_node[d]
+                        records.status[b, ST_VALUE] = state.pen[b, d]
+                if s == n_steps or records.status[b, ST_CODE] != 0:
                     break
                 if ti.static(implicit):
                     # backward Euler: x = xo + h·v, M (v − vo) = h·f with xo, vo the step's
@@ -1166,27 +1208,28 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         cq = 0.0
                         if use_bdf2:
                             cq = 1.0 / 3.0
-                        set_step_base(x, xp, cq, fib_start, pt_node, pt_xy, fstate, con_node,
-                                      palate, n_contact, cstate, b)
-                    for n in range(x.shape[1]):
+                        set_step_base(state.x, state.xp, cq, muscles.fib_start, muscles.pt_node,
+                                      muscles.pt_xy, state.fstate, contact.con_node, contact.palate,
+                                      contact.n_contact, state.cstate, b)
+                    for n in range(state.x.shape[1]):
                         for k in ti.static(range(2)):
-                            xn = x[b, n, k]
-                            vn = v[b, n, k]
+                            xn = state.x[b, n, k]
+                            vn = state.v[b, n, k]
                             if use_bdf2:
-                                xo[b, n, k] = (4.0 * xn - xp[b, n, k]) / 3.0
-                                vo[b, n, k] = (4.0 * vn - vp[b, n, k]) / 3.0
+                                state.xo[b, n, k] = (4.0 * xn - state.xp[b, n, k]) / 3.0
+                                state.vo[b, n, k] = (4.0 * vn - state.vp[b, n, k]) / 3.0
                             else:
-                                xo[b, n, k] = xn
-                                vo[b, n, k] = vn
+                                state.xo[b, n, k] = xn
+                                state.vo[b, n, k] = vn
                             if use_bdf2:
-                                v[b, n, k] = 2.0 * vn - vp[b, n, k]  # predictor
-                            xp[b, n, k] = xn
-                            vp[b, n, k] = vn
+                                state.v[b, n, k] = 2.0 * vn - state.vp[b, n, k]  # predictor
+                            state.xp[b, n, k] = xn
+                            state.vp[b, n, k] = vn
                     if h != h_prev:
                         factor_age = -1  # the matrix scales with h
                     h_prev = h
-                    a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h, h * h,
-                                 h * h, h, h * h, h)
+                    a_sys = Coef(1.0 + h * control.par[b, P_ALPHA],
+                                 h * control.par[b, P_BETA] + h * h, h * h, h * h, h, h * h, h)
                     n_solves = 0
                     phase = 1
                     if pot != 0:
@@ -1195,31 +1238,38 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         ls_alpha = 1.0
                         still = 0
                 else:
-                    total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                                fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
-                                par, b, True, 0, 0.0)
-                    for n in range(x.shape[1]):
+                    total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat,
+                                mesh.grad0, state.E, state.rot, mesh.mass, mesh.floor_y,
+                                state.f_ext, muscles.fib_start, muscles.pt_node, state.seg,
+                                state.fstate, contact.con_node, contact.n_contact, state.cstate,
+                                control.par, b, True, 0, 0.0)
+                    for n in range(state.x.shape[1]):
                         for k in ti.static(range(2)):
-                            v[b, n, k] = (v[b, n, k] + dt * w[b, W_F, n, k] / mass[n]) * free[n, k]
-                            x[b, n, k] = x[b, n, k] + dt * v[b, n, k]
+                            state.v[b, n, k] = ((state.v[b, n, k]
+                                                 + dt * state.w[b, W_F, n, k] / mesh.mass[n])
+                                                * mesh.free[n, k])
+                            state.x[b, n, k] = state.x[b, n, k] + dt * state.v[b, n, k]
                     step_done = 1
             else:
                 # the step's damping matrix is K_t at its first iterate (lag 2), then kept
                 lag = pot
                 if pot != 0 and n_solves == 0:
                     lag = 2
-                tf = total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                                 fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
-                                 par, b, True, lag, h)
+                tf = total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat,
+                                 mesh.grad0, state.E, state.rot, mesh.mass, mesh.floor_y,
+                                 state.f_ext, muscles.fib_start, muscles.pt_node, state.seg,
+                                 state.fstate, contact.con_node, contact.n_contact, state.cstate,
+                                 control.par, b, True, lag, h)
                 # −G(v) = h·f − M (v − vo) = −∇Φ(v), with the incremental potential
                 # Φ(v) = ½|v − vo|²_M + ½hα|v|²_M + Ψ(xo + h v) (total_force's Ψ)
-                phi = add_step_inertia(w, v, vo, mass, par, b, h, tf[0])
+                phi = add_step_inertia(state.w, state.v, state.vo, mesh.mass, control.par, b, h,
+                                       tf[0])
                 solve_now = 1
                 do_split = 0
                 if pot != 0:
                     feasible = tf[1] > 0.0 and phi == phi and phi < 1.0e300
                     if feasible:
-                        feasible = gauss_fold(x, quads, b) > 0.0
+                        feasible = gauss_fold(state.x, mesh.quads, b) > 0.0
                     accept = feasible
                     if n_solves > 0 and feasible:
                         # Armijo on the trial v_acc + a·dv (round-off allowance 1e-12·|Φ|)
@@ -1242,18 +1292,20 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             # step or sub-step starts from, which does not (x_n = xp, or the
                             # sub-step's base xo; a BDF2 base xo itself is extrapolated)
                             still = 1
-                            for n in range(x.shape[1]):
+                            for n in range(state.x.shape[1]):
                                 for k in ti.static(range(2)):
-                                    v[b, n, k] = 0.0
+                                    state.v[b, n, k] = 0.0
                                     if in_split == 0:
-                                        v[b, n, k] = (xp[b, n, k] - xo[b, n, k]) / h * free[n, k]
+                                        state.v[b, n, k] = ((state.xp[b, n, k] - state.xo[b, n, k])
+                                                            / h * mesh.free[n, k])
                         elif n_solves > 0 and n_bt_step < MAX_BACKTRACKS:
                             ls_alpha *= 0.5
                             n_bt += 1
                             n_bt_step += 1
-                            for n in range(x.shape[1]):
+                            for n in range(state.x.shape[1]):
                                 for k in ti.static(range(2)):
-                                    v[b, n, k] = v[b, n, k] - ls_alpha * dv[b, n, k] * free[n, k]
+                                    state.v[b, n, k] = (state.v[b, n, k] - ls_alpha
+                                                        * state.dv[b, n, k] * mesh.free[n, k])
                         else:
                             do_split = 1  # no step along dv lowers Φ
                 if pot != 0 and solve_now != 0 and n_solves >= max_newton and max_newton > 1:
@@ -1268,27 +1320,28 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     if in_split == 0:
                         h_new = 0.5 * dt
                         sub_t = 0.0
-                        for n in range(x.shape[1]):
+                        for n in range(state.x.shape[1]):
                             for k in ti.static(range(2)):
-                                xo[b, n, k] = xp[b, n, k]
-                                vo[b, n, k] = vp[b, n, k]
+                                state.xo[b, n, k] = state.xp[b, n, k]
+                                state.vo[b, n, k] = state.vp[b, n, k]
                     in_split = 1
                     n_split += 1
-                    if h_new < dt * MIN_SUBSTEP and status[b, ST_CODE] == 0:
-                        status[b, ST_CODE] = 5
-                        status[b, ST_STEP] = g
-                        status[b, ST_WHERE] = 0
-                        status[b, ST_VALUE] = h_new
+                    if h_new < dt * MIN_SUBSTEP and records.status[b, ST_CODE] == 0:
+                        records.status[b, ST_CODE] = 5
+                        records.status[b, ST_STEP] = g
+                        records.status[b, ST_WHERE] = 0
+                        records.status[b, ST_VALUE] = h_new
                     h = h_new
                     h_prev = h
                     factor_age = -1
-                    a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
-                                 h * h, h * h, h, h * h, h)
-                    for n in range(x.shape[1]):
+                    a_sys = Coef(1.0 + h * control.par[b, P_ALPHA],
+                                 h * control.par[b, P_BETA] + h * h, h * h, h * h, h, h * h, h)
+                    for n in range(state.x.shape[1]):
                         for k in ti.static(range(2)):
-                            v[b, n, k] = vo[b, n, k] * free[n, k]
-                    set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node,
-                                  palate, n_contact, cstate, b)
+                            state.v[b, n, k] = state.vo[b, n, k] * mesh.free[n, k]
+                    set_step_base(state.xo, state.xo, 0.0, muscles.fib_start, muscles.pt_node,
+                                  muscles.pt_xy, state.fstate, contact.con_node, contact.palate,
+                                  contact.n_contact, state.cstate, b)
                     n_solves = 0
                     n_bt_step = 0
                     ls_alpha = 1.0
@@ -1309,15 +1362,18 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     tol_k = cg_tol
                     if n_solves == max_newton - 1:
                         tol_k = ti.min(cg_tol, 1.0e-6)
-                    sig = active_set(x, floor_y, cstate, n_contact, b)
+                    sig = active_set(state.x, mesh.floor_y, state.cstate, contact.n_contact, b)
                     while True:
                         if use_band != 0 and factor_age < 0:
                             factor_sig = sig
-                            ok = band_assemble(chol, x, quads, khat, E, rot, mass, free,
-                                               floor_y, fib_start, pt_node, seg, fstate,
-                                               con_node, n_contact, cstate, k_floor, b, a_sys,
-                                               fib_long, seg_long, slot_fib, slot_seg, ut, wb,
-                                               sfac)
+                            ok = band_assemble(precond.chol, state.x, mesh.quads, mesh.khat,
+                                               state.E, state.rot, mesh.mass, mesh.free,
+                                               mesh.floor_y, muscles.fib_start, muscles.pt_node,
+                                               state.seg, state.fstate, contact.con_node,
+                                               contact.n_contact, state.cstate, k_floor, b, a_sys,
+                                               precond.fib_long, precond.seg_long, precond.slot_fib,
+                                               precond.slot_seg, precond.ut, precond.wb,
+                                               precond.sfac)
                             if ti.static(jacobi):
                                 use_band = ok  # not SPD: the Jacobi diagonal from now on
                             n_factor += 1
@@ -1337,11 +1393,17 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                             early = newton_tol / h
                             if n_solves == 0:
                                 early = 0.1 * newton_tol / h
-                        it_k, rel_k, chorded, wb_pending = pcg(
-                            w, dv, v, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                            pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a_sys,
-                            tol_k, limit, chol, ut, wb, sfac, use_band, warm, early, jacobi,
-                            wb_pending)
+                        it_k, rel_k, chorded, wb_pending = pcg(state.w, state.dv, state.v, state.x,
+                                                               mesh.quads, mesh.khat, state.E,
+                                                               state.rot, mesh.mass, mesh.free,
+                                                               mesh.floor_y, muscles.fib_start,
+                                                               muscles.pt_node, state.seg,
+                                                               state.fstate, contact.con_node,
+                                                               contact.n_contact, state.cstate,
+                                                               k_floor, b, a_sys, tol_k, limit,
+                                                               precond.chol, precond.ut, precond.wb,
+                                                               precond.sfac, use_band, warm, early,
+                                                               jacobi, wb_pending)
                         rel = rel_k
                         n_chord += chorded
                         it += it_k
@@ -1356,11 +1418,12 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                     worst = ti.max(worst, rel)
                     corr = 0.0
                     gd = 0.0
-                    for n in range(x.shape[1]):
+                    for n in range(state.x.shape[1]):
                         for k in ti.static(range(2)):
-                            gd -= w[b, W_F, n, k] * dv[b, n, k] * free[n, k]
-                            v[b, n, k] = (v[b, n, k] + dv[b, n, k]) * free[n, k]
-                            corr = ti.max(corr, ti.abs(dv[b, n, k]))
+                            gd -= state.w[b, W_F, n, k] * state.dv[b, n, k] * mesh.free[n, k]
+                            state.v[b, n, k] = ((state.v[b, n, k] + state.dv[b, n, k])
+                                                * mesh.free[n, k])
+                            corr = ti.max(corr, ti.abs(state.dv[b, n, k]))
                     n_solves += 1
                     ls_alpha = 1.0
                     n_bt_step = 0
@@ -1368,47 +1431,51 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                         # the last, small correction is taken without a new evaluation: it
                         # must still fold no element (halved until it does not)
                         for _ in range(MAX_BACKTRACKS):
-                            for n in range(x.shape[1]):
+                            for n in range(state.x.shape[1]):
                                 for k in ti.static(range(2)):
-                                    x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-                            if gauss_fold(x, quads, b) > 0.0:
+                                    state.x[b, n, k] = state.xo[b, n, k] + h * state.v[b, n, k]
+                            if gauss_fold(state.x, mesh.quads, b) > 0.0:
                                 break
                             ls_alpha *= 0.5
                             n_bt += 1
-                            for n in range(x.shape[1]):
+                            for n in range(state.x.shape[1]):
                                 for k in ti.static(range(2)):
-                                    v[b, n, k] = v[b, n, k] - ls_alpha * dv[b, n, k] * free[n, k]
+                                    state.v[b, n, k] = (state.v[b, n, k] - ls_alpha
+                                                        * state.dv[b, n, k] * mesh.free[n, k])
                     if corr * h < newton_tol:
                         step_done = 1
                     elif n_solves == 3:
                         # slow to converge (a node entering or leaving the palate): the rest
                         # of the step takes the secant through 0, which always converges
-                        for d in range(n_contact):
-                            cstate[b, d, C_P_CHORD] = 0.0
+                        for d in range(contact.n_contact):
+                            state.cstate[b, d, C_P_CHORD] = 0.0
                 if step_done != 0:
-                    for n in range(x.shape[1]):
+                    for n in range(state.x.shape[1]):
                         for k in ti.static(range(2)):
-                            x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-                    if in_split != 0 and status[b, ST_CODE] == 0:
+                            state.x[b, n, k] = state.xo[b, n, k] + h * state.v[b, n, k]
+                    if in_split != 0 and records.status[b, ST_CODE] == 0:
                         sub_t += h
                         if sub_t < dt * (1.0 - 1.0e-9):
                             # the next sub-step, from the end of this one
                             step_done = 0
-                            for n in range(x.shape[1]):
+                            for n in range(state.x.shape[1]):
                                 for k in ti.static(range(2)):
-                                    xo[b, n, k] = x[b, n, k]
-                                    vo[b, n, k] = v[b, n, k]
+                                    state.xo[b, n, k] = state.x[b, n, k]
+                                    state.vo[b, n, k] = state.v[b, n, k]
                             h_new = ti.min(h, dt - sub_t)
                             if h_new != h:
                                 factor_age = -1
                             h = h_new
                             h_prev = h
-                            a_sys = Coef(1.0 + h * par[b, P_ALPHA], h * par[b, P_BETA] + h * h,
-                                         h * h, h * h, h, h * h, h)
-                            set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node,
-                                          palate, n_contact, cstate, b)
-                            for d in range(n_contact):
-                                cstate[b, d, C_P_CHORD] = cstate[b, d, C_P_BASE]
+                            a_sys = Coef(1.0 + h * control.par[b, P_ALPHA],
+                                         h * control.par[b, P_BETA] + h * h, h * h, h * h, h, h * h,
+                                         h)
+                            set_step_base(state.xo, state.xo, 0.0, muscles.fib_start,
+                                          muscles.pt_node, muscles.pt_xy, state.fstate,
+                                          contact.con_node, contact.palate, contact.n_contact,
+                                          state.cstate, b)
+                            for d in range(contact.n_contact):
+                                state.cstate[b, d, C_P_CHORD] = state.cstate[b, d, C_P_BASE]
                             n_solves = 0
                             n_bt_step = 0
                             ls_alpha = 1.0
@@ -1418,63 +1485,64 @@ def run_steps(x: NDF, v: NDF, xo: NDF, vo: NDF, dv: NDF, E: NDF, rot: NDF, w: ND
                 # than a tongue moves), crushed element
                 fastest = 0.0
                 fastest_n = 0
-                for n in range(x.shape[1]):
-                    val = x[b, n, 0] + x[b, n, 1] + v[b, n, 0] + v[b, n, 1]
+                for n in range(state.x.shape[1]):
+                    val = state.x[b, n, 0] + state.x[b, n, 1] + state.v[b, n, 0] + state.v[b, n, 1]
                     if not (val == val and ti.abs(val) < 1.0e9):
-                        if status[b, ST_CODE] == 0:
-                            status[b, ST_CODE] = 1
-                            status[b, ST_STEP] = g + 1
-                            status[b, ST_WHERE] = n
-                            status[b, ST_VALUE] = val
-                    speed = ti.sqrt(v[b, n, 0] * v[b, n, 0] + v[b, n, 1] * v[b, n, 1])
+                        if records.status[b, ST_CODE] == 0:
+                            records.status[b, ST_CODE] = 1
+                            records.status[b, ST_STEP] = g + 1
+                            records.status[b, ST_WHERE] = n
+                            records.status[b, ST_VALUE] = val
+                    speed = ti.sqrt(state.v[b, n, 0] * state.v[b, n, 0]
+                                    + state.v[b, n, 1] * state.v[b, n, 1])
                     if speed > fastest:
                         fastest = speed
                         fastest_n = n
-                if fastest > par[b, P_VMAX] and status[b, ST_CODE] == 0:
-                    status[b, ST_CODE] = 4
-                    status[b, ST_STEP] = g + 1
-                    status[b, ST_WHERE] = fastest_n
-                    status[b, ST_VALUE] = fastest
+                if fastest > control.par[b, P_VMAX] and records.status[b, ST_CODE] == 0:
+                    records.status[b, ST_CODE] = 4
+                    records.status[b, ST_STEP] = g + 1
+                    records.status[b, ST_WHERE] = fastest_n
+                    records.status[b, ST_VALUE] = fastest
                 # the most crushed element is named (when the mesh breaks at once, the
                 # first one below the bound is only the lowest-numbered)
                 worst_det = 1.0e30
                 worst_e = -1
-                for e in range(quads.shape[0]):
-                    J = deformation_gradient(x, quads, grad0, b, e)
+                for e in range(mesh.quads.shape[0]):
+                    J = deformation_gradient(state.x, mesh.quads, mesh.grad0, b, e)
                     detj = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
                     if detj < worst_det:
                         worst_det = detj
                         worst_e = e
-                if (worst_det <= 0.05 or base_folded != 0) and status[b, ST_CODE] == 0:
-                    status[b, ST_CODE] = 3
-                    status[b, ST_STEP] = g + 1
-                    status[b, ST_WHERE] = worst_e
-                    status[b, ST_VALUE] = worst_det
-                if worst_det <= 0.05 and status[b, ST_STEP] == g + 1 and status[b, ST_CRUSHED] == 0:
-                    status[b, ST_CRUSHED] = worst_e + 1
-                    status[b, ST_RATIO] = worst_det
+                if (worst_det <= 0.05 or base_folded != 0) and records.status[b, ST_CODE] == 0:
+                    records.status[b, ST_CODE] = 3
+                    records.status[b, ST_STEP] = g + 1
+                    records.status[b, ST_WHERE] = worst_e
+                    records.status[b, ST_VALUE] = worst_det
+                if (worst_det <= 0.05 and records.status[b, ST_STEP] == g + 1
+                        and records.status[b, ST_CRUSHED] == 0):
+                    records.status[b, ST_CRUSHED] = worst_e + 1
+                    records.status[b, ST_RATIO] = worst_det
                 s += 1
                 phase = 0
-        stats[b, S_STEPS] = stats[b, S_STEPS] + n_steps
-        stats[b, S_CG] = stats[b, S_CG] + total_cg
-        stats[b, S_WORST_CG] = ti.max(stats[b, S_WORST_CG], worst)
-        stats[b, S_MAX_CG] = ti.max(stats[b, S_MAX_CG], max_it)
-        stats[b, S_NEWTON] = stats[b, S_NEWTON] + total_newton
-        stats[b, S_FACTOR] = stats[b, S_FACTOR] + n_factor
-        stats[b, S_CHORD] = stats[b, S_CHORD] + n_chord
-        stats[b, S_UNCONV] = stats[b, S_UNCONV] + n_unconverged
-        stats[b, S_BACKTRACK] = stats[b, S_BACKTRACK] + n_bt
-        stats[b, S_SPLIT] = stats[b, S_SPLIT] + n_split
-        stats[b, S_RISE] = ti.max(stats[b, S_RISE], rise)
-        solver[b, 0] = factor_age
-        solver[b, 1] = factor_sig
-        solver[b, 2] = h_prev
-        solver[b, 3] = wb_pending
+        records.stats[b, S_STEPS] = records.stats[b, S_STEPS] + n_steps
+        records.stats[b, S_CG] = records.stats[b, S_CG] + total_cg
+        records.stats[b, S_WORST_CG] = ti.max(records.stats[b, S_WORST_CG], worst)
+        records.stats[b, S_MAX_CG] = ti.max(records.stats[b, S_MAX_CG], max_it)
+        records.stats[b, S_NEWTON] = records.stats[b, S_NEWTON] + total_newton
+        records.stats[b, S_FACTOR] = records.stats[b, S_FACTOR] + n_factor
+        records.stats[b, S_CHORD] = records.stats[b, S_CHORD] + n_chord
+        records.stats[b, S_UNCONV] = records.stats[b, S_UNCONV] + n_unconverged
+        records.stats[b, S_BACKTRACK] = records.stats[b, S_BACKTRACK] + n_bt
+        records.stats[b, S_SPLIT] = records.stats[b, S_SPLIT] + n_split
+        records.stats[b, S_RISE] = ti.max(records.stats[b, S_RISE], rise)
+        precond.solver[b, 0] = factor_age
+        precond.solver[b, 1] = factor_sig
+        precond.solver[b, 2] = h_prev
+        precond.solver[b, 3] = wb_pending
 
 
 @ti.kernel
-def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot: NDF,
-                  mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, w: NDF, du: NDF,
+def static_newton(mesh: Mesh, x: NDF, E: NDF, rot: NDF, f_ext: NDF, w: NDF, du: NDF,
                   fib_start: NDI, pt_node: NDI, seg: NDF, fstate: NDF, con_node: NDI,
                   cstate: NDF, stats: NDF, chol: NDF, ut: NDF, wb: NDF, sfac: NDF,
                   corotational: ti.i32, k_floor: ti.f64,
@@ -1488,33 +1556,34 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
         fnorm = 0.0
         for n in range(x.shape[1]):
             for k in ti.static(range(2)):
-                fnorm += (f_ext[b, n, k] * free[n, k]) ** 2
+                fnorm += (f_ext[b, n, k] * mesh.free[n, k]) ** 2
         fnorm = ti.sqrt(fnorm)
         while newton < max_newton:
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
                     w[b, W_F, n, k] = f_ext[b, n, k]
-                if floor_active(x, floor_y, b, n):
-                    w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-            add_internal_force(w, W_F, x, X, quads, khat, grad0, E, rot, b, corotational, -1.0, x,
-                               0.0, False, 0, 0)
+                if floor_active(x, mesh.floor_y, b, n):
+                    w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (mesh.floor_y[n] - x[b, n, 1])
+            add_internal_force(w, W_F, x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot, b,
+                               corotational, -1.0, x, 0.0, False, 0, 0)
             r2 = 0.0
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
-                    r2 += (w[b, W_F, n, k] * free[n, k]) ** 2
+                    r2 += (w[b, W_F, n, k] * mesh.free[n, k]) ** 2
             res = ti.sqrt(r2) / ti.max(fnorm, 1e-300)
             if res <= tol or (newton > 0 and corotational == 0):
                 break
             for n in range(x.shape[1]):
                 du[b, n, 0] = 0.0
                 du[b, n, 1] = 0.0
-            it, rel, _, _ = pcg(w, du, x, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                          pt_node, seg, fstate, con_node, 0, cstate, k_floor, b,
-                          Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg, chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
+            it, rel, _, _ = pcg(w, du, x, x, mesh.quads, mesh.khat, E, rot, mesh.mass, mesh.free,
+                                mesh.floor_y, fib_start, pt_node, seg, fstate, con_node, 0, cstate,
+                                k_floor, b, Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg,
+                                chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
             total_cg += it
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
-                    x[b, n, k] = x[b, n, k] + du[b, n, k] * free[n, k]
+                    x[b, n, k] = x[b, n, k] + du[b, n, k] * mesh.free[n, k]
             newton += 1
         stats[b, S_STEPS] = newton
         stats[b, S_CG] = total_cg
@@ -1522,14 +1591,8 @@ def static_newton(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot
 
 
 @ti.kernel
-def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: NDF,
-                    grad0: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF,
-                    fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF,
-                    fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
-                    n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
-                    fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, chol: NDF, fib_long: NDI,
-                    seg_long: NDI, slot_fib: NDI, slot_seg: NDI, ut: NDF, wb: NDF, sfac: NDF,
-                    t: ti.f64, dt: ti.f64,
+def system_matrices(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control,
+                    state: State, records: Records, precond: Precond, t: ti.f64, dt: ti.f64,
                     A_out: NDF, Pinv_out: NDF) -> ti.i32:
     """Diagnostic (tests): the Jacobian A of the implicit step of simulation 0 at state (x, v),
     time t, as a dense matrix by applying the matrix-free operator to unit vectors, and the
@@ -1537,74 +1600,83 @@ def system_matrices(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI
     ok = 0
     for _ in range(1):
         b = 0
-        a = Coef(1.0 + dt * par[b, P_ALPHA], dt * par[b, P_BETA] + dt * dt, dt * dt, dt * dt,
-                 dt, dt * dt, dt)
+        a = Coef(1.0 + dt * control.par[b, P_ALPHA], dt * control.par[b, P_BETA] + dt * dt, dt * dt,
+                 dt * dt, dt, dt * dt, dt)
         # with the incremental potential (par[P_POTENTIAL]), its form: rates by the step's
         # difference from the base stored by step_potential, moduli as they are
-        pot = ti.cast(par[b, P_POTENTIAL], ti.i32)
+        pot = ti.cast(control.par[b, P_POTENTIAL], ti.i32)
         h_fd = 0.0
         if pot != 0:
             h_fd = dt
-        update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
-                     elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                     fstate, mforce, cstate, pen, b, t, 1 - pot, h_fd)
-        total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext, fib_start,
-                    pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True, pot, dt)
-        ok = band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                           pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
-                           b, a, fib_long, seg_long, slot_fib, slot_seg, ut, wb, sfac)
-        n_dof = 2 * x.shape[1]
+        update_state(state.x, state.v, state.E, muscles.fib_start, muscles.pt_node, muscles.pt_xy,
+                     muscles.fib_muscle, muscles.fib_scale, muscles.fib_share, muscles.elem_muscle,
+                     contact.con_node, contact.palate, contact.n_contact, control.lam_t,
+                     control.lam_v, control.par, control.mpar, state.seg, state.fstate,
+                     state.mforce, state.cstate, state.pen, b, t, 1 - pot, h_fd)
+        total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0, state.E,
+                    state.rot, mesh.mass, mesh.floor_y, state.f_ext, muscles.fib_start,
+                    muscles.pt_node, state.seg, state.fstate, contact.con_node, contact.n_contact,
+                    state.cstate, control.par, b, True, pot, dt)
+        ok = band_assemble(precond.chol, state.x, mesh.quads, mesh.khat, state.E, state.rot,
+                           mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start, muscles.pt_node,
+                           state.seg, state.fstate, contact.con_node, contact.n_contact,
+                           state.cstate, control.par[b, P_KFLOOR], b, a, precond.fib_long,
+                           precond.seg_long, precond.slot_fib, precond.slot_seg, precond.ut,
+                           precond.wb, precond.sfac)
+        n_dof = 2 * state.x.shape[1]
         for j in range(n_dof):
-            for n in range(x.shape[1]):
+            for n in range(state.x.shape[1]):
                 for k in ti.static(range(2)):
-                    w[b, W_P, n, k] = 0.0
-                    w[b, W_R, n, k] = 0.0
-            w[b, W_P, j // 2, j % 2] = 1.0
-            w[b, W_R, j // 2, j % 2] = free[j // 2, j % 2]
-            apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y, fib_start,
-                           pt_node, seg, fstate, con_node, n_contact, cstate, par[b, P_KFLOOR],
-                           b, a)
+                    state.w[b, W_P, n, k] = 0.0
+                    state.w[b, W_R, n, k] = 0.0
+            state.w[b, W_P, j // 2, j % 2] = 1.0
+            state.w[b, W_R, j // 2, j % 2] = mesh.free[j // 2, j % 2]
+            apply_operator(state.w, W_Q, W_P, state.x, mesh.quads, mesh.khat, state.E, state.rot,
+                           mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start, muscles.pt_node,
+                           state.seg, state.fstate, contact.con_node, contact.n_contact,
+                           state.cstate, control.par[b, P_KFLOOR], b, a)
             setup = 0
             if j == 0:
                 setup = 1
-            precondition(w, W_Z, chol, ut, wb, sfac, 1, b, False, setup)
+            precondition(state.w, W_Z, precond.chol, precond.ut, precond.wb, precond.sfac, 1, b,
+                         False, setup)
             for i in range(n_dof):
-                A_out[i, j] = w[b, W_Q, i // 2, i % 2]
-                Pinv_out[i, j] = w[b, W_Z, i // 2, i % 2]
+                A_out[i, j] = state.w[b, W_Q, i // 2, i % 2]
+                Pinv_out[i, j] = state.w[b, W_Z, i // 2, i % 2]
     return ok
 
 
 @ti.kernel
-def step_potential(x: NDF, v: NDF, xo: NDF, vo: NDF, E: NDF, rot: NDF, w: NDF, X: NDF,
-                   quads: NDI, khat: NDF, grad0: NDF, mass: NDF, floor_y: NDF, f_ext: NDF,
-                   fib_start: NDI, pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF,
-                   fib_share: NDF, elem_muscle: NDF, con_node: NDI, palate: NDF,
-                   n_contact: ti.i32, lam_t: NDF, lam_v: NDF, par: NDF, mpar: NDF, seg: NDF,
-                   fstate: NDF, mforce: NDF, cstate: NDF, pen: NDF, t: ti.f64, h: ti.f64,
-                   set_base: ti.i32, out: NDF):
+def step_potential(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, state: State,
+                   t: ti.f64, h: ti.f64, set_base: ti.i32, out_phi: NDF):
     """Diagnostic (tests): the incremental potential Φ(v) of the step from (xo, vo) of size h
-    at the end time t, for simulation 0, with x = xo + h·v: out[0] = Φ, out[1] the smallest
-    centre det F, out[2] the smallest Gauss-point det ∂x/∂ξ; w[0, W_F] = −∇Φ(v) (on every DOF,
+    at the end time t, for simulation 0, with x = xo + h·v: out_phi[0] = Φ, [1] the smallest
+    centre det F, [2] the smallest Gauss-point det ∂x/∂ξ; w[0, W_F] = −∇Φ(v) (on every DOF,
     fixed ones included).  ``set_base`` 1 first takes the fibre lengths and penetrations at xo
     and the damping matrix from the current ``rot`` (as a step's start does)."""
     for _ in range(1):
         b = 0
         if set_base != 0:
-            for e in range(quads.shape[0]):
+            for e in range(mesh.quads.shape[0]):
                 for k in ti.static(range(11)):
-                    rot[b, e, 11 + k] = rot[b, e, k]
-            set_step_base(xo, xo, 0.0, fib_start, pt_node, pt_xy, fstate, con_node, palate, n_contact,
-                          cstate, b)
-        for n in range(x.shape[1]):
+                    state.rot[b, e, 11 + k] = state.rot[b, e, k]
+            set_step_base(state.xo, state.xo, 0.0, muscles.fib_start, muscles.pt_node,
+                          muscles.pt_xy, state.fstate, contact.con_node, contact.palate,
+                          contact.n_contact, state.cstate, b)
+        for n in range(state.x.shape[1]):
             for k in ti.static(range(2)):
-                x[b, n, k] = xo[b, n, k] + h * v[b, n, k]
-        update_state(x, v, E, fib_start, pt_node, pt_xy, fib_muscle, fib_scale, fib_share,
-                     elem_muscle, con_node, palate, n_contact, lam_t, lam_v, par, mpar, seg,
-                     fstate, mforce, cstate, pen, b, t, 0, h)
-        tf = total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
-                         fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b,
-                         True, 1, h)
-        phi = add_step_inertia(w, v, vo, mass, par, b, h, tf[0])
-        out[0] = phi
-        out[1] = tf[1]
-        out[2] = gauss_fold(x, quads, b)
+                state.x[b, n, k] = state.xo[b, n, k] + h * state.v[b, n, k]
+        update_state(state.x, state.v, state.E, muscles.fib_start, muscles.pt_node, muscles.pt_xy,
+                     muscles.fib_muscle, muscles.fib_scale, muscles.fib_share, muscles.elem_muscle,
+                     contact.con_node, contact.palate, contact.n_contact, control.lam_t,
+                     control.lam_v, control.par, control.mpar, state.seg, state.fstate,
+                     state.mforce, state.cstate, state.pen, b, t, 0, h)
+        tf = total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0,
+                         state.E, state.rot, mesh.mass, mesh.floor_y, state.f_ext,
+                         muscles.fib_start, muscles.pt_node, state.seg, state.fstate,
+                         contact.con_node, contact.n_contact, state.cstate, control.par, b, True, 1,
+                         h)
+        phi = add_step_inertia(state.w, state.v, state.vo, mesh.mass, control.par, b, h, tf[0])
+        out_phi[0] = phi
+        out_phi[1] = tf[1]
+        out_phi[2] = gauss_fold(state.x, mesh.quads, b)
