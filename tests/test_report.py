@@ -183,3 +183,25 @@ def test_index_page_escapes_what_it_shows(tmp_path):
     assert '<div class="err">ValueError: &lt;bad&gt;</div>' in page
     assert '<span class="muted">defaults</span>' in page and "2 reports, 1 failed." in page
     assert "claims.html" not in page
+
+
+def test_notebook_tables_come_from_the_template_and_escape_their_cells():
+    import pytest
+
+    from tongue_ti.templating import html_table
+
+    page = html_table(["phase", "d <ms>"], [["onset", 1.5], ["<b>x</b>", "a & b"]],
+                      footer=["total", "3"], row_classes=["p", "q"])
+    assert "<th>d &lt;ms&gt;</th>" in page and "<td>1.5</td>" in page
+    assert "&lt;b&gt;x&lt;/b&gt;" in page and "a &amp; b" in page
+    assert '<tr class="q">' in page and "<tfoot><tr><td><b>total</b></td>" in page
+    with pytest.raises(ValueError, match="row_classes"):
+        html_table(["a"], [[1], [2]], row_classes=["one"])
+    # no report notebook writes HTML markup itself
+    import json
+    from pathlib import Path
+
+    for nb in sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb")):
+        code = "".join("".join(c["source"]) for c in json.loads(nb.read_text())["cells"]
+                       if c["cell_type"] == "code")
+        assert "<table" not in code and "<tr" not in code, nb.name
