@@ -102,14 +102,12 @@ class CombinationResult:
 
 
 def peak_speed_mm_s(result) -> float:
-    """Largest speed (mm/s) of a tracked node over the run, from its recorded path (finite
-    differences between records, 1 ms apart)."""
-    p = result.tracked_path_mm()
-    t = np.asarray(result.time_s, float)
-    if len(t) < 2:
+    """Largest speed (mm/s) of a tracked node over the run: the maximum of
+    :meth:`~tongue_ti.results.SimulationResult.tracked_speed_mm_s` (central differences of the
+    records, 1 ms apart), the speed Figure 10's kinematics table reports."""
+    if len(result.time_s) < 2:
         return float("nan")
-    v = np.linalg.norm(np.diff(p, axis=0), axis=2) / np.diff(t)[:, None]
-    return float(v.max())
+    return float(np.max(result.tracked_speed_mm_s()))
 
 
 def sequence_measure(sequence, result) -> SequenceMeasure:
