@@ -275,14 +275,17 @@ def figure5_consonant_targets(k_back_nodes, k_front_nodes, model=None, *,
     ax.plot(k_front_nodes[d, 0], k_front_nodes[d, 1], "k-", lw=2.4, label="anterior target")
     pns = model.vocal_tract.hard_palate[-1]
     ax.plot(*pns, marker="|", ms=14, color="#555555", ls="none", label="hard palate | velum")
-    for name, colour in (("k_back", "#2471a3"), ("k_front", "#c0392b")):
+    # k_back's contact nodes as large open squares, k_front's as small filled ones, so that a
+    # node both touch shows both
+    for name, colour, marks in (("k_back", "#2471a3", dict(ms=10, mfc="none", mew=1.6)),
+                                ("k_front", "#c0392b", dict(ms=5))):
         eq = (palate_postures or {}).get(name)
         if eq is None:
             continue
         ax.plot(eq.nodes_mm[d, 0], eq.nodes_mm[d, 1], color=colour, lw=1.0,
                 label=f"{name} with the palate")
-        _mark_contact(ax, eq.nodes_mm, eq.penetration_mm, model, mfc=colour, mec=colour,
-                      label=f"{name}: nodes in contact")
+        _mark_contact(ax, eq.nodes_mm, eq.penetration_mm, model, **{"mfc": colour, **marks},
+                      mec=colour, label=f"{name}: nodes in contact")
     ax.legend(fontsize=7)
     ax.set_title("palatal region")
     set_sagittal_axes(ax, **PALATAL_VIEW, anterior_marker=False)
