@@ -160,7 +160,7 @@ class Simulator:
             s.run(start_step + done, k, dt_s, rec_every=rec_every)
             done += k
             self.steps_done = done
-            failed = s.status[:, 0] != 0
+            failed = s.code != 0
             if failed.all() or (raise_on_failure and failed.any()):
                 break
         if n_steps == 0:  # (each launch records its end state when it falls on a record step)
@@ -177,7 +177,7 @@ class Simulator:
         s = self.state
         out = {}
         mesh = self.model.mesh
-        for b in np.nonzero(s.status[:, 0] > 0)[0]:
+        for b in np.nonzero(s.code > 0)[0]:
             b = int(b)
             who = labels[b] if labels is not None else f"simulation {b}"
             code, step, node, value, crushed, ratio = s.status[b]
@@ -229,7 +229,7 @@ class Simulator:
         tolerance's noise, up to newton_tol_mm / dt (1 mm/s at 1 ms), larger than the
         tolerance of a settle, while the posture it leaves stands still.  The command
         ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
-        ``raise_on_failure=False`` a failed simulation stops (``state.status[b, 0] > 0``)
+        ``raise_on_failure=False`` a failed simulation stops (``state.code[b] > 0``)
         while the others go on.  A simulation that has settled is paused (the kernel skips it)
         while the others go on, so that its posture does not depend on the rest of the batch."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
@@ -269,16 +269,16 @@ class Simulator:
                     self.raise_on_failure(dt_s)
                 step += n_chunk
                 t = step * dt_s
-                running = s.status[:, 0] == 0
+                running = s.code == 0
                 moved = np.linalg.norm(s.x[running] - before[running], axis=-1).max(axis=-1)
                 speed[running] = moved / (n_chunk * dt_s)
                 took[running] = t
                 if t > ramp_s:
-                    s.status[running & (speed < tol_mm_s), 0] = SETTLED
-                if np.all(s.status[:, 0] != 0):
+                    s.code[running & (speed < tol_mm_s)] = SETTLED
+                if np.all(s.code != 0):
                     break
         finally:
-            s.status[s.status[:, 0] == SETTLED, 0] = 0
+            s.code[s.code == SETTLED] = 0
             s.par[:, P_ALPHA] = saved_alpha
             s.par[:, P_TIME0] = saved_t0
             s.par[:, P_BDF2] = saved_bdf2

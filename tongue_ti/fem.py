@@ -320,8 +320,8 @@ class PassiveBody:
             mesh.khat, mesh.grad0 = khat, grad0
         self._step += int(n_steps)
         self.time_s += n_steps * dt_s
-        if s.status[:, 0].any():
-            raise FloatingPointError(f"passive run diverged: status {s.status[s.status[:, 0] > 0][0]}")
+        if s.code.any():
+            raise FloatingPointError(f"passive run diverged: status {s.status[s.code > 0][0]}")
 
     def step_implicit(self, n_steps, dt_s, *, cg_tol=1e-10, max_cg=2000):
         self._run(n_steps, dt_s, True, cg_tol, max_cg)

@@ -20,6 +20,8 @@ row.  Every function sees only its arguments.
 import numpy as np
 import taichi as ti
 
+from .fe import ROT_COS, ROT_KV, ROT_Q, ROT_SIN
+
 
 def band_half_width(quads) -> int:
     """Largest DOF distance coupled by one element, i.e. the half-bandwidth of the stiffness."""
@@ -62,10 +64,10 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
                     E: ti.template(), rot: ti.template(), free: ti.template(), b, scale):
     """A += scale·K_t with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (as add_stiffness_action)."""
     for e in range(quads.shape[0]):
-        c = rot[b, e, 0]
-        s = rot[b, e, 1]
+        c = rot[b, e, ROT_COS]
+        s = rot[b, e, ROT_SIN]
         w = scale * E[b, e]
-        kv = scale * rot[b, e, 10]
+        kv = scale * rot[b, e, ROT_KV]
         for i in range(4):  # runtime loops: 16 unrolled copies of band_add_block made
             ni = quads[e, i]  # this the largest part of the fused kernel's code
             for j in range(4):
@@ -80,10 +82,10 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
                     a01 = c * k01 - s * k11
                     a10 = s * k00 + c * k10
                     a11 = s * k01 + c * k11
-                    qi0 = rot[b, e, 2 + 2 * i]
-                    qi1 = rot[b, e, 3 + 2 * i]
-                    qj0 = rot[b, e, 2 + 2 * j]
-                    qj1 = rot[b, e, 3 + 2 * j]
+                    qi0 = rot[b, e, ROT_Q + 2 * i]
+                    qi1 = rot[b, e, ROT_Q + 2 * i + 1]
+                    qj0 = rot[b, e, ROT_Q + 2 * j]
+                    qj1 = rot[b, e, ROT_Q + 2 * j + 1]
                     band_add_block(chol, b, ni, nj,
                                    w * (a00 * c - a01 * s) + kv * qi0 * qj0,
                                    w * (a00 * s + a01 * c) + kv * qi0 * qj1,

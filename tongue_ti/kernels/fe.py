@@ -32,8 +32,16 @@ NDI = ti.types.ndarray(dtype=ti.i32)
 # guards only the centre); above r̂ it is zero (the default runs stay above 0.18; a barrier at
 # the corners instead would act in them: their corner ratios go below 0 in [iki], [ika]).
 FOLD_BARRIER_RATIO = 0.1
-ROT_BARRIER = 22  # rot[b, e, 22]: active Gauss barriers; then per Gauss point b''(r), ∂r/∂x (8)
-ROT_WIDTH = ROT_BARRIER + 1 + 4 * 9
+# the columns of rot[b, e] (fe.add_internal_force): the element's linearisation, cos θ, sin θ, the
+# volumetric gradient q (8) and k_v·u'' (ROT_KV); the same 11 at the step's start from ROT_BASE
+# (the damping matrix's); the number of active Gauss barriers; then per Gauss point b''(r) and
+# ∂r/∂x (8), from ROT_GAUSS
+ROT_COS, ROT_SIN, ROT_Q, ROT_KV = 0, 1, 2, 10
+ROT_LINEAR = 11  # columns of one linearisation
+ROT_BASE = ROT_LINEAR
+ROT_BARRIER = 2 * ROT_LINEAR  # 22
+ROT_GAUSS = ROT_BARRIER + 1
+ROT_WIDTH = ROT_GAUSS + 4 * 9
 GAUSS_XI = 0.5773502691896257
 GAUSS_SIGN_XI = (-1.0, 1.0, 1.0, -1.0)
 GAUSS_SIGN_ETA = (-1.0, -1.0, 1.0, 1.0)
@@ -100,7 +108,7 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
     """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``; with
     ``damping`` (static) also sign · β K v (the stiffness-proportional damping force, in the
     same element loop), with K the current K_t, or with ``lag_damping`` the one stored at the
-    step's start in rot[b, e, 11:22] (a constant matrix, so that damping is a dissipation
+    step's start in rot[b, e, ROT_BASE:ROT_BARRIER] (a constant matrix, so that damping is a dissipation
     potential of the step); ``lag_damping`` 2 stores the current one there first (the first
     evaluation of a step, at its predictor: the matrix is then second-order accurate).  Returns (W, D, smallest centre det F): the elastic energy and
     D = ½ β vᵀK v (N·mm·s⁻¹ — the step multiplies it by its h).
@@ -129,8 +137,8 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         r = ti.sqrt(fa * fa + fb * fb)
         c = fb / r
         s = fa / r
-        rot[b, e, 0] = c
-        rot[b, e, 1] = s
+        rot[b, e, ROT_COS] = c
+        rot[b, e, ROT_SIN] = s
         ul = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -141,11 +149,11 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         sdm = s
         if ti.static(damping):
             if lag_damping == 2:  # this evaluation fixes the step's damping matrix
-                rot[b, e, 11] = c
-                rot[b, e, 12] = s
+                rot[b, e, ROT_BASE + ROT_COS] = c
+                rot[b, e, ROT_BASE + ROT_SIN] = s
             if lag_damping != 0:
-                cd = rot[b, e, 11]
-                sdm = rot[b, e, 12]
+                cd = rot[b, e, ROT_BASE + ROT_COS]
+                sdm = rot[b, e, ROT_BASE + ROT_SIN]
             for i in ti.static(range(4)):
                 n = quads[e, i]
                 vl[2 * i] = cd * v[b, n, 0] + sdm * v[b, n, 1]
@@ -191,12 +199,12 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         u = volumetric_energy(ev + 1.0, law)
         W += kv * u[0]
         for k in ti.static(range(8)):
-            rot[b, e, 2 + k] = q[k]
-        rot[b, e, 10] = kv * u[2]
+            rot[b, e, ROT_Q + k] = q[k]
+        rot[b, e, ROT_KV] = kv * u[2]
         if ti.static(damping):
             if lag_damping == 2:
                 for k in ti.static(range(9)):
-                    rot[b, e, 13 + k] = rot[b, e, 2 + k]
+                    rot[b, e, ROT_BASE + ROT_Q + k] = rot[b, e, ROT_Q + k]
         inv = 1.0 / (fa * fa + fb * fb)
         pv = kv * u[1]  # the volumetric pressure term
         pd = 0.0  # β k_v (q·v) of the damping, along q (the current or the start's)
@@ -206,9 +214,9 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             for k in ti.static(range(8)):
                 qd[k] = q[k]
             if lag_damping != 0:
-                kvd = rot[b, e, 21]
+                kvd = rot[b, e, ROT_BASE + ROT_KV]
                 for k in ti.static(range(8)):
-                    qd[k] = rot[b, e, 13 + k]
+                    qd[k] = rot[b, e, ROT_BASE + ROT_Q + k]
             qv = 0.0
             for i in ti.static(range(4)):
                 n = quads[e, i]
@@ -232,7 +240,7 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
                 d_rest = gauss_jacobian(X0, X1, X2, X3, gi, GAUSS_XI)[0]
                 gj = gauss_jacobian(x0, x1, x2, x3, gi, GAUSS_XI)
                 r = gj[0] / d_rest
-                col = ROT_BARRIER + 1 + 9 * gi
+                col = ROT_GAUSS + 9 * gi
                 rot[b, e, col] = 0.0
                 if r < FOLD_BARRIER_RATIO:
                     kap = 0.25 * kv
@@ -270,16 +278,16 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
     for e in range(quads.shape[0]):
         # every load of the element first: a store to yout could alias any array, so a load
         # after the first store would be repeated (the compiler cannot prove otherwise)
-        c = rot[b, e, 0]
-        s = rot[b, e, 1]
+        c = rot[b, e, ROT_COS]
+        s = rot[b, e, ROT_SIN]
         nd = ti.Vector([quads[e, 0], quads[e, 1], quads[e, 2], quads[e, 3]])
         pg = ti.Vector.zero(ti.f64, 8)
         q = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             pg[2 * i] = p[b, pslot, nd[i], 0]
             pg[2 * i + 1] = p[b, pslot, nd[i], 1]
-            q[2 * i] = rot[b, e, 2 + 2 * i]
-            q[2 * i + 1] = rot[b, e, 3 + 2 * i]
+            q[2 * i] = rot[b, e, ROT_Q + 2 * i]
+            q[2 * i + 1] = rot[b, e, ROT_Q + 2 * i + 1]
         pl = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             pl[2 * i] = c * pg[2 * i] + s * pg[2 * i + 1]
@@ -288,7 +296,7 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
         sv = 0.0
         for i in ti.static(range(4)):
             sv += q[2 * i] * pg[2 * i] + q[2 * i + 1] * pg[2 * i + 1]
-        sv *= scale * rot[b, e, 10]
+        sv *= scale * rot[b, e, ROT_KV]
         out = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             ax = 0.0
@@ -301,7 +309,7 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
         if rot.shape[2] >= ROT_WIDTH:
             if rot[b, e, ROT_BARRIER] > 0.0:  # Gauss–Newton part b''(r) ∇r ∇rᵀ of the barrier
                 for gi in ti.static(range(4)):
-                    col = ROT_BARRIER + 1 + 9 * gi
+                    col = ROT_GAUSS + 9 * gi
                     d2b = rot[b, e, col]
                     if d2b != 0.0:
                         gp = 0.0
@@ -319,8 +327,8 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
                            E: ti.template(), rot: ti.template(), b, scale):
     """dout[b, dslot] += scale · diag(K_t)."""
     for e in range(quads.shape[0]):
-        c = rot[b, e, 0]
-        s = rot[b, e, 1]
+        c = rot[b, e, ROT_COS]
+        s = rot[b, e, ROT_SIN]
         w = scale * E[b, e]
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -328,9 +336,9 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
             kxy = khat[e, 2 * i, 2 * i + 1]
             kyy = khat[e, 2 * i + 1, 2 * i + 1]
             # (R k Rᵀ) diagonal of the 2×2 nodal block
-            kv = scale * rot[b, e, 10]
-            qx = rot[b, e, 2 + 2 * i]
-            qy = rot[b, e, 3 + 2 * i]
+            kv = scale * rot[b, e, ROT_KV]
+            qx = rot[b, e, ROT_Q + 2 * i]
+            qy = rot[b, e, ROT_Q + 2 * i + 1]
             dout[b, dslot, n, 0] = dout[b, dslot, n, 0] + w * (c * c * kxx - 2 * c * s * kxy + s * s * kyy) + kv * qx * qx
             dout[b, dslot, n, 1] = dout[b, dslot, n, 1] + w * (s * s * kxx + 2 * c * s * kxy + c * c * kyy) + kv * qy * qy
 

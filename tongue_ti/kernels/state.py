@@ -166,7 +166,7 @@ class BatchState:
         self.E = np.zeros((B, n_el))
         # linearisation, its copy at the step's start, the Gauss barriers (fe.ROT_WIDTH)
         self.rot = np.zeros((B, n_el, fe.ROT_WIDTH))
-        self.rot[..., 0] = 1.0
+        self.rot[..., fe.ROT_COS] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
         self.lam_t = np.zeros((B, 1))
@@ -203,6 +203,12 @@ class BatchState:
         self.rec = np.zeros((self.batch, max(n_records, 1), width))
         for name, (sl, shape) in layout.items():
             setattr(self, name, self.rec[..., sl].reshape(self.rec.shape[:2] + shape))
+
+    @property
+    def code(self) -> np.ndarray:
+        """(B,) each simulation's status code (``status[:, ST_CODE]``: 0 running or done, > 0
+        failed, kernels.step), a view: writing into it writes the status."""
+        return self.status[:, st.ST_CODE]
 
     def reset_solver(self):
         """Forget the preconditioner factor: the next launch factors afresh (after the state

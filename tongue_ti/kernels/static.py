@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import step
+from .fe import ROT_COS, ROT_LINEAR
 from .problem import prepare_mesh
 from .state import ContactArrays, MuscleArrays, pack
 
@@ -16,8 +17,8 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     n, n_el = mesh.n_nodes, mesh.n_elements
     x = mesh.X[None].copy()
     E = np.asarray(E_pa, float).reshape(1, n_el).copy()
-    rot = np.zeros((1, n_el, 11))
-    rot[..., 0] = 1.0
+    rot = np.zeros((1, n_el, ROT_LINEAR))  # the linearisation only: no damping, no barriers
+    rot[..., ROT_COS] = 1.0
     work = np.zeros((1, 6, n, 2))
     du = np.zeros((1, n, 2))
     stats = np.zeros((1, 3))
@@ -31,8 +32,9 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
                      np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot, float(k_floor),
                      float(tol) if corot else 0.0, float(tol), int(max_newton) if corot else 2,
                      max_cg)
-    info = {"newton_iterations": int(stats[0, 0]), "cg_iterations": int(stats[0, 1]),
-            "relative_residual": float(stats[0, 2])}
+    info = {"newton_iterations": int(stats[0, step.S_STEPS]),
+            "cg_iterations": int(stats[0, step.S_CG]),
+            "relative_residual": float(stats[0, step.S_WORST_CG])}
     if not np.all(np.isfinite(x)):
         raise FloatingPointError("static solve produced non-finite displacements")
     return x[0] - mesh.X, info

@@ -66,8 +66,8 @@ import taichi as ti
 
 from ..muscles import SEGMENT_EPS_MM
 from .band import band_add_block, band_add_tissue, band_clear, band_factor, band_precondition
-from .fe import (NDF, NDI, add_internal_force, add_stiffness_action, add_stiffness_diagonal,
-                 deformation_gradient)
+from .fe import (NDF, NDI, ROT_BASE, ROT_LINEAR, add_internal_force, add_stiffness_action,
+                 add_stiffness_diagonal, deformation_gradient)
 from .problem import N_MUSCLES
 
 W_R, W_Z, W_P, W_Q, W_DIAG, W_F = 0, 1, 2, 3, 4, 5
@@ -86,6 +86,13 @@ N_PAR = 27
 # columns of the state arrays (the header says what each holds)
 (C_KX, C_KY, C_F, C_DFDP, C_DFDV, C_P_CHORD, C_GAP, C_P_BASE, C_PSI, C_KT) = range(10)
 C_WIDTH = 10  # cstate (B, D, C_WIDTH): per contact node
+# seg (B, P, 3): the unit tangent and 1/length of the segment from fibre point j to j+1
+SEG_TX, SEG_TY, SEG_INV_LENGTH = 0, 1, 2
+# fstate (B, F, 5): per fibre, the tension T, dT/dl, dT/dl̇, the length at the step's base, Ψ_f
+FS_T, FS_DT_DL, FS_DT_DV, FS_L_BASE, FS_PSI = 0, 1, 2, 3, 4
+# solver (B, 4): the preconditioner factor's age in solves (−1: none), the active set it was
+# built with, its h, whether its Woodbury set-up is pending (kernels.state.reset_solver)
+SV_FACTOR_AGE, SV_FACTOR_SET, SV_H, SV_WOODBURY_PENDING = 0, 1, 2, 3
 (ST_CODE, ST_STEP, ST_WHERE, ST_VALUE, ST_CRUSHED, ST_RATIO) = range(6)
 ST_WIDTH = 6  # status (B, ST_WIDTH)
 STATS = ("steps", "cg_iterations", "worst_cg_residual", "max_cg_per_solve", "newton_iterations",
@@ -201,9 +208,9 @@ def fibre_gradient(seg: ti.template(), b, j, first, last):
     """∂l/∂x at fibre point j: t_{j−1} − t_j (one-sided at the ends)."""
     g = ti.Vector([0.0, 0.0])
     if j > first:
-        g += ti.Vector([seg[b, j - 1, 0], seg[b, j - 1, 1]])
+        g += ti.Vector([seg[b, j - 1, SEG_TX], seg[b, j - 1, SEG_TY]])
     if j < last:
-        g -= ti.Vector([seg[b, j, 0], seg[b, j, 1]])
+        g -= ti.Vector([seg[b, j, SEG_TX], seg[b, j, SEG_TY]])
     return g
 
 
@@ -239,8 +246,8 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
     s the C¹ recruitment ramp of width δ = par[P_ONSET] (s = 0 for A ≤ 0), capped.
 
     With ``h_fd`` > 0 the rate is the step's difference l̇ = (l − l_s)/h_fd from the length
-    l_s = fstate[b, f, 3] at the step's base, so that the tension is the gradient of the
-    fibre potential Ψ_f(l) = ∫_{l_s}^{l} T ds, stored in fstate[b, f, 4] (N·mm); else
+    l_s = fstate[b, f, FS_L_BASE] at the step's base, so that the tension is the gradient of the
+    fibre potential Ψ_f(l) = ∫_{l_s}^{l} T ds, stored in fstate[b, f, FS_PSI] (N·mm); else
     l̇ = ∂l/∂x · v and no potential."""
     c = par[b, P_C]
     mu = par[b, P_MU]
@@ -258,14 +265,14 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
             rho_d = ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM)
             L = rho_d - SEG_EPS_MM
             tang = d / rho_d
-            seg[b, j, 0] = tang[0]
-            seg[b, j, 1] = tang[1]
-            seg[b, j, 2] = 1.0 / rho_d
+            seg[b, j, SEG_TX] = tang[0]
+            seg[b, j, SEG_TY] = tang[1]
+            seg[b, j, SEG_INV_LENGTH] = 1.0 / rho_d
             length += L
             rate += tang.dot(point_vec(v, pt_node, b, j + 1) - point_vec(v, pt_node, b, j))
         mi = fib_muscle[f]
         lam = lambda_at(lam_t, lam_v, b, mi, t) * fib_scale[f]
-        l_s = fstate[b, f, 3]
+        l_s = fstate[b, f, FS_L_BASE]
         if h_fd > 0.0:
             rate = (length - l_s) / h_fd
         act = length - lam + mu * rate
@@ -294,10 +301,10 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
             if T > cap:
                 T = cap
                 dT = 0.0
-        fstate[b, f, 0] = T
-        fstate[b, f, 1] = dT
-        fstate[b, f, 2] = mu * dT
-        fstate[b, f, 4] = energy
+        fstate[b, f, FS_T] = T
+        fstate[b, f, FS_DT_DL] = dT
+        fstate[b, f, FS_DT_DV] = mu * dT
+        fstate[b, f, FS_PSI] = energy
         mforce[b, mi] = mforce[b, mi] + T
 
 
@@ -354,7 +361,7 @@ def add_muscle_force(w: ti.template(), slot, fib_start: ti.template(), pt_node: 
                      seg: ti.template(), fstate: ti.template(), b):
     """w[b, slot] += −T ∂l/∂x for every fibre."""
     for f in range(fib_start.shape[0] - 1):
-        T = fstate[b, f, 0]
+        T = fstate[b, f, FS_T]
         if T != 0.0:
             first = fib_start[f]
             last = fib_start[f + 1] - 1
@@ -372,8 +379,8 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
                         a_mk, a_mc, diag_only: ti.template()):
     """y += a_mk·K_m p + a_mc·C_m p (or their diagonals into W_DIAG when diag_only)."""
     for f in range(fib_start.shape[0] - 1):
-        T = fstate[b, f, 0]
-        k_gg = a_mk * fstate[b, f, 1] + a_mc * fstate[b, f, 2]
+        T = fstate[b, f, FS_T]
+        k_gg = a_mk * fstate[b, f, FS_DT_DL] + a_mc * fstate[b, f, FS_DT_DV]
         if a_mk * T != 0.0 or k_gg != 0.0:
             first = fib_start[f]
             last = fib_start[f + 1] - 1
@@ -393,9 +400,9 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
                         w[b, yslot, n, 1] = w[b, yslot, n, 1] + k_gg * s * g[1]
             # geometric stiffness T/L (I − t tᵀ) on each segment
             for j in range(first, last):
-                h = a_mk * T * seg[b, j, 2]
-                tx = seg[b, j, 0]
-                ty = seg[b, j, 1]
+                h = a_mk * T * seg[b, j, SEG_INV_LENGTH]
+                tx = seg[b, j, SEG_TX]
+                ty = seg[b, j, SEG_TY]
                 if ti.static(diag_only):
                     for jj in ti.static(range(2)):
                         n = pt_node[j + jj]
@@ -613,7 +620,7 @@ def set_step_base(xa: ti.template(), xq: ti.template(), cq, fib_start: ti.templa
         length = fibre_length(xa, pt_node, pt_xy, b, f, fib_start)
         if cq != 0.0:
             length = (1.0 + cq) * length - cq * fibre_length(xq, pt_node, pt_xy, b, f, fib_start)
-        fstate[b, f, 3] = length
+        fstate[b, f, FS_L_BASE] = length
     for d in range(n_contact):
         n = con_node[d]
         p_a = ti.max(0.0, -palate_distance(palate, xa[b, n, 0], xa[b, n, 1])[0])
@@ -674,8 +681,8 @@ def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.
     geometric T/L (I − t tᵀ), except the terms too wide for the band (``fib_long``,
     ``seg_long`` ≥ 0), which go to the Woodbury part."""
     for f in range(fib_start.shape[0] - 1):
-        T = fstate[b, f, 0]
-        k_gg = a_mk * fstate[b, f, 1] + a_mc * fstate[b, f, 2]
+        T = fstate[b, f, FS_T]
+        k_gg = a_mk * fstate[b, f, FS_DT_DL] + a_mc * fstate[b, f, FS_DT_DV]
         if T != 0.0 or k_gg != 0.0:
             first = fib_start[f]
             last = fib_start[f + 1] - 1
@@ -711,9 +718,9 @@ def band_add_muscles(chol: ti.template(), fib_start: ti.template(), pt_node: ti.
                     j = first + (q - n_gg) // 3
                     part = (q - n_gg) % 3
                     if seg_long[j] < 0:
-                        h = a_mk * T * seg[b, j, 2]
-                        tx = seg[b, j, 0]
-                        ty = seg[b, j, 1]
+                        h = a_mk * T * seg[b, j, SEG_INV_LENGTH]
+                        tx = seg[b, j, SEG_TX]
+                        ty = seg[b, j, SEG_TY]
                         m00 = h * (1.0 - tx * tx)
                         m01 = -h * tx * ty
                         m10 = m01
@@ -777,7 +784,7 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
         f = slot_fib[i]
         j = slot_seg[i]
         if f >= 0 and j < 0:  # dT/dl·g gᵀ of a long fibre: ũ = √k·g
-            k_gg = a[3] * fstate[b, f, 1] + a[4] * fstate[b, f, 2]
+            k_gg = a[3] * fstate[b, f, FS_DT_DL] + a[4] * fstate[b, f, FS_DT_DV]
             if k_gg > 0.0:
                 sk = ti.sqrt(k_gg)
                 first = fib_start[f]
@@ -789,11 +796,11 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                         ut[b, i, 2 * n] = ut[b, i, 2 * n] + sk * g[0] * free[n, 0]
                         ut[b, i, 2 * n + 1] = ut[b, i, 2 * n + 1] + sk * g[1] * free[n, 1]
         elif j >= 0:  # geometric T/L·(I − t tᵀ) of a wide segment = h·ν νᵀ on (e_n0 − e_n1)
-            h = a[3] * fstate[b, f, 0] * seg[b, j, 2]
+            h = a[3] * fstate[b, f, FS_T] * seg[b, j, SEG_INV_LENGTH]
             if h > 0.0:
                 sh = ti.sqrt(h)
-                nx = -seg[b, j, 1]
-                ny = seg[b, j, 0]
+                nx = -seg[b, j, SEG_TY]
+                ny = seg[b, j, SEG_TX]
                 n0 = pt_node[j]
                 n1 = pt_node[j + 1]
                 ut[b, i, 2 * n0] = sh * nx * free[n0, 0]
@@ -1004,7 +1011,7 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
     psi += tissue[0] + h_damp * tissue[1]
     add_muscle_force(w, W_F, fib_start, pt_node, seg, fstate, b)
     for f in range(fib_start.shape[0] - 1):
-        psi += fstate[b, f, 4]
+        psi += fstate[b, f, FS_PSI]
     for d in range(n_contact):
         n = con_node[d]
         F = cstate[b, d, C_F]
@@ -1110,7 +1117,7 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
         # the preconditioner's state carries over from the previous launch (``solver``), so
         # that a run does not depend on how it is cut into launches
         # solves since the factorisation; −1: none
-        factor_age = ti.cast(precond.solver[b, 0], ti.i32)
+        factor_age = ti.cast(precond.solver[b, SV_FACTOR_AGE], ti.i32)
         max_cg = ti.cast(control.par[b, P_MAXCG], ti.i32)
         cg_tol = control.par[b, P_CGTOL]
         chord = ti.cast(control.par[b, P_CHORD], ti.i32)
@@ -1125,7 +1132,7 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
         newton_tol = control.par[b, P_NEWTON_TOL] * ti.min(1.0, dt / control.par[b, P_NEWTON_DT])
         bdf2 = ti.cast(control.par[b, P_BDF2], ti.i32)
         pot = ti.cast(control.par[b, P_POTENTIAL], ti.i32)
-        h_prev = precond.solver[b, 2]
+        h_prev = precond.solver[b, SV_H]
         # the line search and the sub-steps of the incremental potential (pot != 0)
         ls_alpha = 1.0  # the fraction of the Newton step dv taken by the current trial
         phi_acc = 0.0  # Φ at the last accepted iterate
@@ -1148,8 +1155,8 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
         a_sys = Coef(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         n_solves = 0
         # a new factor's Woodbury part is pending
-        wb_pending = ti.cast(precond.solver[b, 3], ti.i32)
-        factor_sig = precond.solver[b, 1]  # active_set() when the factor was built
+        wb_pending = ti.cast(precond.solver[b, SV_WOODBURY_PENDING], ti.i32)
+        factor_sig = precond.solver[b, SV_FACTOR_SET]  # active_set() when the factor was built
         while True:
             if records.status[b, ST_CODE] != 0:
                 break
@@ -1535,10 +1542,10 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
         records.stats[b, S_BACKTRACK] = records.stats[b, S_BACKTRACK] + n_bt
         records.stats[b, S_SPLIT] = records.stats[b, S_SPLIT] + n_split
         records.stats[b, S_RISE] = ti.max(records.stats[b, S_RISE], rise)
-        precond.solver[b, 0] = factor_age
-        precond.solver[b, 1] = factor_sig
-        precond.solver[b, 2] = h_prev
-        precond.solver[b, 3] = wb_pending
+        precond.solver[b, SV_FACTOR_AGE] = factor_age
+        precond.solver[b, SV_FACTOR_SET] = factor_sig
+        precond.solver[b, SV_H] = h_prev
+        precond.solver[b, SV_WOODBURY_PENDING] = wb_pending
 
 
 @ti.kernel
@@ -1658,8 +1665,8 @@ def step_potential(mesh: Mesh, muscles: Muscles, contact: Contact, control: Cont
         b = 0
         if set_base != 0:
             for e in range(mesh.quads.shape[0]):
-                for k in ti.static(range(11)):
-                    state.rot[b, e, 11 + k] = state.rot[b, e, k]
+                for k in ti.static(range(ROT_LINEAR)):
+                    state.rot[b, e, ROT_BASE + k] = state.rot[b, e, k]
             set_step_base(state.xo, state.xo, 0.0, muscles.fib_start, muscles.pt_node,
                           muscles.pt_xy, state.fstate, contact.con_node, contact.palate,
                           contact.n_contact, state.cstate, b)
