@@ -76,15 +76,17 @@ class ShapeGoal:
     junction_mm: float = None
     front_of: str = None
     # "goals": the candidate closest to ``goals`` wins; "least_force": the one whose strongest
-    # muscle pulls least (goals unused); either way only candidates meeting every criterion
+    # muscle pulls least (goals unused); "deepest": the one reaching furthest beyond the palate
+    # (a virtual target's fallback when no candidate meets every criterion, calibrate_targets);
+    # either way only candidates meeting every (remaining) criterion
     select: str = "goals"
 
     def __post_init__(self):
         if self.posterior_to and self.anterior_to:
             raise ValueError(f"goal {self.target!r}: give posterior_to or anterior_to, not both")
-        if self.select not in ("goals", "least_force"):
+        if self.select not in ("goals", "least_force", "deepest"):
             raise ValueError(f"goal {self.target!r}: select={self.select!r}, allowed 'goals', "
-                             "'least_force'")
+                             "'least_force', 'deepest'")
         if self.front_of and self.reference and self.front_of != self.reference:
             raise ValueError(f"goal {self.target!r}: front_of and the placement reference must "
                              "name the same target")
@@ -244,7 +246,8 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None, refer
     x = sim.state.x.copy()
     force = np.asarray(sim.state.mforce).copy()
     ok = sim.state.status[:, 0] == 0
-    if goal.min_gap_mm is not None or goal.max_gap_mm is not None:
+    gaps = None
+    if goal.min_gap_mm is not None or goal.max_gap_mm is not None or goal.select == "deepest":
         gaps = np.array([np.nanmin(palate_gap_mm(x[b], model.mesh, model.vocal_tract))
                          for b in range(len(lams))])
         if goal.min_gap_mm is not None:
@@ -284,6 +287,8 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None, refer
             ok[b] = good
     if goal.select == "least_force":
         costs = np.where(ok, force.max(axis=1), np.inf)
+    elif goal.select == "deepest":
+        costs = np.where(ok & np.isfinite(gaps), gaps, np.inf)
     else:
         costs = np.array([_cost(x[b], model.mesh, goal.goals) if ok[b] else np.inf
                           for b in range(len(lams))])
@@ -308,7 +313,7 @@ def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False, reference
                            "settles and meets the goal's constraints")
     if verbose:
         print(goal.target, "coarse", best, round(float(best_cost), 2))
-    if refine and goal.select == "goals":
+    if refine and goal.select == "goals":  # (least_force and deepest stay on the grid)
         step = float(np.min(np.diff(goal.grid))) / 2.0
         fine = [dict(zip(goal.recruits, [best[m] + d for m, d in zip(goal.recruits, v)]))
                 for v in itertools.product((-step, 0.0, step), repeat=len(goal.recruits))]
@@ -321,9 +326,16 @@ def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False, reference
     return best_lam, float(best_cost), best
 
 
-def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, only=None):
+def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, only=None,
+                      fallback=None, write=True):
     """Recompute the targets (all, or the names in ``only``, keeping the others) and write
-    ``data/targets.json`` with its provenance."""
+    ``data/targets.json`` (or ``path``) with its provenance.  ``fallback`` ({name: λ}): a goal
+    whose grid has no candidate meeting its criteria keeps that λ, marked ``"calibrated":
+    false`` with the reason, instead of raising (a speaker, :func:`calibrate_speaker`);
+    ``write=False`` only returns the document.  A virtual ([k]) goal with no such candidate
+    first falls back to the grid point reaching furthest beyond the palate among those that
+    settle without a fold within its force limit (``select="deepest"``; contact, junction and
+    front-of criteria dropped), and only when even that fails to ``fallback``."""
     from .control import TARGETS_PATH
     from .model import TongueModel
 
@@ -383,16 +395,43 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             eq = settled(goal.front_of, palate=True)
             reference = {"virtual": settled(goal.front_of, palate=False).nodes_mm,
                          "contact": contact_region(eq.nodes_mm, eq.penetration_mm, model)}
-        lam, cost, fractions = calibrate(goal, model, verbose=verbose,
-                                         reference_nodes=reference_nodes, reference=reference)
+        failure = None
+        try:
+            lam, cost, fractions = calibrate(goal, model, verbose=verbose,
+                                             reference_nodes=reference_nodes, reference=reference)
+        except RuntimeError as exc:
+            if fallback is None or goal.target not in fallback:
+                raise
+            failure = str(exc)
+            lam = None
+            if goal.max_gap_mm is not None:
+                from dataclasses import replace as _replace
+
+                relaxed = _replace(goal, max_gap_mm=None, contact_nodes=None, junction_mm=None,
+                                   front_of=None, select="deepest")
+                try:
+                    lam, _, fractions = calibrate(relaxed, model, refine=False, verbose=verbose)
+                    failure += ("; kept the grid point reaching furthest beyond the palate "
+                                "(contact, junction and front-of criteria dropped)")
+                    cost = float("nan")
+                except RuntimeError:
+                    lam = None
+            if lam is None:
+                lam = np.asarray(fallback[goal.target], float)
+                cost = float("nan")
+                fractions = {m: float(lam[MUSCLES.index(m)] / rest[MUSCLES.index(m)])
+                             for m in goal.recruits}
+                failure += "; kept the first guess (the shipped target as fractions of rest λ)"
+            if verbose:
+                print(goal.target, "NOT calibrated:", failure)
         entry = {
             "lambda_mm": {m: round(float(lam[i]), 4) for i, m in enumerate(MUSCLES)},
             "recruits": list(goal.recruits) + list((goal.fixed or {}).keys()),
             "fractions_of_rest": {**(goal.fixed or {}), **{m: round(v, 4) for m, v in fractions.items()}},
             "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},
-            "selection": goal.select,
+            "selection": goal.select if failure is None else "fallback",
             ("strongest_force_n" if goal.select == "least_force" else "goal_cost_mm2"):
-                round(cost, 3),
+                round(cost, 3) if np.isfinite(cost) else None,
             "min_gap_mm": goal.min_gap_mm,
             "max_gap_mm": goal.max_gap_mm,
             "posterior_to": goal.posterior_to,
@@ -404,6 +443,8 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             "settled_with_palate": goal.palate,
             "description": goal.description,
         }
+        if failure is not None:
+            entry.update(calibrated=False, failure=failure)
         doc["targets"][goal.target] = entry
         if goal.needs_palate_posture:  # what the criteria measured, for the record
             eq = settled(goal.target, palate=True)
@@ -417,12 +458,241 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             virtual = settled(goal.target, palate=False)
             entry["virtual_depth_mm"] = round(-float(np.nanmin(palate_gap_mm(
                 virtual.nodes_mm, model.mesh, model.vocal_tract))), 3)
-    with open(path or TARGETS_PATH, "w") as fh:
-        json.dump(doc, fh, indent=1)
+    if write:
+        with open(path or TARGETS_PATH, "w") as fh:
+            json.dump(doc, fh, indent=1)
     return doc
+
+
+# --------------------------------------------------------------------------------------------
+# Another speaker (issue 16): the same goals, placed relative to that speaker's palate
+# --------------------------------------------------------------------------------------------
+def palate_frame_mm(vocal_tract):
+    """The two points the posture goals are placed by: the upper incisor edge (the palate's
+    front end, ``hard_palate[0]``) and the hard palate–velum junction (``hard_palate[-1]``)."""
+    return (np.asarray(vocal_tract.hard_palate[0], float),
+            np.asarray(vocal_tract.hard_palate[-1], float))
+
+
+def palate_transform(from_tract, to_tract):
+    """The similarity (rotation, uniform scale, translation) that takes ``from_tract``'s incisor
+    edge and palate junction onto ``to_tract``'s: returns (function of (…, 2) points, facts
+    {"scale", "rotation_deg", "junction_shift_mm"})."""
+    a0, a1 = palate_frame_mm(from_tract)
+    b0, b1 = palate_frame_mm(to_tract)
+    u, v = a1 - a0, b1 - b0
+    za, zb = complex(*u), complex(*v)
+    z = zb / za  # rotation and scale as one complex factor
+
+    def apply(points):
+        pts = np.asarray(points, float)
+        w = (pts[..., 0] - a1[0]) + 1j * (pts[..., 1] - a1[1])
+        w = w * z
+        return np.stack([w.real + b1[0], w.imag + b1[1]], axis=-1)
+
+    facts = {"scale": float(abs(z)), "rotation_deg": float(np.degrees(np.angle(z))),
+             "junction_shift_mm": [float(x) for x in (b1 - a1)]}
+    return apply, facts
+
+
+def goals_for(model, goals=DEFAULT_GOALS, reference_model=None):
+    """``goals`` (written for the default tongue) moved to ``model``'s vocal tract: every
+    requested dorsal-node position goes through :func:`palate_transform` from the default
+    palate's incisor edge and junction to ``model``'s.  The criteria (gaps, contact, junction
+    distance, placement, forces) are measured on ``model``'s own palate anyway and stay as
+    they are.  Returns (goals, transform facts)."""
+    from dataclasses import replace
+
+    from .model import TongueModel
+
+    reference_model = reference_model or TongueModel.default()
+    apply, facts = palate_transform(reference_model.vocal_tract, model.vocal_tract)
+    moved = tuple(replace(g, goals={c: tuple(round(float(v), 3) for v in apply(xy))
+                                    for c, xy in g.goals.items()})
+                  for g in goals)
+    return moved, facts
+
+
+def target_criteria(model, targets, goals=DEFAULT_GOALS) -> dict:
+    """Which of each goal's criteria the targets ``targets`` ({name: λ}) meet on ``model``:
+    {name: [{"criterion", "holds", "value"}]}.  Settles every target with and without the
+    palate (one batch each); a posture that does not settle or folds an element fails
+    "settles without a fold"."""
+    from .geometry import palate_gap_mm, tongue_centroid_mm, worst_jacobian_ratio
+    from .simulate import SimulationDiverged, equilibria
+
+    names = [g.target for g in goals if g.target in targets]
+    lams = [np.asarray(targets[n], float) for n in names]
+    eq = {True: dict(zip(names, equilibria(lams, palate=True, model=model, names=names,
+                                           raise_on_failure=False))),
+          False: dict(zip(names, equilibria(lams, palate=False, model=model, names=names,
+                                            raise_on_failure=False)))}
+
+    def good(e):
+        return not isinstance(e, SimulationDiverged) \
+            and worst_jacobian_ratio(e.nodes_mm, model.mesh)["ratio"] > 0
+
+    out = {}
+    for g in goals:
+        if g.target not in targets:
+            continue
+        rows = []
+
+        def add(criterion, holds, value):
+            rows.append({"criterion": criterion, "holds": bool(holds), "value": value})
+
+        own, pal, free = eq[g.palate][g.target], eq[True][g.target], eq[False][g.target]
+        ok_own = good(own) and (not g.needs_palate_posture or good(pal))
+        add("settles without a fold" + (" (with and without the palate)"
+                                         if g.needs_palate_posture else ""), ok_own,
+            "yes" if ok_own else "no")
+        if not ok_own:
+            out[g.target] = rows
+            continue
+        gaps = palate_gap_mm(own.nodes_mm, model.mesh, model.vocal_tract)
+        if g.max_gap_mm is not None:
+            depth = -float(np.nanmin(gaps))
+            add(f"virtual: >= {-g.max_gap_mm:g} mm beyond the palate", depth >= -g.max_gap_mm,
+                f"{depth:.2f} mm")
+        if g.min_gap_mm is not None:
+            gap = float(np.nanmin(gaps))
+            add(f"off the palate: >= {g.min_gap_mm:g} mm below it", gap >= g.min_gap_mm,
+                f"{gap:.2f} mm")
+        if g.max_force_n is not None:
+            f = float(np.max(own.muscle_force_n))
+            add(f"strongest muscle <= {g.max_force_n:g} N", f <= g.max_force_n, f"{f:.2f} N")
+        if g.needs_palate_posture:
+            region = contact_region(pal.nodes_mm, pal.penetration_mm, model)
+            if g.contact_nodes is not None:
+                add(f">= {g.contact_nodes} adjacent dorsal nodes on the palate",
+                    len(region["run"]) >= g.contact_nodes,
+                    f"{len(region['run'])} (columns {region['columns']})")
+            if g.junction_mm is not None:
+                d = region["junction_mm"]
+                add(f"contact within {g.junction_mm:g} mm of the hard palate–velum junction",
+                    d is not None and d <= g.junction_mm,
+                    "no contact" if d is None else f"{d:.2f} mm")
+            if g.front_of and g.front_of in targets and good(eq[True][g.front_of]):
+                ref = contact_region(eq[True][g.front_of].nodes_mm,
+                                     eq[True][g.front_of].penetration_mm, model)
+                fx, rx = region["front_x_mm"], ref["front_x_mm"]
+                add(f"contact reaches further forward than {g.front_of}'s",
+                    fx is not None and rx is not None and fx < rx,
+                    f"front x {fx if fx is None else round(fx, 2)} vs {rx if rx is None else round(rx, 2)} mm")
+                hx, hy = highest_dorsal_point_mm(free.nodes_mm, model)
+                qx, qy = highest_dorsal_point_mm(eq[False][g.front_of].nodes_mm, model)
+                add(f"highest point higher and more anterior than {g.front_of}'s",
+                    hy > qy and hx < qx, f"({hx:.1f}, {hy:.1f}) vs ({qx:.1f}, {qy:.1f}) mm")
+        ref_name = g.posterior_to or g.anterior_to
+        if ref_name and ref_name in targets:
+            ref_goal = next(r for r in goals if r.target == ref_name)
+            ref_eq = eq[ref_goal.palate][ref_name]
+            if good(ref_eq):
+                dx = float(tongue_centroid_mm(own.nodes_mm, model.mesh)[0]
+                           - tongue_centroid_mm(ref_eq.nodes_mm, model.mesh)[0])
+                add(f"tongue body {'behind' if g.posterior_to else 'in front of'} {ref_name}'s",
+                    dx >= 0 if g.posterior_to else dx <= 0, f"centroid dx {dx:+.2f} mm")
+        out[g.target] = rows
+    return out
+
+
+def calibrate_speaker(speaker_path, out=None, verbose=True, goals=None) -> dict:
+    """Calibrate the five targets for a SPEECHart speaker (``TongueModel.from_speechart``) with
+    the default goals placed relative to that speaker's palate (:func:`goals_for`); a target
+    whose grid has no candidate meeting its criteria keeps its first guess (the shipped target's
+    λ as fractions of rest λ, ``control.targets_for_rest``) and says so.  Writes ``out`` (JSON,
+    the layout of ``data/targets.json``, plus ``speaker``, ``criteria`` per target and
+    ``all_criteria_hold``) when given; returns the document.  ``simulate(..., targets=out,
+    model=TongueModel.from_speechart(speaker_path))`` and ``tongue-ti simulate --speaker FILE
+    --targets out`` read it.  ``goals``: the goals already placed on this speaker (default
+    :func:`goals_for` of ``DEFAULT_GOALS``; e.g. coarser grids for a quick check)."""
+    import time
+    from pathlib import Path
+
+    from .control import targets_for_rest
+    from .model import TongueModel
+    from .speechart import read_speechart
+
+    t0 = time.perf_counter()
+    sp = read_speechart(speaker_path)
+    model = TongueModel.from_speechart(speaker_path)
+    moved, facts = goals_for(model)
+    goals = moved if goals is None else tuple(goals)
+    first_guess = targets_for_rest(model.muscles.rest_lambda_mm())
+    doc = calibrate_targets(goals, model, verbose=verbose, fallback=first_guess, write=False)
+    targets = {n: [e["lambda_mm"][m] for m in MUSCLES] for n, e in doc["targets"].items()}
+    criteria = target_criteria(model, targets, goals)
+    doc["speaker"] = {"name": sp.name, "file": str(Path(speaker_path)),
+                      "goal_transform": facts,
+                      "junction_mm": [float(v) for v in velopalatal_junction_mm(model.vocal_tract)]}
+    doc["criteria"] = criteria
+    doc["all_criteria_hold"] = {n: all(r["holds"] for r in rows) for n, rows in criteria.items()}
+    doc["provenance"]["speaker_procedure"] = (
+        "tongue_ti.calibration.calibrate_speaker(): the default goals with their dorsal-node "
+        "positions moved by the similarity taking the default palate's incisor edge and "
+        "hard palate-velum junction onto this speaker's; criteria measured on this speaker's "
+        "palate; a goal with no candidate meeting its criteria keeps the shipped target as "
+        "fractions of rest λ (calibrated: false)")
+    doc["provenance"]["seconds"] = round(time.perf_counter() - t0, 1)
+    if out is not None:
+        with open(out, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, indent=1)
+    return doc
+
+
+def format_criteria(doc) -> str:
+    """The criteria of a calibrated targets document as text lines (what holds, what not)."""
+    lines = []
+    for name, rows in doc.get("criteria", {}).items():
+        entry = doc["targets"][name]
+        note = "" if entry.get("calibrated", True) else \
+            f"  (NOT calibrated: {entry.get('failure', 'no grid point met every criterion')})"
+        lines.append(f"{name}{note}")
+        for r in rows:
+            lines.append(f"  {'holds' if r['holds'] else 'FAILS'}  {r['criterion']}: {r['value']}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m tongue_ti.calibration",
+                                 description="Recalibrate the targets: the shipped ones "
+                                 "(data/targets.json; all, or the NAMES given), or with --speaker "
+                                 "those of a SPEECHart speaker, written to --out.")
+    ap.add_argument("names", nargs="*", help="only these targets (default model only)")
+    ap.add_argument("--speaker", metavar="FILE.xml", help="a SPEECHart speaker model file")
+    ap.add_argument("--out", metavar="TARGETS.json",
+                    help="where --speaker's targets go (default <speaker file stem>_targets.json)")
+    args = ap.parse_args(argv)
+    if args.speaker is None:
+        if args.out:
+            ap.error("--out goes with --speaker (the shipped targets live in data/targets.json)")
+        calibrate_targets(only=args.names or None)
+        return 0
+    if args.names:
+        ap.error("with --speaker all five targets are calibrated; give no names")
+    from pathlib import Path
+
+    from .errors import InputError
+
+    out = Path(args.out) if args.out else Path(Path(args.speaker).stem + "_targets.json")
+    if out.suffix.lower() != ".json":
+        ap.error(f"--out {str(out)!r}: the targets file is JSON; give a name ending in .json")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        ap.error(f"--out {str(out)!r}: directory {str(out.parent)!r} does not exist")
+    try:
+        doc = calibrate_speaker(args.speaker, out)
+    except InputError as exc:
+        print(f"python -m tongue_ti.calibration: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_criteria(doc))
+    print(f"wrote {out} ({doc['provenance']['seconds']:.0f} s)")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover - a maintenance command
     import sys
 
-    calibrate_targets(only=sys.argv[1:] or None)
+    sys.exit(main())

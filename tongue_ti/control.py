@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
+from os import PathLike
 from pathlib import Path
 
 import numpy as np
@@ -121,15 +122,76 @@ def parse_sequence(sequence: str, k_target: str | None = None) -> Sequence:
 # --------------------------------------------------------------------------------------------
 # Targets
 # --------------------------------------------------------------------------------------------
+# a targets file's λ apply as stored to a tongue whose rest λ are the file's within this (mm);
+# to any other tongue they carry over as fractions of each muscle's rest λ
+REST_MATCH_MM = 1e-3
+
+
 def load_targets(path=None) -> dict:
-    """{name: λ (7,) mm} from ``data/targets.json``."""
-    doc = json.loads(Path(path or TARGETS_PATH).read_text())
+    """{name: λ (7,) mm} from ``data/targets.json`` (or a targets file of the same layout)."""
+    doc = target_document(path)
     return {name: np.array([entry["lambda_mm"][m] for m in MUSCLES], float)
             for name, entry in doc["targets"].items()}
 
 
 def target_document(path=None) -> dict:
-    return json.loads(Path(path or TARGETS_PATH).read_text())
+    """The parsed targets file (default ``data/targets.json``).  A file written by
+    ``python -m tongue_ti.calibration --speaker`` has the same layout.  A file that is not one
+    raises an :class:`InputError` naming the file and what is missing."""
+    p = Path(path or TARGETS_PATH)
+    what = f"targets file {str(p)!r}"
+    if not p.is_file():
+        raise InputError("targets", str(p), "a targets file (JSON, the layout of "
+                         "tongue_ti/data/targets.json)", "is not a file")
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError("targets", str(p), "a targets file (JSON, the layout of "
+                         "tongue_ti/data/targets.json)", f"is not JSON ({exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("targets"), dict) \
+            or not isinstance(doc.get("rest_lambda_mm"), dict):
+        raise InputError("targets", str(p), "a JSON object with 'targets' and 'rest_lambda_mm'",
+                         f"{what} lacks them")
+    for name, entry in doc["targets"].items():
+        if name not in TARGET_NAMES:
+            raise UnknownNameError("targets", name, ", ".join(TARGET_NAMES),
+                                   f"in {what} names no target")
+        lam = entry.get("lambda_mm") if isinstance(entry, dict) else None
+        if not isinstance(lam, dict) or sorted(lam) != sorted(MUSCLES):
+            raise InputError("targets", str(p), f"a lambda_mm table of {', '.join(MUSCLES)} for "
+                             f"each target", f"{what}: target {name!r} has none")
+        for m in MUSCLES:
+            check_real(f"{what}: {name}.lambda_mm.{m}", lam[m], "a finite λ in mm", lo=0.0)
+    if sorted(doc["rest_lambda_mm"]) != sorted(MUSCLES):
+        raise InputError("targets", str(p), f"rest_lambda_mm of {', '.join(MUSCLES)}",
+                         f"{what} has rest λ of {sorted(doc['rest_lambda_mm'])}")
+    for m in MUSCLES:
+        check_real(f"{what}: rest_lambda_mm.{m}", doc["rest_lambda_mm"][m],
+                   "a finite rest λ > 0 mm", lo=1e-9)
+    return doc
+
+
+def target_fractions(path=None) -> dict:
+    """{name: λ / rest λ (7,)} of a targets file: how its targets carry over to a tongue with
+    other rest lengths (a speaker, ``TongueModel.from_speechart``)."""
+    doc = target_document(path)
+    rest = np.array([doc["rest_lambda_mm"][m] for m in MUSCLES], float)
+    return {name: lam / rest for name, lam in load_targets(path).items()}
+
+
+def targets_for_rest(rest_lambda_mm, path=None) -> dict:
+    """{name: λ (7,) mm} of a targets file for a tongue whose rest λ are ``rest_lambda_mm``:
+    the stored λ when the file was made for these rest lengths (within ``REST_MATCH_MM``),
+    otherwise each λ as the same fraction of that muscle's rest λ (the first guess for a
+    speaker: ``λ_file / rest_file × rest``)."""
+    doc = target_document(path)
+    rest_file = np.array([doc["rest_lambda_mm"][m] for m in MUSCLES], float)
+    rest = np.asarray(rest_lambda_mm, float)
+    stored = {name: np.array([entry["lambda_mm"][m] for m in MUSCLES], float)
+              for name, entry in doc["targets"].items()}
+    if np.allclose(rest, rest_file, rtol=0.0, atol=REST_MATCH_MM):
+        return stored
+    return {name: lam / rest_file * rest for name, lam in stored.items()}
 
 
 def as_lambda_vector(value, name="target") -> np.ndarray:
@@ -172,11 +234,23 @@ def check_lambda(lam, rest_lambda_mm, name="target"):
 
 
 def resolve_targets(targets, rest_lambda_mm) -> dict:
-    """Default targets updated with ``targets`` ({name: λ vector or {muscle: λ}}), checked."""
-    out = load_targets()
+    """The shipped targets for a tongue with rest λ ``rest_lambda_mm`` (as stored for the
+    default tongue, carried over as fractions of rest λ to any other, :func:`targets_for_rest`)
+    updated with ``targets`` ({name: λ vector or {muscle: λ}}), or those of a targets file
+    (``targets`` a path, e.g. one written by ``python -m tongue_ti.calibration --speaker``),
+    checked."""
+    if isinstance(targets, (str, PathLike)):
+        out = targets_for_rest(rest_lambda_mm, targets)
+        missing = [n for n in TARGET_NAMES if n not in out]
+        if missing:
+            raise InputError("targets", str(targets), f"a file with the targets {list(TARGET_NAMES)}",
+                             f"has no {missing}")
+        return {name: check_lambda(lam, rest_lambda_mm, f"target {name!r} of {str(targets)!r}")
+                for name, lam in out.items()}
+    out = targets_for_rest(rest_lambda_mm)
     if targets is not None and not isinstance(targets, Mapping):
-        raise InputTypeError("targets", targets, "None or a dict {target name: λ}",
-                             f"is a {type(targets).__name__}")
+        raise InputTypeError("targets", targets, "None, a dict {target name: λ} or the path of a "
+                             "targets file", f"is a {type(targets).__name__}")
     unknown = sorted(set(targets or {}) - set(out), key=str)
     if unknown:
         # a sequence only ever uses these names: an unknown one would be silently ignored

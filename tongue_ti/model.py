@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -219,6 +220,8 @@ class TongueModel:
     vocal_tract: geometry.VocalTract
     muscles: muscles.MuscleLayout
     params: ModelParams = field(default_factory=ModelParams)
+    # the SPEECHart file a speaker's tongue was read from (None: the default tongue)
+    source: str | None = field(default=None, compare=False)
 
     @property
     def tracked_nodes(self):
@@ -269,7 +272,8 @@ class TongueModel:
             raise speechart.SpeechartError(path, "modelData/tongue/xVal, yVal",
                                            f"leaves muscle(s) {empty} without elements")
         return TongueModel(mesh=mesh, vocal_tract=vocal_tract, muscles=layout,
-                           params=params if params is not None else ModelParams())
+                           params=params if params is not None else ModelParams(),
+                           source=str(Path(path).resolve()))
 
     def with_params(self, **changes) -> "TongueModel":
         return replace(self, params=self.params.replace(**changes))

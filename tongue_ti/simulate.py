@@ -281,6 +281,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                       "dt_s": dt, "palate": pal, "timing_ms": asdict(p["timing"]),
                       "targets": {k: v.tolist() for k, v in p["targets"].items()},
                       "params": _params_dict(p["model"].params)}
+            if p["model"].source:
+                config["speaker"] = p["model"].source
             stats = solver_stats(sim.state.stats[b])
             stats["start_residual_speed_mm_s"] = starts[b].residual_speed_mm_s
             stats.update(_mesh_quality(sim.state.rec_x[b, :n], p["model"].mesh, t_b, p["seq"].text))
