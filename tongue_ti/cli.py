@@ -132,6 +132,13 @@ def _add_model_options(p, *, sequence=True):
     p.add_argument("--timing", metavar="KEY=MS,...",
                    help="Table I timing in ms, e.g. hold=150,trans=30,k_hold=100; keys: "
                         + ", ".join(TIMING_ALIASES + TIMING_KEYS))
+    p.add_argument("--speaker", metavar="FILE.xml",
+                   help="a SPEECHart speaker model file: that speaker's tongue and vocal tract "
+                        "(default: the shipped tongue); without --targets its targets are the "
+                        "shipped ones as fractions of each muscle's rest λ")
+    p.add_argument("--targets", metavar="TARGETS.json",
+                   help="the five targets from a file of 'python -m tongue_ti.calibration "
+                        "--speaker FILE --out TARGETS.json' (or data/targets.json's layout)")
     p.add_argument("--target", action="append", default=[], metavar="NAME=FILE.toml",
                    help="replace target NAME's λ (mm) by a TOML file of 'GGp = 30.5' lines "
                         "(muscles left out keep the shipped λ); repeatable")
@@ -200,7 +207,7 @@ def _set_option(items):
     return params
 
 
-def _target_options(items):
+def _target_options(items, base=None):
     targets, seen = {}, {}
     for item in items:
         name, sep, path = item.partition("=")
@@ -210,7 +217,7 @@ def _target_options(items):
         if name in targets:
             raise ConfigError(f"--target {name}= is given twice ({seen[name]!r} and {path!r}); "
                               "put the target's λ in one file")
-        targets[name] = read_target_file(path, name)
+        targets[name] = read_target_file(path, name, base=base)
         seen[name] = path
     return targets
 
@@ -218,6 +225,20 @@ def _target_options(items):
 def build_config(args) -> Config:
     """The study configuration: the --config file, then the command-line options on top."""
     base = Config.from_file(args.config) if args.config else Config()
+    speaker, targets_file = getattr(args, "speaker", None), getattr(args, "targets", None)
+    if speaker is not None:
+        from .config import speaker_model
+
+        if not Path(speaker).is_file():
+            raise ConfigError(f"--speaker {speaker!r}: file not found; give a SPEECHart model "
+                              "file, e.g. ../shared/speechart/av_model.xml")
+        speaker_model(speaker)  # a file that is not a speaker model fails here, naming the field
+    if targets_file is not None:
+        from .control import target_document
+
+        target_document(targets_file)  # names the file and what is wrong with it
+    if speaker or targets_file:
+        base = base.merged(speaker=speaker, targets_file=targets_file)
     params = _set_option(args.set)
     if args.dt_ms is not None:
         lo, hi = (1e3 * x for x in DT_RANGE_S)
@@ -227,7 +248,8 @@ def build_config(args) -> Config:
         params["dt_s"] = args.dt_ms * 1e-3
     return base.merged(sequence=getattr(args, "sequence", None), palate=args.palate,
                        k_target=args.k_target, timing=_timing_option(args.timing),
-                       targets=_target_options(args.target), params=params)
+                       targets=_target_options(args.target, base.base_targets()),
+                       params=params)
 
 
 def _check_file_output(path, suffixes, option):
@@ -299,7 +321,9 @@ def format_summary(result, wall_s=None) -> str:
 
     row = result.summary_row()
     sim_ms = 1e3 * float(result.time_s[-1])
-    head = (f"[{result.sequence}]  palate {'on' if result.palate else 'off'}  "
+    speaker = result.config.get("speaker")
+    head = (f"[{result.sequence}]  " + (f"speaker {Path(speaker).stem}  " if speaker else "")
+            + f"palate {'on' if result.palate else 'off'}  "
             f"dt {1e3 * result.dt_s:g} ms  {sim_ms:.0f} ms simulated")
     if wall_s is not None:
         head += f" in {wall_s:.1f} s"
@@ -338,19 +362,19 @@ def run_name(cfg, values=None) -> str:
     ``[aka] (no palate, trans=0 ms, k_back.STY=70 mm)``, or the swept ``values`` of a sweep run."""
     from dataclasses import asdict
 
-    from .config import default_target_lambdas
     from .control import Timing
 
     if values is not None:
         parts = [f"{c}={_num(v)}" for c, v in values.items()]
     else:
-        parts = [] if cfg.palate else ["no palate"]
+        parts = [f"speaker {Path(cfg.speaker).stem}"] if cfg.speaker else []
+        parts += [] if cfg.palate else ["no palate"]
         if cfg.k_target:
             parts.append(f"k_target={cfg.k_target}")
         default_timing = asdict(Timing())
         parts += [f"{k.removesuffix('_ms')}={v:g} ms" for k, v in asdict(cfg.timing).items()
                   if v != default_timing[k]]
-        shipped = default_target_lambdas()
+        shipped = cfg.base_targets()
         for name, table in cfg.targets.items():
             parts += [f"{name}.{m}={v:g} mm" for m, v in table.items() if v != shipped[name][m]]
         for k, v in cfg.params.items():
@@ -735,11 +759,17 @@ def cmd_targets(args) -> int:
     from .muscles import MUSCLES
 
     cfg = build_config(args)
-    model = TongueModel.default().with_params(**cfg.params)
+    model = (cfg.model() or TongueModel.default()).with_params(**cfg.params)
     rest = model.muscles.rest_lambda_mm()
-    table = resolve_targets(cfg.targets, rest)
-    doc = target_document().get("targets", {})
+    table = resolve_targets(cfg.simulate_kwargs().get("targets"), rest)
+    full_doc = target_document(cfg.targets_file)
+    doc = full_doc.get("targets", {})
     names = [n for n in TARGET_NAMES if n in table]
+    if cfg.speaker:
+        print(f"speaker {cfg.speaker}; targets "
+              + (f"from {cfg.targets_file}" if cfg.targets_file else
+                 "carried over from the shipped ones as fractions of rest λ (a first guess: "
+                 "python -m tongue_ti.calibration --speaker FILE calibrates them)"))
     print("λ (mm) per muscle; * = below the rest λ (recruited)")
     print(f"{'target':<9}" + "".join(f"{m:>9}" for m in MUSCLES) + "   description")
     print(f"{'rest':<9}" + "".join(f"{v:9.2f}" for v in rest))
@@ -748,6 +778,12 @@ def cmd_targets(args) -> int:
                         for k, v in enumerate(table[n]))
         source = " (from --config/--target)" if n in cfg.targets else ""
         print(f"{n:<9}{cells}  {doc.get(n, {}).get('description', '')}{source}")
+    criteria = full_doc.get("criteria", {})
+    if criteria and not cfg.targets:
+        print("\ncalibration criteria (" + str(cfg.targets_file) + ")")
+        for n in names:
+            failed = [r["criterion"] for r in criteria.get(n, []) if not r["holds"]]
+            print(f"{n:<9}" + ("all hold" if not failed else "FAIL: " + "; ".join(failed)))
     if args.no_equilibrium:
         return 0
 

@@ -5,6 +5,10 @@ A study file (every section and key optional; unknown keys are errors that list 
     sequence = "aka"          # V1-k-V2
     palate = true             # false: Figure 14, no palate
     k_target = "k_back"       # force the [k] target (default: k_front after [i], else k_back)
+    speaker = "av_model.xml"  # a SPEECHart speaker file (default: the shipped tongue)
+    targets_file = "av_targets.json"  # targets of `python -m tongue_ti.calibration --speaker`
+                              # (default: the shipped targets, as fractions of rest λ for a
+                              # speaker); paths relative to this file's folder
 
     [timing]                  # Table I, ms (Timing fields, or the short keys hold / trans / k_hold)
     trans = 40
@@ -32,6 +36,7 @@ result).
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -46,7 +51,7 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-TOP_LEVEL_KEYS = ("sequence", "palate", "k_target")
+TOP_LEVEL_KEYS = ("sequence", "palate", "k_target", "speaker", "targets_file")
 SECTIONS = ("timing", "targets", "model", "solver", "sweep")
 PARAM_DEFAULTS = {f.name: f.default for f in fields(ModelParams)}
 # the numerical block of ModelParams: every field from dt_s on (time step, CG, Newton, limits)
@@ -115,16 +120,44 @@ def _check_keys(table, valid, where):
             raise ConfigError(f"unknown key {key!r} in {where}; valid: {_valid(valid)}")
 
 
-def default_target_lambdas() -> dict:
-    """{target: {muscle: λ mm}} as shipped in ``data/targets.json``."""
-    from .control import load_targets
+def speaker_model(path):
+    """The :class:`~tongue_ti.TongueModel` of a SPEECHart speaker file, loaded once per process
+    (a SpeechartError, a ValueError, names the file and the field when it is not one)."""
+    return _speaker_model(str(Path(path).resolve()))
 
-    return {name: dict(zip(MUSCLES, map(float, lam))) for name, lam in load_targets().items()}
+
+@functools.lru_cache(maxsize=8)
+def _speaker_model(path):
+    from .model import TongueModel
+
+    if not Path(path).is_file():
+        raise ConfigError(f"speaker file {path!r} not found; give a SPEECHart model file "
+                          "(e.g. ../shared/speechart/av_model.xml)")
+    return TongueModel.from_speechart(path)
 
 
-def check_target_table(name, table, where=None) -> dict:
+def default_target_lambdas(speaker=None, targets_file=None) -> dict:
+    """{target: {muscle: λ mm}} as shipped in ``data/targets.json`` (or ``targets_file``), for
+    the default tongue or, with ``speaker``, that speaker's (a file made for other rest λ
+    carries over as fractions of rest λ, :func:`tongue_ti.control.targets_for_rest`)."""
+    from .control import load_targets, targets_for_rest
+
+    if speaker is None and targets_file is None:
+        table = load_targets()
+    else:
+        from .model import TongueModel
+
+        model = speaker_model(speaker) if speaker else TongueModel.default()
+        try:
+            table = targets_for_rest(model.muscles.rest_lambda_mm(), targets_file)
+        except ValueError as exc:
+            raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
+    return {name: dict(zip(MUSCLES, map(float, lam))) for name, lam in table.items()}
+
+
+def check_target_table(name, table, where=None, base=None) -> dict:
     """A full {muscle: λ mm} for target ``name`` from a partial table (missing muscles keep the
-    shipped target's λ)."""
+    λ of ``base`` {target: {muscle: λ}}, default the shipped target's)."""
     where = where or f"[targets.{name}]"
     if name not in TARGET_NAMES:
         raise ConfigError(f"unknown target {name!r} in {where}; valid: {_valid(TARGET_NAMES)}")
@@ -137,7 +170,7 @@ def check_target_table(name, table, where=None) -> dict:
     for key in table:
         if key not in MUSCLES:
             raise ConfigError(f"unknown muscle {key!r} in {where}; valid: {_valid(MUSCLES)}")
-    full = default_target_lambdas()[name]
+    full = dict((base or default_target_lambdas())[name])
     full.update({m: _finite_number(v, f"{where} {m}") for m, v in table.items()})
     return full
 
@@ -155,6 +188,9 @@ class Config:
     sequence: str | None = None
     palate: bool = True
     k_target: str | None = None
+    # a SPEECHart speaker file and a targets file (``python -m tongue_ti.calibration``), paths
+    speaker: str | None = None
+    targets_file: str | None = None
     timing: Timing = field(default_factory=Timing)
     targets: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
@@ -163,8 +199,9 @@ class Config:
 
     # -- reading --------------------------------------------------------------------------
     @staticmethod
-    def from_dict(doc: dict, source: str = "configuration") -> "Config":
-        """Check ``doc`` (the TOML layout of this module's docstring) and build a Config."""
+    def from_dict(doc: dict, source: str = "configuration", root=None) -> "Config":
+        """Check ``doc`` (the TOML layout of this module's docstring) and build a Config
+        (relative ``speaker``/``targets_file`` paths are relative to ``root`` when given)."""
         _check_keys(doc, TOP_LEVEL_KEYS + SECTIONS, f"{source} (top level)")
         out = {}
         if "sequence" in doc:
@@ -179,12 +216,23 @@ class Config:
             if doc["k_target"] not in ("k_front", "k_back"):
                 raise ConfigError(f"k_target = {doc['k_target']!r}: allowed 'k_front', 'k_back'")
             out["k_target"] = doc["k_target"]
+        for key in ("speaker", "targets_file"):
+            if key in doc:
+                if not isinstance(doc[key], str) or not doc[key]:
+                    raise ConfigError(f"{key} = {doc[key]!r} of {source} must be a file path")
+                where = Path(doc[key]) if root is None else root / doc[key]
+                if not where.is_file():
+                    raise ConfigError(f"{key} = {doc[key]!r} of {source}: file {str(where)!r} "
+                                      "not found")
+                out[key] = str(where)
+        base_targets = default_target_lambdas(out.get("speaker"), out.get("targets_file"))
         timing = doc.get("timing", {})
         _check_keys(timing, TIMING_KEYS + TIMING_ALIASES, f"[timing] of {source}")
         out["timing"] = timing_from_dict(timing, "[timing]")
         targets = doc.get("targets", {})
         _check_keys(targets, TARGET_NAMES, f"[targets] of {source}")
-        out["targets"] = {name: check_target_table(name, t) for name, t in targets.items()}
+        out["targets"] = {name: check_target_table(name, t, base=base_targets)
+                          for name, t in targets.items()}
         params = {}
         for section, valid in (("model", MODEL_KEYS), ("solver", SOLVER_KEYS)):
             table = doc.get(section, {})
@@ -216,25 +264,39 @@ class Config:
     def from_file(path) -> "Config":
         path = Path(path)
         doc = _read_toml(path, "configuration file", "see the layout in tongue_ti.config's docstring")
-        return Config.from_dict(doc, source=str(path))
+        return Config.from_dict(doc, source=str(path), root=path.parent)
 
     # -- combining ------------------------------------------------------------------------
     def merged(self, *, sequence=None, palate=None, k_target=None, timing=None, targets=None,
-               params=None, sweep=(), sweep_out=None) -> "Config":
+               params=None, sweep=(), sweep_out=None, speaker=None, targets_file=None) -> "Config":
         """A copy with later settings (e.g. command-line options) on top; ``timing`` a dict of
-        Timing keys, ``targets`` {name: partial λ table}, ``params`` ModelParams overrides."""
+        Timing keys, ``targets`` {name: partial λ table}, ``params`` ModelParams overrides,
+        ``speaker``/``targets_file`` paths."""
         t = timing_from_dict(timing, "timing", base=self.timing) if timing else self.timing
+        speaker = str(speaker) if speaker else self.speaker
+        targets_file = str(targets_file) if targets_file else self.targets_file
+        shipped = self.base_targets(speaker, targets_file)
         new_targets = dict(self.targets)
         for name, table in (targets or {}).items():
-            base = dict(new_targets.get(name) or default_target_lambdas().get(name, {}))
+            base = dict(new_targets.get(name) or shipped.get(name, {}))
             base.update(table)
-            new_targets[name] = check_target_table(name, base)
+            new_targets[name] = check_target_table(name, base, base=shipped)
         new_params = check_params({**self.params, **(params or {})})
         return replace(self, sequence=sequence if sequence is not None else self.sequence,
                        palate=self.palate if palate is None else bool(palate),
                        k_target=k_target or self.k_target, timing=t, targets=new_targets,
                        params=new_params, sweep=tuple(self.sweep) + tuple(sweep),
-                       sweep_out=sweep_out or self.sweep_out)
+                       sweep_out=sweep_out or self.sweep_out, speaker=speaker,
+                       targets_file=targets_file)
+
+    def base_targets(self, speaker=None, targets_file=None) -> dict:
+        """{target: {muscle: λ}} a target left out of ``targets`` takes: the shipped ones (or
+        ``targets_file``'s) for the tongue of ``speaker`` (default: this Config's)."""
+        return default_target_lambdas(speaker or self.speaker, targets_file or self.targets_file)
+
+    def model(self):
+        """The tongue this configuration runs on: the speaker's, or None (the default)."""
+        return speaker_model(self.speaker) if self.speaker else None
 
     # -- using ----------------------------------------------------------------------------
     def simulate_kwargs(self) -> dict:
@@ -245,7 +307,11 @@ class Config:
         kw.update(palate=self.palate, timing_ms=self.timing)
         if self.k_target:
             kw["k_target"] = self.k_target
-        if self.targets:
+        if self.speaker:
+            kw["model"] = self.model()
+        if self.targets_file:
+            kw["targets"] = {**self.base_targets(), **{n: dict(t) for n, t in self.targets.items()}}
+        elif self.targets:
             kw["targets"] = {n: dict(t) for n, t in self.targets.items()}
         kw.update(self.params)
         return kw
@@ -258,6 +324,9 @@ class Config:
         doc["palate"] = self.palate
         if self.k_target:
             doc["k_target"] = self.k_target
+        for key in ("speaker", "targets_file"):
+            if getattr(self, key):
+                doc[key] = str(Path(getattr(self, key)).resolve())
         doc["timing"] = asdict(self.timing)
         model = {k: list(v) if isinstance(v, tuple) else v
                  for k, v in self.params.items() if k in MODEL_KEYS}
@@ -340,15 +409,15 @@ def _read_toml(path: Path, what: str, hint: str) -> dict:
         raise ConfigError(f"{path}: not valid TOML ({exc}); {hint}") from None
 
 
-def read_target_file(path, name) -> dict:
+def read_target_file(path, name, base=None) -> dict:
     """λ table of target ``name`` from a TOML file: ``GGp = 30.5`` … at the top level or under a
-    ``[lambda_mm]`` table; muscles left out keep the shipped λ."""
+    ``[lambda_mm]`` table; muscles left out keep the λ of ``base`` (default the shipped)."""
     path = Path(path)
     doc = _read_toml(path, "target file", "write one 'GGp = 30.5' line per muscle")
     if "lambda_mm" in doc:
         _check_keys(doc, ("lambda_mm", "description"), str(path))
         doc = doc["lambda_mm"]
-    return check_target_table(name, doc, where=str(path))
+    return check_target_table(name, doc, where=str(path), base=base)
 
 
 def validate_simulate_kwargs(kwargs: dict) -> None:
@@ -368,8 +437,9 @@ def validate_simulate_kwargs(kwargs: dict) -> None:
     kw.pop("palate", None)
     targets = kw.pop("targets", None)
     dt = kw.pop("dt_s", None)
+    model = kw.pop("model", None) or TongueModel.default()
     params = check_params(kw)
-    model = TongueModel.default().with_params(**params)
+    model = model.with_params(**params)
     _check_dt(model.params.dt_s if dt is None else dt)
     resolve_targets(targets, model.muscles.rest_lambda_mm())
 
@@ -384,7 +454,7 @@ def config_from_result(config: dict) -> Config:
     targets = {n: dict(zip(MUSCLES, map(float, lam))) if not isinstance(lam, dict) else dict(lam)
                for n, lam in config.get("targets", {}).items()}
     return Config(sequence=config.get("sequence"), palate=bool(config.get("palate", True)),
-                  k_target=config.get("k_target"),
+                  k_target=config.get("k_target"), speaker=config.get("speaker"),
                   timing=Timing(**config["timing_ms"]) if "timing_ms" in config else Timing(),
                   targets=targets, params=params)
 
@@ -549,12 +619,13 @@ def sweep_runs(base: Config, axes) -> list:
     if n > MAX_SWEEP_RUNS:
         raise ConfigError(f"the sweep has {n} runs, more than {MAX_SWEEP_RUNS}; use fewer points")
     runs = []
+    shipped = base.base_targets()  # the speaker's, when the base names one
     for combo in itertools.product(*(a.values for a in axes)):
         targets, params, timing = {}, {}, {}
         for axis, value in zip(axes, combo):
             if axis.kind in ("lambda_shift", "balance_shift"):
                 table = dict(targets.get(axis.target) or base.targets.get(axis.target)
-                             or default_target_lambdas()[axis.target])
+                             or shipped[axis.target])
                 if axis.kind == "lambda_shift":
                     table[axis.muscle] += value
                 else:
