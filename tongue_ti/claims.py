@@ -39,6 +39,12 @@ class Claim:
     near_edge: bool = False
 
     @property
+    def beyond_paper(self) -> bool:
+        """A row the paper does not make (its ``section`` starts with "beyond the paper", e.g.
+        the speakers of issue 16): listed apart from the paper's claims."""
+        return self.section.lower().startswith("beyond the paper")
+
+    @property
     def status(self) -> str:
         """'holds', 'fails' or 'not-measured' (only a literal True counts as holding)."""
         if self.holds is True:
@@ -77,17 +83,22 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
     """Write a self-contained HTML table of ``claims`` to ``path``; returns the path.
 
     Rows are green (holds), red (does not hold) or grey (not measured); the page is the
-    template ``tongue_ti/templates/claims.html.j2``.
+    template ``tongue_ti/templates/claims.html.j2``.  Rows beyond the paper
+    (:attr:`Claim.beyond_paper`) come in a table of their own after the paper's, with their own
+    counts.
     """
     from .templating import render
 
     claims = [c if isinstance(c, Claim) else Claim.from_dict(c) for c in claims]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    doc = render("claims.html.j2", claims=claims, title=title, subtitle=subtitle,
-                 back_link=back_link, labels=_LABEL,
-                 counts={k: sum(c.status == k for c in claims) for k in _LABEL},
-                 n_edge=sum(c.near_edge for c in claims),
+    paper_claims = [c for c in claims if not c.beyond_paper]
+    beyond = [c for c in claims if c.beyond_paper]
+    doc = render("claims.html.j2", claims=paper_claims, beyond=beyond, title=title,
+                 subtitle=subtitle, back_link=back_link, labels=_LABEL,
+                 counts={k: sum(c.status == k for c in paper_claims) for k in _LABEL},
+                 beyond_counts={k: sum(c.status == k for c in beyond) for k in _LABEL},
+                 n_edge=sum(c.near_edge for c in paper_claims),
                  now=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
     path.write_text(doc, encoding="utf-8")
     return path

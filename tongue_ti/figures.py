@@ -168,6 +168,30 @@ MUSCLE_COLOURS = {"GGp": "#1f77b4", "GGa": "#17becf", "HG": "#d62728", "STY": "#
 TRACKED_MARKERS = ("o", "s", "^", "D")
 PALATAL_VIEW = dict(xlim=(60, 120), ylim=(90, 125))
 SAGITTAL_VIEW = dict(xlim=(30, 150), ylim=(40, 135))
+# the default tongue's junction of hard palate and velum: the views above are placed around it,
+# and move with a speaker's own junction (TongueModel.from_speechart)
+_DEFAULT_JUNCTION = (93.0, 115.2)
+
+
+def _shifted(view, model):
+    if model is None or getattr(model, "source", None) is None:
+        return dict(view)
+    jx, jy = (float(v) for v in model.vocal_tract.hard_palate[-1])
+    dx, dy = jx - _DEFAULT_JUNCTION[0], jy - _DEFAULT_JUNCTION[1]
+    return dict(xlim=(view["xlim"][0] + dx, view["xlim"][1] + dx),
+                ylim=(view["ylim"][0] + dy, view["ylim"][1] + dy))
+
+
+def palatal_view(model=None) -> dict:
+    """The palatal close-up's limits: PALATAL_VIEW for the default tongue, the same window
+    around a speaker's own hard palate–velum junction."""
+    return _shifted(PALATAL_VIEW, model)
+
+
+def vcv_view(model=None) -> dict:
+    """The sagittal view of Figures 3–9 (x 35–135, y 45–130 mm for the default tongue), moved
+    with a speaker's junction."""
+    return _shifted(dict(xlim=(35, 135), ylim=(45, 130)), model)
 
 
 def _model(model):
@@ -224,7 +248,7 @@ def figure_shapes(shapes, model=None, *, title="", rest=True, palate_view=False,
     ncols = ncols or min(n, 4)
     nrows = int(np.ceil(n / ncols))
     fig = Figure(figsize=(3.8 * ncols, 3.5 * nrows))
-    view = PALATAL_VIEW if palate_view else dict(xlim=(35, 135), ylim=(45, 130))
+    view = palatal_view(model) if palate_view else vcv_view(model)
     for k, nodes in enumerate(shapes):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         draw_vocal_tract(ax, model.vocal_tract)
@@ -267,7 +291,7 @@ def figure5_consonant_targets(k_back_nodes, k_front_nodes, model=None, *,
         draw_contour(ax, model.mesh.nodes, model.mesh, color="k", ls=":", lw=1.0)
         draw_contour(ax, nodes, model.mesh, color="#c0392b", lw=1.8)
         ax.set_title(name)
-        set_sagittal_axes(ax, xlim=(35, 135), ylim=(45, 130), anterior_marker=(k == 0))
+        set_sagittal_axes(ax, **vcv_view(model), anterior_marker=(k == 0))
     ax = fig.add_subplot(3, 1, 3)
     draw_vocal_tract(ax, model.vocal_tract)
     d = model.mesh.dorsal_nodes
@@ -285,7 +309,7 @@ def figure5_consonant_targets(k_back_nodes, k_front_nodes, model=None, *,
                       label=f"{name}: nodes in contact")
     ax.legend(fontsize=7)
     ax.set_title("palatal region")
-    set_sagittal_axes(ax, **PALATAL_VIEW, anterior_marker=False)
+    set_sagittal_axes(ax, **palatal_view(model), anterior_marker=False)
     fig.tight_layout()
     return fig
 
@@ -310,7 +334,7 @@ def figure_vcv_trajectories(result, model=None, *, title=None) -> Figure:
     fig = Figure(figsize=(7, 10))
     idx = result.closure_index
     release = idx[1] if idx is not None else len(result.time_s) - 1
-    for k, view in enumerate((dict(xlim=(35, 135), ylim=(45, 130)), PALATAL_VIEW)):
+    for k, view in enumerate((vcv_view(model), palatal_view(model))):
         ax = fig.add_subplot(2, 1, k + 1)
         draw_vocal_tract(ax, model.vocal_tract, palate=result.palate or True)
         draw_contour(ax, result.nodes_mm[0], model.mesh, color="k", lw=1.4)
@@ -730,3 +754,64 @@ def animate_sequence(result, path, model=None, *, max_frames=60, interval_ms=80,
         anim.save(str(path), writer=PillowWriter(fps=max(1, int(round(1000 / interval_ms)))))
         return path
     raise ValueError(f"animate_sequence: unsupported file type {path.suffix!r} (use .html or .gif)")
+
+
+# ============================================================================================
+# Speakers (issue 16)
+# ============================================================================================
+def figure_speaker_rest(model, name="") -> Figure:
+    """A speaker's rest mesh in its vocal tract (Figure 1's drawing), its hard palate–velum
+    junction marked."""
+    fig = figure1_mesh(model)
+    ax = fig.axes[0]
+    jx, jy = model.vocal_tract.hard_palate[-1]
+    ax.plot([jx], [jy], marker="|", ms=16, mew=2, color="#c0392b", ls="none")
+    ax.annotate("hard palate | velum", xy=(jx, jy), xytext=(4, 10), textcoords="offset points",
+                fontsize=8, color="#c0392b")
+    ax.set_title(f"speaker {name}: " + ax.get_title(), fontsize=10)
+    return fig
+
+
+def figure_speakers_slides(rows, sequences=("aka", "uku", "iki", "ika")) -> Figure:
+    """Node 3's forward slide during the closure per sequence, one marker per speaker (the
+    default model a black star); filled: counter-clockwise (forward) loop, open: clockwise;
+    a run without closure or that diverged is listed under the axis instead."""
+    fig = Figure(figsize=(8.2, 4.6))
+    ax = fig.add_subplot(1, 1, 1)
+    speakers = sorted({r["speaker"] for r in rows if r["speaker"] != "default"})
+    markers = dict(zip(speakers, ("o", "s", "^", "D", "v", "P", "X", "h")))
+    colours = dict(zip(speakers, ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+                                  "#8c564b", "#e377c2", "#7f7f7f")))
+    missing = []
+    for r in rows:
+        if r["sequence"] not in sequences:
+            continue
+        k = sequences.index(r["sequence"])
+        v = r.get("node3_forward_slide_mm", float("nan"))
+        if r["status"] == "diverged" or not np.isfinite(v):
+            missing.append(f"{r['speaker']} [{r['sequence']}]: "
+                           + ("diverged" if r["status"] == "diverged" else "no closure"))
+            continue
+        ccw = r["node3_loop"] == "counter-clockwise"
+        if r["speaker"] == "default":
+            ax.plot(k, v, marker="*", ms=15, color="k", mfc="k" if ccw else "w", ls="none")
+            continue
+        j = speakers.index(r["speaker"])
+        c = colours[r["speaker"]]
+        ax.plot(k + 0.08 * (j - (len(speakers) - 1) / 2), v, marker=markers[r["speaker"]], ms=8,
+                color=c, mfc=c if ccw else "w", mew=1.6, ls="none")
+    for name in speakers:
+        ax.plot([], [], marker=markers[name], color=colours[name], ls="none", label=name)
+    ax.plot([], [], marker="*", color="k", ms=12, ls="none", label="default model")
+    ax.plot([], [], marker="o", color="0.4", mfc="0.4", ls="none", label="filled: forward loop")
+    ax.plot([], [], marker="o", color="0.4", mfc="w", ls="none", label="open: backward loop")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xticks(range(len(sequences)), [f"[{s}]" for s in sequences])
+    ax.set_xlim(-0.5, len(sequences) - 0.5)
+    ax.set_ylabel("node 3 forward slide during closure (mm)")
+    ax.legend(fontsize=7.5, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.grid(True, axis="y", lw=0.3, alpha=0.6)
+    if missing:
+        ax.set_title("not shown: " + "; ".join(missing), fontsize=7.5, wrap=True)
+    fig.tight_layout()
+    return fig
