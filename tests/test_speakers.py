@@ -125,7 +125,7 @@ def test_cli_simulate_and_targets_with_speaker(tmp_path, capsys, speaker):
                    SHORT_CLI, "--out", str(npz)])
     out = capsys.readouterr().out
     assert rc == 0
-    assert "[aka]  speaker cs_model  palate on" in out
+    assert "[aka]  speaker cs  palate on" in out
     saved = cfgmod.read_config(tmp_path / "r.config.toml")
     assert saved.speaker == str(SPEAKER.resolve())
     kw = saved.simulate_kwargs()

@@ -322,8 +322,8 @@ def format_summary(result, wall_s=None) -> str:
     row = result.summary_row()
     sim_ms = 1e3 * float(result.time_s[-1])
     speaker = result.config.get("speaker")
-    head = (f"[{result.sequence}]  " + (f"speaker {Path(speaker).stem}  " if speaker else "")
-            + f"palate {'on' if result.palate else 'off'}  "
+    who = f"speaker {Path(speaker).stem.removesuffix('_model')}  " if speaker else ""
+    head = (f"[{result.sequence}]  {who}palate {'on' if result.palate else 'off'}  "
             f"dt {1e3 * result.dt_s:g} ms  {sim_ms:.0f} ms simulated")
     if wall_s is not None:
         head += f" in {wall_s:.1f} s"
@@ -367,7 +367,7 @@ def run_name(cfg, values=None) -> str:
     if values is not None:
         parts = [f"{c}={_num(v)}" for c, v in values.items()]
     else:
-        parts = [f"speaker {Path(cfg.speaker).stem}"] if cfg.speaker else []
+        parts = [f"speaker {Path(cfg.speaker).stem.removesuffix('_model')}"] if cfg.speaker else []
         parts += [] if cfg.palate else ["no palate"]
         if cfg.k_target:
             parts.append(f"k_target={cfg.k_target}")
