@@ -185,3 +185,20 @@ def test_report_without_speaker_files_says_so(tmp_path, monkeypatch):
     html = speakers.table_html([], speakers_found=False)
     assert "were not found" in html and str(tmp_path / "absent") in html
     assert speakers.read_rows(tmp_path) == {"rows": [], "calibrations": {}, "speakers": []}
+
+
+def test_a_target_on_the_range_edge_stays_inside_it():
+    """A grid point at 0.40 × rest λ (the [k] grid's end) is written and carried over inside
+    the allowed range, not 5e-5 mm outside it by rounding."""
+    from tongue_ti.calibration import _stored_mm
+    from tongue_ti.control import LAMBDA_RANGE_OF_REST, check_lambda
+
+    rest = np.array([50.16347, 48.75121, 52.48093, 79.51234, 79.53311, 68.37456, 18.51299])
+    lo, hi = LAMBDA_RANGE_OF_REST
+    for r in rest:
+        assert lo * r <= _stored_mm(lo * r, r) <= lo * r + 1e-4
+        assert hi * r - 1e-4 <= _stored_mm(hi * r, r) <= hi * r
+    edge = np.array([_stored_mm(lo * r, r) for r in rest])
+    check_lambda(edge, rest)  # does not raise
+    with pytest.raises(ValueError, match="outside the allowed range"):
+        check_lambda(edge - 1e-3, rest)

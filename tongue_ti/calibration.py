@@ -156,6 +156,24 @@ DEFAULT_GOALS = (
 )
 
 
+def _stored_mm(lam_mm, rest_mm, digits=4):
+    """λ rounded to ``digits`` decimals for the targets file, kept inside the allowed range
+    (``LAMBDA_RANGE_OF_REST`` × rest λ): a grid point on the range's edge (0.40 × rest) must not
+    round out of it."""
+    import math
+
+    from .control import LAMBDA_RANGE_OF_REST
+
+    q = 10.0 ** digits
+    lo, hi = (float(rest_mm) * f for f in LAMBDA_RANGE_OF_REST)
+    v = round(float(lam_mm), digits)
+    if v < lo:
+        v = math.ceil(lo * q) / q
+    elif v > hi:
+        v = math.floor(hi * q) / q
+    return v
+
+
 def _lambda_for(rest, fractions: dict):
     lam = rest * SILENT_FRACTION
     for m, f in fractions.items():
@@ -425,7 +443,7 @@ def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, 
             if verbose:
                 print(goal.target, "NOT calibrated:", failure)
         entry = {
-            "lambda_mm": {m: round(float(lam[i]), 4) for i, m in enumerate(MUSCLES)},
+            "lambda_mm": {m: _stored_mm(lam[i], rest[i]) for i, m in enumerate(MUSCLES)},
             "recruits": list(goal.recruits) + list((goal.fixed or {}).keys()),
             "fractions_of_rest": {**(goal.fixed or {}), **{m: round(v, 4) for m, v in fractions.items()}},
             "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},

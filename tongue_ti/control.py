@@ -191,7 +191,16 @@ def targets_for_rest(rest_lambda_mm, path=None) -> dict:
               for name, entry in doc["targets"].items()}
     if np.allclose(rest, rest_file, rtol=0.0, atol=REST_MATCH_MM):
         return stored
-    return {name: lam / rest_file * rest for name, lam in stored.items()}
+    lo, hi = LAMBDA_RANGE_OF_REST
+    out = {}
+    for name, lam in stored.items():
+        f = lam / rest_file
+        # a fraction on the range's edge (a grid point at 0.40 × rest) stays on it: the file's
+        # 4-decimal rounding of λ and rest λ must not move it out
+        f = np.where(np.abs(f - lo) < 1e-4, np.maximum(f, lo), f)
+        f = np.where(np.abs(f - hi) < 1e-4, np.minimum(f, hi), f)
+        out[name] = f * rest
+    return out
 
 
 def as_lambda_vector(value, name="target") -> np.ndarray:
