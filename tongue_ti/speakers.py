@@ -413,3 +413,42 @@ def _criteria_cells(rows, calibrations):
             cells.append(note + ("FAILS: " + "; ".join(failed) if failed else "all hold"))
         out.append((name, cells))
     return out
+
+
+def table_text(rows, sequences=SEQUENCES) -> str:
+    """The cross-speaker table as Markdown text (the closing note of issue 16): per sequence
+    the default model's row, each speaker's, then the spread over the speakers."""
+    cols = [("speaker", "speaker"), ("status", "run"),
+            ("closure_behind_junction_mm", "closure − junction x (mm)"),
+            ("closure_duration_ms", "closure (ms)"),
+            ("node3_forward_slide_mm", "node 3 fwd slide (mm)"), ("node3_loop", "node 3 loop"),
+            ("GGp_peak_force_n", "GGp"), ("GGa_peak_force_n", "GGa"), ("HG_peak_force_n", "HG"),
+            ("STY_peak_force_n", "STY (N)")]
+    sp = {e["sequence"]: e for e in spread(rows, sequences)}
+    lines = []
+    for s in sequences:
+        sel = sorted((r for r in rows if r["sequence"] == s),
+                     key=lambda r: (r["speaker"] != "default", r["speaker"]))
+        if not sel:
+            continue
+        lines += [f"[{s}]", "| " + " | ".join(h for _, h in cols) + " |",
+                  "|" + "---|" * len(cols)]
+        for r in sel:
+            cells = [_cell(r.get(k), k) if k in r else "" for k, _ in cols]
+            if r["status"] != "ok" and r.get("problem"):
+                cells[1] += f" ({r['problem']})"
+            lines.append("| " + " | ".join(cells) + " |")
+        e = sp.get(s)
+        if e and e["n_speakers"]:
+            cells = [f"spread ({e['n_speakers']} speakers)", ""]
+            for k, _ in cols[2:]:
+                if k == "node3_loop":
+                    cells.append(f"ccw {e['loops']['counter-clockwise']}, "
+                                 f"cw {e['loops']['clockwise']}")
+                elif k in SPREAD_COLUMNS and e[k]["n"]:
+                    cells.append(f"{e[k]['min']:.2f}–{e[k]['max']:.2f} ({e[k]['range']:.2f})")
+                else:
+                    cells.append("")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
