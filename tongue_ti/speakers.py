@@ -244,6 +244,15 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
                      tolerance="no folded element, no divergence, Newton converged",
                      holds=(not bad) if ran >= set(SEQUENCES) else (False if bad else None)))
 
+    closed = [r for r in mine if r["status"] != "diverged"]
+    open_ = [f"{r['speaker']} [{r['sequence']}]" for r in closed
+             if not math.isfinite(r.get("closure_duration_ms", math.nan))]
+    out.append(Claim("speakers_closure", section,
+                     "every speaker's [k] closes against the palate (a dorsal node in contact) in "
+                     "each sequence it ran", measured=("no closure in " + ", ".join(open_))
+                     if open_ else f"closure in all {len(closed)} runs",
+                     tolerance="a closure in every run", holds=not open_ if closed else None))
+
     def loop_cells(seqs, want):
         cells, ok = [], True
         for n in names:
