@@ -55,13 +55,16 @@ def test_targets_carry_over_as_fractions_of_rest(speaker):
 
 
 def _speaker_goals_cheap(model):
-    """The default goals on the speaker's palate with two grid points per muscle."""
+    """The default goals on the speaker's palate with two grid points per muscle and no
+    refinement (every goal picks by least force, which is not refined): a cheap calibration
+    that goes through the whole procedure."""
     from dataclasses import replace
 
     from tongue_ti.calibration import goals_for
 
     goals, _ = goals_for(model)
-    return tuple(replace(g, grid=(g.grid[0], g.grid[len(g.grid) // 2])) for g in goals)
+    return tuple(replace(g, grid=(g.grid[0], g.grid[len(g.grid) // 2]), select="least_force")
+                 for g in goals)
 
 
 @needs_speakers
