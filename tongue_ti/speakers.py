@@ -206,6 +206,7 @@ def table_columns():
     """(column key, heading) of the cross-speaker table."""
     return [("speaker", "speaker"), ("sequence", "sequence"), ("status", "run"),
             ("closure_behind_junction_mm", "closure behind junction (mm)"),
+            ("closure_columns", "dorsal columns in contact (16 = tip)"),
             ("closure_duration_ms", "closure (ms)"),
             ("node3_forward_slide_mm", "node 3 forward slide (mm)"),
             ("node3_loop", "node 3 loop"),
@@ -358,7 +359,7 @@ def read_rows(folder, quick=False) -> dict:
 
 def _cell(value, key):
     if key == "closure_columns":
-        return ",".join(map(str, value))
+        return ",".join(map(str, value or []))
     if isinstance(value, float):
         if not math.isfinite(value):
             return "no closure" if key.startswith(("closure", "node3_forward")) else ""
@@ -429,7 +430,7 @@ def table_text(rows, sequences=SEQUENCES) -> str:
     the default model's row, each speaker's, then the spread over the speakers."""
     cols = [("speaker", "speaker"), ("status", "run"),
             ("closure_behind_junction_mm", "closure − junction x (mm)"),
-            ("closure_duration_ms", "closure (ms)"),
+            ("closure_columns", "columns"), ("closure_duration_ms", "closure (ms)"),
             ("node3_forward_slide_mm", "node 3 fwd slide (mm)"), ("node3_loop", "node 3 loop"),
             ("GGp_peak_force_n", "GGp"), ("GGa_peak_force_n", "GGa"), ("HG_peak_force_n", "HG"),
             ("STY_peak_force_n", "STY (N)")]
