@@ -90,3 +90,35 @@ def test_the_record_views_are_the_columns_of_one_record_array():
     assert s.rec_m[1, 2, 4] == 7.0
     s.rec[0, 1, 2 * 5 + 1] = 3.0  # node 5's y
     assert s.rec_x[0, 1, 5, 1] == 3.0
+
+
+def test_a_pack_that_outlives_its_taichi_program_frees_nothing_in_the_next():
+    # Taichi 1.7 frees an argpack's buffer in whatever program is current when the Python object
+    # dies; a pack kept past ti.reset() (a traceback's frame, a reference cycle) must leave the
+    # next program's buffers alone (kernels.state._ProgramArgPack)
+    import gc
+
+    import tongue_ti
+    from taichi.lang import impl
+
+    stale = [ks.pack("contact", ks.ContactArrays.none()) for _ in range(4)]
+    assert all(p._runtime() is impl.get_runtime() for p in stale)
+    tongue_ti.reset()
+    tongue_ti.init(arch="cpu")
+    live = ks.pack("contact", ks.ContactArrays.none())
+    assert all(p._runtime() is not impl.get_runtime() for p in stale)
+    called = []
+    original = ks.ArgPack.__del__
+    try:
+        ks.ArgPack.__del__ = lambda self: called.append(self)
+        del stale
+        gc.collect()
+        assert called == []  # none of the stale packs freed a buffer of this program
+    finally:
+        ks.ArgPack.__del__ = original
+    # and the live one still launches
+    from tongue_ti.engine import Simulator
+
+    sim = Simulator(tongue_ti.TongueModel.default(), batch=1)
+    sim.run(2, 1e-3)
+    assert sim.state.code[0] == 0 and live._runtime() is impl.get_runtime()

@@ -1,9 +1,12 @@
 """Allocation of the batched arrays that :func:`tongue_ti.kernels.step.run_steps` works on."""
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
+from taichi.lang import impl
+from taichi.lang.argpack import ArgPack
 
 from . import fe
 from . import step as st
@@ -105,10 +108,35 @@ def long_terms(muscles: MuscleArrays, half_width: int):
     return fib_long, seg_long, np.asarray(slot_fib, np.int32), np.asarray(slot_seg, np.int32)
 
 
+class _ProgramArgPack(ArgPack):
+    """A Taichi argpack that frees its buffer only in the Taichi program that made it.
+
+    Taichi 1.7's ``ArgPack.__del__`` frees the pack's buffer in whatever program is current.  A
+    pack that outlives ``ti.reset()`` (held by a traceback, e.g. of a Ctrl-C during a launch, or
+    by a reference cycle) would then free, in the next program, the buffer of whichever live pack
+    reused the dead one's address, and that pack's launch fails with "invalid
+    DeviceAllocation".  The old program's buffers are gone with it, so a stale pack frees
+    nothing."""
+
+    def __init__(self, members, dtype, entries):
+        super().__init__(members, dtype, entries)
+        self._runtime = weakref.ref(impl.get_runtime())
+
+    def __del__(self):
+        runtime = getattr(self, "_runtime", None)
+        if runtime is not None and runtime() is impl.get_runtime():
+            super().__del__()
+
+
 def pack(group, source):
     """The kernels' argpack of ``group`` filled with ``source``'s attributes of the same names
-    (the members :data:`tongue_ti.kernels.step.PACK_MEMBERS` ``[group]``)."""
-    return st.PACK_TYPES[group](**{name: getattr(source, name) for name in st.PACK_MEMBERS[group]})
+    (the members :data:`tongue_ti.kernels.step.PACK_MEMBERS` ``[group]``): arrays as they are,
+    the one scalar (``n_contact``) as an int."""
+    pack_type = st.PACK_TYPES[group]
+    entries = {name: getattr(source, name) for name in st.PACK_MEMBERS[group]}
+    if "n_contact" in entries:
+        entries["n_contact"] = int(entries["n_contact"])
+    return _ProgramArgPack(pack_type.members, pack_type.dtype, entries)
 
 
 def record_layout(n_nodes, n_dorsal, n_elements):
