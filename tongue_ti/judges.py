@@ -22,7 +22,7 @@ __all__ = ["CLAIM_GROUPS", "EDGE_BAND", "LARGE_SHIFT", "SMALL_SHIFT", "claims", 
            "closure_target_distances_mm"]
 
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "fig12", "fig13",
-                "fig14", "contact", "forces", "fig3", "targets", "mesh")
+                "fig14", "contact", "forces", "fig3", "targets", "mesh", "stability")
 
 _NOT_RUN = "not measured: this report did not run {}"
 
@@ -552,13 +552,16 @@ def target_checks(vowel_eqs: dict | None, consonant_eqs: dict | None, model=None
 
 def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
            palate=None, muscle_actions_=None, vowel_eqs=None, consonant_eqs=None,
-           groups=None, model=None, suffix="") -> list:
+           stability_maps=None, groups=None, model=None, suffix="") -> list:
     """The paper's claims (docs/model.md, Measured outcomes) measured from whatever was run.
 
     ``results`` {sequence: SimulationResult} (VCV runs with palate); ``reversal_aka`` /
     ``reversal_iki`` :class:`ReversalSearch`; ``palate`` :class:`PalateComparison`;
     ``muscle_actions_`` the dict of :func:`muscle_actions`; ``vowel_eqs`` / ``consonant_eqs``
-    {name: Equilibrium} for the ``targets`` group.  ``groups`` selects rows (names in
+    {name: Equilibrium} for the ``targets`` group; ``stability_maps`` {sequence:
+    :class:`tongue_ti.stability.StabilityMap`} for the ``stability`` group (the abstract's and
+    §3.3.2's "very stable" / "quite sensitive", judged by :func:`tongue_ti.stability.claims`).
+    ``groups`` selects rows (names in
     :data:`CLAIM_GROUPS`; default all): a group whose inputs are missing gives holds=None with
     the reason.  ``suffix`` is appended to every claim id (e.g. the sequence of a per-run
     report)."""
@@ -595,6 +598,10 @@ def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
             out += target_checks(vowel_eqs, consonant_eqs, model)
         elif g == "mesh":
             out += _claims_mesh(results, model)
+        elif g == "stability":
+            from .stability import claims as _stability_claims
+
+            out += _stability_claims(stability_maps)
     if suffix:
         from dataclasses import replace
 

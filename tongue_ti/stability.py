@@ -1,0 +1,583 @@
+"""Stability maps of the [k] target: node 3's slide and loop orientation over a 2-D grid of
+changes of the shipped [k] target (issue 17; the paper's abstract and §3.3.2: the forward loop
+"is very stable" for V1 = [a], [u] and "quite sensitive" for V1 = [i]).  No plotting here:
+:func:`tongue_ti.figures.figure_stability_maps` draws a :class:`StabilityMap`.
+
+The two axes, both in fractions of a muscle's rest λ (so 0.05 = 5 %, the "small" change of
+:data:`tongue_ti.judges.SMALL_SHIFT`), applied to the sequence's [k] target λ⁰ (k_back, or
+k_front after V1 = [i]) with the muscles' rest λ r:
+
+* **balance b** — Figures 12–13's direction, the GGp/STY balance of
+  :func:`tongue_ti.control.shifted_target`: a shift of ``b · r_GGp`` mm per muscle,
+  λ_GGp + b·r_GGp and λ_STY − b·r_GGp.  b > 0 is *backward* (more STY, less GGp: Figure 12's
+  shift for [aka]), b < 0 *forward* (Figure 13's for [iki]).  |b| is the largest relative λ
+  change the shift makes (GGp has the smaller rest λ), the measure the Figure 12–13 claims judge
+  (:meth:`tongue_ti.paper.ReversalSearch.relative_lambda_change`).
+* **strength s** — the overall strength of the command: every muscle the shipped target
+  recruits (λ⁰ < r: GGp, STY and IL in both [k] targets) gets λ − s·r; s > 0 a stronger
+  command (shorter λ), s < 0 a weaker one.  Each recruited λ changes by |s| of its rest λ.
+
+A point's target is λ⁰ + b·r_GGp·(e_GGp − e_STY) − s·Σ_recruited r_m e_m.  The full grid
+(:func:`full_grid`) is 21 × 21, b and s from −0.25 to +0.25 in steps of 0.025; quick mode
+(:func:`quick_grid`) 5 × 5 from −0.10 to +0.10.  The ±5 % *neighbourhood* of the shipped
+target is the grid points with |b| ≤ 0.05 and |s| ≤ 0.05 (5 × 5 = 25 points on the full
+grid, 3 × 3 on the quick one).
+
+A point whose λ leaves the model's range (0.4–1.6 × rest λ,
+:data:`tongue_ti.control.LAMBDA_RANGE_OF_REST`; the strong, backward corner, where λ_STY
+falls below 0.4 × rest) is not run: its row has status ``outside λ range`` and the reason.
+Every other point runs through :func:`tongue_ti.sweep`'s chunks (here, or on a Dask cluster
+with ``client``); a run that fails keeps its row with status ``failed`` and the error.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, InputTypeError, check_real
+from .muscles import MUSCLES
+
+__all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANGE",
+           "NEIGHBOURHOOD", "STABLE_SHARE", "SENSITIVE_SHARE", "OUTSIDE", "StabilityGrid",
+           "full_grid", "quick_grid", "recruited_muscles", "target_lambda_mm", "StabilityMap",
+           "stability_map", "stability_maps", "neighbourhood_share", "nearest_reversals",
+           "claims"]
+
+SEQUENCES = ("aka", "uku", "iki")
+FULL_N, FULL_HALF_RANGE = 21, 0.25     # 21 x 21, ±25 % of rest λ, steps of 2.5 %
+QUICK_N, QUICK_HALF_RANGE = 5, 0.10    # 5 x 5, ±10 %, steps of 5 %
+NEIGHBOURHOOD = 0.05                   # the ±5 % neighbourhood (judges.SMALL_SHIFT)
+STABLE_SHARE = 0.90                    # "very stable": at least this share keeps its orientation
+SENSITIVE_SHARE = 0.75                 # "quite sensitive": at most this share keeps it
+OUTSIDE = "outside λ range"            # status of a point that is not run
+_GRID_TOL = 1e-9                       # grid values equal to 0 or ±0.05 up to float noise
+
+
+def _check_axis(name, values):
+    if isinstance(values, (str, bytes)) or np.ndim(values) != 1:
+        raise InputTypeError(name, values, "a sequence of fractions of rest λ, e.g. "
+                             "(-0.05, 0, 0.05)", "is not a 1-D sequence of numbers")
+    vals = []
+    for k, v in enumerate(values):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise InputTypeError(f"{name}[{k}]", v, "a number in (-1, 1) (fraction of rest λ)",
+                                 f"is a {type(v).__name__}, not a number")
+        if not math.isfinite(float(v)) or not -1.0 < float(v) < 1.0:
+            raise InputError(f"{name}[{k}]", v, "a finite number in (-1, 1) (fraction of "
+                             "rest λ)", "is not a finite number in (-1, 1)"
+                             if not math.isfinite(float(v)) else "is out of range")
+        vals.append(float(v))
+    if not vals:
+        raise InputError(name, values, "at least 1 value", "is empty")
+    if any(b <= a for a, b in zip(vals, vals[1:])):
+        raise InputError(name, values, "strictly increasing values", "is not increasing")
+    return tuple(vals)
+
+
+@dataclass(frozen=True)
+class StabilityGrid:
+    """The grid: ``balance`` and ``strength`` values (fractions of rest λ, increasing; see the
+    module's docstring for what they do to the target)."""
+
+    balance: tuple
+    strength: tuple
+
+    def __post_init__(self):
+        object.__setattr__(self, "balance", _check_axis("balance", self.balance))
+        object.__setattr__(self, "strength", _check_axis("strength", self.strength))
+
+    @classmethod
+    def centred(cls, n=FULL_N, half_range=FULL_HALF_RANGE, n_strength=None,
+                half_range_strength=None) -> "StabilityGrid":
+        """``n`` balance values evenly spaced over ±``half_range`` and ``n_strength`` (default
+        ``n``) strength values over ±``half_range_strength`` (default ``half_range``); an odd
+        count puts the shipped target (0, 0) on the grid, n = 1 is the shipped target alone."""
+        n_strength = n if n_strength is None else n_strength
+        half_s = half_range if half_range_strength is None else half_range_strength
+        axes = []
+        for pname, count, half in (("n", n, half_range), ("n_strength", n_strength, half_s)):
+            if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+                raise InputError(pname, count, "a whole number >= 1 (grid points per axis)",
+                                 "is not a whole number >= 1")
+            hname = "half_range" if pname == "n" else "half_range_strength"
+            check_real(hname, half, "a finite number in [0, 1) (fraction of rest λ)",
+                       lo=0.0, hi=0.999)
+            if count == 1:
+                axes.append((0.0,))
+            else:
+                v = np.linspace(-float(half), float(half), int(count))
+                if count % 2:
+                    v[count // 2] = 0.0  # exactly
+                axes.append(tuple(float(x) for x in v))
+            if count > 1 and half == 0:
+                raise InputError(hname, half, "more than 0 when the axis has several points",
+                                 "gives repeated points")
+        return cls(balance=axes[0], strength=axes[1])
+
+    @property
+    def shape(self) -> tuple:
+        """(len(strength), len(balance)): maps are indexed [strength, balance]."""
+        return (len(self.strength), len(self.balance))
+
+    def points(self) -> list:
+        """[(balance, strength)] in run order: strength outer, balance inner."""
+        return [(b, s) for s in self.strength for b in self.balance]
+
+    def index(self, balance, strength):
+        """(i_strength, j_balance) of a grid point, or None when it is not on the grid."""
+        jb = [j for j, b in enumerate(self.balance) if abs(b - balance) <= _GRID_TOL]
+        js = [i for i, s in enumerate(self.strength) if abs(s - strength) <= _GRID_TOL]
+        return (js[0], jb[0]) if jb and js else None
+
+
+def full_grid() -> StabilityGrid:
+    """The full report's grid: 21 × 21, b and s over ±0.25 (steps of 0.025)."""
+    return StabilityGrid.centred(FULL_N, FULL_HALF_RANGE)
+
+
+def quick_grid() -> StabilityGrid:
+    """Quick mode's grid: 5 × 5, b and s over ±0.10 (steps of 0.05)."""
+    return StabilityGrid.centred(QUICK_N, QUICK_HALF_RANGE)
+
+
+def _sequence(sequence):
+    from .control import parse_sequence
+
+    if not isinstance(sequence, str):
+        raise InputTypeError("sequence", sequence, "a V1-k-V2 string such as 'aka', 'uku', 'iki'",
+                             f"is a {type(sequence).__name__}")
+    return parse_sequence(sequence)
+
+
+def recruited_muscles(target_lambda_mm, rest_lambda_mm) -> tuple:
+    """The muscles a target recruits: λ below the rest λ (GGp, STY, IL for both [k] targets)."""
+    lam, rest = np.asarray(target_lambda_mm, float), np.asarray(rest_lambda_mm, float)
+    return tuple(m for m, a, r in zip(MUSCLES, lam, rest) if a < r)
+
+
+def _delta_mm(balance, strength, base_lambda_mm, rest_lambda_mm) -> np.ndarray:
+    rest = np.asarray(rest_lambda_mm, float)
+    d = np.zeros(len(MUSCLES))
+    g, t = MUSCLES.index("GGp"), MUSCLES.index("STY")
+    d[g] += balance * rest[g]
+    d[t] -= balance * rest[g]
+    for m in recruited_muscles(base_lambda_mm, rest):
+        k = MUSCLES.index(m)
+        d[k] -= strength * rest[k]
+    return d
+
+
+def target_lambda_mm(balance, strength, base_lambda_mm, rest_lambda_mm) -> np.ndarray:
+    """(7,) the [k] target of grid point (``balance``, ``strength``) from the shipped target
+    ``base_lambda_mm`` (see the module's docstring)."""
+    return np.asarray(base_lambda_mm, float) + _delta_mm(balance, strength, base_lambda_mm,
+                                                         rest_lambda_mm)
+
+
+@dataclass
+class StabilityMap:
+    """One sequence's map: ``rows`` one dict per grid point (run order of
+    :meth:`StabilityGrid.points`) with ``balance``, ``strength``, ``balance_shift_mm`` (the
+    Figure 12–13 shift, mm per muscle, + backward), the target's λ (``lambda_<muscle>_mm``),
+    ``status`` (ok / warning / failed / outside λ range), the sweep's summary measures
+    (``node3_forward_slide_mm``, ``node3_loop``, ``node3_loop_area_mm2`` …) and ``error``."""
+
+    sequence: str
+    target_name: str
+    grid: StabilityGrid
+    rows: list
+    base_lambda_mm: np.ndarray
+    rest_lambda_mm: np.ndarray
+    dt_s: float
+    seconds: float = 0.0
+    recruited: tuple = ()
+    quick: bool = False
+    extra: dict = field(default_factory=dict)
+
+    def _grid_of(self, fn, fill=np.nan, dtype=float):
+        out = np.full(self.grid.shape, fill, dtype=dtype)
+        nb = len(self.grid.balance)
+        for k, row in enumerate(self.rows):
+            out[k // nb, k % nb] = fn(row)
+        return out
+
+    def values(self, column) -> np.ndarray:
+        """(n_strength, n_balance) a numeric column; nan where the row has none (a failed run,
+        a point outside the λ range, no closure for a closure measure)."""
+        def get(row):
+            v = row.get(column)
+            return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else np.nan
+        return self._grid_of(get)
+
+    def status(self) -> np.ndarray:
+        """(n_strength, n_balance) each point's status text."""
+        return self._grid_of(lambda r: r["status"], fill="", dtype=object)
+
+    def measured(self) -> np.ndarray:
+        """(n_strength, n_balance) True where the run finished (status ok or warning)."""
+        return self._grid_of(lambda r: r["status"] in ("ok", "warning"), fill=False, dtype=bool)
+
+    def orientation(self) -> np.ndarray:
+        """(n_strength, n_balance) node 3's loop: +1 counter-clockwise (the paper's forward
+        loop), −1 clockwise, 0 not measured (failed run or not run)."""
+        def code(row):
+            if row["status"] not in ("ok", "warning"):
+                return 0
+            return {"counter-clockwise": 1, "clockwise": -1}.get(row.get("node3_loop"), 0)
+        return self._grid_of(code, fill=0, dtype=int)
+
+    def forward_slide_mm(self) -> np.ndarray:
+        """(n_strength, n_balance) node 3's forward (−x) slide during closure (nan: no closure
+        or not measured)."""
+        return self.values("node3_forward_slide_mm")
+
+    def loop_area_mm2(self) -> np.ndarray:
+        return self.values("node3_loop_area_mm2")
+
+    @property
+    def centre(self):
+        """(i_strength, j_balance) of the shipped target, or None when the grid misses it."""
+        return self.grid.index(0.0, 0.0)
+
+    @property
+    def runs(self) -> int:
+        """The runs made (points outside the λ range are not runs)."""
+        return sum(r["status"] != OUTSIDE for r in self.rows)
+
+    def counts(self) -> dict:
+        """{status: number of points}."""
+        out = {}
+        for r in self.rows:
+            out[r["status"]] = out.get(r["status"], 0) + 1
+        return out
+
+    def failures(self) -> list:
+        """[(balance, strength, error)] of the runs that failed."""
+        return [(r["balance"], r["strength"], r["error"]) for r in self.rows
+                if r["status"] == "failed"]
+
+    def share(self, half=NEIGHBOURHOOD, edge_mm2=None) -> dict:
+        """:func:`neighbourhood_share` of this map."""
+        return neighbourhood_share(self.grid, self.orientation(), self.loop_area_mm2(), half=half,
+                                   edge_mm2=edge_mm2)
+
+    def reversals(self) -> dict:
+        """:func:`nearest_reversals` of this map (loop orientation and forward slide)."""
+        return {"loop": nearest_reversals(self.grid, self.orientation()),
+                "slide": nearest_reversals(self.grid, np.sign(np.nan_to_num(
+                    self.forward_slide_mm(), nan=0.0)).astype(int))}
+
+    def table(self) -> list:
+        """The rows (one per grid point)."""
+        return list(self.rows)
+
+
+def neighbourhood_share(grid, orientation, loop_area_mm2=None, *, half=NEIGHBOURHOOD,
+                        edge_mm2=None) -> dict:
+    """The share of the ±``half`` neighbourhood of the shipped target (grid points with
+    |b| ≤ half and |s| ≤ half) whose node 3 loop has the shipped target's orientation.
+
+    ``orientation`` (n_strength, n_balance) of +1 / −1 / 0 (0: not measured), ``loop_area_mm2``
+    the signed areas.  Returns ``points`` (in the neighbourhood), ``measured``, ``kept``,
+    ``share`` (kept / measured; nan when none is measured or the centre is not), ``centre``
+    (its orientation, +1 / −1 / 0) and, with areas, ``uncertain``: the measured points whose
+    |area| ≤ ``edge_mm2`` (default :data:`tongue_ti.judges.EDGE_BAND` mm²), whose orientation
+    last-bit differences could flip, with ``share_low`` / ``share_high`` the share with all of
+    them counted as reversed / kept."""
+    from .judges import EDGE_BAND
+
+    o = np.asarray(orientation)
+    if o.shape != grid.shape:
+        raise InputError("orientation", o.shape, f"an array of shape {grid.shape} (strength, "
+                         "balance)", "has the wrong shape")
+    centre = grid.index(0.0, 0.0)
+    if centre is None:
+        raise InputError("grid", grid, "a grid with balance 0 and strength 0 (the shipped "
+                         "target) among its points", "misses the shipped target")
+    check_real("half", half, "a finite number >= 0 (fraction of rest λ)", lo=0.0)
+    ib = np.array([abs(b) <= half + _GRID_TOL for b in grid.balance])
+    js = np.array([abs(s) <= half + _GRID_TOL for s in grid.strength])
+    mask = js[:, None] & ib[None, :]
+    c = int(o[centre])
+    pts = int(mask.sum())
+    meas = mask & (o != 0)
+    out = {"points": pts, "measured": int(meas.sum()), "centre": c, "half": float(half),
+           "kept": int((meas & (o == c)).sum()) if c else 0}
+    out["share"] = out["kept"] / out["measured"] if c and out["measured"] else float("nan")
+    if loop_area_mm2 is not None and c:
+        band = EDGE_BAND["mm²"] if edge_mm2 is None else float(edge_mm2)
+        a = np.abs(np.asarray(loop_area_mm2, float))
+        unc = meas & (a <= band)
+        n_unc = int(unc.sum())
+        sure_kept = int((meas & (o == c) & ~unc).sum())
+        out.update(uncertain=n_unc, edge_mm2=band,
+                   share_low=sure_kept / out["measured"],
+                   share_high=(sure_kept + n_unc) / out["measured"])
+    return out
+
+
+def nearest_reversals(grid, orientation) -> dict:
+    """The distance (fraction of rest λ) from the shipped target to the nearest grid point along
+    each axis whose ``orientation`` (+1 / −1; 0 not measured) is the opposite of the centre's:
+    ``backward`` (b > 0, s = 0), ``forward`` (b < 0), ``stronger`` (s > 0, b = 0), ``weaker``
+    (s < 0); None where no point of that half-axis reverses, with ``*_searched`` the furthest
+    measured point of that half-axis (so "none within it") and ``*_unmeasured`` the points left
+    out (failed or not run).  ``balance`` / ``strength`` the nearer of the two sides and
+    ``anywhere`` the nearest reversed point of the whole map (Euclidean in (b, s))."""
+    o = np.asarray(orientation)
+    centre = grid.index(0.0, 0.0)
+    if centre is None:
+        raise InputError("grid", grid, "a grid with balance 0 and strength 0 among its points",
+                         "misses the shipped target")
+    i0, j0 = centre
+    c = int(o[centre])
+    out = {"centre": c}
+    b, s = np.asarray(grid.balance), np.asarray(grid.strength)
+    sides = {"backward": [(i0, j) for j in range(j0 + 1, len(b))],
+             "forward": [(i0, j) for j in range(j0 - 1, -1, -1)],
+             "stronger": [(i, j0) for i in range(i0 + 1, len(s))],
+             "weaker": [(i, j0) for i in range(i0 - 1, -1, -1)]}
+    for name, cells in sides.items():
+        dist = (lambda ij: abs(b[ij[1]])) if name in ("backward", "forward") else \
+            (lambda ij: abs(s[ij[0]]))
+        found, searched, unmeasured = None, 0.0, 0
+        for ij in cells:
+            if o[ij] == 0:
+                unmeasured += 1
+                continue
+            if c and o[ij] == -c:
+                found = float(dist(ij))
+                break
+            searched = float(dist(ij))
+        out[name] = found
+        out[f"{name}_searched"] = searched
+        out[f"{name}_unmeasured"] = unmeasured
+    for axis, (a, z) in (("balance", ("backward", "forward")),
+                         ("strength", ("stronger", "weaker"))):
+        ds = [out[k] for k in (a, z) if out[k] is not None]
+        out[axis] = min(ds) if ds else None
+    rev = np.argwhere(o == -c) if c else np.empty((0, 2), int)
+    if len(rev):
+        d = [math.hypot(b[j], s[i]) for i, j in rev]
+        k = int(np.argmin(d))
+        out["anywhere"] = float(d[k])
+        out["anywhere_point"] = (float(b[rev[k][1]]), float(s[rev[k][0]]))
+    else:
+        out["anywhere"], out["anywhere_point"] = None, None
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# running the maps
+# --------------------------------------------------------------------------------------------
+def _plan(sequence, grid, dt_s, model):
+    """(StabilityMap without measures, [(row index, values, simulate kwargs)] to run)."""
+    from .config import Config, ConfigError
+    from .control import check_lambda, load_targets
+    from .sweep import expand
+
+    seq = _sequence(sequence)
+    rest = model.muscles.rest_lambda_mm()
+    base = np.asarray(load_targets()[seq.consonant_target], float)
+    recruited = recruited_muscles(base, rest)
+    changed = [m for m in MUSCLES if m in ("GGp", "STY") or m in recruited]
+    cfg = Config.from_dict({"sequence": seq.text, "solver": {"dt_s": float(dt_s)}},
+                           source="the stability map")
+    rows, variants, where = [], [], []
+    for b, s in grid.points():
+        lam = target_lambda_mm(b, s, base, rest)
+        d = lam - base
+        row = {"sequence": seq.text, "balance": b, "strength": s,
+               "balance_shift_mm": float(b * rest[MUSCLES.index("GGp")]),
+               **{f"lambda_{m}_mm": float(v) for m, v in zip(MUSCLES, lam)}}
+        try:
+            check_lambda(lam, rest, f"target {seq.consonant_target!r}")
+        except ValueError as exc:
+            row.update(status=OUTSIDE, error=str(exc))
+        else:
+            row.update(status="not run", error="not run (yet)")  # its run's row replaces it
+            variants.append({f"{seq.consonant_target}.{m}": float(d[MUSCLES.index(m)])
+                             for m in changed})
+            where.append(len(rows))
+        rows.append(row)
+    try:
+        runs = expand(cfg, variants) if variants else []
+    except ConfigError as exc:  # a point the sweep refuses: a bug here, not the user's input
+        raise RuntimeError(f"the stability map of [{seq.text}]: {exc}") from exc
+    smap = StabilityMap(sequence=seq.text, target_name=seq.consonant_target, grid=grid,
+                        rows=rows, base_lambda_mm=base, rest_lambda_mm=rest, dt_s=float(dt_s),
+                        recruited=recruited)
+    return smap, [(k, v, kw) for k, (v, kw) in zip(where, runs)]
+
+
+def _merge(row, swept):
+    """A map row completed with its sweep row (the sweep's own shift columns dropped)."""
+    for c, v in swept.items():
+        if c == "run" or c.endswith("_shift_mm") or c in ("sequence", "dt_s"):
+            continue
+        row[c] = v
+    row.setdefault("error", "")
+    return row
+
+
+def stability_maps(sequences=SEQUENCES, grid=None, *, quick=False, dt_s=None, client=None,
+                   batch_size=None, progress=None) -> dict:
+    """{sequence: :class:`StabilityMap`} of each of ``sequences`` over ``grid`` (default
+    :func:`full_grid`, quick mode :func:`quick_grid`), every run of every map through
+    :mod:`tongue_ti.sweep`'s chunks of ``batch_size`` (default
+    :data:`tongue_ti.sweep.DEFAULT_BATCH_SIZE`) runs: in this process when ``client`` is None,
+    else on the Dask cluster of the dask.distributed ``client``.  ``dt_s`` the time step
+    (default the model's; quick mode :data:`tongue_ti.paper.QUICK_DT_S`).  ``progress`` a
+    callable given (chunks done, chunks in all) as chunks finish.  ``extra["seconds"]`` /
+    ``extra["runs_per_s"]`` the wall time and throughput of all maps together."""
+    from .model import ModelParams, TongueModel
+    from .paper import QUICK_DT_S
+    from .sweep import DEFAULT_BATCH_SIZE, chunks, iter_chunk_rows
+
+    if isinstance(sequences, str):
+        sequences = (sequences,)
+    sequences = tuple(sequences)
+    if not sequences:
+        raise InputError("sequences", sequences, "one or more V1-k-V2 sequences, e.g. "
+                         "('aka', 'uku', 'iki')", "is empty")
+    for s in sequences:
+        _sequence(s)  # unknown sequence: a clear error before anything runs
+    if len(set(sequences)) != len(sequences):
+        raise InputError("sequences", sequences, "each sequence once", "repeats a sequence")
+    if grid is None:
+        grid = quick_grid() if quick else full_grid()
+    if not isinstance(grid, StabilityGrid):
+        raise InputTypeError("grid", grid, "a StabilityGrid (e.g. stability.full_grid())",
+                             f"is a {type(grid).__name__}")
+    if dt_s is None:
+        dt_s = QUICK_DT_S if quick else ModelParams().dt_s
+    dt_s = check_real("dt_s", dt_s, "a finite time step > 0 s", lo=1e-9)
+    batch_size = DEFAULT_BATCH_SIZE if batch_size is None else batch_size
+    model = TongueModel.default()
+    maps, todo = {}, []
+    for s in sequences:
+        smap, runs = _plan(s, grid, dt_s, model)
+        smap.quick = bool(quick)
+        maps[smap.sequence] = smap
+        todo += [(smap.sequence, k, values, kw) for k, values, kw in runs]
+    parts = chunks([(values, kw) for _, _, values, kw in todo], batch_size)
+    t0 = time.perf_counter()
+    done = 0
+    for _, rows in iter_chunk_rows(parts, client=client):
+        for swept in rows:
+            seq, k, _, _ = todo[swept["run"]]
+            _merge(maps[seq].rows[k], swept)
+        done += 1
+        if progress is not None:
+            progress(done, len(parts))
+    seconds = time.perf_counter() - t0
+    n = len(todo)
+    for smap in maps.values():
+        smap.seconds = seconds
+        smap.extra.update(seconds=seconds, runs_all=n, batch_size=batch_size,
+                          runs_per_s=n / seconds if seconds > 0 else float("nan"),
+                          scheduler="in-process" if client is None else "dask")
+    return maps
+
+
+def stability_map(sequence="aka", grid=None, **kw) -> StabilityMap:
+    """The :class:`StabilityMap` of one sequence (see :func:`stability_maps`)."""
+    return stability_maps((sequence,), grid, **kw)[_sequence(sequence).text]
+
+
+# --------------------------------------------------------------------------------------------
+# claims
+# --------------------------------------------------------------------------------------------
+_CLAIM_TEXT = {
+    "stable": ("the loop is very stable when moderate changes are made to the [k] target: near "
+               "100 % of the ±5 % neighbourhood keeps node 3's loop orientation"),
+    "sensitive": ("the loop's orientation is quite sensitive to small changes of the [k] "
+                  "target: clearly less of the ±5 % neighbourhood keeps it"),
+}
+
+
+def _pct(x):
+    return "n/a" if x is None or not np.isfinite(x) else f"{100 * x:.1f} %"
+
+
+def _dist_text(rev, side):
+    d = rev[side]
+    unm = rev[f"{side}_unmeasured"]
+    tail = f", {unm} point(s) not measured" if unm else ""
+    if d is None:
+        return f"{side}: none within {100 * rev[side + '_searched']:.1f} %{tail}"
+    return f"{side}: {100 * d:.1f} %{tail}"
+
+
+def claims(maps) -> list:
+    """Claim rows from the maps of [aka], [uku] (the paper: "very stable") and [iki] ("quite
+    sensitive"): the share of the ±5 % neighbourhood keeping node 3's loop orientation, against
+    :data:`STABLE_SHARE` (≥ 90 % for "very stable") and :data:`SENSITIVE_SHARE` (≤ 75 % for
+    "quite sensitive"), with the distance to the nearest reversal along each axis.  The margin
+    is the share's distance to its threshold in percentage points; a verdict is near the edge
+    when the points whose loop area lies within the edge band (mm²) could flip it.  A sequence
+    whose map was not run, or whose shipped target failed, gives holds=None."""
+    from .claims import Claim
+    from .judges import _margin
+
+    out = []
+    paper_loop = {"aka": 1, "uku": 1, "iki": -1}
+    for seq, kind in (("aka", "stable"), ("uku", "stable"), ("iki", "sensitive")):
+        cid = f"stability_{seq}"
+        sec = "abstract, §3.3.2 (maps: issue 17)"
+        st = f"[{seq}]: " + _CLAIM_TEXT[kind]
+        smap = (maps or {}).get(seq)
+        if smap is None:
+            out.append(Claim(cid, sec, st, measured="not measured: this report did not map "
+                                                     f"[{seq}]"))
+            continue
+        try:
+            sh = smap.share()
+        except InputError as exc:
+            out.append(Claim(cid, sec, st, measured=f"not measured: {exc}"))
+            continue
+        rev = smap.reversals()["loop"]
+        if sh["centre"] == 0 or not sh["measured"]:
+            out.append(Claim(cid, sec, st, measured="not measured: the shipped target's run "
+                                                     "failed or has no loop"))
+            continue
+        orient = "counter-clockwise (forward)" if sh["centre"] > 0 else "clockwise (backward)"
+        paper = "the paper's" if sh["centre"] == paper_loop[seq] else "not the paper's"
+        measured = (f"{sh['kept']} of {sh['measured']} measured points of the ±5 % "
+                    f"neighbourhood ({sh['points']} points) keep node 3's loop orientation: "
+                    f"{_pct(sh['share'])}; shipped target's loop {orient}, {paper} orientation; "
+                    f"{sh.get('uncertain', 0)} point(s) with |loop area| ≤ "
+                    f"{sh.get('edge_mm2', float('nan')):g} mm²; nearest reversal along the "
+                    "balance " + "; ".join(_dist_text(rev, k) for k in ("backward", "forward"))
+                    + "; along the strength " + "; ".join(_dist_text(rev, k)
+                                                           for k in ("stronger", "weaker"))
+                    + (f"; anywhere on the map {100 * rev['anywhere']:.1f} % at (b, s) = "
+                       f"({rev['anywhere_point'][0]:+.3f}, {rev['anywhere_point'][1]:+.3f})"
+                       if rev["anywhere"] is not None else "; no reversal on the map")
+                    + f" (grid {len(smap.grid.balance)} × {len(smap.grid.strength)}, "
+                      f"dt {1e3 * smap.dt_s:g} ms)")
+        if kind == "stable":
+            tol = f"≥ {100 * STABLE_SHARE:.0f} % keep the orientation"
+            d = 100 * (sh["share"] - STABLE_SHARE)
+            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
+            flips = (lo >= STABLE_SHARE) != (hi >= STABLE_SHARE)
+            holds = bool(sh["share"] >= STABLE_SHARE)
+        else:
+            tol = f"≤ {100 * SENSITIVE_SHARE:.0f} % keep the orientation"
+            d = 100 * (SENSITIVE_SHARE - sh["share"])
+            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
+            flips = (lo <= SENSITIVE_SHARE) != (hi <= SENSITIVE_SHARE)
+            holds = bool(sh["share"] <= SENSITIVE_SHARE)
+        m = _margin([("share − threshold" if kind == "stable" else "threshold − share", d,
+                      "%")])
+        if flips:
+            m["near_edge"] = True
+            m["margin"] += (f"; the {sh['uncertain']} point(s) with |loop area| ≤ "
+                            f"{sh['edge_mm2']:g} mm² could change the verdict")
+        if sh["measured"] < sh["points"]:
+            measured += f"; {sh['points'] - sh['measured']} point(s) not measured (failed runs)"
+        out.append(Claim(cid, sec, st, measured=measured, tolerance=tol, holds=holds, **m))
+    return out
