@@ -83,6 +83,8 @@ REPORTS: list[ReportSpec] = [
     ReportSpec("fig14", "fig14_no_palate.ipynb", {}, "Figure 14 — [aka] with and without palate", {}),
     ReportSpec("sensitivity", "sensitivity.ipynb", {},
                "Sensitivity — claims over mass and damping", {}),
+    ReportSpec("stability", "stability.ipynb", {},
+               "Stability maps — node 3's slide and loop around the [k] targets", {}),
     # last: summarises the claims the reports above wrote
     ReportSpec("claims", "claims.ipynb", {}, "Paper claims — summary table", {}),
 ]
