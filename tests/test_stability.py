@@ -162,6 +162,10 @@ def test_claims_from_synthetic_maps_judge_the_share_with_its_margin():
     assert by_id["stability_uku"].holds is False  # 67 % < 90 %
     assert by_id["stability_iki"].holds is True   # 67 % <= 75 %
     assert by_id["stability_iki"].margin.startswith("+8.33 %")
+    # 9/9 kept: one reversal gives 8/9 < 90 %; 6/9 kept: one more kept gives 7/9 > 75 %
+    assert "1 of the 9 points changing orientation" in by_id["stability_aka"].margin
+    assert "1 of the 9 points changing orientation" in by_id["stability_iki"].margin
+    assert "3 of the 9 points" in by_id["stability_uku"].margin  # 6/9 needs 3 more for 90 %
     assert "the paper's orientation" in by_id["stability_iki"].measured
     assert "forward: 5.0 %" in by_id["stability_iki"].measured
     assert not any(c.near_edge for c in by_id.values())

@@ -849,8 +849,8 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
         _mark_references(ax2, smap, B, S)
         sh = smap.share()
         share = "n/a" if not np.isfinite(sh["share"]) else f"{100 * sh['share']:.0f} %"
-        ax2.set_title(f"[{seq}]: node 3 loop orientation; the ±5 % neighbourhood keeps "
-                      f"the target's: {share} ({sh['kept']}/{sh['measured']})", fontsize=9)
+        ax2.set_title(f"[{seq}]: node 3 loop orientation; ±5 % square keeps the target's: "
+                      f"{share} ({sh['kept']}/{sh['measured']})", fontsize=8.5)
         for a in (ax, ax2):
             a.set_xlim(eb[0], eb[-1])
             a.set_ylim(es[0], es[-1])
@@ -858,22 +858,21 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
                          "STY →)", fontsize=8)
             a.set_ylabel("strength s (% of rest λ; ↑ stronger)", fontsize=8)
             a.tick_params(labelsize=8)
-        if r == 0:
-            handles, labels = ax.get_legend_handles_labels()
-            h2, l2 = ax2.get_legend_handles_labels()
-            for h_, l_ in zip(h2, l2):
-                if l_ not in labels:
-                    handles.append(h_)
-                    labels.append(l_)
-            from matplotlib.patches import Patch
+    from matplotlib.patches import Patch
 
-            handles += [Patch(facecolor=_LOOP_COLOURS[1]), Patch(facecolor=_LOOP_COLOURS[-1]),
-                        Patch(facecolor="0.92", edgecolor="0.6", hatch="///"),
-                        Patch(facecolor="0.25"), Patch(facecolor="0.82")]
-            labels += ["loop counter-clockwise (paper's forward loop)", "loop clockwise",
-                       "outside the λ range (not run)", "failed run", "no closure (slide)"]
-            fig.legend(handles, labels, loc="upper center", ncol=4, fontsize=7.5,
-                       frameon=False, bbox_to_anchor=(0.5, 1.0))
+    handles, labels = [], []
+    for a in fig.axes:  # every marker once, whichever row drew it
+        for h_, l_ in zip(*a.get_legend_handles_labels()):
+            if l_ not in labels:
+                handles.append(h_)
+                labels.append(l_)
+    handles += [Patch(facecolor=_LOOP_COLOURS[1]), Patch(facecolor=_LOOP_COLOURS[-1]),
+                Patch(facecolor="0.92", edgecolor="0.6", hatch="///"),
+                Patch(facecolor="0.25"), Patch(facecolor="0.82")]
+    labels += ["loop counter-clockwise (paper's forward loop)", "loop clockwise",
+               "outside the λ range (not run)", "failed run", "no closure (slide)"]
+    fig.legend(handles, labels, loc="upper center", ncol=4, fontsize=7.5, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
     quick = any(maps[s].quick for s in sequences)
     fig.suptitle("Stability of node 3's slide and loop over changes of the [k] target"
                  + (" (quick)" if quick else ""), fontsize=10, y=1.0 - 0.55 / fig.get_figheight())

@@ -44,7 +44,7 @@ __all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANG
            "NEIGHBOURHOOD", "STABLE_SHARE", "SENSITIVE_SHARE", "OUTSIDE", "StabilityGrid",
            "full_grid", "quick_grid", "recruited_muscles", "target_lambda_mm", "StabilityMap",
            "stability_map", "stability_maps", "neighbourhood_share", "nearest_reversals",
-           "claims"]
+           "write_csv", "claims"]
 
 SEQUENCES = ("aka", "uku", "iki")
 FULL_N, FULL_HALF_RANGE = 21, 0.25     # 21 x 21, ±25 % of rest λ, steps of 2.5 %
@@ -488,6 +488,24 @@ def stability_map(sequence="aka", grid=None, **kw) -> StabilityMap:
     return stability_maps((sequence,), grid, **kw)[_sequence(sequence).text]
 
 
+def write_csv(maps, path) -> None:
+    """Every row of ``maps`` ({sequence: StabilityMap}) as one CSV file, a row per grid point
+    (floats exactly, as ``repr`` writes them; a failed run's error and a point outside the λ
+    range's reason in ``error``)."""
+    import csv
+
+    rows = [r for m in maps.values() for r in m.rows]
+    cols = []
+    for r in rows:
+        cols += [c for c in r if c not in cols and c not in ("warning", "error")]
+    cols += ["warning", "error"]
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: (repr(float(v)) if isinstance(v, float) else v) for c, v in r.items()})
+
+
 # --------------------------------------------------------------------------------------------
 # claims
 # --------------------------------------------------------------------------------------------
@@ -506,7 +524,7 @@ def _pct(x):
 def _dist_text(rev, side):
     d = rev[side]
     unm = rev[f"{side}_unmeasured"]
-    tail = f", {unm} point(s) not measured" if unm else ""
+    tail = f" ({unm} point(s) outside the λ range or failed)" if unm else ""
     if d is None:
         return f"{side}: none within {100 * rev[side + '_searched']:.1f} %{tail}"
     return f"{side}: {100 * d:.1f} %{tail}"
@@ -565,14 +583,20 @@ def claims(maps) -> list:
             lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
             flips = (lo >= STABLE_SHARE) != (hi >= STABLE_SHARE)
             holds = bool(sh["share"] >= STABLE_SHARE)
+            need = math.ceil(STABLE_SHARE * sh["measured"] - 1e-9)  # kept points to hold
+            flip = (sh["kept"] - need + 1) if holds else (need - sh["kept"])
         else:
             tol = f"≤ {100 * SENSITIVE_SHARE:.0f} % keep the orientation"
             d = 100 * (SENSITIVE_SHARE - sh["share"])
             lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
             flips = (lo <= SENSITIVE_SHARE) != (hi <= SENSITIVE_SHARE)
             holds = bool(sh["share"] <= SENSITIVE_SHARE)
+            most = math.floor(SENSITIVE_SHARE * sh["measured"] + 1e-9)  # kept points to hold
+            flip = (most - sh["kept"] + 1) if holds else (sh["kept"] - most)
         m = _margin([("share − threshold" if kind == "stable" else "threshold − share", d,
                       "%")])
+        m["margin"] += (f"; {flip} of the {sh['measured']} points changing orientation would "
+                        "change the verdict")
         if flips:
             m["near_edge"] = True
             m["margin"] += (f"; the {sh['uncertain']} point(s) with |loop area| ≤ "
