@@ -9,6 +9,7 @@ lies within :data:`EDGE_BAND` of it.  :mod:`tongue_ti.paper` re-exports :func:`c
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -18,7 +19,8 @@ from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES, _mo
                        peak_forces_and_moduli, slide_amplitude_by_v1_mm, slide_amplitudes_mm)
 from .muscles import MUSCLES
 
-__all__ = ["CLAIM_GROUPS", "EDGE_BAND", "LARGE_SHIFT", "SMALL_SHIFT", "claims", "target_checks",
+__all__ = ["CLAIM_GROUPS", "EDGE_BAND", "LARGE_SHIFT", "SMALL_SHIFT", "STABLE_SHARE",
+           "SENSITIVE_SHARE", "claims", "target_checks",
            "closure_target_distances_mm"]
 
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "fig12", "fig13",
@@ -279,6 +281,11 @@ def closure_target_distances_mm(results: dict, model=None) -> dict:
 
 LARGE_SHIFT = 0.10  # relative λ change (of rest λ) above which a target change is "large"
 SMALL_SHIFT = 0.05  # … below which it is "small"
+# the stability maps (tongue_ti.stability): the share of the ±SMALL_SHIFT neighbourhood of the
+# shipped [k] target whose node 3 loop keeps its orientation is "very stable" at or above
+# STABLE_SHARE and "quite sensitive" at or below SENSITIVE_SHARE
+STABLE_SHARE = 0.90
+SENSITIVE_SHARE = 0.75
 
 
 def _claims_reversal(rev, which, model=None):
@@ -550,6 +557,101 @@ def target_checks(vowel_eqs: dict | None, consonant_eqs: dict | None, model=None
     return out
 
 
+_CLAIM_TEXT = {
+    "stable": ("the loop is very stable when moderate changes are made to the [k] target: near "
+               "100 % of the ±5 % neighbourhood keeps node 3's loop orientation"),
+    "sensitive": ("the loop's orientation is quite sensitive to small changes of the [k] "
+                  "target: clearly less of the ±5 % neighbourhood keeps it"),
+}
+
+
+def _pct(x):
+    return "n/a" if x is None or not np.isfinite(x) else f"{100 * x:.1f} %"
+
+
+def _dist_text(rev, side):
+    d = rev[side]
+    unm = rev[f"{side}_unmeasured"]
+    tail = f" ({unm} point(s) outside the λ range or failed)" if unm else ""
+    if d is None:
+        return f"{side}: none within {100 * rev[side + '_searched']:.1f} %{tail}"
+    return f"{side}: {100 * d:.1f} %{tail}"
+
+
+def _claims_stability(maps) -> list:
+    """Claim rows from the maps of [aka], [uku] (the paper: "very stable") and [iki] ("quite
+    sensitive"): the share of the ±5 % neighbourhood keeping node 3's loop orientation, against
+    :data:`STABLE_SHARE` (≥ 90 % for "very stable") and :data:`SENSITIVE_SHARE` (≤ 75 % for
+    "quite sensitive"), with the distance to the nearest reversal along each axis.  The margin
+    is the share's distance to its threshold in percentage points; a verdict is near the edge
+    when the points whose loop area lies within the edge band (mm²) could flip it.  A sequence
+    whose map was not run, or whose shipped target failed, gives holds=None."""
+    out = []
+    paper_loop = {"aka": 1, "uku": 1, "iki": -1}
+    for seq, kind in (("aka", "stable"), ("uku", "stable"), ("iki", "sensitive")):
+        cid = f"stability_{seq}"
+        sec = "abstract, §3.3.2 (maps: issue 17)"
+        st = f"[{seq}]: " + _CLAIM_TEXT[kind]
+        smap = (maps or {}).get(seq)
+        if smap is None:
+            out.append(Claim(cid, sec, st, measured="not measured: this report did not map "
+                                                     f"[{seq}]"))
+            continue
+        try:
+            sh = smap.share()
+        except ValueError as exc:  # a grid without the shipped target
+            out.append(Claim(cid, sec, st, measured=f"not measured: {exc}"))
+            continue
+        rev = smap.reversals()["loop"]
+        if sh["centre"] == 0 or not sh["measured"]:
+            out.append(Claim(cid, sec, st, measured="not measured: the shipped target's run "
+                                                     "failed or has no loop"))
+            continue
+        orient = "counter-clockwise (forward)" if sh["centre"] > 0 else "clockwise (backward)"
+        paper = "the paper's" if sh["centre"] == paper_loop[seq] else "not the paper's"
+        measured = (f"{sh['kept']} of {sh['measured']} measured points of the ±5 % "
+                    f"neighbourhood ({sh['points']} points) keep node 3's loop orientation: "
+                    f"{_pct(sh['share'])}; shipped target's loop {orient}, {paper} orientation; "
+                    f"{sh.get('uncertain', 0)} point(s) with |loop area| ≤ "
+                    f"{sh.get('edge_mm2', float('nan')):g} mm²; nearest reversal along the "
+                    "balance " + "; ".join(_dist_text(rev, k) for k in ("backward", "forward"))
+                    + "; along the strength " + "; ".join(_dist_text(rev, k)
+                                                           for k in ("stronger", "weaker"))
+                    + (f"; anywhere on the map {100 * rev['anywhere']:.1f} % at (b, s) = "
+                       f"({rev['anywhere_point'][0]:+.3f}, {rev['anywhere_point'][1]:+.3f})"
+                       if rev["anywhere"] is not None else "; no reversal on the map")
+                    + f" (grid {len(smap.grid.balance)} × {len(smap.grid.strength)}, "
+                      f"dt {1e3 * smap.dt_s:g} ms)")
+        if kind == "stable":
+            tol = f"≥ {100 * STABLE_SHARE:.0f} % keep the orientation"
+            d = 100 * (sh["share"] - STABLE_SHARE)
+            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
+            flips = (lo >= STABLE_SHARE) != (hi >= STABLE_SHARE)
+            holds = bool(sh["share"] >= STABLE_SHARE)
+            need = math.ceil(STABLE_SHARE * sh["measured"] - 1e-9)  # kept points to hold
+            flip = (sh["kept"] - need + 1) if holds else (need - sh["kept"])
+        else:
+            tol = f"≤ {100 * SENSITIVE_SHARE:.0f} % keep the orientation"
+            d = 100 * (SENSITIVE_SHARE - sh["share"])
+            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
+            flips = (lo <= SENSITIVE_SHARE) != (hi <= SENSITIVE_SHARE)
+            holds = bool(sh["share"] <= SENSITIVE_SHARE)
+            most = math.floor(SENSITIVE_SHARE * sh["measured"] + 1e-9)  # kept points to hold
+            flip = (most - sh["kept"] + 1) if holds else (sh["kept"] - most)
+        m = _margin([("share − threshold" if kind == "stable" else "threshold − share", d,
+                      "%")])
+        m["margin"] += (f"; {flip} of the {sh['measured']} points changing orientation would "
+                        "change the verdict")
+        if flips:
+            m["near_edge"] = True
+            m["margin"] += (f"; the {sh['uncertain']} point(s) with |loop area| ≤ "
+                            f"{sh['edge_mm2']:g} mm² could change the verdict")
+        if sh["measured"] < sh["points"]:
+            measured += f"; {sh['points'] - sh['measured']} point(s) not measured (failed runs)"
+        out.append(Claim(cid, sec, st, measured=measured, tolerance=tol, holds=holds, **m))
+    return out
+
+
 def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
            palate=None, muscle_actions_=None, vowel_eqs=None, consonant_eqs=None,
            stability_maps=None, groups=None, model=None, suffix="") -> list:
@@ -560,7 +662,7 @@ def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
     ``muscle_actions_`` the dict of :func:`muscle_actions`; ``vowel_eqs`` / ``consonant_eqs``
     {name: Equilibrium} for the ``targets`` group; ``stability_maps`` {sequence:
     :class:`tongue_ti.stability.StabilityMap`} for the ``stability`` group (the abstract's and
-    §3.3.2's "very stable" / "quite sensitive", judged by :func:`tongue_ti.stability.claims`).
+    §3.3.2's "very stable" / "quite sensitive").
     ``groups`` selects rows (names in
     :data:`CLAIM_GROUPS`; default all): a group whose inputs are missing gives holds=None with
     the reason.  ``suffix`` is appended to every claim id (e.g. the sequence of a per-run
@@ -599,9 +701,7 @@ def claims(results: dict | None = None, *, reversal_aka=None, reversal_iki=None,
         elif g == "mesh":
             out += _claims_mesh(results, model)
         elif g == "stability":
-            from .stability import claims as _stability_claims
-
-            out += _stability_claims(stability_maps)
+            out += _claims_stability(stability_maps)
     if suffix:
         from dataclasses import replace
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, InputTypeError, check_real
+from .judges import EDGE_BAND, SENSITIVE_SHARE, SMALL_SHIFT, STABLE_SHARE  # noqa: F401
 from .muscles import MUSCLES
 
 __all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANGE",
@@ -49,9 +50,7 @@ __all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANG
 SEQUENCES = ("aka", "uku", "iki")
 FULL_N, FULL_HALF_RANGE = 21, 0.25     # 21 x 21, ±25 % of rest λ, steps of 2.5 %
 QUICK_N, QUICK_HALF_RANGE = 5, 0.10    # 5 x 5, ±10 %, steps of 5 %
-NEIGHBOURHOOD = 0.05                   # the ±5 % neighbourhood (judges.SMALL_SHIFT)
-STABLE_SHARE = 0.90                    # "very stable": at least this share keeps its orientation
-SENSITIVE_SHARE = 0.75                 # "quite sensitive": at most this share keeps it
+NEIGHBOURHOOD = SMALL_SHIFT            # the ±5 % neighbourhood (judges.SMALL_SHIFT, 0.05)
 OUTSIDE = "outside λ range"            # status of a point that is not run
 _GRID_TOL = 1e-9                       # grid values equal to 0 or ±0.05 up to float noise
 
@@ -287,8 +286,6 @@ def neighbourhood_share(grid, orientation, loop_area_mm2=None, *, half=NEIGHBOUR
     |area| ≤ ``edge_mm2`` (default :data:`tongue_ti.judges.EDGE_BAND` mm²), whose orientation
     last-bit differences could flip, with ``share_low`` / ``share_high`` the share with all of
     them counted as reversed / kept."""
-    from .judges import EDGE_BAND
-
     o = np.asarray(orientation)
     if o.shape != grid.shape:
         raise InputError("orientation", o.shape, f"an array of shape {grid.shape} (strength, "
@@ -509,99 +506,11 @@ def write_csv(maps, path) -> None:
 # --------------------------------------------------------------------------------------------
 # claims
 # --------------------------------------------------------------------------------------------
-_CLAIM_TEXT = {
-    "stable": ("the loop is very stable when moderate changes are made to the [k] target: near "
-               "100 % of the ±5 % neighbourhood keeps node 3's loop orientation"),
-    "sensitive": ("the loop's orientation is quite sensitive to small changes of the [k] "
-                  "target: clearly less of the ±5 % neighbourhood keeps it"),
-}
-
-
-def _pct(x):
-    return "n/a" if x is None or not np.isfinite(x) else f"{100 * x:.1f} %"
-
-
-def _dist_text(rev, side):
-    d = rev[side]
-    unm = rev[f"{side}_unmeasured"]
-    tail = f" ({unm} point(s) outside the λ range or failed)" if unm else ""
-    if d is None:
-        return f"{side}: none within {100 * rev[side + '_searched']:.1f} %{tail}"
-    return f"{side}: {100 * d:.1f} %{tail}"
-
-
 def claims(maps) -> list:
-    """Claim rows from the maps of [aka], [uku] (the paper: "very stable") and [iki] ("quite
-    sensitive"): the share of the ±5 % neighbourhood keeping node 3's loop orientation, against
-    :data:`STABLE_SHARE` (≥ 90 % for "very stable") and :data:`SENSITIVE_SHARE` (≤ 75 % for
-    "quite sensitive"), with the distance to the nearest reversal along each axis.  The margin
-    is the share's distance to its threshold in percentage points; a verdict is near the edge
-    when the points whose loop area lies within the edge band (mm²) could flip it.  A sequence
-    whose map was not run, or whose shipped target failed, gives holds=None."""
-    from .claims import Claim
-    from .judges import _margin
+    """The claim rows ``stability_aka``, ``stability_uku``, ``stability_iki`` judged from
+    ``maps`` ({sequence: StabilityMap}) by :func:`tongue_ti.judges.claims` (group
+    ``stability``: the share of the ±5 % neighbourhood keeping node 3's loop orientation
+    against :data:`STABLE_SHARE` / :data:`SENSITIVE_SHARE`, and the nearest reversals)."""
+    from .judges import claims as _claims
 
-    out = []
-    paper_loop = {"aka": 1, "uku": 1, "iki": -1}
-    for seq, kind in (("aka", "stable"), ("uku", "stable"), ("iki", "sensitive")):
-        cid = f"stability_{seq}"
-        sec = "abstract, §3.3.2 (maps: issue 17)"
-        st = f"[{seq}]: " + _CLAIM_TEXT[kind]
-        smap = (maps or {}).get(seq)
-        if smap is None:
-            out.append(Claim(cid, sec, st, measured="not measured: this report did not map "
-                                                     f"[{seq}]"))
-            continue
-        try:
-            sh = smap.share()
-        except InputError as exc:
-            out.append(Claim(cid, sec, st, measured=f"not measured: {exc}"))
-            continue
-        rev = smap.reversals()["loop"]
-        if sh["centre"] == 0 or not sh["measured"]:
-            out.append(Claim(cid, sec, st, measured="not measured: the shipped target's run "
-                                                     "failed or has no loop"))
-            continue
-        orient = "counter-clockwise (forward)" if sh["centre"] > 0 else "clockwise (backward)"
-        paper = "the paper's" if sh["centre"] == paper_loop[seq] else "not the paper's"
-        measured = (f"{sh['kept']} of {sh['measured']} measured points of the ±5 % "
-                    f"neighbourhood ({sh['points']} points) keep node 3's loop orientation: "
-                    f"{_pct(sh['share'])}; shipped target's loop {orient}, {paper} orientation; "
-                    f"{sh.get('uncertain', 0)} point(s) with |loop area| ≤ "
-                    f"{sh.get('edge_mm2', float('nan')):g} mm²; nearest reversal along the "
-                    "balance " + "; ".join(_dist_text(rev, k) for k in ("backward", "forward"))
-                    + "; along the strength " + "; ".join(_dist_text(rev, k)
-                                                           for k in ("stronger", "weaker"))
-                    + (f"; anywhere on the map {100 * rev['anywhere']:.1f} % at (b, s) = "
-                       f"({rev['anywhere_point'][0]:+.3f}, {rev['anywhere_point'][1]:+.3f})"
-                       if rev["anywhere"] is not None else "; no reversal on the map")
-                    + f" (grid {len(smap.grid.balance)} × {len(smap.grid.strength)}, "
-                      f"dt {1e3 * smap.dt_s:g} ms)")
-        if kind == "stable":
-            tol = f"≥ {100 * STABLE_SHARE:.0f} % keep the orientation"
-            d = 100 * (sh["share"] - STABLE_SHARE)
-            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
-            flips = (lo >= STABLE_SHARE) != (hi >= STABLE_SHARE)
-            holds = bool(sh["share"] >= STABLE_SHARE)
-            need = math.ceil(STABLE_SHARE * sh["measured"] - 1e-9)  # kept points to hold
-            flip = (sh["kept"] - need + 1) if holds else (need - sh["kept"])
-        else:
-            tol = f"≤ {100 * SENSITIVE_SHARE:.0f} % keep the orientation"
-            d = 100 * (SENSITIVE_SHARE - sh["share"])
-            lo, hi = sh.get("share_low", sh["share"]), sh.get("share_high", sh["share"])
-            flips = (lo <= SENSITIVE_SHARE) != (hi <= SENSITIVE_SHARE)
-            holds = bool(sh["share"] <= SENSITIVE_SHARE)
-            most = math.floor(SENSITIVE_SHARE * sh["measured"] + 1e-9)  # kept points to hold
-            flip = (most - sh["kept"] + 1) if holds else (sh["kept"] - most)
-        m = _margin([("share − threshold" if kind == "stable" else "threshold − share", d,
-                      "%")])
-        m["margin"] += (f"; {flip} of the {sh['measured']} points changing orientation would "
-                        "change the verdict")
-        if flips:
-            m["near_edge"] = True
-            m["margin"] += (f"; the {sh['uncertain']} point(s) with |loop area| ≤ "
-                            f"{sh['edge_mm2']:g} mm² could change the verdict")
-        if sh["measured"] < sh["points"]:
-            measured += f"; {sh['points'] - sh['measured']} point(s) not measured (failed runs)"
-        out.append(Claim(cid, sec, st, measured=measured, tolerance=tol, holds=holds, **m))
-    return out
+    return _claims(stability_maps=maps, groups=["stability"])
