@@ -93,6 +93,8 @@ REPORTS: list[ReportSpec] = [
       for k, name in enumerate(SPEAKER_REPORTS)],
     ReportSpec("speakers", "speakers.ipynb", {},
                "Speakers — the [k] loops across five anatomies (beyond the paper)", {}),
+    ReportSpec("stability", "stability.ipynb", {},
+               "Stability maps — node 3's slide and loop around the [k] targets", {}),
     # last: summarises the claims the reports above wrote
     ReportSpec("claims", "claims.ipynb", {}, "Paper claims — summary table", {}),
 ]
