@@ -263,7 +263,7 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None, refer
     sim = _settle(model, lams, goal.palate)
     x = sim.state.x.copy()
     force = np.asarray(sim.state.mforce).copy()
-    ok = sim.state.status[:, 0] == 0
+    ok = sim.state.code == 0
     gaps = None
     if goal.min_gap_mm is not None or goal.max_gap_mm is not None or goal.select == "deepest":
         gaps = np.array([np.nanmin(palate_gap_mm(x[b], model.mesh, model.vocal_tract))
@@ -294,7 +294,7 @@ def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None, refer
         psim = _settle(model, lams[todo], True)
         for j, b in enumerate(todo):
             xp = psim.state.x[j]
-            good = (psim.state.status[j, 0] == 0
+            good = (psim.state.code[j] == 0
                     and worst_jacobian_ratio(xp, model.mesh)["ratio"] > 0)
             if good:
                 region = contact_region(xp, psim.state.pen[j], model)

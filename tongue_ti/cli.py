@@ -231,7 +231,7 @@ def build_config(args) -> Config:
 
         if not Path(speaker).is_file():
             raise ConfigError(f"--speaker {speaker!r}: file not found; give a SPEECHart model "
-                              "file, e.g. ../shared/speechart/av_model.xml")
+                              "file (*_model.xml, e.g. av_model.xml of the SPEECHart demo speakers)")
         speaker_model(speaker)  # a file that is not a speaker model fails here, naming the field
     if targets_file is not None:
         from .control import target_document

@@ -132,7 +132,7 @@ def _speaker_model(path):
 
     if not Path(path).is_file():
         raise ConfigError(f"speaker file {path!r} not found; give a SPEECHart model file "
-                          "(e.g. ../shared/speechart/av_model.xml)")
+                          "(*_model.xml, e.g. av_model.xml of the SPEECHart demo speakers)")
     return TongueModel.from_speechart(path)
 
 

@@ -62,7 +62,7 @@ class ReportSpec:
         return p
 
 
-# the SPEECHart speakers of ../shared/speechart/ with a page each (tongue_ti.speakers)
+# the SPEECHart speakers found by tongue_ti.speakers.speaker_dir(), a page each
 SPEAKER_REPORTS = ("av", "cs", "f1", "m1", "ypm")
 
 # The registry: one line per report.
@@ -86,8 +86,8 @@ REPORTS: list[ReportSpec] = [
     ReportSpec("fig14", "fig14_no_palate.ipynb", {}, "Figure 14 — [aka] with and without palate", {}),
     ReportSpec("sensitivity", "sensitivity.ipynb", {},
                "Sensitivity — claims over mass and damping", {}),
-    # issue 16, beyond the paper: one page per SPEECHart speaker (../shared/speechart; a page
-    # says so when the file is absent), quick mode runs the first one only, then the summary
+    # issue 16, beyond the paper: one page per SPEECHart speaker (speakers.speaker_dir(); a
+    # page says so when the file is absent), quick mode runs the first one only, then the summary
     *[ReportSpec(f"speaker_{name}", "speaker.ipynb", {"speaker": name},
                  f"Speaker {name} — targets and Figures 6–9", {} if k == 0 else {"skip": True})
       for k, name in enumerate(SPEAKER_REPORTS)],

@@ -10,8 +10,9 @@ speaker's hard palate–velum junction), node 3's slide and loop orientation, pe
 whether the run folded or diverged (and where and when).  No V1-[k]-V2 outcome enters the
 calibration: the table is what the model predicts for each anatomy.
 
-The speaker files are GPL-3.0 data kept beside the repository (``../shared/speechart/``, or the
-folder named by ``$TONGUE_TI_SPEECHART``); nothing here copies them.  Without that folder
+The speaker files are GPL-3.0 data that this package does not ship: :func:`speaker_dir` finds
+them in the folder named by ``$TONGUE_TI_SPEECHART`` (or, in the development checkout, in the
+``shared/speechart`` folder beside the repository); nothing here copies them.  Without that folder
 :func:`speaker_files` is empty and the reports say so.
 
 Calibrated targets are cached (``$XDG_CACHE_HOME/tongue_ti/speaker_targets``), keyed by the
