@@ -22,7 +22,7 @@ def main(argv=None):
     import numpy as np
 
     from tongue_ti import TongueModel
-    from tongue_ti.calibration import contact_region, highest_dorsal_point_mm
+    from tongue_ti.postures import contact_regions, highest_point_mm
     from tongue_ti.geometry import palate_gap_mm, worst_jacobian_ratio
     from tongue_ti.muscles import MUSCLES
     from tongue_ti.simulate import Simulator
@@ -46,21 +46,22 @@ def main(argv=None):
         sim.settle(lams, dt_s=1e-3, tol_mm_s=0.1, max_time_s=a.max_time_s, raise_on_failure=False)
         out[palate] = sim
     i = {m: k for k, m in enumerate(MUSCLES)}
-    print("STY  GGp  | beyond palate (mm) | top (x, y) | contact columns (x) | junction (mm) | "
-          "F STY, GGp, IL (N) | det J")
+    print("STY  GGp  | beyond palate (mm) | top (x, y) | contact along the palate (mm from the "
+          "junction) | junction (mm) | F STY, GGp, IL (N) | det J")
     for b, (sty, ggp) in enumerate(cands):
         x0, x1 = out[False].state.x[b], out[True].state.x[b]
         ok = out[False].state.status[b, 0] == 0 and out[True].state.status[b, 0] == 0
         depth = -np.nanmin(palate_gap_mm(x0, model.mesh, model.vocal_tract))
-        top = highest_dorsal_point_mm(x0, model)
-        reg = contact_region(x1, out[True].state.pen[b], model)
-        xs = [round(float(x1[model.mesh.dorsal_nodes[c], 0]), 1) for c in reg["columns"]]
+        top = highest_point_mm(x0, model)
+        regions = sorted(contact_regions(x1, model), key=lambda r: r.front_mm)
+        where = [f"{r.front_mm:+.1f}..{r.back_mm:+.1f}" for r in regions]
+        near = min((r.junction_distance_mm() for r in regions), default=None)
         f = np.asarray(out[False].state.mforce)[b]
         detj = min(worst_jacobian_ratio(x0, model.mesh)["ratio"],
                    worst_jacobian_ratio(x1, model.mesh)["ratio"])
-        junction = "-" if reg["junction_mm"] is None else f"{reg['junction_mm']:.1f}"
+        junction = "-" if near is None else f"{near:.1f}"
         print(f"{sty:.2f} {ggp:.2f} | {depth:6.2f} | ({top[0]:.1f}, {top[1]:.1f}) | "
-              f"{reg['columns']} {xs} | {junction} | {f[i['STY']]:.2f}, {f[i['GGp']]:.2f}, "
+              f"{' '.join(where) or '-'} | {junction} | {f[i['STY']]:.2f}, {f[i['GGp']]:.2f}, "
               f"{f[i['IL']]:.2f} | {detj:.2f}{'' if ok else ' (settle failed)'}")
 
 

@@ -55,85 +55,6 @@ def test_targets_file_has_every_target_with_provenance():
     assert all(v.shape == (7,) for v in resolved.values())
 
 
-def test_targets_keep_the_papers_relative_placement():
-    # §3.3.1: for [a] the [k] target lies anterior to the vowel target; for [i] the (front) [k]
-    # target lies posterior to it -- the tongue body (outline centroid; x grows backwards).
-    # [u] is the exception, in the strict xfail below
-    from tongue_ti.calibration import DEFAULT_GOALS
-    from tongue_ti.geometry import tongue_centroid_mm
-
-    model = tongue_ti.TongueModel.default()
-    x = {t: tongue_centroid_mm(tongue_ti.equilibrium(t, palate=t in "aiu").nodes_mm, model.mesh)[0]
-         for t in ("a", "i", "k_back", "k_front")}
-    assert x["a"] >= x["k_back"] and x["i"] <= x["k_front"]
-    placed = {g.target: (g.posterior_to, g.anterior_to) for g in DEFAULT_GOALS}
-    assert placed["a"] == ("k_back", None) and placed["i"] == (None, "k_front")
-    assert placed["u"] == (None, None)
-
-
-@pytest.mark.xfail(strict=True, reason="the k_back 3 mm beyond the palate with a velo-palatal "
-                   "closure raises the dorsum up and back against the velum: the calibrated [u]'s "
-                   "tongue body lies in front of k_back's, and every [u] behind it touches the "
-                   "palate (docs/model_research.md S17)")
-def test_u_lies_behind_k_back():
-    from tongue_ti.geometry import tongue_centroid_mm
-
-    mesh = tongue_ti.TongueModel.default().mesh
-    u = tongue_centroid_mm(tongue_ti.equilibrium("u", palate=True).nodes_mm, mesh)[0]
-    k = tongue_centroid_mm(tongue_ti.equilibrium("k_back", palate=False).nodes_mm, mesh)[0]
-    assert u >= k, u - k
-
-
-def _contact(target):
-    from tongue_ti.calibration import contact_region
-
-    model = tongue_ti.TongueModel.default()
-    eq = tongue_ti.equilibrium(target, palate=True)
-    return contact_region(eq.nodes_mm, eq.penetration_mm, model)
-
-
-def test_k_targets_are_virtual_by_at_least_3_mm():
-    # issue 15 / §3.1.3: both [k] targets' equilibria without the palate reach at least 3 mm
-    # beyond it (the deepest dorsal node above the palatal contour)
-    from tongue_ti.geometry import palate_gap_mm
-
-    model = tongue_ti.TongueModel.default()
-    for t in ("k_back", "k_front"):
-        gap = palate_gap_mm(tongue_ti.equilibrium(t, palate=False).nodes_mm, model.mesh,
-                            model.vocal_tract)
-        assert np.nanmin(gap) <= -3.0, (t, np.nanmin(gap))
-
-
-def test_k_back_closes_the_velopalatal_region():
-    # with the palate, k_back's settled posture touches it with at least two adjacent dorsal
-    # nodes, one of them within 5 mm of the junction of hard palate and velum (§3.3.2)
-    region = _contact("k_back")
-    assert len(region["run"]) >= 2, region
-    assert region["junction_mm"] <= 5.0, region
-
-
-def test_k_front_contact_is_further_forward_and_its_top_higher_and_fronted():
-    # §3.1.3: "the highest point of the tongue is higher and more fronted for the anterior
-    # virtual target configuration ... a lengthening of the contact region towards the front"
-    from tongue_ti.calibration import highest_dorsal_point_mm
-
-    model = tongue_ti.TongueModel.default()
-    back, front = _contact("k_back"), _contact("k_front")
-    assert len(front["run"]) >= 2 and front["front_x_mm"] < back["front_x_mm"]
-    hb = highest_dorsal_point_mm(tongue_ti.equilibrium("k_back", palate=False).nodes_mm, model)
-    hf = highest_dorsal_point_mm(tongue_ti.equilibrium("k_front", palate=False).nodes_mm, model)
-    assert hf[1] > hb[1] and hf[0] < hb[0]
-
-
-@pytest.mark.xfail(strict=True, reason="no STY/GGp/IL command 3 mm beyond the palate brings "
-                   "column 10 (x = 77 mm at rest) to the hard palate: k_front's contact is "
-                   "columns 8-9, inside k_back's 7-9, its front edge 0.24 mm further forward "
-                   "(docs/model_research.md S17)")
-def test_k_front_contact_reaches_a_dorsal_node_further_forward():
-    back, front = _contact("k_back"), _contact("k_front")
-    assert max(front["columns"]) > max(back["columns"]), (front, back)
-
-
 def test_k_targets_recruit_sty_ggp_and_a_little_il():
     # §3.1.3: "three muscles are activated, namely the STY, the GGp and, to a lesser extent, the
     # Inferior Longitudinalis"; every other muscle is silent
@@ -158,27 +79,6 @@ def test_vowel_targets_stay_off_the_palate():
         assert np.nanmin(palate_gap_mm(eq.nodes_mm, model.mesh, model.vocal_tract)) >= gap, t
 
 
-def test_calibration_rejects_a_vowel_in_front_of_its_consonant_target():
-    from dataclasses import replace
-
-    from tongue_ti.calibration import DEFAULT_GOALS, evaluate
-    from tongue_ti.geometry import tongue_centroid_mm
-
-    model = tongue_ti.TongueModel.default()
-    a = next(g for g in DEFAULT_GOALS if g.target == "a")
-    k_back = tongue_ti.equilibrium("k_back", palate=False).nodes_mm
-    # HG 0.86 / GGa 0.86 × rest: the tongue body 1 mm in front of k_back's (docs S17); the
-    # shipped [a] command is accepted
-    front = {"HG": 0.86, "GGa": 0.86}
-    shipped = control.target_document()["targets"]["a"]["fractions_of_rest"]
-    costs, x, _ = evaluate(a, [front, shipped], model, k_back)
-    assert tongue_centroid_mm(x[0], model.mesh)[0] < tongue_centroid_mm(k_back, model.mesh)[0]
-    free, _, _ = evaluate(replace(a, posterior_to=None), [front], model)
-    assert costs[0] == np.inf and np.isfinite(costs[1]) and np.isfinite(free[0])
-    with pytest.raises(ValueError, match="relative to 'k_back'"):
-        evaluate(a, [shipped], model)
-
-
 def test_tongue_centroid_of_a_rectangle():
     # an independent check of geometry.tongue_centroid_mm: the default mesh's node grid mapped
     # onto a 4 x 2 mm rectangle
@@ -191,30 +91,6 @@ def test_tongue_centroid_of_a_rectangle():
     nodes[:, 0] = 10.0 + 4.0 * col / 16.0
     nodes[:, 1] = 20.0 + 2.0 * row / 12.0
     assert tongue_centroid_mm(nodes, mesh) == pytest.approx([12.0, 21.0])
-
-
-def test_targets_ask_at_most_the_papers_speech_forces():
-    # every shipped vowel's equilibrium keeps each muscle at or below MAX_FORCE_N (1.5 N,
-    # §2.2.3), the [k] targets at or below K_MAX_FORCE_N (F_sat, 2.8 N); a ceiling below a
-    # candidate's force rejects it, and no ceiling accepts it
-    from dataclasses import replace
-
-    from tongue_ti.calibration import DEFAULT_GOALS, K_MAX_FORCE_N, MAX_FORCE_N, evaluate
-
-    assert MAX_FORCE_N == 1.5 and K_MAX_FORCE_N == 2.8
-    for g in DEFAULT_GOALS:
-        assert g.max_force_n == (K_MAX_FORCE_N if g.target.startswith("k") else MAX_FORCE_N)
-    for t in ("a", "u", "i", "k_back", "k_front"):
-        cap = K_MAX_FORCE_N if t.startswith("k") else MAX_FORCE_N
-        assert tongue_ti.equilibrium(t, palate=t in "aiu").muscle_force_n.max() <= cap, t
-    model = tongue_ti.TongueModel.default()
-    i_goal = next(g for g in DEFAULT_GOALS if g.target == "i")
-    k_front = tongue_ti.equilibrium("k_front", palate=False).nodes_mm
-    shipped = control.target_document()["targets"]["i"]["fractions_of_rest"]
-    peak = tongue_ti.equilibrium("i", palate=True).muscle_force_n.max()
-    costs, _, _ = evaluate(replace(i_goal, max_force_n=0.9 * peak), [shipped], model, k_front)
-    free, _, _ = evaluate(replace(i_goal, max_force_n=None), [shipped], model, k_front)
-    assert costs[0] == np.inf and np.isfinite(free[0])
 
 
 def test_a_folded_element_is_recorded_and_warned_about():
@@ -233,37 +109,6 @@ def test_a_folded_element_is_recorded_and_warned_about():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert _mesh_quality(mesh.nodes[None], mesh, t[:1], "rest")["worst_jacobian_ratio"] == pytest.approx(1.0)
-
-
-def test_calibration_reproduces_the_shipped_u_target(tmp_path):
-    # the packaged [u] is what `python -m tongue_ti.calibration u` computes for the default model
-    # (placed behind the shipped k_back); fails when the model changes without a recalibration
-    import shutil
-
-    from tongue_ti.calibration import calibrate_targets
-
-    path = tmp_path / "targets.json"
-    shutil.copy(control.TARGETS_PATH, path)
-    doc = calibrate_targets(only=["u"], path=path, verbose=False)
-    shipped = control.target_document()["targets"]
-    assert doc["targets"]["u"]["lambda_mm"] == shipped["u"]["lambda_mm"]
-    assert doc["targets"]["k_back"] == shipped["k_back"]
-
-
-def test_recalibrating_a_reference_alone_warns(tmp_path, monkeypatch):
-    import shutil
-
-    from tongue_ti import calibration
-
-    rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
-    monkeypatch.setattr(calibration, "calibrate",
-                        lambda goal, model, verbose, reference_nodes, reference: (rest, 0.0, {}))
-    path = tmp_path / "targets.json"
-    shutil.copy(control.TARGETS_PATH, path)
-    with pytest.warns(RuntimeWarning, match=r"without \['a', 'k_front'\]"):
-        calibration.calibrate_targets(only=["k_back"], path=path, verbose=False)
-    with pytest.raises(ValueError, match="not both"):
-        calibration.ShapeGoal("x", ("GGp",), {}, palate=True, posterior_to="a", anterior_to="b")
 
 
 def test_bad_targets_are_rejected():

@@ -54,34 +54,31 @@ def test_targets_carry_over_as_fractions_of_rest(speaker):
     np.testing.assert_allclose(over["k_back"], carried["k_back"])
 
 
-def _speaker_goals_cheap(model):
-    """The default goals on the speaker's palate with two grid points per muscle and no
-    refinement (every goal picks by least force, which is not refined): a cheap calibration
-    that goes through the whole procedure."""
-    from dataclasses import replace
+def _cheap_grids():
+    """Two grid points per recruited muscle: a cheap calibration that goes through the whole
+    procedure."""
+    from tongue_ti.calibration import DEFAULT_GRIDS, Grid
 
-    from tongue_ti.calibration import goals_for
-
-    goals, _ = goals_for(model)
-    return tuple(replace(g, grid=(g.grid[0], g.grid[len(g.grid) // 2]), select="least_force")
-                 for g in goals)
+    return {k: Grid(g.recruits, tuple((ax[len(ax) // 3], ax[2 * len(ax) // 3]) for ax in g.axes),
+                    g.fixed) for k, g in DEFAULT_GRIDS.items()}
 
 
 @needs_speakers
 def test_speaker_targets_file_round_trip(speaker, tmp_path):
-    from tongue_ti.calibration import calibrate_speaker, palate_frame_mm
+    from tongue_ti.calibration import calibrate_speaker, velopalatal_junction_mm
 
     out = tmp_path / "cs_targets.json"
-    doc = calibrate_speaker(SPEAKER, out, verbose=False, goals=_speaker_goals_cheap(speaker))
+    doc = calibrate_speaker(SPEAKER, out, verbose=False, grids=_cheap_grids())
     assert out.is_file() and json.loads(out.read_text()) == json.loads(json.dumps(doc))
     assert set(doc["targets"]) == set(TARGET_NAMES)
-    # the criteria are listed per target, each with a verdict and a measured value
+    # the criteria are listed per target, each with a verdict and the amount it misses by
     for name in TARGET_NAMES:
         rows = doc["criteria"][name]
-        assert rows and all(isinstance(r["holds"], bool) and r["value"] for r in rows)
+        assert rows and all(isinstance(r["holds"], bool) and r["holds"] == (r["shortfall"] <= 0)
+                            for r in rows)
         assert doc["all_criteria_hold"][name] == all(r["holds"] for r in rows)
-    # the goal positions moved with the speaker's palate (incisor edge and junction)
-    _, junction = palate_frame_mm(speaker.vocal_tract)
+    # the criteria were measured against the speaker's own junction
+    junction = velopalatal_junction_mm(speaker.vocal_tract)
     assert doc["speaker"]["junction_mm"] == pytest.approx(list(junction))
     # the file is what simulate() and the CLI read
     rest = speaker.muscles.rest_lambda_mm()

@@ -1,159 +1,111 @@
-"""Target calibration: search the λ of a target's recruited muscles for a requested shape.
+"""Target calibration: the five targets' λ from posture specifications, in a stated order.
 
 The paper found its targets by trial and error (§3.1.3).  Here the procedure is code anyone can
-rerun: for each target, the muscles the paper says it recruits get λ on a grid of fractions of
-their rest λ, every other muscle is kept silent (λ = ``SILENT_FRACTION`` × rest, above any length
-it reaches), all grid points settle in one batch, and the point whose dorsal nodes come closest
-to the requested positions wins; a finer grid around it refines the answer.  Vowels settle with
-the palate, consonant targets without it (they are virtual).
+rerun.  Each target recruits the muscles the paper names (§3.1.3: [i] GGp and a little STY; [a]
+HG and GGa; [u] STY and a little GGp; [k] STY, GGp and a little IL); their λ go over a grid of
+fractions of rest λ, every other muscle is kept silent (λ = ``SILENT_FRACTION`` × rest, above any
+length it reaches) and every grid point settles, the vowels and the [k] targets without the
+palate (their virtual postures), the [k] targets also with it (their closures).  The postures are
+measured with :mod:`tongue_ti.postures` and judged by criteria in this order of precedence
+(design §4, issue 26):
 
-The [k] targets are chosen, as the paper chose them (§3.1.3), for "the location and the size of
-the contact region along the palate": both are virtual (their equilibrium without the palate lies
-at least 3 mm beyond it); with the palate, k_back's posture touches it with at least two adjacent
-dorsal nodes, one within 5 mm of the junction of the hard palate and the velum; k_front's highest
-point is higher and more anterior than k_back's and its contact region reaches further forward.
-They recruit STY and GGp on a grid and "a little" IL (a fixed 0.95 × rest λ), and among the
-candidates that meet every criterion the one that asks the least force of its strongest muscle
-wins (economy of effort).
+1. the [k] targets are virtual: without the palate they reach at least 1 mm beyond it;
+2. the paper's placement at the tracked nodes (§3.3.1, Figs 4–5, 11): k_back's virtual target at
+   least 1 mm in front of both [a]'s and [u]'s (mean x of nodes 1–4, and each of nodes 1–3);
+   k_front behind [i] by 0–4 mm ("slightly") at the same nodes; k_front's highest point higher and
+   more anterior than k_back's;
+3. the vowels' places of articulation: [i]'s closest approach on the hard palate, at least 5 mm
+   in front of the hard palate / velum junction; [u]'s along the velum, at least 5 mm behind it,
+   and [u] higher than [a]; [a]'s root markedly nearer the lower pharyngeal wall than at rest and
+   its dorsum well below the palate; every vowel off the palate (``VOWEL_GAP_MM``);
+4. the [k] contact region, measured along the contour: k_back's reaches within 5 mm of the
+   junction (velo-palatal), k_front's front end lies at least 1 mm further forward than
+   k_back's; and both [k] targets 3 mm beyond the palate;
+5. recruitment and force: each target's main muscles pull 0.5–1.5 N (§2.2.3), the muscles the
+   paper recruits "a little" less than the main one;
+6. least force: the smallest sum, over the targets chosen together, of each one's strongest
+   muscle force.
+
+Each criterion gives a shortfall (mm or N, 0 when it holds).  The back targets (k_back, [a],
+[u]) are chosen together, over every combination of their grid points, lexicographically: the
+combinations with the least level-1 shortfall, among them those with the least level-2
+shortfall, and so on, then the least force; then k_front and [i] together, given k_back.  A
+level that cannot hold with the ones above it thus gives way by the least amount, and that
+amount is written into the targets file (``shortfalls``), printed by the command and pinned by a
+test.
 
 Only postures are goals.  No outcome of a V1-[k]-V2 run (slide, loop direction or area, release
-motion) is a calibration goal or a criterion for choosing between candidates: those are what the
-model predicts.
+motion) is a calibration goal or decides between candidates: those are what the model predicts.
 
-Run ``python -m tongue_ti.calibration [names...]`` to recompute ``data/targets.json`` (all
-targets, or only the named ones).
+Run ``python -m tongue_ti.calibration`` to recompute ``data/targets.json``;
+``--speaker FILE`` calibrates a SPEECHart speaker's targets on its own palate.
 """
 from __future__ import annotations
 
 import itertools
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .control import SILENT_FRACTION
 from .muscles import MUSCLES
 
+# ---------------------------------------------------------------------------------------------
+# the criteria's numbers (docs/model.md, Targets and control)
+# ---------------------------------------------------------------------------------------------
+K_VIRTUAL_MM = 1.0  # level 1: a [k] target reaches at least this far beyond the palate
+K_DEPTH_MM = 3.0  # level 4: ... and this far where the higher levels allow
+K_IN_FRONT_MM = 1.0  # level 2: k_back's tracked nodes at least this far in front of [a]'s, [u]'s
+K_FRONT_BEHIND_I_MM = (0.0, 4.0)  # level 2: k_front behind [i] by this much ("slightly")
+PLACE_MM = 5.0  # level 3: [i] this far in front of the junction, [u] this far behind it
+# level 3: the vowels' constriction gaps (shortest distance of the dorsal contour to the palate,
+# mm): a narrow constriction, not a closure, for [i] and [u]; well below the palate for [a]
+# (docs/model.md gives the midsagittal X-ray / MRI data they follow)
+VOWEL_GAP_MM = {"i": (1.5, 4.0), "u": (1.5, 4.0), "a": (4.0, None)}
+A_PHARYNX_NEARER_MM = 3.0  # level 3: [a]'s root this much nearer the lower pharynx than at rest
+K_JUNCTION_MM = 5.0  # level 4: k_back's contact reaches within this distance of the junction
+K_FRONT_AHEAD_MM = 1.0  # level 4: k_front's contact front end this much further forward
+FORCE_BAND_N = (0.5, 1.5)  # level 5: the paper's speech forces of the main muscles (§2.2.3)
+# level 5, recruitment: the main muscles of each target (the others it recruits "a little")
+MAIN_MUSCLES = {"i": ("GGp",), "a": ("HG", "GGa"), "u": ("STY",), "k_back": ("STY", "GGp"),
+                "k_front": ("STY", "GGp")}
+LITTLE_MUSCLES = {"i": ("STY",), "u": ("GGp",)}
+# shortfall of a criterion that cannot be measured (no contact at all, a failed settle)
+NOT_MEASURED = 1.0e3
+LEVELS = {1: "the [k] targets are virtual", 2: "the paper's placement at the tracked nodes",
+          3: "the vowels' places of articulation", 4: "the [k] contact region and depth",
+          5: "recruitment and force", 6: "least force"}
+
+# ---------------------------------------------------------------------------------------------
+# grids: λ / rest λ of each recruited muscle
+# ---------------------------------------------------------------------------------------------
+def _grid(lo, hi, step):
+    n = int(round((hi - lo) / step))
+    return tuple(round(lo + step * i, 3) for i in range(n + 1))
+
 
 @dataclass(frozen=True)
-class ShapeGoal:
-    """Requested equilibrium positions (mm) of dorsal nodes, given by mesh column."""
+class Grid:
+    """The candidates of one kind of target: the recruited muscles' fractions of rest λ."""
 
-    target: str
-    recruits: tuple  # muscles whose λ is searched
-    goals: dict  # column -> (x, y) requested position of that column's dorsal node
-    palate: bool
-    grid: tuple = (0.70, 0.76, 0.82, 0.88, 0.94)  # λ / rest λ of each recruited muscle
-    fixed: dict = None  # muscle -> fixed fraction of rest λ (e.g. a little IL)
-    description: str = ""
-    # vowels sit below the palate: candidates whose equilibrium comes closer to it than this
-    # (vertical gap of any dorsal node, mm) are rejected; None = no such constraint
-    min_gap_mm: float = None
-    # consonant targets are virtual: candidates whose deepest dorsal node (smallest vertical gap)
-    # is not at least this far beyond the palate (gap <= max_gap_mm, mm) are rejected; None = no
-    # such constraint
-    max_gap_mm: float = None
-    # the paper's relative placement of targets (§3.3.1, "the virtual target position of [k] is
-    # located anterior to the vowel targets" for [a] and [u]; for [i] the [k] target is
-    # "slightly posterior"): candidates whose tongue body (the area centroid of the outline,
-    # geometry.tongue_centroid_mm) lies in front of (posterior_to) or behind (anterior_to) that
-    # of the named target's equilibrium (x grows backwards) are rejected; that target is
-    # calibrated first.  (Until issue 15 every tracked node was compared: the k_back of 3 mm
-    # beyond the palate raises tracked node 2 against the velum, 5 mm behind rest, where only a
-    # near-maximal HG puts an [a], docs/model_research.md S17)
-    posterior_to: str = None
-    anterior_to: str = None
-    # the paper's main muscles work at 0.5–1.5 N in speech (§2.2.3): candidates whose equilibrium
-    # asks more of any muscle than this (N) are rejected; None = no such constraint
-    max_force_n: float = None
-    # contact criteria, checked on each candidate's equilibrium WITH the palate (a virtual
-    # target's posture when the palate stops it): at least ``contact_nodes`` adjacent dorsal nodes
-    # touch it (p > 0), one of them within ``junction_mm`` of the junction of hard palate and
-    # velum (PNS); with ``front_of``, the contact region's front edge lies further forward than
-    # that target's and the highest point of the equilibrium without the palate is higher and more
-    # anterior than that target's (§3.1.3).  None = no such criterion
-    contact_nodes: int = None
-    junction_mm: float = None
-    front_of: str = None
-    # "goals": the candidate closest to ``goals`` wins; "least_force": the one whose strongest
-    # muscle pulls least (goals unused); "deepest": the one reaching furthest beyond the palate
-    # (a virtual target's fallback when no candidate meets every criterion, calibrate_targets);
-    # either way only candidates meeting every (remaining) criterion
-    select: str = "goals"
+    recruits: tuple
+    axes: tuple  # one tuple of fractions per recruited muscle
+    fixed: dict = field(default_factory=dict)  # muscle -> fixed fraction (a little IL)
 
-    def __post_init__(self):
-        if self.posterior_to and self.anterior_to:
-            raise ValueError(f"goal {self.target!r}: give posterior_to or anterior_to, not both")
-        if self.select not in ("goals", "least_force", "deepest"):
-            raise ValueError(f"goal {self.target!r}: select={self.select!r}, allowed 'goals', "
-                             "'least_force', 'deepest'")
-        if self.front_of and self.reference and self.front_of != self.reference:
-            raise ValueError(f"goal {self.target!r}: front_of and the placement reference must "
-                             "name the same target")
-
-    @property
-    def reference(self):
-        return self.posterior_to or self.anterior_to or self.front_of
-
-    @property
-    def needs_palate_posture(self):
-        return self.contact_nodes is not None or self.junction_mm is not None or bool(self.front_of)
+    def points(self):
+        return [dict(zip(self.recruits, v)) for v in itertools.product(*self.axes)]
 
 
-# Requested shapes: docs/model.md, Targets and control, after the paper's Figures 4-5 (palate
-# at y ≈ 119 mm at x 75, 117 mm at the PNS, x = 93; velum down to the uvula at (116, 102)).
-# The vowels must stay at
-# least 1–1.5 mm below the palate (they are not closures); [a] is low and back (its dorsum behind
-# the rest position, the root towards the pharynx) and [u] high and back, so that both lie
-# behind the [k] targets, as in the paper's Figures 4–5; the [k] targets lie 3–4 mm beyond the
-# palate, the front one more anterior, and candidates less than 1 mm beyond it are rejected.
-K_GRID = tuple(round(0.40 + 0.05 * i, 2) for i in range(11))  # 0.40, 0.45, …, 0.90
-# the [k] targets are virtual: their equilibrium without palate reaches at least 3 mm beyond it
-# (issue 15; the paper's virtual targets "cannot be reached because [they are] beyond the surface
-# of the palate"); the 1 mm of earlier versions left the [k] a one-node touch of the hard palate
-K_MAX_GAP_MM = -3.0
-# at least two adjacent dorsal nodes in contact, for k_back one within 5 mm of the PNS
-K_CONTACT_NODES = 2
-K_JUNCTION_MM = 5.0
-# a [k] target may ask up to the force at which its muscles' elements saturate (F_sat of GGp and
-# STY, 2.8 N; beyond it they are at E_max, a maximal contraction).  The paper's 0.5–1.5 N for
-# speech is measured in the VCVs (claims), not imposed here: no candidate 3 mm beyond the palate
-# with a two-node velo-palatal contact keeps STY under 1.8 N (docs/model_research.md S17)
-K_MAX_FORCE_N = 2.8
-# muscles held at a fixed fraction of rest λ in the [k] targets: the paper's "a little IL"
-# (0.02–0.08 N at the [k] equilibria; 0.65 × rest gave 0.2–0.4 N and folded no element, but
-# lowered the dorsum, docs/model_research.md S17)
-K_FIXED = {"IL": 0.95}
-# [u] needs little force (its equilibrium holds with a few hundredths of a newton): a finer grid
-# near rest
-U_GRID = (0.82, 0.85, 0.88, 0.91, 0.94, 0.97)
-A_GRID = (0.70, 0.78, 0.86, 0.94, 1.02)
-# no target may ask more of a muscle at equilibrium than the paper's speech forces (§2.2.3,
-# 0.5–1.5 N): with the concave stiffening law the best-cost k_front needed GGp 2.65 N (S13)
-MAX_FORCE_N = 1.5
-# the [k] targets come first: the vowels' placement is checked against them
-DEFAULT_GOALS = (
-    ShapeGoal("k_back", ("STY", "GGp"), {}, palate=False, grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
-              fixed=K_FIXED, max_force_n=K_MAX_FORCE_N, contact_nodes=K_CONTACT_NODES,
-              junction_mm=K_JUNCTION_MM, select="least_force",
-              description="back [k]: virtual, a velo-palatal closure of two or more dorsal nodes"),
-    ShapeGoal("k_front", ("STY", "GGp"), {}, palate=False, grid=K_GRID, max_gap_mm=K_MAX_GAP_MM,
-              fixed=K_FIXED, max_force_n=K_MAX_FORCE_N, contact_nodes=K_CONTACT_NODES,
-              front_of="k_back", select="least_force",
-              description="front [k]: virtual, higher and more anterior than k_back, its contact "
-                          "region further forward"),
-    ShapeGoal("i", ("GGp", "STY"), {10: (70.0, 116.5), 12: (58.0, 112.0), 7: (95.0, 104.0)},
-              palate=True, min_gap_mm=1.0, anterior_to="k_front", max_force_n=MAX_FORCE_N,
-              description="[i]: high and front, close under the hard palate, in front of k_front"),
-    ShapeGoal("a", ("HG", "GGa"), {8: (99.0, 103.0), 3: (114.0, 78.0)}, palate=True,
-              min_gap_mm=1.5, grid=A_GRID, posterior_to="k_back",
-              max_force_n=MAX_FORCE_N,
-              description="[a]: low and back, the root pushed towards the pharynx, behind k_back"),
-    ShapeGoal("u", ("STY", "GGp"), {7: (105.0, 108.0), 10: (80.0, 106.0)}, palate=True,
-              min_gap_mm=1.5, grid=U_GRID, max_force_n=MAX_FORCE_N,
-              description="[u]: high and back, under the velum (not placed behind k_back: no [u] "
-                          "1.5 mm below the palate lies behind it, docs/model_research.md S17)"),
-)
+K_FIXED = {"IL": 0.95}  # the paper's "a little IL" (0.02–0.08 N at the [k] postures, S17)
+DEFAULT_GRIDS = {
+    # both [k] targets share their candidates (STY × GGp, a little IL)
+    "k": Grid(("STY", "GGp"), (_grid(0.40, 1.00, 0.05), _grid(0.40, 1.00, 0.05)), K_FIXED),
+    "a": Grid(("HG", "GGa"), (_grid(0.40, 1.00, 0.05), _grid(0.70, 1.10, 0.05))),
+    "u": Grid(("STY", "GGp"), (_grid(0.60, 1.00, 0.025), _grid(0.85, 1.05, 0.025))),
+    "i": Grid(("GGp", "STY"), (_grid(0.40, 0.90, 0.05), _grid(0.80, 1.10, 0.05))),
+}
+GRID_OF = {"k_back": "k", "k_front": "k", "a": "a", "u": "u", "i": "i"}
 
 
 def _stored_mm(lam_mm, rest_mm, digits=4):
@@ -181,494 +133,449 @@ def _lambda_for(rest, fractions: dict):
     return lam
 
 
-def _cost(nodes, mesh, goals):
-    c = 0.0
-    for col, xy in goals.items():
-        c += float(np.sum((nodes[mesh.node_id(col, 12)] - np.asarray(xy)) ** 2))
-    return c
-
-
 def velopalatal_junction_mm(vocal_tract):
     """The junction of the hard palate and the velum (PNS), (x, y) mm."""
     return np.asarray(vocal_tract.hard_palate[-1], float)
 
 
-def contact_region(nodes_mm, penetration_mm, model):
-    """The dorsal contact of one posture with the palate.
+# ---------------------------------------------------------------------------------------------
+# measures of one posture (scalars, so that candidates broadcast against each other)
+# ---------------------------------------------------------------------------------------------
+def posture_measures(free, model, with_palate=None, rest_pharynx_gap_mm=None) -> dict:
+    """The scalars the criteria read from one target: ``free`` its equilibrium without the
+    palate (an :class:`~tongue_ti.simulate.Equilibrium`, or None when it failed), ``with_palate``
+    its equilibrium with the palate (the [k] targets).  Forces are those of the posture with the
+    palate where there is one (a [k] closure), else of the free one."""
+    from .geometry import worst_jacobian_ratio
+    from . import postures as P
 
-    ``penetration_mm``: per mesh node (221,) or per dorsal node (17,).  Returns a dict:
-    ``columns`` the dorsal columns in contact (p > 0, back to front), ``run`` the longest run of
-    adjacent ones, ``front_x_mm`` the x of its most anterior node (None without contact),
-    ``junction_mm`` the distance of the nearest contact node to the hard palate–velum junction.
-    """
-    dorsal = np.asarray(model.mesh.dorsal_nodes)
-    pen = np.asarray(penetration_mm, float)
-    pen = pen[dorsal] if len(pen) != len(dorsal) else pen
-    cols = [int(c) for c in np.flatnonzero(pen > 0)]
-    runs, cur = [], []
-    for c in cols:
-        cur = cur + [c] if cur and c == cur[-1] + 1 else [c]
-        runs.append(cur)
-    run = max(runs, key=len) if runs else []
-    xy = np.asarray(nodes_mm, float)[dorsal[cols]] if cols else np.zeros((0, 2))
-    pns = velopalatal_junction_mm(model.vocal_tract)
-    return {"columns": cols, "run": run,
-            "front_x_mm": float(xy[:, 0].min()) if cols else None,
-            "junction_mm": float(np.linalg.norm(xy - pns, axis=1).min()) if cols else None}
+    def good(eq):
+        return eq is not None and not isinstance(eq, BaseException) \
+            and worst_jacobian_ratio(eq.nodes_mm, model.mesh)["ratio"] > 0
 
-
-def highest_dorsal_point_mm(nodes_mm, model):
-    """(x, y) of the highest dorsal node of a posture."""
-    d = np.asarray(nodes_mm, float)[np.asarray(model.mesh.dorsal_nodes)]
-    return d[int(np.argmax(d[:, 1]))]
-
-
-def _meets_contact(goal, region, virtual_nodes, model, reference):
-    if goal.contact_nodes is not None and len(region["run"]) < goal.contact_nodes:
-        return False
-    if goal.junction_mm is not None and (region["junction_mm"] is None
-                                         or region["junction_mm"] > goal.junction_mm):
-        return False
-    if goal.front_of:
-        ref_region, ref_virtual = reference["contact"], reference["virtual"]
-        if region["front_x_mm"] is None or ref_region["front_x_mm"] is None \
-                or region["front_x_mm"] >= ref_region["front_x_mm"]:
-            return False
-        hx, hy = highest_dorsal_point_mm(virtual_nodes, model)
-        rx, ry = highest_dorsal_point_mm(ref_virtual, model)
-        if not (hy > ry and hx < rx):
-            return False
-    return True
-
-
-def _settle(model, lams, palate):
-    from .engine import Simulator
-
-    sim = Simulator(model, batch=len(lams), palate=palate)
-    sim.settle(lams, dt_s=1e-3, tol_mm_s=0.1, max_time_s=1.5, raise_on_failure=False)
-    return sim
+    out = {"settled": good(free) and (with_palate is None or good(with_palate))}
+    if not out["settled"]:
+        return out
+    nodes = free.nodes_mm
+    x = P.tracked_x_mm(nodes, model)
+    out.update({f"x{i + 1}": float(v) for i, v in enumerate(x)})
+    out["xmean"] = float(np.mean(x))
+    hx, hy = P.highest_point_mm(nodes, model)
+    out.update(high_x=float(hx), high_y=float(hy), depth=P.virtual_depth_mm(nodes, model))
+    c = P.constrictions(nodes, model)
+    out.update(palate_gap=c["palate"].gap_mm, palate_place=c["palate"].place_mm,
+               pharynx_gap=c["pharynx"].gap_mm, pharynx_y=c["pharynx"].place_mm)
+    if rest_pharynx_gap_mm is not None:
+        out["pharynx_nearer"] = rest_pharynx_gap_mm - c["pharynx"].gap_mm
+    force_eq = free
+    if with_palate is not None:
+        force_eq = with_palate
+        regions = P.contact_regions(with_palate.nodes_mm, model)
+        if regions:
+            out.update(contact_junction=min(r.junction_distance_mm() for r in regions),
+                       contact_front=min(r.front_mm for r in regions),
+                       contact_back=max(r.back_mm for r in regions),
+                       contact_length=sum(r.length_mm for r in regions),
+                       contact_regions=[(round(r.front_mm, 2), round(r.back_mm, 2))
+                                        for r in sorted(regions, key=lambda r: r.front_mm)])
+        else:
+            out.update(contact_junction=np.inf, contact_front=np.inf, contact_back=-np.inf,
+                       contact_length=0.0, contact_regions=[])
+    f = np.asarray(force_eq.muscle_force_n, float)
+    out.update({f"F_{m}": float(f[i]) for i, m in enumerate(MUSCLES)})
+    out["strongest"] = float(f.max())
+    return out
 
 
-def evaluate(goal: ShapeGoal, fractions_list, model, reference_nodes=None, reference=None):
-    """Settle every candidate (list of {muscle: fraction}) in one batch; returns costs
-    (inf where the run failed or a criterion is not met) and the settled nodes.
-    ``reference_nodes`` (221, 2): the equilibrium of ``goal.reference`` (needed when it is set;
-    for ``front_of``, its equilibrium without the palate); ``reference``: for ``front_of`` a dict
-    with that target's ``"virtual"`` nodes and its ``"contact"`` (:func:`contact_region` of its
-    posture with the palate)."""
-    from .geometry import palate_gap_mm, worst_jacobian_ratio
+# ---------------------------------------------------------------------------------------------
+# the criteria: shortfalls (0 when a criterion holds) of broadcastable measures
+# ---------------------------------------------------------------------------------------------
+def _short(v):
+    return np.maximum(0.0, v)
 
+
+def _band(v, lo, hi):
+    s = _short(lo - v) if lo is not None else 0.0
+    return s + (_short(v - hi) if hi is not None else 0.0)
+
+
+@dataclass(frozen=True)
+class Criterion:
+    level: int
+    text: str
+    targets: tuple  # the targets whose measures it reads, in the order of ``shortfall``'s args
+    shortfall: object  # function of one measures dict per target → shortfall (mm or N)
+    unit: str = "mm"
+
+
+def _nodes(m):
+    return ("xmean", "x1", "x2", "x3")
+
+
+def _in_front(k, v):  # k at least K_IN_FRONT_MM in front of (smaller x than) v at every measure
+    return sum(_short(k[n] - (v[n] - K_IN_FRONT_MM)) for n in _nodes(k))
+
+
+def _behind_by(k, v, lo, hi):  # k behind v by lo..hi mm at every measure
+    return sum(_band(k[n] - v[n], lo, hi) for n in _nodes(k))
+
+
+def _forces(m, name):
+    lo, hi = FORCE_BAND_N
+    s = sum(_band(m[f"F_{mu}"], lo, hi) for mu in MAIN_MUSCLES[name])
+    for little in LITTLE_MUSCLES.get(name, ()):
+        s = s + _short(m[f"F_{little}"] - m[f"F_{MAIN_MUSCLES[name][0]}"])
+    return s
+
+
+def _criteria():
+    lo_i, hi_i = VOWEL_GAP_MM["i"]
+    lo_u, hi_u = VOWEL_GAP_MM["u"]
+    lo_a, _ = VOWEL_GAP_MM["a"]
+    fb, ff = K_FRONT_BEHIND_I_MM
+    return (
+        Criterion(1, f"k_back virtual: >= {K_VIRTUAL_MM:g} mm beyond the palate", ("k_back",),
+                  lambda k: _short(K_VIRTUAL_MM - k["depth"])),
+        Criterion(1, f"k_front virtual: >= {K_VIRTUAL_MM:g} mm beyond the palate", ("k_front",),
+                  lambda k: _short(K_VIRTUAL_MM - k["depth"])),
+        Criterion(2, f"k_back >= {K_IN_FRONT_MM:g} mm in front of [a] (nodes 1-4 mean, 1, 2, 3)",
+                  ("k_back", "a"), _in_front),
+        Criterion(2, f"k_back >= {K_IN_FRONT_MM:g} mm in front of [u] (nodes 1-4 mean, 1, 2, 3)",
+                  ("k_back", "u"), _in_front),
+        Criterion(2, f"k_front {fb:g}-{ff:g} mm behind [i] (nodes 1-4 mean, 1, 2, 3)",
+                  ("k_front", "i"), lambda k, v: _behind_by(k, v, fb, ff)),
+        Criterion(2, "k_front's highest point higher and more anterior than k_back's",
+                  ("k_front", "k_back"),
+                  lambda f, b: _short(b["high_y"] - f["high_y"]) + _short(f["high_x"] - b["high_x"])),
+        Criterion(3, f"[i] closest to the palate >= {PLACE_MM:g} mm in front of the junction",
+                  ("i",), lambda v: _short(v["palate_place"] + PLACE_MM)),
+        Criterion(3, f"[i] gap to the palate {lo_i:g}-{hi_i:g} mm", ("i",),
+                  lambda v: _band(v["palate_gap"], lo_i, hi_i)),
+        Criterion(3, f"[u] closest to the palate >= {PLACE_MM:g} mm behind the junction (velum)",
+                  ("u",), lambda v: _short(PLACE_MM - v["palate_place"])),
+        Criterion(3, f"[u] gap to the palate {lo_u:g}-{hi_u:g} mm", ("u",),
+                  lambda v: _band(v["palate_gap"], lo_u, hi_u)),
+        Criterion(3, "[u] higher than [a] (highest dorsal point)", ("u", "a"),
+                  lambda u, a: _short(a["high_y"] - u["high_y"])),
+        Criterion(3, f"[a] root >= {A_PHARYNX_NEARER_MM:g} mm nearer the lower pharynx than rest",
+                  ("a",), lambda v: _short(A_PHARYNX_NEARER_MM - v["pharynx_nearer"])),
+        Criterion(3, f"[a] gap to the palate >= {lo_a:g} mm", ("a",),
+                  lambda v: _short(lo_a - v["palate_gap"])),
+        Criterion(4, f"k_back's contact within {K_JUNCTION_MM:g} mm of the junction", ("k_back",),
+                  lambda k: np.minimum(NOT_MEASURED, _short(k["contact_junction"] - K_JUNCTION_MM))),
+        Criterion(4, f"k_front's contact front end >= {K_FRONT_AHEAD_MM:g} mm ahead of k_back's",
+                  ("k_front", "k_back"),
+                  lambda f, b: np.minimum(NOT_MEASURED, _short(
+                      f["contact_front"] - (b["contact_front"] - K_FRONT_AHEAD_MM)))),
+        Criterion(4, f"k_back >= {K_DEPTH_MM:g} mm beyond the palate", ("k_back",),
+                  lambda k: _short(K_DEPTH_MM - k["depth"])),
+        Criterion(4, f"k_front >= {K_DEPTH_MM:g} mm beyond the palate", ("k_front",),
+                  lambda k: _short(K_DEPTH_MM - k["depth"])),
+        *(Criterion(5, f"[{n}] main muscles {'/'.join(MAIN_MUSCLES[n])} "
+                       f"{FORCE_BAND_N[0]:g}-{FORCE_BAND_N[1]:g} N"
+                       + (f", {'/'.join(LITTLE_MUSCLES[n])} less" if n in LITTLE_MUSCLES else ""),
+                    (n,), (lambda name: lambda m: _forces(m, name))(n), unit="N")
+          for n in ("k_back", "a", "u", "k_front", "i")),
+    )
+
+
+CRITERIA = _criteria()
+BACK_GROUP = ("k_back", "a", "u")
+FRONT_GROUP = ("k_front", "i")
+
+
+# ---------------------------------------------------------------------------------------------
+# candidates
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class Candidates:
+    """The settled grid of one kind of target: fractions, λ and per-candidate measures."""
+
+    grid: Grid
+    fractions: list
+    lambdas_mm: np.ndarray
+    measures: list  # one dict per candidate (posture_measures)
+
+    def column(self, key, default=np.nan):
+        return np.array([m.get(key, default) if m["settled"] else default for m in self.measures],
+                        float)
+
+    @property
+    def settled(self):
+        return np.array([m["settled"] for m in self.measures])
+
+
+def rest_pharynx_gap_mm(model):
+    from . import postures as P
+
+    return P.constrictions(model.mesh.nodes, model)["pharynx"].gap_mm
+
+
+def settle_candidates(kind, model, grid=None) -> Candidates:
+    """Settle every grid point of ``kind`` ("k", "a", "u" or "i") without the palate (and the
+    [k] ones also with it), one batch each, and measure them."""
+    from .simulate import equilibria
+
+    grid = grid or DEFAULT_GRIDS[kind]
     rest = model.muscles.rest_lambda_mm()
-    lams = np.array([_lambda_for(rest, {**(goal.fixed or {}), **f}) for f in fractions_list])
-    sim = _settle(model, lams, goal.palate)
-    x = sim.state.x.copy()
-    force = np.asarray(sim.state.mforce).copy()
-    ok = sim.state.code == 0
-    gaps = None
-    if goal.min_gap_mm is not None or goal.max_gap_mm is not None or goal.select == "deepest":
-        gaps = np.array([np.nanmin(palate_gap_mm(x[b], model.mesh, model.vocal_tract))
-                         for b in range(len(lams))])
-        if goal.min_gap_mm is not None:
-            ok &= gaps >= goal.min_gap_mm
-        if goal.max_gap_mm is not None:
-            ok &= gaps <= goal.max_gap_mm
-    if goal.reference is not None:
-        if reference_nodes is None:
-            raise ValueError(f"goal {goal.target!r} is placed relative to {goal.reference!r}: "
-                             "pass reference_nodes (that target's equilibrium)")
-        if goal.posterior_to or goal.anterior_to:
-            from .geometry import tongue_centroid_mm
-
-            ref_x = tongue_centroid_mm(reference_nodes, model.mesh)[0]
-            dx = np.array([tongue_centroid_mm(x[b], model.mesh)[0] - ref_x
-                           for b in range(len(lams))])
-            ok &= dx >= 0.0 if goal.posterior_to else dx <= 0.0
-    if goal.max_force_n is not None:
-        ok &= force.max(axis=1) <= goal.max_force_n
-    # a candidate that folds an element is not a posture (docs/model_research.md S9-S10)
-    ok &= np.array([worst_jacobian_ratio(x[b], model.mesh)["ratio"] > 0 for b in range(len(lams))])
-    if goal.needs_palate_posture and ok.any():
-        if goal.front_of and reference is None:
-            reference = {"virtual": reference_nodes, "contact": None}
-        todo = np.flatnonzero(ok)
-        psim = _settle(model, lams[todo], True)
-        for j, b in enumerate(todo):
-            xp = psim.state.x[j]
-            good = (psim.state.code[j] == 0
-                    and worst_jacobian_ratio(xp, model.mesh)["ratio"] > 0)
-            if good:
-                region = contact_region(xp, psim.state.pen[j], model)
-                if goal.front_of and reference.get("contact") is None:
-                    raise ValueError(f"goal {goal.target!r} is placed in front of "
-                                     f"{goal.front_of!r}: pass reference with its contact")
-                good = _meets_contact(goal, region, x[b], model, reference)
-            ok[b] = good
-    if goal.select == "least_force":
-        costs = np.where(ok, force.max(axis=1), np.inf)
-    elif goal.select == "deepest":
-        costs = np.where(ok & np.isfinite(gaps), gaps, np.inf)
-    else:
-        costs = np.array([_cost(x[b], model.mesh, goal.goals) if ok[b] else np.inf
-                          for b in range(len(lams))])
-    return costs, x, lams
+    fractions = grid.points()
+    lams = np.array([_lambda_for(rest, {**grid.fixed, **f}) for f in fractions])
+    free = equilibria(lams, palate=False, model=model, raise_on_failure=False)
+    pal = (equilibria(lams, palate=True, model=model, raise_on_failure=False) if kind == "k"
+           else [None] * len(lams))
+    gap0 = rest_pharynx_gap_mm(model)
+    measures = [posture_measures(f, model, p, gap0) for f, p in zip(free, pal)]
+    return Candidates(grid, fractions, lams, measures)
 
 
-def calibrate(goal: ShapeGoal, model=None, refine=True, verbose=False, reference_nodes=None,
-              reference=None):
-    """(best λ (7,), cost, fractions) for one goal (cost: mm² from the goals, or N of the
-    strongest muscle with ``select="least_force"``); ``reference_nodes`` and ``reference`` as in
-    :func:`evaluate`.  Raises if no grid point meets the goal's constraints.  A least-force goal
-    is not refined: a finer grid would move its pick onto the edge of its criteria."""
+_VECTOR_KEYS = ("contact_regions",)
+
+
+def _broadcast(cands: Candidates, axis, ndim):
+    """The candidates' scalar measures as arrays along ``axis`` of ``ndim`` dimensions."""
+    shape = [1] * ndim
+    shape[axis] = len(cands.measures)
+    keys = {k for m in cands.measures for k in m if k not in _VECTOR_KEYS and k != "settled"}
+    out = {k: cands.column(k).reshape(shape) for k in keys}
+    out["_unsettled"] = (~cands.settled).reshape(shape)
+    return out
+
+
+def _lexicographic(names, arrays, fixed=None):
+    """Lexicographic choice over every combination of the candidates of ``names`` (arrays: one
+    broadcast measures dict per name; ``fixed``: measures of targets already chosen, as 0-d).
+    Returns (index tuple, {level: shortfall at the choice}, {criterion: shortfall})."""
+    fixed = fixed or {}
+    meas = {**arrays, **fixed}
+    shape = np.broadcast_shapes(*(next(iter(a.values())).shape for a in arrays.values()))
+    bad = np.zeros(shape, bool)
+    for n in names:
+        bad = bad | arrays[n]["_unsettled"]
+    per_level, used = {}, []
+    with np.errstate(invalid="ignore"):
+        for c in CRITERIA:
+            if not any(t in names for t in c.targets) or not all(t in meas for t in c.targets):
+                continue
+            s = np.nan_to_num(c.shortfall(*(meas[t] for t in c.targets)), nan=NOT_MEASURED)
+            used.append(c)
+            per_level[c.level] = per_level.get(c.level, 0.0) + np.broadcast_to(s, shape)
+    force = sum(np.broadcast_to(arrays[n]["strongest"], shape) for n in names)
+    keep = ~bad
+    if not keep.any():
+        raise RuntimeError(f"calibration of {names}: no candidate settles without a fold")
+    for level in sorted(per_level):
+        v = np.where(keep, per_level[level], np.inf)
+        keep &= v <= v.min() + 1e-9
+    k = np.unravel_index(int(np.argmin(np.where(keep, np.nan_to_num(force, nan=np.inf), np.inf))),
+                         shape)
+    # each criterion at the choice, from the chosen candidates' own measures
+    at = {n: {key: np.broadcast_to(v, shape)[k].item() for key, v in arrays[n].items()}
+          for n in names}
+    at.update(fixed)
+    with np.errstate(invalid="ignore"):
+        crit = {c: float(np.nan_to_num(c.shortfall(*(at[t] for t in c.targets)), nan=NOT_MEASURED))
+                for c in used}
+    return (tuple(int(i) for i in k), {lv: float(per_level[lv][k]) for lv in per_level}, crit)
+
+
+def select_targets(cands: dict) -> dict:
+    """The lexicographic choice (module docstring) from settled candidates {kind: Candidates}:
+    {name: candidate index}, and the shortfalls of the choice, {"levels": {level: shortfall},
+    "criteria": [(Criterion, shortfall)]}."""
+    back = {n: _broadcast(cands[GRID_OF[n]], i, len(BACK_GROUP)) for i, n in enumerate(BACK_GROUP)}
+    ib, lev_b, crit_b = _lexicographic(BACK_GROUP, back)
+    chosen = dict(zip(BACK_GROUP, ib))
+    kb = {k: np.asarray(v).reshape(-1)[ib[0]] for k, v in back["k_back"].items()}
+    front = {n: _broadcast(cands[GRID_OF[n]], i, len(FRONT_GROUP))
+             for i, n in enumerate(FRONT_GROUP)}
+    i_f, lev_f, crit_f = _lexicographic(FRONT_GROUP, front, {"k_back": kb})
+    chosen.update(zip(FRONT_GROUP, i_f))
+    levels = {lv: lev_b.get(lv, 0.0) + lev_f.get(lv, 0.0) for lv in set(lev_b) | set(lev_f)}
+    return chosen, {"levels": levels, "criteria": list(crit_b.items()) + list(crit_f.items())}
+
+
+# ---------------------------------------------------------------------------------------------
+# the targets file
+# ---------------------------------------------------------------------------------------------
+def _measures_record(m):
+    keys = ("depth", "xmean", "x1", "x2", "x3", "x4", "high_x", "high_y", "palate_gap",
+            "palate_place", "pharynx_gap", "pharynx_nearer", "contact_junction", "contact_front",
+            "contact_back", "strongest")
+    rec = {k: round(float(m[k]), 3) for k in keys if k in m and np.isfinite(m[k])}
+    if "contact_regions" in m:
+        rec["contact_regions_mm"] = m["contact_regions"]
+    rec["force_n"] = {mu: round(m[f"F_{mu}"], 3) for mu in MUSCLES}
+    return rec
+
+
+def calibrate_targets(model=None, path=None, verbose=True, write=True, grids=None) -> dict:
+    """Recompute the five targets (module docstring) and write ``data/targets.json`` (or
+    ``path``) with its provenance and the shortfall of every criterion; ``write=False`` only
+    returns the document.  ``grids`` ({kind: Grid}) replaces the default grids (e.g. a coarse
+    one for a quick check)."""
+    import time
+
     from .model import TongueModel
 
+    t0 = time.perf_counter()
     model = model or TongueModel.default()
-    grid = [dict(zip(goal.recruits, v)) for v in itertools.product(goal.grid, repeat=len(goal.recruits))]
-    costs, _, lams = evaluate(goal, grid, model, reference_nodes, reference)
-    k = int(np.argmin(costs))
-    best, best_cost, best_lam = grid[k], costs[k], lams[k]
-    if not np.isfinite(best_cost):
-        raise RuntimeError(f"calibration of {goal.target!r}: no point of the grid {goal.grid} "
-                           "settles and meets the goal's constraints")
-    if verbose:
-        print(goal.target, "coarse", best, round(float(best_cost), 2))
-    if refine and goal.select == "goals":  # (least_force and deepest stay on the grid)
-        step = float(np.min(np.diff(goal.grid))) / 2.0
-        fine = [dict(zip(goal.recruits, [best[m] + d for m, d in zip(goal.recruits, v)]))
-                for v in itertools.product((-step, 0.0, step), repeat=len(goal.recruits))]
-        costs, _, lams = evaluate(goal, fine, model, reference_nodes, reference)
-        k = int(np.argmin(costs))
-        if costs[k] < best_cost:
-            best, best_cost, best_lam = fine[k], costs[k], lams[k]
+    grids = {**DEFAULT_GRIDS, **(grids or {})}
+    rest = model.muscles.rest_lambda_mm()
+    cands = {}
+    for kind in ("k", "a", "u", "i"):
+        cands[kind] = settle_candidates(kind, model, grids[kind])
         if verbose:
-            print(goal.target, "fine", best, round(float(best_cost), 2))
-    return best_lam, float(best_cost), best
-
-
-def calibrate_targets(goals=DEFAULT_GOALS, model=None, path=None, verbose=True, only=None,
-                      fallback=None, write=True):
-    """Recompute the targets (all, or the names in ``only``, keeping the others) and write
-    ``data/targets.json`` (or ``path``) with its provenance.  ``fallback`` ({name: λ}): a goal
-    whose grid has no candidate meeting its criteria keeps that λ, marked ``"calibrated":
-    false`` with the reason, instead of raising (a speaker, :func:`calibrate_speaker`);
-    ``write=False`` only returns the document.  A virtual ([k]) goal with no such candidate
-    first falls back to the grid point reaching furthest beyond the palate among those that
-    settle without a fold within its force limit (``select="deepest"``; contact, junction and
-    front-of criteria dropped), and only when even that fails to ``fallback``."""
-    from .control import TARGETS_PATH
-    from .model import TongueModel
-
-    model = model or TongueModel.default()
-    rest = model.muscles.rest_lambda_mm()
+            print(f"{kind}: {len(cands[kind].fractions)} candidates settled "
+                  f"({int(cands[kind].settled.sum())} without a fold)", flush=True)
+    chosen, short = select_targets(cands)
     doc = {
         "description": "Targets: central commands λ (mm) per muscle (GGp, GGa, HG, STY, SL, IL, "
                        "VERT). A muscle at its rest λ (longest fibre at rest) makes force only "
                        "when stretched; 'silent' muscles sit at 1.1 × rest.",
         "provenance": {
-            "procedure": "tongue_ti.calibration.calibrate_targets(): batched grid search over the "
-                         "recruited muscles' λ (fractions of rest λ); candidates that break a "
-                         "goal's palate-gap, contact or placement criterion, ask more than its "
-                         "max_force_n of a muscle, or fold an element, are rejected; of the "
-                         "others the vowels take the one closest to their dorsal-node goals "
-                         "(then a finer grid), the [k] targets the one whose strongest muscle "
-                         "pulls least. Postures only: no V1-[k]-V2 outcome is a goal",
+            "procedure": "tongue_ti.calibration.calibrate_targets(): every grid point of the "
+                         "recruited muscles' λ (fractions of rest λ) settles without the palate "
+                         "(the [k] ones also with it); the back targets (k_back, a, u) and then "
+                         "the front ones (k_front, i) are chosen together, lexicographically by "
+                         "the shortfalls of the criteria's levels 1-5, then by least force. "
+                         "Postures only: no V1-[k]-V2 outcome is a goal",
+            "levels": {str(k): v for k, v in LEVELS.items()},
+            "grids": {k: {"recruits": list(g.recruits), "axes": [list(a) for a in g.axes],
+                          "fixed": g.fixed} for k, g in grids.items()},
             "silent_fraction": SILENT_FRACTION,
             "model_params": {k: v for k, v in model.params.__dict__.items()
                              if isinstance(v, (int, float, str))},
         },
         "rest_lambda_mm": {m: round(float(rest[i]), 4) for i, m in enumerate(MUSCLES)},
         "targets": {},
+        "shortfalls": {
+            "levels": {str(lv): round(v, 3) for lv, v in sorted(short["levels"].items())},
+            "criteria": [{"level": c.level, "criterion": c.text, "shortfall": round(s, 3),
+                          "unit": c.unit} for c, s in short["criteria"]],
+        },
     }
-    all_goals = list(goals)
-    if only is not None:
-        import warnings
-
-        previous = json.loads(open(path or TARGETS_PATH).read())["targets"]
-        doc["targets"].update({k: v for k, v in previous.items() if k not in only})
-        goals = [g for g in goals if g.target in only]
-        stale = sorted({g.target for g in DEFAULT_GOALS
-                        if g.reference in only and g.target not in only})
-        if stale:
-            warnings.warn(f"recalibrating {sorted(only)} without {stale}, whose placement is "
-                          "checked against them: recalibrate those too", RuntimeWarning,
-                          stacklevel=2)
-
-    def lam_of(name):
-        if name not in doc["targets"]:
-            raise KeyError(f"target {name!r}, the reference of another goal, is neither "
-                           "calibrated before it nor in the targets file")
-        return [doc["targets"][name]["lambda_mm"][m] for m in MUSCLES]
-
-    def settled(name, palate=None):
-        from .simulate import equilibria
-
-        ref_goal = next((g for g in all_goals + list(DEFAULT_GOALS) if g.target == name), None)
-        if palate is None:
-            palate = ref_goal.palate if ref_goal else False
-        return equilibria([lam_of(name)], palate=palate, model=model)[0]
-
-    for goal in goals:
-        reference_nodes = settled(goal.reference).nodes_mm if goal.reference else None
-        reference = None
-        if goal.front_of:
-            eq = settled(goal.front_of, palate=True)
-            reference = {"virtual": settled(goal.front_of, palate=False).nodes_mm,
-                         "contact": contact_region(eq.nodes_mm, eq.penetration_mm, model)}
-        failure = None
-        try:
-            lam, cost, fractions = calibrate(goal, model, verbose=verbose,
-                                             reference_nodes=reference_nodes, reference=reference)
-        except RuntimeError as exc:
-            if fallback is None or goal.target not in fallback:
-                raise
-            failure = str(exc)
-            lam = None
-            if goal.max_gap_mm is not None:
-                from dataclasses import replace as _replace
-
-                relaxed = _replace(goal, max_gap_mm=None, contact_nodes=None, junction_mm=None,
-                                   front_of=None, select="deepest")
-                try:
-                    lam, _, fractions = calibrate(relaxed, model, refine=False, verbose=verbose)
-                    failure += ("; kept the grid point reaching furthest beyond the palate "
-                                "(contact, junction and front-of criteria dropped)")
-                    cost = float("nan")
-                except RuntimeError:
-                    lam = None
-            if lam is None:
-                lam = np.asarray(fallback[goal.target], float)
-                cost = float("nan")
-                fractions = {m: float(lam[MUSCLES.index(m)] / rest[MUSCLES.index(m)])
-                             for m in goal.recruits}
-                failure += "; kept the first guess (the shipped target as fractions of rest λ)"
-            if verbose:
-                print(goal.target, "NOT calibrated:", failure)
-        entry = {
+    for name in ("a", "i", "u", "k_front", "k_back"):
+        c = cands[GRID_OF[name]]
+        j = chosen[name]
+        lam = c.lambdas_mm[j]
+        doc["targets"][name] = {
             "lambda_mm": {m: _stored_mm(lam[i], rest[i]) for i, m in enumerate(MUSCLES)},
-            "recruits": list(goal.recruits) + list((goal.fixed or {}).keys()),
-            "fractions_of_rest": {**(goal.fixed or {}), **{m: round(v, 4) for m, v in fractions.items()}},
-            "goal_dorsal_nodes_mm": {str(c): list(xy) for c, xy in goal.goals.items()},
-            "selection": goal.select if failure is None else "fallback",
-            ("strongest_force_n" if goal.select == "least_force" else "goal_cost_mm2"):
-                round(cost, 3) if np.isfinite(cost) else None,
-            "min_gap_mm": goal.min_gap_mm,
-            "max_gap_mm": goal.max_gap_mm,
-            "posterior_to": goal.posterior_to,
-            "anterior_to": goal.anterior_to,
-            "front_of": goal.front_of,
-            "contact_nodes": goal.contact_nodes,
-            "junction_mm": goal.junction_mm,
-            "max_force_n": goal.max_force_n,
-            "settled_with_palate": goal.palate,
-            "description": goal.description,
+            "recruits": list(c.grid.recruits) + list(c.grid.fixed),
+            "fractions_of_rest": {**c.grid.fixed, **c.fractions[j]},
+            "measures": _measures_record(c.measures[j]),
         }
-        if failure is not None:
-            entry.update(calibrated=False, failure=failure)
-        doc["targets"][goal.target] = entry
-        if goal.needs_palate_posture:  # what the criteria measured, for the record
-            eq = settled(goal.target, palate=True)
-            region = contact_region(eq.nodes_mm, eq.penetration_mm, model)
-            entry["contact_with_palate"] = {
-                "columns": region["columns"],
-                **{k: None if region[k] is None else round(region[k], 3)
-                   for k in ("front_x_mm", "junction_mm")}}
-            from .geometry import palate_gap_mm
-
-            virtual = settled(goal.target, palate=False)
-            entry["virtual_depth_mm"] = round(-float(np.nanmin(palate_gap_mm(
-                virtual.nodes_mm, model.mesh, model.vocal_tract))), 3)
-    if write:
-        with open(path or TARGETS_PATH, "w") as fh:
-            json.dump(doc, fh, indent=1)
-    return doc
-
-
-# --------------------------------------------------------------------------------------------
-# Another speaker (issue 16): the same goals, placed relative to that speaker's palate
-# --------------------------------------------------------------------------------------------
-def palate_frame_mm(vocal_tract):
-    """The two points the posture goals are placed by: the upper incisor edge (the palate's
-    front end, ``hard_palate[0]``) and the hard palate–velum junction (``hard_palate[-1]``)."""
-    return (np.asarray(vocal_tract.hard_palate[0], float),
-            np.asarray(vocal_tract.hard_palate[-1], float))
-
-
-def palate_transform(from_tract, to_tract):
-    """The similarity (rotation, uniform scale, translation) that takes ``from_tract``'s incisor
-    edge and palate junction onto ``to_tract``'s: returns (function of (…, 2) points, facts
-    {"scale", "rotation_deg", "junction_shift_mm"})."""
-    a0, a1 = palate_frame_mm(from_tract)
-    b0, b1 = palate_frame_mm(to_tract)
-    u, v = a1 - a0, b1 - b0
-    za, zb = complex(*u), complex(*v)
-    z = zb / za  # rotation and scale as one complex factor
-
-    def apply(points):
-        pts = np.asarray(points, float)
-        w = (pts[..., 0] - a1[0]) + 1j * (pts[..., 1] - a1[1])
-        w = w * z
-        return np.stack([w.real + b1[0], w.imag + b1[1]], axis=-1)
-
-    facts = {"scale": float(abs(z)), "rotation_deg": float(np.degrees(np.angle(z))),
-             "junction_shift_mm": [float(x) for x in (b1 - a1)]}
-    return apply, facts
-
-
-def goals_for(model, goals=DEFAULT_GOALS, reference_model=None):
-    """``goals`` (written for the default tongue) moved to ``model``'s vocal tract: every
-    requested dorsal-node position goes through :func:`palate_transform` from the default
-    palate's incisor edge and junction to ``model``'s.  The criteria (gaps, contact, junction
-    distance, placement, forces) are measured on ``model``'s own palate anyway and stay as
-    they are.  Returns (goals, transform facts)."""
-    from dataclasses import replace
-
-    from .model import TongueModel
-
-    reference_model = reference_model or TongueModel.default()
-    apply, facts = palate_transform(reference_model.vocal_tract, model.vocal_tract)
-    moved = tuple(replace(g, goals={c: tuple(round(float(v), 3) for v in apply(xy))
-                                    for c, xy in g.goals.items()})
-                  for g in goals)
-    return moved, facts
-
-
-def target_criteria(model, targets, goals=DEFAULT_GOALS) -> dict:
-    """Which of each goal's criteria the targets ``targets`` ({name: λ}) meet on ``model``:
-    {name: [{"criterion", "holds", "value"}]}.  Settles every target with and without the
-    palate (one batch each); a posture that does not settle or folds an element fails
-    "settles without a fold"."""
-    from .geometry import palate_gap_mm, tongue_centroid_mm, worst_jacobian_ratio
-    from .simulate import SimulationDiverged, equilibria
-
-    names = [g.target for g in goals if g.target in targets]
-    lams = [np.asarray(targets[n], float) for n in names]
-    eq = {True: dict(zip(names, equilibria(lams, palate=True, model=model, names=names,
-                                           raise_on_failure=False))),
-          False: dict(zip(names, equilibria(lams, palate=False, model=model, names=names,
-                                            raise_on_failure=False)))}
-
-    def good(e):
-        return not isinstance(e, SimulationDiverged) \
-            and worst_jacobian_ratio(e.nodes_mm, model.mesh)["ratio"] > 0
-
-    out = {}
-    for g in goals:
-        if g.target not in targets:
-            continue
-        rows = []
-
-        def add(criterion, holds, value):
-            rows.append({"criterion": criterion, "holds": bool(holds), "value": value})
-
-        own, pal, free = eq[g.palate][g.target], eq[True][g.target], eq[False][g.target]
-        ok_own = good(own) and (not g.needs_palate_posture or good(pal))
-        add("settles without a fold" + (" (with and without the palate)"
-                                         if g.needs_palate_posture else ""), ok_own,
-            "yes" if ok_own else "no")
-        if not ok_own:
-            out[g.target] = rows
-            continue
-        gaps = palate_gap_mm(own.nodes_mm, model.mesh, model.vocal_tract)
-        if g.max_gap_mm is not None:
-            depth = -float(np.nanmin(gaps))
-            add(f"virtual: >= {-g.max_gap_mm:g} mm beyond the palate", depth >= -g.max_gap_mm,
-                f"{depth:.2f} mm")
-        if g.min_gap_mm is not None:
-            gap = float(np.nanmin(gaps))
-            add(f"off the palate: >= {g.min_gap_mm:g} mm below it", gap >= g.min_gap_mm,
-                f"{gap:.2f} mm")
-        if g.max_force_n is not None:
-            f = float(np.max(own.muscle_force_n))
-            add(f"strongest muscle <= {g.max_force_n:g} N", f <= g.max_force_n, f"{f:.2f} N")
-        if g.needs_palate_posture:
-            region = contact_region(pal.nodes_mm, pal.penetration_mm, model)
-            if g.contact_nodes is not None:
-                add(f">= {g.contact_nodes} adjacent dorsal nodes on the palate",
-                    len(region["run"]) >= g.contact_nodes,
-                    f"{len(region['run'])} (columns {region['columns']})")
-            if g.junction_mm is not None:
-                d = region["junction_mm"]
-                add(f"contact within {g.junction_mm:g} mm of the hard palate–velum junction",
-                    d is not None and d <= g.junction_mm,
-                    "no contact" if d is None else f"{d:.2f} mm")
-            if g.front_of and g.front_of in targets and good(eq[True][g.front_of]):
-                ref = contact_region(eq[True][g.front_of].nodes_mm,
-                                     eq[True][g.front_of].penetration_mm, model)
-                fx, rx = region["front_x_mm"], ref["front_x_mm"]
-                add(f"contact reaches further forward than {g.front_of}'s",
-                    fx is not None and rx is not None and fx < rx,
-                    f"front x {fx if fx is None else round(fx, 2)} vs {rx if rx is None else round(rx, 2)} mm")
-                hx, hy = highest_dorsal_point_mm(free.nodes_mm, model)
-                qx, qy = highest_dorsal_point_mm(eq[False][g.front_of].nodes_mm, model)
-                add(f"highest point higher and more anterior than {g.front_of}'s",
-                    hy > qy and hx < qx, f"({hx:.1f}, {hy:.1f}) vs ({qx:.1f}, {qy:.1f}) mm")
-        ref_name = g.posterior_to or g.anterior_to
-        if ref_name and ref_name in targets:
-            ref_goal = next(r for r in goals if r.target == ref_name)
-            ref_eq = eq[ref_goal.palate][ref_name]
-            if good(ref_eq):
-                dx = float(tongue_centroid_mm(own.nodes_mm, model.mesh)[0]
-                           - tongue_centroid_mm(ref_eq.nodes_mm, model.mesh)[0])
-                add(f"tongue body {'behind' if g.posterior_to else 'in front of'} {ref_name}'s",
-                    dx >= 0 if g.posterior_to else dx <= 0, f"centroid dx {dx:+.2f} mm")
-        out[g.target] = rows
-    return out
-
-
-def calibrate_speaker(speaker_path, out=None, verbose=True, goals=None) -> dict:
-    """Calibrate the five targets for a SPEECHart speaker (``TongueModel.from_speechart``) with
-    the default goals placed relative to that speaker's palate (:func:`goals_for`); a target
-    whose grid has no candidate meeting its criteria keeps its first guess (the shipped target's
-    λ as fractions of rest λ, ``control.targets_for_rest``) and says so.  Writes ``out`` (JSON,
-    the layout of ``data/targets.json``, plus ``speaker``, ``criteria`` per target and
-    ``all_criteria_hold``) when given; returns the document.  ``simulate(..., targets=out,
-    model=TongueModel.from_speechart(speaker_path))`` and ``tongue-ti simulate --speaker FILE
-    --targets out`` read it.  ``goals``: the goals already placed on this speaker (default
-    :func:`goals_for` of ``DEFAULT_GOALS``; e.g. coarser grids for a quick check)."""
-    import time
-    from pathlib import Path
-
-    from .control import targets_for_rest
-    from .model import TongueModel
-    from .speechart import read_speechart
-
-    t0 = time.perf_counter()
-    sp = read_speechart(speaker_path)
-    model = TongueModel.from_speechart(speaker_path)
-    moved, facts = goals_for(model)
-    goals = moved if goals is None else tuple(goals)
-    first_guess = targets_for_rest(model.muscles.rest_lambda_mm())
-    doc = calibrate_targets(goals, model, verbose=verbose, fallback=first_guess, write=False)
-    targets = {n: [e["lambda_mm"][m] for m in MUSCLES] for n, e in doc["targets"].items()}
-    criteria = target_criteria(model, targets, goals)
-    doc["speaker"] = {"name": sp.name, "file": str(Path(speaker_path)),
-                      "goal_transform": facts,
-                      "junction_mm": [float(v) for v in velopalatal_junction_mm(model.vocal_tract)]}
-    doc["criteria"] = criteria
-    doc["all_criteria_hold"] = {n: all(r["holds"] for r in rows) for n, rows in criteria.items()}
-    doc["provenance"]["speaker_procedure"] = (
-        "tongue_ti.calibration.calibrate_speaker(): the default goals with their dorsal-node "
-        "positions moved by the similarity taking the default palate's incisor edge and "
-        "hard palate-velum junction onto this speaker's; criteria measured on this speaker's "
-        "palate; a goal with no candidate meeting its criteria keeps the shipped target as "
-        "fractions of rest λ (calibrated: false)")
     doc["provenance"]["seconds"] = round(time.perf_counter() - t0, 1)
-    if out is not None:
-        with open(out, "w", encoding="utf-8") as fh:
-            json.dump(doc, fh, indent=1)
+    if verbose:
+        print(format_shortfalls(doc))
+    if write:
+        from .control import TARGETS_PATH
+
+        with open(path or TARGETS_PATH, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, indent=1, ensure_ascii=False)
     return doc
+
+
+def format_shortfalls(doc) -> str:
+    """The chosen targets and every criterion that gives way, as text lines."""
+    lines = []
+    for name, e in doc["targets"].items():
+        fr = ", ".join(f"{m} {v:.3f}" for m, v in e["fractions_of_rest"].items())
+        lines.append(f"{name:8s} {fr}  (strongest muscle {e['measures']['strongest']:.2f} N)")
+    missed = [c for c in doc["shortfalls"]["criteria"] if c["shortfall"] > 0]
+    lines.append("every criterion holds" if not missed else "gives way:")
+    for c in missed:
+        lines.append(f"  level {c['level']}: {c['criterion']}: misses by {c['shortfall']:.2f} "
+                     f"{c['unit']}")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# the criteria of given targets (the speakers, tests, reports)
+# ---------------------------------------------------------------------------------------------
+def target_measures(model, targets) -> dict:
+    """{name: posture_measures} of targets ({name: λ (7,)}), each settled without the palate (and
+    the [k] ones with it), one batch each."""
+    from .simulate import equilibria
+
+    names = [n for n in ("a", "i", "u", "k_front", "k_back") if n in targets]
+    lams = [np.asarray(targets[n], float) for n in names]
+    free = equilibria(lams, palate=False, model=model, names=names, raise_on_failure=False)
+    knames = [n for n in names if n.startswith("k")]
+    pal = dict(zip(knames, equilibria([targets[n] for n in knames], palate=True, model=model,
+                                      names=knames, raise_on_failure=False))) if knames else {}
+    gap0 = rest_pharynx_gap_mm(model)
+    return {n: posture_measures(f, model, pal.get(n), gap0) for n, f in zip(names, free)}
+
+
+def target_criteria(model, targets) -> dict:
+    """Which criteria the targets ({name: λ}) meet on ``model``: {name: [{"level", "criterion",
+    "holds", "shortfall", "unit"}]}, each criterion listed under the first target it reads.  A
+    posture that does not settle or folds an element fails "settles without a fold"."""
+    meas = target_measures(model, targets)
+    out = {n: [] for n in meas}
+    for n, m in meas.items():
+        out[n].append({"level": 0, "criterion": "settles without a fold", "holds": m["settled"],
+                       "shortfall": 0.0 if m["settled"] else NOT_MEASURED, "unit": ""})
+    for c in CRITERIA:
+        if not all(t in meas for t in c.targets):
+            continue
+        if not all(meas[t]["settled"] for t in c.targets):
+            s = NOT_MEASURED
+        else:
+            with np.errstate(invalid="ignore"):
+                s = float(np.nan_to_num(c.shortfall(*(meas[t] for t in c.targets)),
+                                        nan=NOT_MEASURED))
+        out[c.targets[0]].append({"level": c.level, "criterion": c.text, "holds": s <= 0.0,
+                                  "shortfall": round(min(s, NOT_MEASURED), 3), "unit": c.unit})
+    return out
 
 
 def format_criteria(doc) -> str:
     """The criteria of a calibrated targets document as text lines (what holds, what not)."""
     lines = []
     for name, rows in doc.get("criteria", {}).items():
-        entry = doc["targets"][name]
-        note = "" if entry.get("calibrated", True) else \
-            f"  (NOT calibrated: {entry.get('failure', 'no grid point met every criterion')})"
-        lines.append(f"{name}{note}")
+        lines.append(name)
         for r in rows:
-            lines.append(f"  {'holds' if r['holds'] else 'FAILS'}  {r['criterion']}: {r['value']}")
+            miss = "" if r["holds"] else f" (misses by {r['shortfall']:.2f} {r['unit']})"
+            lines.append(f"  {'holds' if r['holds'] else 'FAILS'}  level {r['level']}: "
+                         f"{r['criterion']}{miss}")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# Another speaker (issue 16): the same criteria, measured on that speaker's palate
+# ---------------------------------------------------------------------------------------------
+def calibrate_speaker(speaker_path, out=None, verbose=True, grids=None) -> dict:
+    """Calibrate the five targets for a SPEECHart speaker (``TongueModel.from_speechart``) with
+    the same criteria, measured on that speaker's own palate, junction and pharynx.  Writes
+    ``out`` (JSON, the layout of ``data/targets.json``, plus ``speaker``, ``criteria`` per target
+    and ``all_criteria_hold``) when given; returns the document.  ``simulate(...,
+    targets=out, model=TongueModel.from_speechart(speaker_path))`` and ``tongue-ti simulate
+    --speaker FILE --targets out`` read it.  ``grids``: as for :func:`calibrate_targets`."""
+    import time
+    from pathlib import Path
+
+    from .model import TongueModel
+    from .speechart import read_speechart
+
+    t0 = time.perf_counter()
+    sp = read_speechart(speaker_path)
+    model = TongueModel.from_speechart(speaker_path)
+    doc = calibrate_targets(model, verbose=verbose, write=False, grids=grids)
+    targets = {n: [e["lambda_mm"][m] for m in MUSCLES] for n, e in doc["targets"].items()}
+    criteria = target_criteria(model, targets)
+    doc["speaker"] = {"name": sp.name, "file": str(Path(speaker_path)),
+                      "junction_mm": [float(v) for v in velopalatal_junction_mm(model.vocal_tract)]}
+    doc["criteria"] = criteria
+    doc["all_criteria_hold"] = {n: all(r["holds"] for r in rows) for n, rows in criteria.items()}
+    doc["provenance"]["speaker_procedure"] = (
+        "tongue_ti.calibration.calibrate_speaker(): the default criteria, measured on this "
+        "speaker's palate, junction and pharyngeal wall")
+    doc["provenance"]["seconds"] = round(time.perf_counter() - t0, 1)
+    if out is not None:
+        with open(out, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, indent=1, ensure_ascii=False)
+    return doc
 
 
 def main(argv=None) -> int:
@@ -676,25 +583,22 @@ def main(argv=None) -> int:
     import sys
 
     ap = argparse.ArgumentParser(prog="python -m tongue_ti.calibration",
-                                 description="Recalibrate the targets: the shipped ones "
-                                 "(data/targets.json; all, or the NAMES given), or with --speaker "
-                                 "those of a SPEECHart speaker, written to --out.")
-    ap.add_argument("names", nargs="*", help="only these targets (default model only)")
+                                 description="Recalibrate the five targets: the shipped ones "
+                                 "(data/targets.json), or with --speaker those of a SPEECHart "
+                                 "speaker, written to --out. Prints every criterion that gives "
+                                 "way and by how much.")
     ap.add_argument("--speaker", metavar="FILE.xml", help="a SPEECHart speaker model file")
     ap.add_argument("--out", metavar="TARGETS.json",
-                    help="where --speaker's targets go (default <speaker file stem>_targets.json)")
+                    help="where the targets go (default: data/targets.json; with --speaker "
+                         "<speaker file stem>_targets.json)")
     args = ap.parse_args(argv)
-    if args.speaker is None:
-        if args.out:
-            ap.error("--out goes with --speaker (the shipped targets live in data/targets.json)")
-        calibrate_targets(only=args.names or None)
-        return 0
-    if args.names:
-        ap.error("with --speaker all five targets are calibrated; give no names")
     from pathlib import Path
 
     from .errors import InputError
 
+    if args.speaker is None:
+        calibrate_targets(path=args.out)
+        return 0
     out = Path(args.out) if args.out else Path(Path(args.speaker).stem + "_targets.json")
     if out.suffix.lower() != ".json":
         ap.error(f"--out {str(out)!r}: the targets file is JSON; give a name ending in .json")

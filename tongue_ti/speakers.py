@@ -64,7 +64,7 @@ def speaker_files(folder=None) -> dict:
 def _cache_key(path) -> str:
     here = Path(__file__).resolve().parent
     h = hashlib.sha256(Path(path).read_bytes())
-    for f in ("calibration.py", "control.py", "speechart.py", "muscles.py", "model.py",
+    for f in ("calibration.py", "postures.py", "control.py", "speechart.py", "muscles.py", "model.py",
               "engine.py", "data/targets.json", "data/muscles.json"):
         h.update((here / f).read_bytes())
     for f in sorted(here.glob("kernels/*.py")):
@@ -311,14 +311,15 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
                      holds=None))
     for n in names:
         crit = (calibrations.get(n) or {}).get("criteria", {})
-        failed = [f"{t}: {r['criterion']} ({r['value']})" for t, rs in crit.items()
+        failed = [f"{t}: level {r['level']} {r['criterion']} (misses by {r['shortfall']:g}"
+                  f"{' ' + r['unit'] if r['unit'] else ''})" for t, rs in crit.items()
                   for r in rs if not r["holds"]]
         out.append(Claim(f"speakers_targets_{n}", section,
                          f"speaker {n}: the five targets meet the default model's posture "
-                         "criteria placed on this speaker's palate",
+                         "criteria measured on this speaker's palate",
                          measured=("all hold" if not failed else "; ".join(failed))
                          if crit else "not measured: no criteria recorded",
-                         tolerance="calibration.DEFAULT_GOALS criteria",
+                         tolerance="calibration.CRITERIA, levels 1-5",
                          holds=(not failed) if crit else None))
     return out
 
