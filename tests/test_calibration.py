@@ -154,7 +154,7 @@ def test_what_gives_way_is_pinned_by_the_targets_file(shipped_criteria):
 def test_calibration_runs_end_to_end_on_a_coarse_grid():
     # two grid points per muscle: the whole procedure, settles to file, in seconds
     grids = {"k": C.Grid(("STY", "GGp"), ((0.55, 0.6), (0.5, 0.6)), C.K_FIXED),
-             "a": C.Grid(("HG", "GGa"), ((0.5, 0.7), (0.85,))),
+             "a": C.Grid(("HG", "GGa"), ((0.75, 0.8), (0.95,))),
              "u": C.Grid(("STY", "GGp"), ((0.85, 0.9), (1.0,))),
              "i": C.Grid(("GGp", "STY"), ((0.7, 0.8), (0.95,)))}
     model = tongue_ti.TongueModel.default()
@@ -172,3 +172,13 @@ def test_calibration_runs_end_to_end_on_a_coarse_grid():
     levels = doc["shortfalls"]["levels"]
     assert set(levels) == {"1", "2", "3", "4", "5"}
     assert "gives way" in C.format_shortfalls(doc) or "every criterion holds" in C.format_shortfalls(doc)
+
+
+def test_an_outline_that_crosses_itself_is_no_posture():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    mesh = SimpleNamespace(boundary_contour=np.arange(4))
+    assert P.outline_crossings(square, mesh) == 0
+    bow_tie = square[[0, 1, 3, 2]]  # two sides swapped: the outline crosses once
+    assert P.outline_crossings(bow_tie, mesh) == 1
+    model = tongue_ti.TongueModel.default()
+    assert P.outline_crossings(model.mesh.nodes, model.mesh) == 0

@@ -149,9 +149,10 @@ def posture_measures(free, model, with_palate=None, rest_pharynx_gap_mm=None) ->
     from .geometry import worst_jacobian_ratio
     from . import postures as P
 
-    def good(eq):
+    def good(eq):  # settled, no folded element, an outline that does not cross itself
         return eq is not None and not isinstance(eq, BaseException) \
-            and worst_jacobian_ratio(eq.nodes_mm, model.mesh)["ratio"] > 0
+            and worst_jacobian_ratio(eq.nodes_mm, model.mesh)["ratio"] > 0 \
+            and P.outline_crossings(eq.nodes_mm, model.mesh) == 0
 
     out = {"settled": good(free) and (with_palate is None or good(with_palate))}
     if not out["settled"]:
@@ -329,13 +330,17 @@ def settle_candidates(kind, model, grid=None) -> Candidates:
 
 
 _VECTOR_KEYS = ("contact_regions",)
+_SCALAR_KEYS = {"xmean", "x1", "x2", "x3", "x4", "high_x", "high_y", "depth", "palate_gap",
+                "palate_place", "pharynx_gap", "pharynx_y", "pharynx_nearer", "strongest",
+                *(f"F_{m}" for m in MUSCLES)}
 
 
 def _broadcast(cands: Candidates, axis, ndim):
     """The candidates' scalar measures as arrays along ``axis`` of ``ndim`` dimensions."""
     shape = [1] * ndim
     shape[axis] = len(cands.measures)
-    keys = {k for m in cands.measures for k in m if k not in _VECTOR_KEYS and k != "settled"}
+    keys = _SCALAR_KEYS | {k for m in cands.measures for k in m
+                           if k not in _VECTOR_KEYS and k != "settled"}
     out = {k: cands.column(k).reshape(shape) for k in keys}
     out["_unsettled"] = (~cands.settled).reshape(shape)
     return out
@@ -510,11 +515,11 @@ def target_measures(model, targets) -> dict:
 def target_criteria(model, targets) -> dict:
     """Which criteria the targets ({name: λ}) meet on ``model``: {name: [{"level", "criterion",
     "holds", "shortfall", "unit"}]}, each criterion listed under the first target it reads.  A
-    posture that does not settle or folds an element fails "settles without a fold"."""
+    posture that does not settle, folds an element or whose outline crosses itself fails level 0."""
     meas = target_measures(model, targets)
     out = {n: [] for n in meas}
     for n, m in meas.items():
-        out[n].append({"level": 0, "criterion": "settles without a fold", "holds": m["settled"],
+        out[n].append({"level": 0, "criterion": "settles without a fold or a crossed outline", "holds": m["settled"],
                        "shortfall": 0.0 if m["settled"] else NOT_MEASURED, "unit": ""})
     for c in CRITERIA:
         if not all(t in meas for t in c.targets):

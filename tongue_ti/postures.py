@@ -207,3 +207,27 @@ def virtual_depth_mm(nodes_mm, model) -> float:
     from .geometry import palate_gap_mm
 
     return -float(np.nanmin(palate_gap_mm(nodes_mm, model.mesh, model.vocal_tract)))
+
+
+def outline_crossings(nodes_mm, mesh) -> int:
+    """How many pairs of non-adjacent segments of the tongue's outline cross: 0 for a simple
+    outline.  A posture whose outline crosses itself (a tip curled through the tongue's own
+    body) is no posture, even when every element keeps a positive Jacobian: the model has no
+    self-contact."""
+    from .geometry import outline
+
+    p = outline(nodes_mm, mesh)
+    a, b = p[:-1], p[1:]
+    n = len(a)
+
+    def orient(p0, p1, q):
+        return np.sign((p1[..., 0] - p0[..., 0]) * (q[..., 1] - p0[..., 1])
+                       - (p1[..., 1] - p0[..., 1]) * (q[..., 0] - p0[..., 0]))
+
+    A0, A1 = a[:, None, :], b[:, None, :]
+    B0, B1 = a[None, :, :], b[None, :, :]
+    cross = ((orient(A0, A1, B0) * orient(A0, A1, B1) < 0)
+             & (orient(B0, B1, A0) * orient(B0, B1, A1) < 0))
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))  # the closing segment meets the first one
+    return int(cross[i[keep], j[keep]].sum())
