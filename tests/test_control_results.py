@@ -228,7 +228,7 @@ def test_closure_ends_are_interpolated_between_records():
     p_off = p[59] + 0.25 * (p[60] - p[59])
     assert np.allclose(r.slide_mm(), p_off - p_on)
     path = np.concatenate([p_on[None], p[30:60], p_off[None]])
-    assert np.allclose(r.slide_length_mm(), np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0))
+    assert np.allclose(r.slide_path_length_mm(), np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0))
 
 
 def test_a_graze_just_before_the_closure_belongs_to_it():

@@ -128,8 +128,9 @@ def test_claims_without_closure_are_not_measured():
                                     "fig11"])
     by_id = {c.id: c for c in cl}
     for cid in ("fig8_iki_backward", "fig9_ika_backward_2mm", "slide_v1_a", "slide_v1_u",
-                "slide_v1_i", "slide_order_a_u_i", "release_forward", "contact_penetration",
-                "fig11_distance_vs_slide"):
+                "slide_v1_i", "slide_v1_a_direction", "slide_v1_u_direction",
+                "slide_v1_i_direction", "slide_order_a_u_i", "release_forward",
+                "contact_penetration", "fig11_distance_vs_slide"):
         assert by_id[cid].holds is None, cid
         assert by_id[cid].measured, cid
     # loops are measured without contact: the fabricated loops are counter-clockwise
@@ -169,18 +170,40 @@ def test_claims_measured_on_fabricated_runs():
     assert c.holds is False and "0.300" in c.measured
 
 
-def test_slide_amplitudes_by_v1():
+def test_forward_slides_by_v1():
     p = np.zeros((T, 2))
     p[:, 0] = 100.0 - np.linspace(0, 4.6, T)
     p[:, 1] = 100.0
     a = fabricated(p, closure=(0, 100))  # node 3 moves 1 mm
     b = fabricated(p, closure=(0, 200))  # 2 mm
     n = fabricated(p)
-    amp = paper.slide_amplitudes_mm({"aka": a, "aki": b, "iki": n})
+    amp = paper.forward_slides_mm({"aka": a, "aki": b, "iki": n})
     assert amp["aka"] == pytest.approx(1.0) and amp["aki"] == pytest.approx(2.0)
     assert np.isnan(amp["iki"])
-    by = paper.slide_amplitude_by_v1_mm({"aka": a, "aki": b, "iki": n})
+    by = paper.forward_slide_by_v1_mm({"aka": a, "aki": b, "iki": n})
     assert by["a"] == pytest.approx(1.5) and np.isnan(by["i"]) and "u" not in by
+
+
+def test_slide_direction_and_size_are_judged_apart():
+    # node 3 slides 1 mm per 100 records: V1 = [a] 5 mm forward, [u] 3 mm forward; [i] 2 mm
+    # FORWARD -- the right size in the wrong direction: its direction fails, its size holds
+    def run(seq, mm, sign):
+        p = np.zeros((T, 2))
+        p[:, 0] = 100.0 - sign * np.linspace(0, 4.6, T)
+        p[:, 1] = 100.0
+        return fabricated(p, closure=(0, int(round(100 * mm))), sequence=seq)
+
+    size = {"a": 5.0, "u": 3.0, "i": 2.0}
+    runs = {s: run(s, size[s[0]], +1) for s in paper.SEQUENCES}
+    by_id = {c.id: c for c in paper.claims(runs, groups=["slide_by_v1"])}
+    assert by_id["slide_v1_a_direction"].holds and by_id["slide_v1_u_direction"].holds
+    assert by_id["slide_v1_i_direction"].holds is False
+    assert all(by_id[f"slide_v1_{v}"].holds for v in "aui")
+    assert by_id["slide_order_a_u_i"].holds is True
+    # the same [i] sliding backward: its direction holds too, the sizes do not change
+    runs.update({s: run(s, 2.0, -1) for s in paper.SEQUENCES if s[0] == "i"})
+    by_id = {c.id: c for c in paper.claims(runs, groups=["slide_by_v1"])}
+    assert by_id["slide_v1_i_direction"].holds is True and by_id["slide_v1_i"].holds
 
 
 def test_constriction_x_and_muscle_actions_on_shapes():

@@ -16,7 +16,7 @@ import numpy as np
 
 from .claims import Claim
 from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES, _model,
-                       peak_forces_and_moduli, slide_amplitude_by_v1_mm, slide_amplitudes_mm)
+                       forward_slides_mm, peak_forces_and_moduli)
 from .muscles import MUSCLES
 
 __all__ = ["CLAIM_GROUPS", "EDGE_BAND", "LARGE_SHIFT", "SMALL_SHIFT", "STABLE_SHARE",
@@ -151,39 +151,58 @@ def _claims_ika(results):
                              ("0.05 mm − largest forward step", 0.05 - worst_forward, "mm")]))]
 
 
-_V1_SLIDE = {"a": (5.0, 3.5, 6.5), "u": (3.0, 2.0, 4.0), "i": (2.0, 1.0, 3.0)}
+# the paper's slide during closure by V1 (§3.3.1.3): its direction (+1 forward, −1 backward:
+# forward loops for [a] and [u], backward for [i], §3.2) and its size ≈ goal mm, judged within
+# the band (lo, hi)
+_V1_SLIDE = {"a": (+1, 5.0, 3.5, 6.5), "u": (+1, 3.0, 2.0, 4.0), "i": (-1, 2.0, 1.0, 3.0)}
+_DIRECTION = {+1: "forward", -1: "backward"}
 
 
 def _claims_slide_by_v1(results):
+    """Node 3's slide (``SimulationResult.forward_slide_mm``) by V1: its direction and its size
+    as separate claims, and the order of the sizes."""
     out = []
     seqs = [s for s in SEQUENCES if s in (results or {})]
     if len(seqs) < len(SEQUENCES):
         miss = [s for s in SEQUENCES if s not in (results or {})]
         reason = _NOT_RUN.format("all nine sequences (missing " + ", ".join(miss) + ")")
-        for v1 in ("a", "u", "i"):
+        for v1, (sign, goal, _, _) in _V1_SLIDE.items():
+            out.append(Claim(f"slide_v1_{v1}_direction", "§3.3.1.3",
+                             f"the tongue slides {_DIRECTION[sign]} during closure for V1 = [{v1}]",
+                             measured=reason))
             out.append(Claim(f"slide_v1_{v1}", "§3.3.1.3",
-                             f"slide during closure ≈ {_V1_SLIDE[v1][0]:g} mm for V1 = [{v1}]",
+                             f"the slide during closure is ≈ {goal:g} mm for V1 = [{v1}]",
                              measured=reason))
         out.append(Claim("slide_order_a_u_i", "§3.3.1.3",
-                         "slide order a > u > i for every V2", measured=reason))
+                         "slide size ordered a > u > i for every V2", measured=reason))
         return out
-    amp = slide_amplitudes_mm(results)
-    by = slide_amplitude_by_v1_mm(results)
-    for v1 in ("a", "u", "i"):
-        goal, lo, hi = _V1_SLIDE[v1]
-        vals = {s: amp[s] for s in seqs if s[0] == v1}
-        m = by[v1]
+    fwd = forward_slides_mm(results)
+    size = {k: abs(v) for k, v in fwd.items()}
+    for v1, (sign, goal, lo, hi) in _V1_SLIDE.items():
+        vals = {s: fwd[s] for s in seqs if s[0] == v1}
+        listed = ", ".join(f"{s} {_fmt(v, '')}" for s, v in vals.items())
+        closed = [v for v in vals.values() if np.isfinite(v)]
+        ok_dir = None if len(closed) < len(vals) else all(sign * v > 0 for v in closed)
+        out.append(Claim(f"slide_v1_{v1}_direction", "§3.3.1.3",
+                         f"the tongue slides {_DIRECTION[sign]} during closure for V1 = [{v1}]",
+                         measured=f"node 3 forward slide {listed} mm"
+                                  + ("" if ok_dir is not None else " (some make no contact)"),
+                         tolerance=f"{_DIRECTION[sign]} (forward slide {'>' if sign > 0 else '<'} 0) "
+                                   "in all three", holds=ok_dir,
+                         **(_margin([(f"{s} {_DIRECTION[sign]} slide", sign * v, "mm")
+                                     for s, v in vals.items()]) if ok_dir is not None else {})))
+        m = float(np.mean([abs(v) for v in closed])) if closed else float("nan")
         out.append(Claim(f"slide_v1_{v1}", "§3.3.1.3",
-                         f"the tongue slides ≈ {goal:g} mm during closure for V1 = [{v1}]",
-                         measured=f"node 3 net slide, mean {_fmt(m)} ("
-                                  + ", ".join(f"{s} {_fmt(a, '')}" for s, a in vals.items()) + ")",
-                         tolerance=f"{lo:g}–{hi:g} mm",
+                         f"the slide during closure is ≈ {goal:g} mm for V1 = [{v1}]",
+                         measured=f"node 3 slide size |forward slide|, mean {_fmt(m)} ("
+                                  + ", ".join(f"{s} {_fmt(size[s], '')}" for s in vals) + ")",
+                         tolerance=f"{lo:g}–{hi:g} mm (size; the direction is the row above)",
                          holds=None if not np.isfinite(m) else bool(lo <= m <= hi),
                          **_margin([(f"mean − {lo:g} mm", m - lo, "mm"),
                                     (f"{hi:g} mm − mean", hi - m, "mm")])))
     parts, ok, measurable, gaps = [], True, True, []
     for v2 in ("i", "a", "u"):
-        a, u, i = amp[f"ak{v2}"], amp[f"uk{v2}"], amp[f"ik{v2}"]
+        a, u, i = size[f"ak{v2}"], size[f"uk{v2}"], size[f"ik{v2}"]
         parts.append(f"V2=[{v2}]: a {_fmt(a, '')}, u {_fmt(u, '')}, i {_fmt(i, '')}")
         if not all(np.isfinite([a, u, i])):
             measurable = False
@@ -191,9 +210,9 @@ def _claims_slide_by_v1(results):
             ok &= bool(a > u > i)
             gaps += [(f"ak{v2} − uk{v2}", a - u, "mm"), (f"uk{v2} − ik{v2}", u - i, "mm")]
     out.append(Claim("slide_order_a_u_i", "§3.3.1.3",
-                     "slide amplitude ordered a > u > i for every V2 (set by V1)",
-                     measured="; ".join(parts) + " mm" + ("" if measurable else
-                                                          " (some sequences make no contact)"),
+                     "slide size ordered a > u > i for every V2 (set by V1)",
+                     measured="|forward slide| " + "; ".join(parts) + " mm"
+                              + ("" if measurable else " (some sequences make no contact)"),
                      tolerance="strict order for all three V2",
                      holds=bool(ok) if measurable else None,
                      **(_margin(gaps) if measurable else {})))
@@ -232,11 +251,13 @@ def _claims_fig11(results, model=None):
         return [Claim("fig11_distance_vs_slide", "§3.3.1.3, Fig 11", st,
                       measured="not measured: no closure in " + ", ".join(f"[{s}]" for s in noc))]
     dist = closure_target_distances_mm({s: results[s] for s in ("aka", "uku", "iki")}, model)
-    amp = slide_amplitudes_mm({s: results[s] for s in ("aka", "uku", "iki")})
+    # the slide's size, |forward slide| (its direction is judged in the slide_by_v1 group)
+    amp = {s: abs(v) for s, v in forward_slides_mm({s: results[s] for s in
+                                                    ("aka", "uku", "iki")}).items()}
     order_d = sorted(dist, key=dist.get)
     order_a = sorted(amp, key=amp.get)
     return [Claim("fig11_distance_vs_slide", "§3.3.1.3, Fig 11", st,
-                  measured=", ".join(f"{s}: C–V {dist[s]:.1f} mm, slide {amp[s]:.1f} mm"
+                  measured=", ".join(f"{s}: C–V {dist[s]:.1f} mm, slide size {amp[s]:.1f} mm"
                                      for s in ("aka", "uku", "iki")),
                   tolerance="same ranking of C–V distance and slide", holds=order_d == order_a,
                   **_margin(_ranking_margins(dist, amp)))]

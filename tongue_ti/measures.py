@@ -17,8 +17,8 @@ from .muscles import MUSCLES
 __all__ = [
     "NODE3", "SEQUENCES", "V1_ORDER", "MAIN_MUSCLES", "knots_s", "closing_phase_index",
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "constriction_x_mm",
-    "palate_gap_series_mm", "palate_crossings", "figure14_instants", "slide_amplitudes_mm",
-    "slide_amplitude_by_v1_mm", "peak_forces_and_moduli", "MUSCLE_ACTION_CLAIMS",
+    "palate_gap_series_mm", "palate_crossings", "figure14_instants", "forward_slides_mm",
+    "forward_slide_by_v1_mm", "peak_forces_and_moduli", "MUSCLE_ACTION_CLAIMS",
     "recruited_fraction", "muscle_actions",
 ]
 
@@ -165,15 +165,16 @@ def figure14_instants(result_no_palate, palate_mm):
 # ============================================================================================
 # Slides, forces, muscle actions
 # ============================================================================================
-def slide_amplitudes_mm(results: dict, node=NODE3) -> dict:
-    """{sequence: net slide (mm) of a tracked node from closure onset to release} (nan: no
-    closure)."""
-    return {s: float(np.linalg.norm(r.slide_mm()[node])) for s, r in results.items()}
+def forward_slides_mm(results: dict, node=NODE3) -> dict:
+    """{sequence: the slide of a tracked node, its forward (−x) displacement (mm) from closure
+    onset to release (``SimulationResult.forward_slide_mm``)} (nan: no closure)."""
+    return {s: float(r.forward_slide_mm()[node]) for s, r in results.items()}
 
 
-def slide_amplitude_by_v1_mm(results: dict, node=NODE3) -> dict:
-    """{V1: mean slide (mm) over the sequences starting with V1} (nan where none closed)."""
-    amp = slide_amplitudes_mm(results, node)
+def forward_slide_by_v1_mm(results: dict, node=NODE3) -> dict:
+    """{V1: mean forward slide (mm) over the sequences starting with V1} (nan where none
+    closed)."""
+    amp = forward_slides_mm(results, node)
     out = {}
     for v1 in V1_ORDER:
         vals = [a for s, a in amp.items() if s[0] == v1 and np.isfinite(a)]

@@ -39,7 +39,7 @@ from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES,  # 
                        constriction_x_mm, detect_reversal, figure14_instants,
                        horizontal_direction_mm, knots_s, muscle_actions,
                        palate_crossings, palate_gap_series_mm, peak_forces_and_moduli,
-                       recruited_fraction, slide_amplitude_by_v1_mm, slide_amplitudes_mm)
+                       recruited_fraction, forward_slide_by_v1_mm, forward_slides_mm)
 from .muscles import MUSCLES
 
 __all__ = [
@@ -48,7 +48,7 @@ __all__ = [
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "shifted_target", "max_shift_mm",
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
-    "palate_comparison", "slide_amplitudes_mm", "slide_amplitude_by_v1_mm",
+    "palate_comparison", "forward_slides_mm", "forward_slide_by_v1_mm",
     "single_muscle_equilibria_safe", "single_muscle_votes", "FIG3_VOTE_FRACTIONS",
     "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
     "closure_target_distances_mm", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",

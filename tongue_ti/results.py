@@ -185,8 +185,9 @@ class SimulationResult:
             return np.full((len(self.tracked_nodes), 2), np.nan)
         return ends[2] - ends[1]
 
-    def slide_length_mm(self) -> np.ndarray:
-        """(4,) distance travelled along the palate during closure by each tracked node."""
+    def slide_path_length_mm(self) -> np.ndarray:
+        """(4,) path length (mm) of each tracked node from closure onset to release: how far it
+        travelled, whatever the direction (not the slide, :meth:`forward_slide_mm`)."""
         ends = self._closure_ends()
         if ends is None:
             return np.full(len(self.tracked_nodes), np.nan)
@@ -195,7 +196,12 @@ class SimulationResult:
         return np.linalg.norm(np.diff(p, axis=0), axis=2).sum(axis=0)
 
     def forward_slide_mm(self) -> np.ndarray:
-        """(4,) forward (−x) component of each tracked node's slide during closure."""
+        """(4,) **the slide**: each tracked node's forward (−x) displacement (mm) from closure
+        onset to release, the closure being the contact of any dorsal node with the palate;
+        > 0 forward, < 0 backward, NaN without closure.  Every claim, table and figure uses this
+        one measure: its sign is the slide's direction, its magnitude the slide's size
+        (docs/model.md, Measured outcomes); :meth:`slide_path_length_mm` is the distance
+        travelled."""
         return -self.slide_mm()[:, 0]
 
     def signed_loop_area_mm2(self) -> np.ndarray:
