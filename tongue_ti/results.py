@@ -3,20 +3,17 @@
 Definitions shared by tests, notebooks and reports:
 
 * *closure*: the interval during which at least one dorsal node touches the palate: it
-  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM = 10 µm of it.  A grazing closure
-  presses with a few mN, and whether such a node hovers 5 nm inside or outside flipped with
-  the solver tolerance.  The tongue also glides in along the palate: its nearest node closes
-  the last micrometres slowly while the tracked nodes still move, so with 1 µm a dt change
-  that moves the trajectories by 0.008 mm moved the onset by 0.75 ms and node 3's slide by up
-  to 0.28 mm (nine VCVs).  10 µm is above that error and a tenth of the paper's 0.1 mm contact
-  tolerance: node 3's slides in the nine VCVs then agree within 0.02 mm at dt, dt/2, dt/4 and
-  with tight tolerances (docs/model_research.md S13).  Stretches with real contact (p > 0)
-  separated by up to 15 ms are one closure (a bounce at first touch), and a graze (within the
-  touch distance, no penetration) up to 15 ms before or after a closure joins it.  With a whole
-  tongue's inertia the dorsum hits the palate at 0.2–0.4 m/s and bounces off by up to 0.4 mm
-  for 4–12 ms; with 5 ms the onset of [aka] moved by 10 ms between dt and dt/2 and node 3's
-  slide by 0.9 mm, with 15 ms the onsets of [aka], [iki] and [ika] agree at dt, dt/2 and dt/4
-  (docs/model_research.md S17);
+  penetrates (p > 0) or lies within CLOSURE_DISTANCE_MM = 0.1 mm of it, the paper's contact
+  tolerance (§2.2.4) and the contact region's (``postures.CONTACT_TOLERANCE_MM``).  The onset
+  is where the dorsum first comes within 0.1 mm, on its way in, as long as a real contact
+  follows.  A smaller touch distance put the onset on the first bounce: the dorsum reaches the
+  palate at 0.2–0.5 m/s, grazes it and bounces off by 0.02–0.2 mm for a few milliseconds, and
+  whether the first graze came within 10 µm (the distance used until issue 26) changed with the
+  time step, moving [aka]'s onset by 4–19 ms and node 3's slide by 0.7–5 mm between dt = 0.5
+  and 0.25 ms; at 0.1 mm the approach, which is resolved at either dt, decides
+  (docs/model_research.md S21).  Stretches with real contact (p > 0) separated by up to 15 ms
+  are one closure (a bounce at first touch), and a graze (within the touch distance, no
+  penetration) up to 15 ms before or after a closure joins it;
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly).  Onset and release are the instants the smallest
   palate distance crosses CLOSURE_DISTANCE_MM, interpolated linearly between the two records
@@ -37,7 +34,7 @@ from .muscles import MUSCLES
 
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
 CLOSURE_GAP_S = 0.015  # contact gaps up to this long do not end a closure (a bounce)
-CLOSURE_DISTANCE_MM = 1e-2  # a dorsal node within 10 µm of the palate touches it
+CLOSURE_DISTANCE_MM = 0.1  # a dorsal node within 0.1 mm of the palate touches it (module docstring)
 
 
 @dataclass(eq=False)
