@@ -410,3 +410,19 @@ def test_animation_html_loads_nothing_from_the_network():
     assert "font-awesome" not in html and 'class="fa' not in html
     buttons = re.findall(r"<button[^>]*>(.*?)</button>", html, re.S)
     assert len(buttons) == 9 and all(re.sub(r"<[^>]+>", "", b).strip() for b in buttons)
+
+
+def test_a_reversal_search_away_from_the_papers_direction_is_judged_so():
+    # the model's [aka] already moves backward: the search shifted forward (the direction that
+    # can reverse it), so the paper's "only a large backward shift reverses the loop" fails,
+    # and says why
+    lam = np.full(7, 50.0)
+    rev = paper.ReversalSearch(
+        sequence="aka", direction="forward", target_name="k_back",
+        shifts_mm=np.array([0.0, 1.0, 2.0]), forward_mm=np.array([-1.5, -0.5, 0.7]),
+        basis=["closure"] * 3, original_lambda_mm=lam, boundary_index=2, boundary_shift_mm=2.0,
+        boundary_lambda_mm=lam + 2.0, constriction_x_mm=90.0, boundary_constriction_x_mm=88.0,
+        constriction_shift_mm=-2.0, pns_x_mm=93.0, results=[None] * 3)
+    (c,) = paper.claims(reversal_aka=rev, groups=["fig12"])
+    assert c.holds is False
+    assert "already moves backward" in c.measured and "forward shift of 2.00 mm" in c.measured

@@ -326,6 +326,22 @@ def _claims_reversal(rev, which, model=None):
     if not np.isfinite(base_f) or base_f == 0:
         return [Claim(cid, sec, st, measured="not measured: the unshifted run has no horizontal "
                                              "direction during closure")]
+    paper_dir = "backward" if which == "fig12" else "forward"
+    if rev.direction != paper_dir:
+        # the model's unshifted run already moves the way the paper's shift leads to: the
+        # search shifted the other way, the one that can reverse the model's movement
+        found = (f"a {rev.direction} shift of {rev.boundary_shift_mm:.2f} mm per muscle "
+                 f"reverses it" if rev.found else
+                 f"no {rev.direction} shift up to {rev.shifts_mm.max():.1f} mm reverses it")
+        return [Claim(cid, sec, st,
+                      measured=f"the unshifted run's node 3 already moves "
+                               f"{'backward' if base_f < 0 else 'forward'} during closure "
+                               f"({base_f:+.2f} mm, {base_b}), the direction the paper's "
+                               f"{paper_dir} shift leads to; {found}",
+                      tolerance=f"node 3 moving {'forward' if which == 'fig12' else 'backward'} "
+                                f"before a {paper_dir} shift reverses it", holds=False,
+                      **_margin([("unshifted node 3 movement in the paper's direction",
+                                  base_f if which == "fig12" else -base_f, "mm")]))]
     if not rev.found:
         rng = f"{rev.shifts_mm.max():.1f}"
         closed = base_b == "closure" and all(b == "closure" for b in rev.basis)

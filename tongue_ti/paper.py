@@ -187,8 +187,11 @@ def loop_reversal_search(sequence="aka", direction=None, n=8, quick=False, *, ma
     """Figures 12/13: the smallest shift of the [k] target along the GGp/STY balance that
     reverses node 3's horizontal direction during closure.
 
-    ``direction`` 'backward' (more STY, less GGp: λ_STY −s, λ_GGp +s; default for V1 ≠ [i]) or
-    'forward' (default for V1 = [i]).  ``n`` shifts evenly spaced up to ``max_shift`` mm
+    ``direction`` 'backward' (more STY, less GGp: λ_STY −s, λ_GGp +s) or 'forward'; by default
+    the direction that can reverse the model's own movement: backward when the unshifted run's
+    node 3 moves forward during closure (Figure 12's case), forward when it moves backward
+    (Figure 13's), and the paper's choice for its V1 (backward for [a], [u]; forward for [i])
+    when the unshifted run has no horizontal direction.  ``n`` shifts evenly spaced up to ``max_shift`` mm
     (default: what the λ range allows, at most 12 mm) run in one batch with the unshifted
     baseline; ``refine`` bisection steps (default 2, 0 when ``quick``) then narrow the boundary.
     Quick mode uses ``dt_s = QUICK_DT_S`` and at most 4 shifts."""
@@ -196,7 +199,8 @@ def loop_reversal_search(sequence="aka", direction=None, n=8, quick=False, *, ma
 
     model = _model(model)
     seq = parse_sequence(sequence, kw.pop("k_target", None))
-    if direction is None:
+    auto = direction is None
+    if auto:  # decided below from the unshifted run
         direction = "forward" if seq.v1 == "i" else "backward"
     if quick:
         n = min(n, 4)
@@ -220,7 +224,19 @@ def loop_reversal_search(sequence="aka", direction=None, n=8, quick=False, *, ma
                               model=model, **opts))
         return _safe_batch(specs)
 
-    results = run(shifts)
+    if auto:
+        baseline = run([0.0])[0]
+        if baseline is None:
+            raise RuntimeError(f"loop_reversal_search: the unshifted [{seq.text}] run failed")
+        f0 = horizontal_direction_mm(baseline)[0]
+        if np.isfinite(f0) and f0 != 0:
+            direction = "backward" if f0 > 0 else "forward"
+        top = max_shift_mm(lam0, rest, direction)
+        top = min(top, 12.0) if max_shift is None else min(float(max_shift), top)
+        shifts = np.concatenate([[0.0], np.linspace(0.0, top, n + 1)[1:]])
+        results = [baseline] + run(shifts[1:])
+    else:
+        results = run(shifts)
     if results[0] is None:
         raise RuntimeError(f"loop_reversal_search: the unshifted [{seq.text}] run failed")
     dirs = [horizontal_direction_mm(r) if r is not None else (float("nan"), "failed")
