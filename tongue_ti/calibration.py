@@ -17,7 +17,8 @@ measured with :mod:`tongue_ti.postures` and judged by criteria in this order of 
 3. the vowels' places of articulation: [i]'s closest approach on the hard palate, at least 5 mm
    in front of the hard palate / velum junction; [u]'s along the velum, at least 5 mm behind it,
    and [u] higher than [a]; [a]'s root markedly nearer the lower pharyngeal wall than at rest and
-   its dorsum well below the palate; every vowel off the palate (``VOWEL_GAP_MM``);
+   its dorsum well below the palate, its root off the pharyngeal wall; every vowel off the
+   palate (``VOWEL_GAP_MM``);
 4. the [k] contact region, measured along the contour: k_back's reaches within 5 mm of the
    junction (velo-palatal), k_front's front end lies at least 1 mm further forward than
    k_back's; and both [k] targets 3 mm beyond the palate;
@@ -64,6 +65,8 @@ PLACE_MM = 5.0  # level 3: [i] this far in front of the junction, [u] this far b
 # (docs/model.md gives the midsagittal X-ray / MRI data they follow)
 VOWEL_GAP_MM = {"i": (1.5, 4.0), "u": (1.5, 4.0), "a": (4.0, None)}
 A_PHARYNX_NEARER_MM = 3.0  # level 3: [a]'s root this much nearer the lower pharynx than at rest
+# level 3: ... but off the wall (the model has no pharyngeal contact): a constriction, not a closure
+A_PHARYNX_GAP_MM = 1.5
 K_JUNCTION_MM = 5.0  # level 4: k_back's contact reaches within this distance of the junction
 K_FRONT_AHEAD_MM = 1.0  # level 4: k_front's contact front end this much further forward
 FORCE_BAND_N = (0.5, 1.5)  # level 5: the paper's speech forces of the main muscles (§2.2.3)
@@ -262,6 +265,8 @@ def _criteria():
                   ("a",), lambda v: _short(A_PHARYNX_NEARER_MM - v["pharynx_nearer"])),
         Criterion(3, f"[a] gap to the palate >= {lo_a:g} mm", ("a",),
                   lambda v: _short(lo_a - v["palate_gap"])),
+        Criterion(3, f"[a] root off the pharyngeal wall: >= {A_PHARYNX_GAP_MM:g} mm", ("a",),
+                  lambda v: _short(A_PHARYNX_GAP_MM - v["pharynx_gap"])),
         Criterion(4, f"k_back's contact within {K_JUNCTION_MM:g} mm of the junction", ("k_back",),
                   lambda k: np.minimum(NOT_MEASURED, _short(k["contact_junction"] - K_JUNCTION_MM))),
         Criterion(4, f"k_front's contact front end >= {K_FRONT_AHEAD_MM:g} mm ahead of k_back's",

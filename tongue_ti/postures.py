@@ -124,12 +124,22 @@ def _approach(name, pts, cols, wall, place):
                     tuple(float(v) for v in wall_pt), float(cols[k]), float(place(s[k], wall_pt)))
 
 
+# the tongue body's contour for a vowel's constriction: dorsal columns 0 … 13, without the blade
+# and tip (columns 14–16, the last 12 mm at rest), which lie behind the incisors and the alveolar
+# ridge in every posture; a vowel's place of articulation is where the tongue body narrows the
+# tract (Wood 1979)
+BODY_LAST_COLUMN = 13
+
+
 def constrictions(nodes_mm, model) -> dict:
-    """The posture's closest approach to each wall: {"palate", "hard_palate", "velum",
-    "pharynx"} → :class:`Approach`.  For the palate walls ``place_mm`` is the arclength from the
-    junction (< 0 in front); for the (lower) pharynx the wall point's y."""
+    """The tongue body's closest approach to each wall (dorsal columns 0 … BODY_LAST_COLUMN):
+    {"palate", "hard_palate", "velum", "pharynx"} → :class:`Approach`.  For the palate walls
+    ``place_mm`` is the arclength from the junction (< 0 in front); for the (lower) pharynx the
+    wall point's y."""
     vt = model.vocal_tract
     pts, cols = dorsal_samples(nodes_mm, model.mesh)
+    body = cols <= BODY_LAST_COLUMN
+    pts, cols = pts[body], cols[body]
     s_j = junction_arclength_mm(vt)
     out = {"palate": _approach("palate", pts, cols, vt.palate, lambda s, w: s - s_j),
            "hard_palate": _approach("hard_palate", pts, cols, vt.hard_palate,
