@@ -246,10 +246,11 @@ def test_a_graze_just_before_the_closure_belongs_to_it():
     assert r.closure_index == (26, 59)
     r.penetration_mm[26, 116] = 1e-9
     assert r.closure_index == (26, 59)
-    # a series of grazes 4 ms apart after the release: only the first joins the closure
-    for a in (62, 66, 70, 74):
+    # a series of grazes 4 ms apart after the release joins it as a chain (the dorsum chatters
+    # against the palate, S21), up to a gap longer than CLOSURE_GAP_S (15 ms)
+    for a in (62, 66, 70, 74, 95):
         gap[a: a + 2] = 0.5 * d0
-    assert r.closure_index == (26, 63)
+    assert r.closure_index == (26, 75)
     # a graze more than CLOSURE_GAP_S (15 ms) before the contact does not join it
     r.penetration_mm[26, 116] = 0.0
     gap[:] = 1.0

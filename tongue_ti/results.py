@@ -13,7 +13,8 @@ Definitions shared by tests, notebooks and reports:
   and 0.25 ms; at 0.1 mm the approach, which is resolved at either dt, decides
   (docs/model_research.md S21).  Stretches with real contact (p > 0) separated by up to 15 ms
   are one closure (a bounce at first touch), and a graze (within the touch distance, no
-  penetration) up to 15 ms before or after a closure joins it;
+  penetration) up to 15 ms before or after a closure joins it, and so does a graze up to 15 ms
+  before or after that one, and so on (the dorsum chatters against the palate as it arrives);
 * *slide*: a tracked node's displacement between closure onset and release; *forward slide*
   is its −Δx component (x grows posteriorly).  Onset and release are the instants the smallest
   palate distance crosses CLOSURE_DISTANCE_MM, interpolated linearly between the two records
@@ -111,17 +112,19 @@ class SimulationResult:
             else:
                 keep_s.append(a)
                 keep_e.append(z)
-        # then the graze (within CLOSURE_DISTANCE_MM, no penetration) right before or after a
-        # closure joins it, whether or not it happened to penetrate by a nanometre; one graze
-        # on each side, so that a series of grazes does not stretch the closure
+        # then the grazes (within CLOSURE_DISTANCE_MM, no penetration) that follow one another
+        # at most CLOSURE_GAP_S apart up to a closure, or away from it, join it: the dorsum
+        # chatters against the palate as it arrives (grazes and bounces of 0.05–0.4 mm for
+        # ~15 ms), and which of those grazes happened to penetrate changed with the time step
+        # (docs/model_research.md S21)
         graze_s, graze_e = starts[~real], ends[~real]
         for k in range(len(keep_s)):
-            before = [a for a, z in zip(graze_s, graze_e) if z < keep_s[k] and close(z, keep_s[k])]
-            after = [z for a, z in zip(graze_s, graze_e) if a > keep_e[k] and close(keep_e[k], a)]
-            if before:
-                keep_s[k] = before[-1]
-            if after:
-                keep_e[k] = after[0]
+            for a, z in zip(graze_s[::-1], graze_e[::-1]):  # back from the closure's onset
+                if z < keep_s[k] and close(z, keep_s[k]):
+                    keep_s[k] = a
+            for a, z in zip(graze_s, graze_e):  # on from its release
+                if a > keep_e[k] and close(keep_e[k], a):
+                    keep_e[k] = z
         keep_s, keep_e = np.array(keep_s), np.array(keep_e)
         k = int(np.argmax(keep_e - keep_s))
         return int(keep_s[k]), int(keep_e[k])
