@@ -141,30 +141,54 @@ class Simulator:
 
     # -- running ------------------------------------------------------------------------------
     def run(self, n_steps, dt_s, *, rec_every=1, chunk_steps=None, start_step=0,
-            raise_on_failure=True):
+            raise_on_failure=True, end_steps=None):
         """Advance all simulations by n_steps from global step ``start_step``.
 
         The kernel runs in chunks (``chunk_steps``) so that a diverging run stops early.
-        Raises :class:`SimulationDiverged` naming the time and node when a run fails; with
-        ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where it
-        stopped) and :meth:`failures` says which failed.
+        ``end_steps`` (B,) ints ≤ n_steps: simulation b stops after ``end_steps[b]`` steps (a
+        batch of runs of different lengths); it is paused there (the kernel skips it), so that
+        neither its state, its failures nor its solver counts depend on the longer runs of its
+        batch.  Raises :class:`SimulationDiverged` naming the time and node when a run fails;
+        with ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where
+        it stopped) and :meth:`failures` says which failed.
         """
+        from .kernels.step import S_STEPS, ST_STEP
+
         s = self.state
+        ends = (np.full(self.batch, n_steps, np.int64) if end_steps is None
+                else np.asarray(end_steps, np.int64).reshape(self.batch))
+        if ends.min(initial=0) < 0 or ends.max(initial=0) > n_steps:
+            raise ValueError(f"end_steps must lie in [0, n_steps={n_steps}]")
+        steps_before = s.stats[:, S_STEPS].copy()
         s.status[:] = 0.0
         s.reset_solver()  # the chunks of one call share their factor (chunking-independent)
         chunk = int(chunk_steps or n_steps)
         done = 0
         self.steps_done = 0  # (a Ctrl-C between chunks leaves the state of this many steps)
-        while done < n_steps:
-            k = min(chunk, n_steps - done)
-            s.run(start_step + done, k, dt_s, rec_every=rec_every)
-            done += k
-            self.steps_done = done
-            failed = s.code != 0
-            if failed.all() or (raise_on_failure and failed.any()):
-                break
-        if n_steps == 0:  # (each launch records its end state when it falls on a record step)
-            s.run(start_step, 0, dt_s, rec_every=rec_every)
+        try:
+            s.code[ends == 0] = SETTLED
+            while done < n_steps:
+                # a launch ends where a run of the batch ends, so that the run pauses there
+                # (the solver state carries over launches: cutting them does not change a run)
+                later = ends[ends > done]
+                k = int(min(chunk, n_steps - done, later.min() - done if later.size else chunk))
+                s.run(start_step + done, k, dt_s, rec_every=rec_every)
+                done += k
+                self.steps_done = done
+                s.code[(ends == done) & (s.code == 0)] = SETTLED
+                if not (s.code == 0).any() or (raise_on_failure and (s.code > 0).any()):
+                    break
+            if n_steps == 0:  # (each launch records its end state when it falls on a record step)
+                s.run(start_step, 0, dt_s, rec_every=rec_every)
+        finally:
+            paused = s.code == SETTLED
+            s.code[paused] = 0
+            # the kernel counts every launch's steps, also for a row it skipped: a run's steps
+            # are those it did (to its end, or to the step its failure stopped: ST_STEP)
+            did = np.minimum(ends, done)
+            failed = s.code > 0
+            did[failed] = s.status[failed, ST_STEP] - start_step
+            s.stats[:, S_STEPS] = steps_before + did
         self.step_index = start_step + n_steps
         if raise_on_failure:
             self.raise_on_failure(dt_s)

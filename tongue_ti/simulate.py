@@ -227,7 +227,10 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
     groups: dict = {}
     for i, p in enumerate(prepared):
         par = p["model"].params
-        key = (p["dt"], p["palate"], *_mesh_key(par), id(p["model"].mesh))
+        # (the preconditioner too: a batch with a Jacobi run compiles the kernel instance in
+        # which a failed band factor switches its run to Jacobi, which would couple the runs)
+        key = (p["dt"], p["palate"], *_mesh_key(par), id(p["model"].mesh),
+               par.preconditioner == "jacobi")
         groups.setdefault(key, []).append(i)
     for key, idx in groups.items():  # every group's records fit before anything runs
         t_end = max(prepared[i]["knots"][-1] for i in idx)
@@ -249,8 +252,10 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         if not keep:
             continue
         idx, starts, models = [idx[k] for k in keep], [starts[k] for k in keep], [models[k] for k in keep]
-        t_end = max(prepared[i]["knots"][-1] for i in idx)
-        n_steps = int(round(t_end / dt))
+        # each run stops at its own end (and keeps its own records): a shorter run of the
+        # batch is not stepped on to the longest one's end
+        ends = np.array([int(round(prepared[i]["knots"][-1] / dt)) for i in idx])
+        n_steps = int(ends.max())
         rec_every = max(1, int(round(RECORD_INTERVAL_S / dt)))
         n_rec = n_steps // rec_every + 1
         sim = Simulator(models[0], batch=len(idx), palate=pal, n_records=n_rec, models=models)
@@ -261,17 +266,19 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         interrupted = None  # steps done when Ctrl-C came: keep what they computed
         try:
             sim.run(n_steps, dt, rec_every=rec_every, chunk_steps=max(rec_every, int(chunk_s / dt)),
-                    raise_on_failure=on_failure == "raise")
+                    raise_on_failure=on_failure == "raise", end_steps=ends)
         except KeyboardInterrupt:
             interrupted = getattr(sim, "steps_done", 0)
         time_s = np.arange(n_rec) * rec_every * dt
         failed = sim.failures(dt, labels=[f"simulation {i}" for i in idx])
         for b, i in enumerate(idx):
             p = prepared[i]
-            n = n_rec  # a failed run keeps the records before its failure as its partial result
+            n = int(ends[b]) // rec_every + 1  # its own records
+            # a failed run keeps the records before its failure as its partial result
             if b in failed:
-                n = min(n_rec, max(0, failed[b].step) // rec_every + 1)
-            if interrupted is not None:
+                n = min(n, max(0, failed[b].step) // rec_every + 1)
+            cut = interrupted is not None and interrupted < ends[b]  # (else it had ended)
+            if cut:
                 n = min(n, interrupted // rec_every + 1)
             t_b = time_s[:n]
             lam_t = np.array([np.interp(t_b, p["knots"], p["lam"][:, k]) for k in range(N_MUSCLES)]).T
@@ -296,7 +303,7 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                 stats.update(partial=True, failed_at_s=failed[b].time_s, failure=failed[b].reason)
                 failed[b].partial = result
                 result = failed[b]
-            elif interrupted is not None:
+            elif cut:
                 stats.update(partial=True, failed_at_s=float(t_b[-1]),
                              failure=f"interrupted (Ctrl-C) at t = {1e3 * t_b[-1]:.0f} ms")
             results[i] = result
