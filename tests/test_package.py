@@ -76,7 +76,7 @@ def test_model_params_validate():
     with pytest.raises(KeyError, match="is not a model parameter"):
         p.replace(youngs=1.0)
     for bad in (0.0, -1.0, 5.0, float("nan")):
-        with pytest.raises(ValueError, match=r"stiffening_exponent=.* must lie in \(0, 4\]"):
+        with pytest.raises(ValueError, match=r"stiffening_exponent=.*; allowed: \(0, 4\]"):
             tongue_ti.ModelParams(stiffening_exponent=bad)
 
 

@@ -29,7 +29,7 @@ def k_back():
     (dict(timing_ms={"hold": "150"}), InputTypeError, ["timing_ms['hold']='150'"]),
     (dict(timing_ms={"trans": float("nan")}), InputError, ["not a finite number"]),
     (dict(timing_ms={"hold": 1e9}), InputError, ["total duration", "60000 ms"]),
-    (dict(newton_iterations=0), InputError, ["newton_iterations=0", ">= 1"]),
+    (dict(newton_iterations=0), InputError, ["newton_iterations=0", "allowed: [1, 1000]"]),
     (dict(newton_iterations=2.5), InputTypeError, ["whole number"]),
     (dict(chord_check="yes"), InputTypeError, ["chord_check='yes'"]),
     (dict(E_max_pa="1e5"), InputTypeError, ["E_max_pa='1e5'"]),

@@ -19,6 +19,95 @@ if TYPE_CHECKING:
 TRACKED_COLUMNS = (9, 8, 7, 6)
 
 
+# The time steps the integrator is validated for (s).
+DT_RANGE_S = (1e-5, 2e-3)
+
+
+@dataclass(frozen=True)
+class ParamRange:
+    """The allowed values of a numeric :class:`ModelParams` field: ``lo`` to ``hi`` (``lo_open``:
+    ``lo`` itself excluded, ``hi_open`` likewise), in ``unit``; ``why`` says where the bounds
+    come from."""
+
+    lo: float
+    hi: float
+    unit: str = ""
+    why: str = ""
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, x: float) -> bool:
+        return ((x > self.lo if self.lo_open else x >= self.lo)
+                and (x < self.hi if self.hi_open else x <= self.hi))
+
+    def __str__(self):
+        text = (f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
+                f"{')' if self.hi_open else ']'}")
+        return text + (f" {self.unit}" if self.unit else "") + (f" ({self.why})" if self.why else "")
+
+
+def _r(lo, hi, unit="", why="", *, lo_open=False, hi_open=False):
+    return ParamRange(float(lo), float(hi), unit, why, lo_open, hi_open)
+
+
+# Every numeric ModelParams field's range (issue 27): the physical parameters within about a
+# decade of what tongue tissue and speech movements allow (an infinite modulus or damping, or a
+# density of 1e300 kg/m³, gave a crushed mesh or a frozen run that reported ok), the solver's
+# tolerances within what lets a converged step mean a solved one.
+PARAM_RANGES = {
+    "E_passive_pa": _r(100, 1e6, "Pa", "soft tissue: 1–100 kPa; the paper's 12.25 kPa"),
+    "E_max_pa": _r(100, 1e7, "Pa", "and above E_passive_pa; the paper's 100 kPa"),
+    "nu": _r(0, 0.5, "", "0.5 is incompressible, which plane strain cannot take", hi_open=True),
+    "thickness_mm": _r(0, 100, "mm", "a midsagittal slice, at most a tongue's width",
+                       lo_open=True),
+    "density_kg_m3": _r(100, 1e4, "kg/m^3", "soft tissue: 1000–1100"),
+    "inertia_width_mm": _r(0, 200, "mm", "a tongue is about 50 mm wide", lo_open=True),
+    # α ≥ 1000 /s stops any motion within a millisecond; β = 0.1 s over-damps every mode
+    # above 20 rad/s (the defaults: α = 15 /s, critical for the lowest mode, β = 2e-4 s)
+    "rayleigh_alpha_per_s": _r(0, 1000, "1/s", "mass-proportional damping; 15 by default"),
+    "rayleigh_beta_s": _r(0, 0.1, "s", "stiffness-proportional damping; 2e-4 by default"),
+    "floor_stiffness_n_per_mm": _r(0, 1e5, "N/mm", "25 by default"),
+    "c_per_mm": _r(0, 10, "1/mm", "Laboissière et al.: 0.112", lo_open=True),
+    "mu_reflex_s": _r(0, 1, "s", "0.01 by default"),
+    "activation_onset_mm": _r(0, 5, "mm"),
+    "rho_n_per_mm2": _r(0, 1, "N/mm^2", "0.005 by default", lo_open=True),
+    "force_cap_n_per_mm2": _r(0, 10, "N/mm^2", "0.11 by default", lo_open=True),
+    "F_sat_n": _r(0, 100, "N", "each muscle's; the paper's 0.8–2.8 N", lo_open=True),
+    "stiffening_exponent": _r(0, 4, "", "1 = the linear law", lo_open=True),
+    "contact_alpha": _r(0, 1e4, "", "paper eq. 1: 60", lo_open=True),
+    "contact_mu": _r(0, 100, "", "paper eq. 1: 0.5"),
+    "contact_n": _r(0, 4, "", "paper eq. 1: 0.8", lo_open=True),
+    "dt_s": _r(*DT_RANGE_S, "s", "the steps the integrator is validated for"),
+    # a Newton step is judged converged by the size of its correction, which means something
+    # only when the linear solve behind it was solved: with cg_tol >= 1 CG returns a zero
+    # correction and every step "converges" where it stands (issue 27: a frozen tongue, ok).
+    # 1e-2 is ten times the default 1e-3; below 1e-15 is round-off (CG would always stop at
+    # max_cg_iterations)
+    "cg_tol": _r(1e-15, 1e-2, "", "relative CG residual; 1e-3 by default"),
+    "max_cg_iterations": _r(1, 1e5, "", "400 by default"),
+    # newton_tol_mm: 1e-2 mm is a tenth of the paper's 0.1 mm contact tolerance and ten times
+    # the default 1e-3 mm
+    "newton_iterations": _r(1, 1000, "", "10 by default"),
+    "newton_tol_mm": _r(1e-12, 1e-2, "mm", "position correction per step; 1e-3 by default"),
+    "refactor_cg_iterations": _r(1, 1e5, "", "4 by default"),
+    "newton_tol_dt_s": _r(1e-6, 1, "s", "5e-4 by default"),
+    "max_penetration_mm": _r(0, 50, "mm", "2 by default", lo_open=True),
+    "max_speed_mm_s": _r(0, 1e8, "mm/s", "tongue speeds are below 1e3; 1e4 by default",
+                         lo_open=True),
+}
+
+
+def check_param_range(name: str, value, allowed: ParamRange) -> float:
+    """``value`` as a float when it is a finite number within ``allowed``; else an
+    :class:`~tongue_ti.errors.InputError` naming ``name``, the value and the range."""
+    from .errors import InputError, check_real
+
+    x = check_real(name, value, str(allowed))
+    if not allowed.contains(x):
+        raise InputError(name, value, str(allowed), "is out of range")
+    return x
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """Physical and numerical parameters of the tongue model.
@@ -130,7 +219,7 @@ class ModelParams:
         import numbers
         from dataclasses import fields
 
-        from .errors import InputTypeError, check_bool, check_real
+        from .errors import InputError, InputTypeError, check_bool, check_real
 
         # every parameter's kind first: '0.0005' or True where a number belongs is refused
         for f in fields(self):
@@ -138,51 +227,34 @@ class ModelParams:
             if isinstance(default, bool):
                 check_bool(f.name, value)
             elif isinstance(default, int):
-                if isinstance(value, bool) or not float(check_real(f.name, value)).is_integer():
-                    raise InputTypeError(f.name, value, "a whole number", "is not a whole number")
+                allowed = f"a whole number in {PARAM_RANGES[f.name]}"
+                if isinstance(value, bool) or not float(check_real(f.name, value, allowed)).is_integer():
+                    raise InputTypeError(f.name, value, allowed, "is not a whole number")
             elif isinstance(default, float) and (isinstance(value, bool)
                                                  or not isinstance(value, numbers.Real)):
                 raise InputTypeError(f.name, value, "a number",
                                      f"is a {type(value).__name__}, not a number")
-        for name in ("newton_iterations", "max_cg_iterations", "refactor_cg_iterations"):
-            check_real(name, getattr(self, name), "a whole number >= 1", lo=1)
-        checks = {
-            "E_passive_pa": (self.E_passive_pa, 0.0, None),
-            "E_max_pa": (self.E_max_pa, self.E_passive_pa, None),
-            "thickness_mm": (self.thickness_mm, 0.0, None),
-            "density_kg_m3": (self.density_kg_m3, 0.0, None),
-            "inertia_width_mm": (self.inertia_width_mm, 0.0, None),
-        }
-        for name, (value, lo, hi) in checks.items():
-            if not (value == value) or value <= lo or (hi is not None and value > hi):
-                raise ValueError(f"{name}={value!r} must be a finite number > {lo}")
-        if len(self.F_sat_n) != 7 or min(self.F_sat_n) <= 0:
+        # every number finite and in its range (PARAM_RANGES): the Python API, the study files
+        # and the CLI's --set all come through here
+        if not isinstance(self.F_sat_n, (tuple, list)) or len(self.F_sat_n) != 7:
             raise ValueError("F_sat_n must hold 7 positive forces (GGp, GGa, HG, STY, SL, IL, VERT)")
-        for name in ("c_per_mm", "rho_n_per_mm2", "force_cap_n_per_mm2", "contact_alpha",
-                     "contact_n", "dt_s", "cg_tol", "max_penetration_mm", "newton_tol_mm",
-                     "newton_tol_dt_s", "max_speed_mm_s"):
-            value = getattr(self, name)
-            if not (value == value) or value <= 0:
-                raise ValueError(f"{name}={value!r} must be a finite number > 0")
-        if self.mu_reflex_s < 0 or self.contact_mu < 0:
-            raise ValueError("mu_reflex_s and contact_mu must be >= 0")
-        if not (0.0 < self.stiffening_exponent <= 4.0):
-            raise ValueError(f"stiffening_exponent={self.stiffening_exponent!r} must lie in "
-                             "(0, 4] (1 = the linear law)")
-        if not (0.0 <= self.activation_onset_mm <= 5.0):
-            raise ValueError(f"activation_onset_mm={self.activation_onset_mm!r} must lie in [0, 5] mm")
-        if not (0.0 <= self.nu < 0.5):
-            raise ValueError(f"nu={self.nu!r} must lie in [0, 0.5)")
-        if self.rayleigh_alpha_per_s < 0 or self.rayleigh_beta_s < 0:
-            raise ValueError("rayleigh_alpha_per_s and rayleigh_beta_s must be >= 0")
+        for name, allowed in PARAM_RANGES.items():
+            values = getattr(self, name)
+            if name == "F_sat_n":
+                for muscle, value in zip(("GGp", "GGa", "HG", "STY", "SL", "IL", "VERT"), values):
+                    check_param_range(f"F_sat_n[{muscle}]", value, allowed)
+            else:
+                check_param_range(name, values, allowed)
+        if not self.E_max_pa > self.E_passive_pa:
+            raise InputError("E_max_pa", self.E_max_pa, f"a modulus above E_passive_pa = "
+                             f"{self.E_passive_pa:g} Pa (activation stiffens the tissue)",
+                             "is out of range")
         if self.integrator not in ("backward_euler", "bdf2"):
             raise ValueError(
                 f"integrator={self.integrator!r}: allowed values are 'backward_euler', 'bdf2'")
         if self.preconditioner not in ("band", "jacobi"):
             raise ValueError(
                 f"preconditioner={self.preconditioner!r}: allowed values are 'band', 'jacobi'")
-        if self.refactor_cg_iterations < 1 or self.max_cg_iterations < 1:
-            raise ValueError("refactor_cg_iterations and max_cg_iterations must be >= 1")
         if self.volumetric_energy not in ("log_barrier", "quadratic"):
             raise ValueError(f"volumetric_energy={self.volumetric_energy!r}: allowed values are "
                              "'log_barrier', 'quadratic'")

@@ -17,11 +17,10 @@ from . import equilibrium_cache as disk_cache
 from .engine import (N_MUSCLES, SETTLED, Simulator, SimulationDiverged,  # noqa: F401
                      SimulationInterrupted, _full_penetration, _MESH_CACHE,
                      _mesh_arrays, _mesh_key, _palate_distance, solver_stats)
-from .model import _params_dict
+from .model import DT_RANGE_S, _params_dict  # noqa: F401 (DT_RANGE_S: re-exported)
 from .muscles import MUSCLES
 
 
-DT_RANGE_S = (1e-5, 2e-3)  # steps the integrator is validated for
 RECORD_INTERVAL_S = 1e-3
 # simulated time per kernel launch, for one simulation (a batch of B: CHUNK_S / B, at least
 # MIN_CHUNK_S): a launch costs ~1.4 ms of Python argument passing, and a failed run stops
@@ -61,14 +60,9 @@ def _model_with(model, overrides):
 
 
 def _check_dt(dt_s):
-    from .errors import check_real
+    from .model import PARAM_RANGES, check_param_range
 
-    lo, hi = DT_RANGE_S
-    check_real("dt_s", dt_s, f"a time step in seconds within [{lo:g}, {hi:g}]")
-    if not lo <= dt_s <= hi:
-        raise ValueError(f"dt_s={dt_s!r} is outside the range the integrator handles: "
-                         f"{lo:g}–{hi:g} s")
-    return float(dt_s)
+    return check_param_range("dt_s", dt_s, PARAM_RANGES["dt_s"])  # (ModelParams' own check)
 
 
 def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
