@@ -283,7 +283,7 @@ def test_bad_targets_are_rejected():
 
 
 def test_simulate_rejects_bad_arguments_before_running():
-    with pytest.raises(ValueError, match="dt_s=0.01 is outside"):
+    with pytest.raises(ValueError, match=r"dt_s=0.01 is out of range; allowed: \[1e-05, 0.002\] s"):
         tongue_ti.simulate("aka", dt_s=0.01)
     with pytest.raises(ValueError, match="dt_s=-1"):
         tongue_ti.simulate("aka", dt_s=-1)
