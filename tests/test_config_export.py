@@ -147,7 +147,9 @@ def test_summary_row_measures():
     row = r.summary_row()
     assert row["closure_onset_ms"] == pytest.approx(10.0) and row["closure_release_ms"] == pytest.approx(24.0)
     assert row["node3_forward_slide_mm"] == pytest.approx(-row["node3_slide_x_mm"])
-    assert row["node1_loop"] in ("clockwise", "counter-clockwise")
+    # (a random walk: its loops may be too small to orient, results.LOOP_MIN_AREA_MM2)
+    assert row["node1_loop"] == r.loop_orientation()[0]
+    assert row["node1_loop"] in ("clockwise", "counter-clockwise", "none")
     assert set(f"{m}_peak_force_n" for m in MUSCLES) <= set(row)
     assert row["max_penetration_mm"] == pytest.approx(r.penetration_mm.max())
 

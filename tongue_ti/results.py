@@ -24,7 +24,14 @@ Definitions shared by tests, notebooks and reports:
   ~0.2 mm/ms when it reaches the palate, so taking the first record in contact made a slide
   jump by up to 0.5 mm when the onset moved by one record (1 ms) with dt;
 * *loop orientation*: the sign of the signed (shoelace) area of the node's path; positive is
-  counter-clockwise in the figure frame, the paper's "forward loop".
+  counter-clockwise in the figure frame, the paper's "forward loop".  A path that encloses less
+  than LOOP_MIN_AREA_MM2 = 0.05 mm² or spans less than LOOP_MIN_EXTENT_MM = 0.1 mm has no
+  orientation ("none"): last-bit differences between machines and the solver's 1e-3 mm Newton
+  tolerance move an area by up to about that much (a 5 mm path by 0.01 mm: the edge band of
+  judges.EDGE_BAND), and a node that moves less than the paper's 0.1 mm contact tolerance makes
+  no loop to speak of (with every λ at 0.4 × rest the paths span 0.3 µm, area 1e-9 mm²).
+  (With these values a closed path within 0.1 mm encloses at most 0.01 mm², so the extent test
+  only states the second reason; it matters if LOOP_MIN_AREA_MM2 is lowered.)
 """
 from __future__ import annotations
 
@@ -38,6 +45,9 @@ from .muscles import MUSCLES
 TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
 CLOSURE_GAP_S = 0.015  # contact gaps up to this long do not end a closure (a bounce)
 CLOSURE_DISTANCE_MM = 1e-2  # a dorsal node within 10 µm of the palate touches it
+# a loop smaller than either has no orientation (module docstring, *loop orientation*)
+LOOP_MIN_AREA_MM2 = 0.05
+LOOP_MIN_EXTENT_MM = 0.1
 
 
 @dataclass(eq=False)
@@ -206,8 +216,13 @@ class SimulationResult:
         return 0.5 * np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0)
 
     def loop_orientation(self) -> list:
-        """'counter-clockwise' (forward loop) or 'clockwise' per tracked node."""
-        return ["counter-clockwise" if a > 0 else "clockwise" for a in self.signed_loop_area_mm2()]
+        """'counter-clockwise' (forward loop), 'clockwise' or 'none' per tracked node: 'none'
+        when the path's |signed area| is below LOOP_MIN_AREA_MM2 or its extent (the larger side
+        of its bounding box) below LOOP_MIN_EXTENT_MM (module docstring)."""
+        extent = np.ptp(self.tracked_path_mm(), axis=0).max(axis=-1)
+        return ["none" if not (abs(a) >= LOOP_MIN_AREA_MM2 and e >= LOOP_MIN_EXTENT_MM)
+                else "counter-clockwise" if a > 0 else "clockwise"
+                for a, e in zip(self.signed_loop_area_mm2(), extent)]
 
     def first_move_after_release_mm(self, window_s=0.02) -> np.ndarray:
         """(4, 2) displacement of each tracked node during ``window_s`` after release."""
@@ -290,9 +305,21 @@ class SimulationResult:
         return None if t is None else 1e3 * float(t)
 
     @property
+    def cg_residual_met(self) -> bool:
+        """True when every CG solve of the run met ``cg_tol`` (its largest relative residual,
+        ``stats["worst_cg_residual"]``, is not above it; True when the file lacks either).  A
+        Newton step is judged converged by the size of its correction, which means nothing
+        when the solve behind it stopped at ``max_cg_iterations`` short of its tolerance."""
+        worst = self.stats.get("worst_cg_residual")
+        tol = self.config.get("params", {}).get("cg_tol")
+        return worst is None or tol is None or float(worst) <= float(tol)
+
+    @property
     def ok(self) -> bool:
-        """True when the run finished, no element folded and every Newton step converged."""
-        return not (self.partial or self.folded or self.unconverged_steps)
+        """True when the run finished, no element folded, every Newton step converged and
+        every CG solve met its tolerance."""
+        return not (self.partial or self.folded or self.unconverged_steps
+                    or not self.cg_residual_met)
 
     def quality(self) -> dict:
         """``ok``, ``folded``, ``worst_jacobian_ratio``, ``unconverged_steps``, ``split_steps``
@@ -319,6 +346,12 @@ class SimulationResult:
             n_iter = self.config.get("params", {}).get("newton_iterations", "?")
             out.append(f"Newton did not converge in {self.unconverged_steps} of "
                        f"{int(self.stats.get('steps', 0))} steps (newton_iterations={n_iter})")
+        if not self.cg_residual_met:
+            par = self.config.get("params", {})
+            out.append(f"CG solves stopped above cg_tol={par.get('cg_tol')} (worst relative "
+                       f"residual {float(self.stats['worst_cg_residual']):.3g}, "
+                       f"max_cg_iterations={par.get('max_cg_iterations', '?')}): the Newton "
+                       "steps that they ended are not known to be solved")
         return out
 
     # -- exports (tongue_ti.export) -----------------------------------------------------------
@@ -427,7 +460,54 @@ class SimulationResult:
             raise bad(f"has unreadable metadata ({type(exc).__name__}: {exc})") from None
         except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise bad(f"is damaged or truncated ({type(exc).__name__})") from None
-        T = len(result.time_s)
-        if result.nodes_mm.ndim != 3 or result.nodes_mm.shape[0] != T:
-            raise bad(f"has nodes_mm of shape {result.nodes_mm.shape} for {T} records")
+        problem = _record_problem(result)
+        if problem:
+            raise bad(problem)
         return result
+
+
+def _record_problem(result) -> str | None:
+    """What is wrong with a loaded result's arrays (shapes that do not fit T records of N nodes,
+    non-finite values, times that do not increase), or None: a file that a measure would read
+    wrong (10 force rows for 461 records gave wrong peak forces, ok) or fail on later."""
+    t = np.asarray(result.time_s)
+    if t.ndim != 1 or t.size == 0:
+        return f"has time_s of shape {t.shape}: expected (T,) with T >= 1 records"
+    T = t.size
+    x = np.asarray(result.nodes_mm)
+    if x.ndim != 3 or x.shape[0] != T or x.shape[2] != 2 or x.shape[1] == 0:
+        return f"has nodes_mm of shape {x.shape}: expected ({T}, N, 2) for {T} records"
+    N = x.shape[1]
+    expected = {"muscle_force_n": (T, len(MUSCLES)), "lambda_mm": (T, len(MUSCLES)),
+                "contact_force_n": (T, N), "penetration_mm": (T, N)}
+    for name, shape in expected.items():
+        got = np.shape(getattr(result, name))
+        if got != shape:
+            return f"has {name} of shape {got}: expected {shape} for {T} records of {N} nodes"
+    E = np.shape(result.youngs_modulus_pa)
+    if len(E) != 2 or E[0] != T or E[1] == 0:
+        return f"has youngs_modulus_pa of shape {E}: expected ({T}, n_elements) for {T} records"
+    d = result.palate_distance_mm
+    if d is not None and np.shape(d) != (T,):
+        return f"has palate_distance_mm of shape {np.shape(d)}: expected ({T},)"
+    for name in ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
+                 "youngs_modulus_pa", "lambda_mm"):
+        a = np.asarray(getattr(result, name))
+        if not np.issubdtype(a.dtype, np.number) or not np.isfinite(a).all():
+            bad = int(a.size - np.isfinite(a).sum()) if np.issubdtype(a.dtype, np.number) else a.size
+            return f"has non-finite or non-numeric values in {name} ({bad} of {a.size})"
+    if d is not None and (not np.issubdtype(np.asarray(d).dtype, np.number)
+                          or np.isinf(d).any()):  # (NaN: no dorsal node under the palate)
+        return "has infinite or non-numeric values in palate_distance_mm"
+    if T > 1 and not (np.diff(t) > 0).all():
+        return "has time_s that does not increase from record to record"
+    dt = result.dt_s
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (np.isfinite(dt) and dt > 0):
+        return f"has dt_s={dt!r}: expected a time step > 0 s"
+    tracked = result.tracked_nodes
+    if (len(tracked) != len(TRACKED_LABELS)
+            or not all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n < N
+                       for n in tracked)):
+        return (f"has tracked_nodes {list(tracked)}: expected {len(TRACKED_LABELS)} node ids "
+                f"in [0, {N})")
+    return None

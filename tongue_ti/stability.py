@@ -224,7 +224,12 @@ class StabilityMap:
         def code(row):
             if row["status"] not in ("ok", "warning"):
                 return 0
-            return {"counter-clockwise": 1, "clockwise": -1}.get(row.get("node3_loop"), 0)
+            loop = row.get("node3_loop")
+            if loop == "none":  # too small a loop to orient (results.LOOP_MIN_AREA_MM2): its
+                # area's sign, which neighbourhood_share counts as uncertain (edge band)
+                area = float(row.get("node3_loop_area_mm2", 0.0) or 0.0)
+                return int(np.sign(area))
+            return {"counter-clockwise": 1, "clockwise": -1}.get(loop, 0)
         return self._grid_of(code, fill=0, dtype=int)
 
     def forward_slide_mm(self) -> np.ndarray:
