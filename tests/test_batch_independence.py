@@ -83,3 +83,31 @@ def test_a_completed_run_is_whole_in_an_interrupted_batch(alone, monkeypatch):
     assert_same_result(iki, alone["iki"])
     assert long_part.partial and len(long_part.time_s) == 461
     assert long_part.failed_at_ms == pytest.approx(460.0)
+
+
+def test_the_engine_stops_each_simulation_at_its_own_end():
+    # Simulator.run(end_steps=...): a simulation of 0 steps keeps its start record, one of 6
+    # steps is the one run alone for 6 (records, state and step count), while a third goes on
+    from tongue_ti.engine import Simulator
+    from tongue_ti.kernels.step import S_STEPS
+
+    model = tongue_ti.TongueModel.default()
+    rest = model.muscles.rest_lambda_mm()
+    lam = np.array([rest, 0.8 * rest])  # a contraction from the rest shape: the tongue moves
+
+    def sim_of(batch):
+        sim = Simulator(model, batch=batch, palate=True, n_records=11)
+        for b in range(batch):
+            sim.set_schedule(b, [0.0, 0.01], lam)
+        return sim
+
+    alone = sim_of(1)
+    alone.run(6, 1e-3)
+    both = sim_of(3)
+    both.run(10, 1e-3, end_steps=[0, 6, 10], chunk_steps=4)
+    s, a = both.state, alone.state
+    assert np.array_equal(s.rec_x[0, 0], model.mesh.nodes) and not s.rec_x[0, 1:].any()
+    assert np.array_equal(s.rec_x[1], a.rec_x[0]) and np.array_equal(s.x[1], a.x[0])
+    assert not np.array_equal(s.x[2], s.x[1])  # (the third went on moving)
+    assert list(s.stats[:, S_STEPS]) == [0, 6, 10] and a.stats[0, S_STEPS] == 6
+    assert np.array_equal(s.stats[1], a.stats[0])

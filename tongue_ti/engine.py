@@ -166,7 +166,11 @@ class Simulator:
         done = 0
         self.steps_done = 0  # (a Ctrl-C between chunks leaves the state of this many steps)
         try:
-            s.code[ends == 0] = SETTLED
+            if n_steps == 0 or (ends == 0).any():
+                # a launch of no step records the start state (of every run: a run of no
+                # step has only that record; to the others it is one more launch boundary)
+                s.run(start_step, 0, dt_s, rec_every=rec_every)
+                s.code[(ends == 0) & (s.code == 0)] = SETTLED
             while done < n_steps:
                 # a launch ends where a run of the batch ends, so that the run pauses there
                 # (the solver state carries over launches: cutting them does not change a run)
@@ -178,8 +182,6 @@ class Simulator:
                 s.code[(ends == done) & (s.code == 0)] = SETTLED
                 if not (s.code == 0).any() or (raise_on_failure and (s.code > 0).any()):
                     break
-            if n_steps == 0:  # (each launch records its end state when it falls on a record step)
-                s.run(start_step, 0, dt_s, rec_every=rec_every)
         finally:
             paused = s.code == SETTLED
             s.code[paused] = 0
