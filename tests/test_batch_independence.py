@@ -111,3 +111,30 @@ def test_the_engine_stops_each_simulation_at_its_own_end():
     assert not np.array_equal(s.x[2], s.x[1])  # (the third went on moving)
     assert list(s.stats[:, S_STEPS]) == [0, 6, 10] and a.stats[0, S_STEPS] == 6
     assert np.array_equal(s.stats[1], a.stats[0])
+
+
+def test_a_settled_posture_is_the_same_alone_or_in_a_batch(monkeypatch):
+    # the settle of a run's starting posture is batched too (a settled posture is paused while
+    # the others go on): computed afresh, without the memory or disk cache
+    import importlib
+    from dataclasses import asdict
+
+    from tongue_ti import equilibrium_cache
+    from tongue_ti.control import load_targets
+
+    sim_mod = importlib.import_module("tongue_ti.simulate")  # (tongue_ti.simulate: the function)
+
+    monkeypatch.setenv(equilibrium_cache.ENV_SWITCH, "0")
+    monkeypatch.setattr(sim_mod, "_equilibrium_cache", {})
+    table = load_targets()
+    alone = sim_mod.equilibria([table["i"]])[0]
+    monkeypatch.setattr(sim_mod, "_equilibrium_cache", {})
+    batch = sim_mod.equilibria([table["a"], table["i"]])
+    got, want = asdict(batch[1]), asdict(alone)
+    for k, v in want.items():
+        if isinstance(v, np.ndarray):
+            assert np.array_equal(got[k], v), k
+        else:
+            assert got[k] == v, k
+    assert batch[0].settle_time_s != alone.settle_time_s or not np.array_equal(
+        batch[0].nodes_mm, alone.nodes_mm)  # (the others are other postures)
