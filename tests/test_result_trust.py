@@ -139,7 +139,8 @@ def test_every_parameter_outside_its_range_is_refused_naming_it(name):
             kw, named = {name: (2.8, 2.8, 0.8, 2.8, 1.0, 1.0, value)}, "F_sat_n[VERT]"
         else:
             kw, named = {name: value}, name
-        if isinstance(ModelParams.__dataclass_fields__[name].default, int) and math.isfinite(value):
+        whole = isinstance(ModelParams.__dataclass_fields__[name].default, int)
+        if whole and math.isfinite(value):
             value = kw[name] = int(value) if value == int(value) else value
         with pytest.raises(InputError) as err:
             ModelParams(**kw)
@@ -147,8 +148,8 @@ def test_every_parameter_outside_its_range_is_refused_naming_it(name):
         assert str(allowed) in str(err.value)
 
 
-@pytest.mark.parametrize("kw", [dict(E_max_pa=float("inf")), dict(rayleigh_alpha_per_s=float("inf")),
-                                dict(density_kg_m3=1e300)])
+@pytest.mark.parametrize("kw", [dict(E_max_pa=float("inf")),
+                                dict(rayleigh_alpha_per_s=float("inf")), dict(density_kg_m3=1e300)])
 def test_the_issues_parameters_are_refused_before_any_run(kw, monkeypatch):
     # "element 180 is crushed or inverted" (inf) and a frozen run with ok=True (1e300): now
     # refused before a kernel is launched, by the check the CLI's --set goes through as well
@@ -199,7 +200,8 @@ def test_a_saved_result_loads_back_exactly(tmp_path):
     # the issue's two files: 10 force rows for the records (ok=True, wrong peak forces) and a
     # NaN time (summary_row raised "cannot convert float NaN to integer")
     (dict(muscle_force_n=np.zeros((10, 7))), "muscle_force_n of shape (10, 7): expected (50, 7)"),
-    (dict(time_s=np.r_[np.nan, np.arange(1, T) * 1e-3]), "non-finite or non-numeric values in time_s"),
+    (dict(time_s=np.r_[np.nan, np.arange(1, T) * 1e-3]),
+     "non-finite values in time_s (1 of 50)"),
     (dict(nodes_mm=np.zeros((T, N_NODES, 3))), "nodes_mm of shape (50, 221, 3)"),
     (dict(nodes_mm=np.zeros((T - 1, N_NODES, 2))), "nodes_mm of shape (49, 221, 2)"),
     (dict(contact_force_n=np.zeros((T, 200))), "contact_force_n of shape (50, 200)"),
@@ -208,7 +210,8 @@ def test_a_saved_result_loads_back_exactly(tmp_path):
     (dict(youngs_modulus_pa=np.zeros(T)), "youngs_modulus_pa of shape (50,)"),
     (dict(palate_distance_mm=np.zeros(T + 1)), "palate_distance_mm of shape (51,)"),
     (dict(palate_distance_mm=np.full(T, np.inf)), "infinite or non-numeric values in palate"),
-    (dict(penetration_mm=np.full((T, N_NODES), np.inf)), "non-finite or non-numeric values in penetration_mm"),
+    (dict(penetration_mm=np.full((T, N_NODES), np.inf)), "non-finite values in penetration_mm"),
+    (dict(lambda_mm=np.full((T, 7), "x")), "non-numeric values in lambda_mm (dtype <U1)"),
     (dict(time_s=np.zeros(T)), "time_s that does not increase"),
     (dict(time_s=np.zeros(0)), "time_s of shape (0,)"),
 ])

@@ -43,7 +43,8 @@ class ParamRange:
     def __str__(self):
         text = (f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
                 f"{')' if self.hi_open else ']'}")
-        return text + (f" {self.unit}" if self.unit else "") + (f" ({self.why})" if self.why else "")
+        unit = f" {self.unit}" if self.unit else ""
+        return text + unit + (f" ({self.why})" if self.why else "")
 
 
 def _r(lo, hi, unit="", why="", *, lo_open=False, hi_open=False):
@@ -228,7 +229,8 @@ class ModelParams:
                 check_bool(f.name, value)
             elif isinstance(default, int):
                 allowed = f"a whole number in {PARAM_RANGES[f.name]}"
-                if isinstance(value, bool) or not float(check_real(f.name, value, allowed)).is_integer():
+                if (isinstance(value, bool)
+                        or not float(check_real(f.name, value, allowed)).is_integer()):
                     raise InputTypeError(f.name, value, allowed, "is not a whole number")
             elif isinstance(default, float) and (isinstance(value, bool)
                                                  or not isinstance(value, numbers.Real)):
@@ -237,7 +239,8 @@ class ModelParams:
         # every number finite and in its range (PARAM_RANGES): the Python API, the study files
         # and the CLI's --set all come through here
         if not isinstance(self.F_sat_n, (tuple, list)) or len(self.F_sat_n) != 7:
-            raise ValueError("F_sat_n must hold 7 positive forces (GGp, GGa, HG, STY, SL, IL, VERT)")
+            raise ValueError("F_sat_n must hold 7 positive forces "
+                             "(GGp, GGa, HG, STY, SL, IL, VERT)")
         for name, allowed in PARAM_RANGES.items():
             values = getattr(self, name)
             if name == "F_sat_n":

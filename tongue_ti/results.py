@@ -493,9 +493,11 @@ def _record_problem(result) -> str | None:
     for name in ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
                  "youngs_modulus_pa", "lambda_mm"):
         a = np.asarray(getattr(result, name))
-        if not np.issubdtype(a.dtype, np.number) or not np.isfinite(a).all():
-            bad = int(a.size - np.isfinite(a).sum()) if np.issubdtype(a.dtype, np.number) else a.size
-            return f"has non-finite or non-numeric values in {name} ({bad} of {a.size})"
+        if not np.issubdtype(a.dtype, np.number):
+            return f"has non-numeric values in {name} (dtype {a.dtype})"
+        if not np.isfinite(a).all():
+            bad = int(a.size - np.isfinite(a).sum())
+            return f"has non-finite values in {name} ({bad} of {a.size})"
     if d is not None and (not np.issubdtype(np.asarray(d).dtype, np.number)
                           or np.isinf(d).any()):  # (NaN: no dorsal node under the palate)
         return "has infinite or non-numeric values in palate_distance_mm"
