@@ -147,7 +147,9 @@ def test_summary_row_measures():
     row = r.summary_row()
     assert row["closure_onset_ms"] == pytest.approx(10.0) and row["closure_release_ms"] == pytest.approx(24.0)
     assert row["node3_forward_slide_mm"] == pytest.approx(-row["node3_slide_x_mm"])
-    assert row["node1_loop"] in ("clockwise", "counter-clockwise")
+    # (a random walk: its loops may be too small to orient, results.LOOP_MIN_AREA_MM2)
+    assert row["node1_loop"] == r.loop_orientation()[0]
+    assert row["node1_loop"] in ("clockwise", "counter-clockwise", "none")
     assert set(f"{m}_peak_force_n" for m in MUSCLES) <= set(row)
     assert row["max_penetration_mm"] == pytest.approx(r.penetration_mm.max())
 
@@ -200,8 +202,8 @@ def test_study_file_sets_everything(tmp_path):
     ("[model]\nE_max_pa = nan", r"not finite"),
     ("[model]\nE_max_pa = '1e5'", r"must be a number"),
     ("[solver]\nmax_cg_iterations = 2.5", r"whole number"),
-    ("[solver]\ndt_s = 1", r"outside the range"),
-    ("[model]\nnu = 0.5", r"nu=0.5 must lie"),
+    ("[solver]\ndt_s = 1", r"dt_s=1.0 is out of range; allowed: \[1e-05, 0.002\] s"),
+    ("[model]\nnu = 0.5", r"nu=0.5 is out of range; allowed: \[0, 0.5\)"),
     ("palate = 'yes'", r"true or false"),
     ("[timing]\nhold = -1", r"finite duration >= 0"),
     ("[sweep]\nparams = ['k_back.GGp=1:2']", r"START:STOP:COUNT"),
