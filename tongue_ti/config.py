@@ -221,6 +221,10 @@ class Config:
                 if not isinstance(doc[key], str) or not doc[key]:
                     raise ConfigError(f"{key} = {doc[key]!r} of {source} must be a file path")
                 where = Path(doc[key]) if root is None else root / doc[key]
+                if where.is_dir():
+                    raise ConfigError(f"{key} = {doc[key]!r} of {source}: {str(where)!r} is a "
+                                      "directory; give the file itself"
+                                      + (" (*_model.xml)" if key == "speaker" else ""))
                 if not where.is_file():
                     raise ConfigError(f"{key} = {doc[key]!r} of {source}: file {str(where)!r} "
                                       "not found")
@@ -354,9 +358,8 @@ def timing_from_dict(table, where="timing", base=None) -> Timing:
     """A Timing from Timing fields or the short keys (ms), on top of ``base`` (Table I)."""
     _check_keys(table, TIMING_KEYS + TIMING_ALIASES, where)
     values = {k: _finite_number(v, f"{where} {k}") for k, v in table.items()}
-    start = asdict(base or Timing())
-    try:
-        return Timing.from_any({**start, **values})
+    try:  # on top of base, so that only the keys of this table can conflict with each other
+        return Timing.from_any(values, base=base)
     except (ValueError, KeyError) as exc:
         raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
 
@@ -544,6 +547,9 @@ def _parse_values(text, label):
                               "number >= 1, e.g. -4:4:9") from None
         if count < 1:
             raise ConfigError(f"sweep {label}: COUNT {count} of {text!r} must be >= 1")
+        if count > MAX_SWEEP_RUNS:  # before building the values: COUNT 1e9 would take minutes
+            raise ConfigError(f"sweep {label}: COUNT {count} of {text!r} is more than the "
+                              f"{MAX_SWEEP_RUNS} runs a sweep may have; use fewer points")
         if count == 1 and start != stop:
             raise ConfigError(f"sweep {label}: {text!r} has COUNT 1 but START != STOP; use "
                               f"{label}={parts[0]} or a COUNT >= 2")
@@ -554,6 +560,9 @@ def _parse_values(text, label):
     parts = [p for p in text.split(",")]
     if not text or any(not p.strip() for p in parts):
         raise ConfigError(f"sweep {label}: no values in {text!r}; expected {SWEEP_HELP}")
+    if len(parts) > MAX_SWEEP_RUNS:
+        raise ConfigError(f"sweep {label}: {len(parts)} values, more than the {MAX_SWEEP_RUNS} "
+                          "runs a sweep may have; use fewer points")
     return tuple(number(p) for p in parts)
 
 

@@ -60,32 +60,41 @@ class Timing:
         return edges * 1e-3
 
     @staticmethod
-    def from_any(timing) -> "Timing":
+    def from_any(timing, base=None) -> "Timing":
         """``None`` (Table I), a Timing, or a dict of Timing fields (short keys ``hold``/``trans``
-        set both vowel holds / both transitions; ``k_hold`` the consonant hold)."""
+        set both vowel holds / both transitions; ``k_hold`` the consonant hold) on top of
+        ``base`` (default Table I).  A short key and a field it sets, given different values
+        (``{"hold": 100, "v1_hold_ms": 200}``), are a conflict: an InputError naming both."""
         if timing is None:
-            return Timing()
+            return base or Timing()
         if isinstance(timing, Timing):
             return timing
         if not isinstance(timing, dict):
             raise InputTypeError("timing_ms", timing, "None, a Timing or a dict of durations in ms",
                                  f"is a {type(timing).__name__}")
-        aliases = {"hold": ("v1_hold_ms", "v2_hold_ms"), "trans": ("vc_transition_ms", "cv_transition_ms"),
-                   "k_hold": ("k_hold_ms",)}
         valid = [f.name for f in fields(Timing)]
-        changes = {}
+        changes, source = {}, {}  # field -> value, and the key that set it
         for key, value in timing.items():
-            if key in aliases:
-                for name in aliases[key]:
-                    changes[name] = check_real(f"timing_ms[{key!r}]", value,
-                                               "a finite duration >= 0 ms", lo=0.0)
-            elif key in valid:
-                changes[key] = check_real(f"timing_ms[{key!r}]", value,
-                                          "a finite duration >= 0 ms", lo=0.0)
-            else:
-                raise UnknownNameError("timing_ms key", key, ", ".join(valid + sorted(aliases)),
+            if key not in TIMING_ALIASES and key not in valid:
+                raise UnknownNameError("timing_ms key", key,
+                                       ", ".join(valid + sorted(TIMING_ALIASES)),
                                        "is not a timing key")
-        return replace(Timing(), **changes)
+            number = check_real(f"timing_ms[{key!r}]", value, "a finite duration >= 0 ms", lo=0.0)
+            for name in TIMING_ALIASES.get(key, (key,)):
+                if name in changes and changes[name] != number:
+                    # whichever came last used to win without a word
+                    raise InputError(f"timing_ms[{key!r}]", value,
+                                     f"one value for {name}: give either {source[name]!r} or "
+                                     f"{key!r}, or the same value to both",
+                                     f"conflicts with timing_ms[{source[name]!r}]="
+                                     f"{changes[name]:g}")
+                changes[name], source[name] = number, key
+        return replace(base or Timing(), **changes)
+
+
+# the short timing keys and the Timing fields each sets
+TIMING_ALIASES = {"hold": ("v1_hold_ms", "v2_hold_ms"),
+                  "trans": ("vc_transition_ms", "cv_transition_ms"), "k_hold": ("k_hold_ms",)}
 
 
 @dataclass(frozen=True)
@@ -150,8 +159,18 @@ def target_document(path=None) -> dict:
                          "tongue_ti/data/targets.json)", f"is not JSON ({exc})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("targets"), dict) \
             or not isinstance(doc.get("rest_lambda_mm"), dict):
-        raise InputError("targets", str(p), "a JSON object with 'targets' and 'rest_lambda_mm'",
-                         f"{what} lacks them")
+        kind = {bool: "a boolean", int: "a number", float: "a number", str: "a string",
+                list: "an array", type(None): "null"}
+        if not isinstance(doc, dict):
+            problem = f"holds {kind.get(type(doc), 'a value')}, not a JSON object"
+        else:  # say which of the two tables is missing or not a table
+            problem = "; ".join(f"its {k!r} is " + ("missing" if k not in doc else
+                                                   f"{kind.get(type(doc[k]), 'a value')}, not "
+                                                   "an object")
+                                for k in ("targets", "rest_lambda_mm")
+                                if not isinstance(doc.get(k), dict))
+        raise InputError("targets", str(p), "a JSON object with 'targets' and 'rest_lambda_mm' "
+                         "objects (the layout of tongue_ti/data/targets.json)", problem)
     for name, entry in doc["targets"].items():
         if name not in TARGET_NAMES:
             raise UnknownNameError("targets", name, ", ".join(TARGET_NAMES),
