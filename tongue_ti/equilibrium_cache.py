@@ -69,9 +69,14 @@ def key(lam, model, palate, settle):
     return h.hexdigest()[:32]
 
 
+FIELDS = ("lambda_mm", "nodes_mm", "muscle_force_n", "youngs_modulus_pa", "penetration_mm",
+          "settle_time_s", "residual_speed_mm_s", "palate")
+
+
 def load(lam, model, palate, settle):
     """The cached entry as {Equilibrium field: value} (all but ``target``), or None when there is
-    none (or it is damaged: it is then recomputed)."""
+    none.  A damaged entry (truncated, empty, wrong shapes) is deleted, with one CacheWarning,
+    and None returned: the posture is settled again and the entry rewritten."""
     where = folder()
     if where is None:
         return None
@@ -79,35 +84,63 @@ def load(lam, model, palate, settle):
     if not path.exists():
         return None
     try:
-        with np.load(path) as z:
-            return dict(lambda_mm=z["lambda_mm"], nodes_mm=z["nodes_mm"],
-                        muscle_force_n=z["muscle_force_n"],
-                        youngs_modulus_pa=z["youngs_modulus_pa"],
-                        penetration_mm=z["penetration_mm"],
-                        settle_time_s=float(z["settle_time_s"]),
-                        residual_speed_mm_s=float(z["residual_speed_mm_s"]),
-                        palate=bool(z["palate"]))
-    except (OSError, KeyError, ValueError):
-        return None  # a damaged entry is recomputed
+        # our own file handle: np.load leaves its own open when the file is not a zip
+        with open(path, "rb") as fh, np.load(fh) as z:
+            entry = {f: z[f] for f in FIELDS}
+        n_muscles, nodes = len(np.asarray(lam)), np.asarray(model.mesh.nodes).shape
+        shapes = {"lambda_mm": (n_muscles,), "nodes_mm": nodes, "muscle_force_n": (n_muscles,),
+                  "penetration_mm": (nodes[0],)}
+        for f, shape in shapes.items():
+            if entry[f].shape != shape:
+                raise ValueError(f"{f} has shape {entry[f].shape}, not {shape}")
+        if not all(np.isfinite(entry[f]).all() for f in FIELDS if f != "palate"):
+            raise ValueError("it holds a non-finite value")
+        out = dict(entry, settle_time_s=float(entry["settle_time_s"]),
+                   residual_speed_mm_s=float(entry["residual_speed_mm_s"]),
+                   palate=bool(entry["palate"]))
+    except Exception as exc:  # BadZipFile, EOFError, zlib.error, KeyError, ValueError, OSError…
+        import warnings
+
+        from .errors import CacheWarning
+
+        try:
+            path.unlink()
+            fate = "deleted it; settling again"
+        except OSError:
+            fate = "could not delete it; settling again"
+        reason = " ".join(f"{type(exc).__name__}: {exc}".split())
+        warnings.warn(f"the equilibrium cache entry {str(path)!r} is damaged ({reason}); {fate}",
+                      CacheWarning, stacklevel=2)
+        return None
+    return out
 
 
 def save(eq, model, palate, settle):
-    """Write the Equilibrium ``eq`` (atomically; a read-only or full folder is skipped)."""
+    """Write the Equilibrium ``eq`` (atomically; a read-only or full folder is skipped, leaving
+    no temporary file)."""
     import os
     import tempfile
 
     where = folder()
     if where is None:
         return
+    tmp = None
     try:
         where.mkdir(parents=True, exist_ok=True)
         path = where / f"{key(eq.lambda_mm, model, palate, settle)}.npz"
-        fd, tmp = tempfile.mkstemp(dir=where, suffix=".npz")
+        fd, tmp = tempfile.mkstemp(dir=where, prefix=".tmp", suffix=".npz")
         with os.fdopen(fd, "wb") as f:
             np.savez(f, lambda_mm=eq.lambda_mm, nodes_mm=eq.nodes_mm,
                      muscle_force_n=eq.muscle_force_n, youngs_modulus_pa=eq.youngs_modulus_pa,
                      penetration_mm=eq.penetration_mm, settle_time_s=eq.settle_time_s,
                      residual_speed_mm_s=eq.residual_speed_mm_s, palate=eq.palate)
         os.replace(tmp, path)
+        tmp = None
     except OSError:
         pass  # a read-only or full cache folder only costs the next process a settle
+    finally:  # also on Ctrl-C: no half-written temporary file stays behind
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass

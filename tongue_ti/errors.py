@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["InputError", "InputTypeError", "UnknownNameError", "QualityWarning", "check_real",
+__all__ = ["InputError", "InputTypeError", "UnknownNameError", "QualityWarning", "CacheWarning",
+           "check_real",
            "check_bool", "distinct_format"]
 
 
@@ -70,3 +71,8 @@ def distinct_format(value: float, *limits: float, digits: int = 2) -> list[str]:
 class QualityWarning(RuntimeWarning):
     """A result that finished but should not be trusted everywhere (a folded element, Newton
     steps that did not converge); the result's ``ok`` and ``quality()`` say the same."""
+
+
+class CacheWarning(UserWarning):
+    """A damaged entry of a disk cache was deleted and is recomputed (nothing is wrong with the
+    result; the message names the file)."""

@@ -16,8 +16,10 @@ Frame and units as everywhere in the package: mm, s, N; x grows towards the back
 from __future__ import annotations
 
 import csv
+import errno
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,17 +43,20 @@ class OutputStage:
     by :meth:`commit`; :meth:`discard` (or an exception inside ``with``) removes them.
 
     The temporary names keep the final suffix, since numpy, matplotlib and meshio pick the format
-    from it."""
+    from it.  :meth:`commit` is all or nothing: when one move fails (a directory in the way, a
+    vanished folder) the files already moved are taken back, the files they replaced restored
+    and the temporary files removed; Ctrl-C and SIGTERM wait until it is done."""
 
     def __init__(self):
         self._moves: list[tuple[Path, Path]] = []
 
     def path(self, final) -> Path:
         final = Path(final)
-        fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.stem}.",
-                                   suffix=".tmp" + final.suffix)
-        os.close(fd)
-        self._moves.append((Path(tmp), final))
+        with signals_deferred():  # no temporary file that nobody would remove
+            fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.stem}.",
+                                       suffix=".tmp" + final.suffix)
+            os.close(fd)
+            self._moves.append((Path(tmp), final))
         return Path(tmp)
 
     @property
@@ -59,14 +64,37 @@ class OutputStage:
         return [final for _, final in self._moves]
 
     def commit(self) -> list[Path]:
-        done = []
         mode = 0o666 & ~_umask()  # mkstemp makes 0600 files; give the usual permissions
-        for tmp, final in self._moves:
-            os.chmod(tmp, mode)
-            os.replace(tmp, final)
-            done.append(final)
-        self._moves = []
-        return done
+        moved, backups = [], []  # finals in place; (backup, final) of the files they replace
+        with signals_deferred():
+            try:
+                for tmp, final in self._moves:
+                    os.chmod(tmp, mode)
+                    if final.is_dir() and not final.is_symlink():
+                        raise IsADirectoryError(errno.EISDIR, "a directory is in the way",
+                                                str(final))
+                    backup = final.with_name(f".{final.name}.{os.getpid()}.{len(backups)}.bak")
+                    try:
+                        os.replace(final, backup)
+                        backups.append((backup, final))
+                    except FileNotFoundError:
+                        pass  # nothing to replace
+                    try:
+                        os.replace(tmp, final)
+                    except OSError as exc:  # name the output, not the temporary file
+                        raise OSError(exc.errno, exc.strerror, str(final)) from None
+                    moved.append(final)
+            except BaseException:
+                for final in moved:
+                    final.unlink(missing_ok=True)
+                for backup, final in backups:
+                    os.replace(backup, final)
+                self.discard()
+                raise
+            for backup, _ in backups:
+                backup.unlink(missing_ok=True)
+            self._moves = []
+        return moved
 
     def discard(self):
         for tmp, _ in self._moves:
@@ -82,6 +110,29 @@ class OutputStage:
         else:
             self.discard()
         return False
+
+
+@contextmanager
+def signals_deferred():
+    """Ctrl-C and SIGTERM wait until the block is done (in the main thread; elsewhere a no-op):
+    for the few statements that must not be cut in half, such as moving outputs into place.
+    (A signal mask would not do: another thread, e.g. Taichi's, can take the signal.)"""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending = []
+    sigs = (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        if pending:  # now the usual handler acts on it (KeyboardInterrupt, or the CLI's)
+            signal.raise_signal(pending[0])
 
 
 def _umask() -> int:
@@ -191,6 +242,9 @@ def _partial_note(result) -> list:
     """Header lines that mark the records before a failure (empty for a finished run)."""
     if not getattr(result, "partial", False):
         return []
+    why = str(result.stats.get("failure", ""))
+    if why.startswith(("interrupted", "terminated")):
+        return [f"partial: {why}; these are the records before it"]
     return [f"partial: the run failed at t = {result.failed_at_ms:.2f} ms; these are the records "
             f"up to the failure ({result.stats.get('failure', '')})"]
 

@@ -308,7 +308,9 @@ class SimulationResult:
         """One short sentence per reason not to trust the result (empty when ``ok``)."""
         out = []
         if self.partial:
-            out.append(f"partial: the run failed at t = {self.failed_at_ms:.2f} ms")
+            why = str(self.stats.get("failure", ""))
+            out.append(f"partial: {why}" if why.startswith(("interrupted", "terminated")) else
+                       f"partial: the run failed at t = {self.failed_at_ms:.2f} ms")
         if self.folded:
             st = self.stats
             out.append(f"element {int(st.get('worst_jacobian_element', -1))} folded (Gauss-point "

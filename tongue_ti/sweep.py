@@ -79,6 +79,9 @@ def expand(base, params=()) -> list:
     from .config import MAX_SWEEP_RUNS, ConfigError, sweep_runs
 
     cfg = _base_config(base)
+    if isinstance(params, str):  # list("k_back.GGp=-1:1:3") would be its characters
+        raise ConfigError(f"params={params!r} is a string; give a list of axes, e.g. "
+                          f"[{params!r}], a dict {{NAME: values}} or a list of dicts")
     if isinstance(params, dict):
         return sweep_runs(cfg, list(cfg.sweep) + [_axis(k, v) for k, v in params.items()])
     params = list(params)
@@ -213,12 +216,15 @@ def table_columns(rows) -> list:
         + ["warning", "error"]
 
 
-def write_rows(fh, rows) -> None:
-    """``rows`` as CSV to the text file ``fh`` (floats exactly, as ``repr`` writes them)."""
+def write_rows(fh, rows, columns=None, header=True) -> None:
+    """``rows`` as CSV to the text file ``fh`` (floats exactly, as ``repr`` writes them), in
+    ``columns`` (default :func:`table_columns`), with the header line unless ``header`` False
+    (rows appended to a file that has it)."""
     import csv
 
-    w = csv.DictWriter(fh, fieldnames=table_columns(rows), restval="")
-    w.writeheader()
+    w = csv.DictWriter(fh, fieldnames=columns or table_columns(rows), restval="")
+    if header:
+        w.writeheader()
     for row in rows:
         w.writerow({c: (repr(float(v)) if isinstance(v, float) else v) for c, v in row.items()})
 
