@@ -2,6 +2,32 @@
 
 Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
 """
+
+
+def _cli_early_signals():
+    """In the ``tongue-ti`` command only: Ctrl-C or SIGTERM while the package loads (its first
+    ~0.2 s) ends it with one line and exit code 130 / 143, not a KeyboardInterrupt traceback;
+    tongue_ti.cli.main takes over once it runs.  A program that imports the package keeps its
+    own signal handling."""
+    import os
+    import signal
+    import sys
+
+    argv = list(getattr(sys, "orig_argv", ()))
+    is_cli = os.path.basename(sys.argv[0] if sys.argv else "") == "tongue-ti" or \
+        any(argv[i:i + 2] == ["-m", "tongue_ti.cli"] for i in range(len(argv)))
+    if not is_cli:
+        return
+
+    def stop(signum, frame):
+        sys.stderr.write("tongue-ti: interrupted while starting; nothing written\n")
+        raise SystemExit(128 + signum)
+
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, stop)
+
+
+_cli_early_signals()
 from .control import Timing, parse_sequence
 from .model import ModelParams, TongueModel
 from .results import SimulationResult

@@ -14,13 +14,15 @@ get the traceback instead of the one-line message.
 Exit codes: 0 done (a result that should not be trusted everywhere, e.g. a folded element, is
 written with a one-line warning on stderr), 1 a report page failed, 2 bad input (or an output
 that cannot be written), 3 the simulation failed (one line: the run, the time, the node and the
-cause; ``sweep --fail-on-warning`` also when a run failed or warned), 130 interrupted.
+cause; ``sweep --fail-on-warning`` also when a run failed or warned), 130 interrupted (Ctrl-C),
+143 terminated (SIGTERM, as batch schedulers send: handled like Ctrl-C).
 """
 from __future__ import annotations
 
 import argparse
 import math
 import os
+import signal
 import sys
 import time
 import warnings
@@ -29,7 +31,7 @@ from pathlib import Path
 from .config import (SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, _check_param,
                      config_from_result, read_target_file, sweep_runs, validate_simulate_kwargs)
 from .errors import QualityWarning
-from .export import MissingDependency, OutputStage
+from .export import MissingDependency, OutputStage, signals_deferred
 from .simulate import DT_RANGE_S, SimulationDiverged, SimulationInterrupted
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
@@ -38,6 +40,30 @@ USER_ERRORS = (ConfigError, ValueError, KeyError, FileNotFoundError, MissingDepe
 # a file the CLI writes beyond this size needs --allow-large-output (estimated before the run)
 MAX_OUTPUT_BYTES = 100 * 2 ** 20
 EMA_ROW_BYTES = 9 * 19  # time + 4 sensors x (x, y) as exact float text
+
+
+# the signal that stopped the command: SIGTERM is handled like Ctrl-C, with its own exit code
+_SIGNAL = {"number": None}
+
+
+def _on_signal(signum, frame):
+    _SIGNAL["number"] = signum
+    raise KeyboardInterrupt
+
+
+def _stop_code() -> int:
+    return 128 + (_SIGNAL["number"] or signal.SIGINT)  # 130 Ctrl-C, 143 SIGTERM
+
+
+def _stop_word() -> str:
+    return "terminated (SIGTERM)" if _SIGNAL["number"] == signal.SIGTERM else "interrupted"
+
+
+def _stop_note(text) -> str:
+    """A partial result's note, 'interrupted (Ctrl-C) at …', for the signal that came."""
+    if _SIGNAL["number"] == signal.SIGTERM:
+        return text.replace("interrupted (Ctrl-C)", "terminated (SIGTERM)")
+    return text
 
 
 class RunFailed(Exception):
@@ -178,6 +204,13 @@ def _timing_option(text):
         if not math.isfinite(number) or number < 0:
             raise ConfigError(f"--timing {key}={value}: give a finite duration >= 0 ms")
         out[key] = number
+    from .control import TIMING_ALIASES as SETS
+
+    for short, names in SETS.items():  # e.g. hold=100 with v1_hold_ms=200: which one is meant?
+        for name in names:
+            if short in out and name in out and out[short] != out[name]:
+                raise ConfigError(f"--timing {text!r}: {short}={out[short]:g} sets {name} and "
+                                  f"{name}={out[name]:g} contradicts it; give one of them")
     return out
 
 
@@ -229,6 +262,12 @@ def build_config(args) -> Config:
     if speaker is not None:
         from .config import speaker_model
 
+        if Path(speaker).is_dir():
+            models = sorted(p.name for p in Path(speaker).glob("*_model.xml"))
+            raise ConfigError(f"--speaker {speaker!r} is a directory; give the speaker's model "
+                              "file itself (*_model.xml)"
+                              + (f", e.g. one of {', '.join(models[:5])} in it" if models else
+                                 "; it holds no *_model.xml file"))
         if not Path(speaker).is_file():
             raise ConfigError(f"--speaker {speaker!r}: file not found; give a SPEECHart model "
                               "file (*_model.xml, e.g. av_model.xml of the SPEECHart demo speakers)")
@@ -245,6 +284,9 @@ def build_config(args) -> Config:
         if not lo <= args.dt_ms <= hi:
             raise ConfigError(f"--dt-ms {args.dt_ms:g} is outside the range the integrator "
                               f"handles: {lo:g}–{hi:g} ms")
+        if "dt_s" in params and params["dt_s"] != args.dt_ms * 1e-3:
+            raise ConfigError(f"--dt-ms {args.dt_ms:g} and --set dt_s={params['dt_s']:g} give "
+                              "two time steps; give one of them")
         params["dt_s"] = args.dt_ms * 1e-3
     return base.merged(sequence=getattr(args, "sequence", None), palate=args.palate,
                        k_target=args.k_target, timing=_timing_option(args.timing),
@@ -282,6 +324,34 @@ def _check_dir_output(path, option):
     if not os.access(existing, os.W_OK):
         raise ConfigError(f"{option} {str(path)!r}: {str(existing)!r} is not writable")
     return path
+
+
+def _check_collisions(files, folders=()):
+    """Refuse, before the run, outputs that would collide: ``files`` [(option, path, shared)]
+    (``shared``: a configuration file several outputs may write, with the same text),
+    ``folders`` [(option, path)] the command creates or fills.  Two outputs on one path, a
+    directory where a file goes, or a file output used as another's folder are ConfigErrors."""
+    seen = {}
+    for option, path, shared in files:
+        key = os.path.abspath(path)
+        if key in seen and not (shared and seen[key][1]):
+            raise ConfigError(f"{option} and {seen[key][0]} would both write {str(path)!r}; "
+                              "give them different names")
+        seen.setdefault(key, (option, shared))
+        if Path(path).is_dir():
+            raise ConfigError(f"{option}: {str(path)!r}, an output of this run, is a directory; "
+                              "remove it or choose another name")
+    dirs = {os.path.abspath(p): o for o, p in folders}
+    for key, (option, _) in seen.items():
+        if key in dirs:
+            raise ConfigError(f"{dirs[key]} {key!r} is also the file {option} writes; give "
+                              "them different names")
+        inside = next((k for k in [*seen, *dirs] if k.startswith(key + os.sep)), None)
+        if inside is not None:
+            other = dirs.get(inside) or seen[inside][0]
+            raise ConfigError(f"{option} writes the file {key!r}, which {other} needs as a "
+                              "directory; give them different names")
+    return seen
 
 
 def _config_header(argv, sequence, command="simulate"):
@@ -436,6 +506,7 @@ def cmd_simulate(args) -> int:
     _check_ema_size(args, cfg)
     if args.vtk_every < 1:
         raise ConfigError("--vtk-every must be >= 1")
+    _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk)
     name = run_name(cfg)
 
     status = Progress(None, f"simulating [{cfg.sequence}]", _progress_enabled(args))
@@ -451,6 +522,7 @@ def cmd_simulate(args) -> int:
         if not args.keep_partial or stop.partial[0] is None:
             raise KeyboardInterrupt from None
         result, interrupted = stop.partial[0], True
+        result.stats["failure"] = _stop_note(str(result.stats.get("failure", "")))
         out, plot, anim = (_partial_path(p) if p else None for p in (out, plot, anim))
         if vtk is not None and vtk.suffix.lower() == ".xdmf":
             vtk = _partial_path(vtk)
@@ -492,7 +564,7 @@ def cmd_simulate(args) -> int:
         print(f"tongue-ti simulate: {name} {result.stats['failure']}; kept the "
               f"{len(result.time_s)} records before it in {files or 'no file (give --out or --csv)'}",
               file=sys.stderr)
-        return 130
+        return _stop_code()
     if failure is not None:
         raise RunFailed(f"{name} failed: {failure.reason}; kept the {len(result.time_s)} records "
                         f"up to the failure in {files or 'no file (give --out or --csv)'}")
@@ -504,6 +576,36 @@ def cmd_simulate(args) -> int:
         _warn("simulate", f"{name}: " + "; ".join(result.quality_warnings())
               + "; treat the result with care")
     return 0
+
+
+def _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk):
+    """Every file simulate may write (the partial names too, with --keep-partial), checked for
+    collisions before the run."""
+    from .control import parse_sequence
+
+    seq = parse_sequence(cfg.sequence, cfg.k_target).text
+    files, folders = [], []
+    for tag in ("", ".partial") if args.keep_partial else ("",):
+        def file(option, path, config=True):
+            files.append((option, path, False))
+            if config:
+                files.append((option, _config_path(path), True))
+
+        part = (lambda p: _partial_path(p)) if tag else (lambda p: p)
+        for option, path in (("--out", out), ("--plot", plot), ("--animate", anim)):
+            if path is not None:
+                file(option, part(path))
+        if csv_dir is not None:
+            file("--csv", csv_dir / f"{seq}{tag}.csv")
+            file("--csv", csv_dir / f"{seq}_ema{tag}.csv", config=False)
+        if vtk is not None and vtk.suffix.lower() == ".xdmf":
+            file("--vtk", part(vtk))
+        elif vtk is not None:
+            file("--vtk", vtk / f"{seq}{tag}.pvd")
+    folders += [("--csv", csv_dir)] if csv_dir is not None else []
+    if vtk is not None and vtk.suffix.lower() != ".xdmf":
+        folders.append(("--vtk", vtk))
+    _check_collisions(files, folders)
 
 
 def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, anim):
@@ -643,6 +745,61 @@ class _Cluster:
         return f" on the Dask cluster at {self.scheduler}"
 
 
+class _RowJournal:
+    """A sweep's finished rows on disk as they come, in ``path`` (NAME.partial.csv) with its
+    configuration beside it: a disk that fills up, or a kill, before the end keeps them.  A row
+    that brings a new column rewrites the file (atomically); the others are appended.  A write
+    that fails is undone (the file keeps whole rows) and recorded in ``error``; the sweep goes
+    on."""
+
+    def __init__(self, path, config_text):
+        self.path, self.config_text = path, config_text
+        self.rows, self.columns, self.kept, self.error = [], None, 0, None
+
+    def add(self, rows):
+        from .sweep import table_columns, write_rows
+
+        self.rows += rows
+        columns = table_columns(self.rows)
+        try:
+            if columns != self.columns or self.kept == 0:
+                with OutputStage() as stage:
+                    with open(stage.path(self.path), "w", newline="", encoding="utf-8") as fh:
+                        write_rows(fh, self.rows, columns)
+                    stage.path(_config_path(self.path)).write_text(self.config_text,
+                                                                    encoding="utf-8")
+                self.columns = columns
+            else:
+                size = self.path.stat().st_size
+                try:
+                    with signals_deferred(), open(self.path, "a", newline="",
+                                                  encoding="utf-8") as fh:
+                        write_rows(fh, self.rows[self.kept:], columns, header=False)
+                except BaseException:
+                    os.truncate(self.path, size)  # whole rows only (frees the space it took)
+                    raise
+            self.kept, self.error = len(self.rows), None
+        except OSError as exc:
+            self.error = exc
+
+    def remove(self):
+        with signals_deferred():
+            for p in (self.path, _config_path(self.path)):
+                p.unlink(missing_ok=True)
+
+    def where(self) -> str:
+        """Where the finished rows are, for a message."""
+        if self.kept:
+            return (f"the {self.kept} finished rows are in {self.path} (with "
+                    f"{_config_path(self.path)})")
+        return "no finished row could be kept"
+
+
+def _os_text(exc) -> str:
+    where = f" {exc.filename!r}" if exc.filename else ""
+    return f"cannot write{where}: {exc.strerror or _message(exc)}"
+
+
 def cmd_sweep(args) -> int:
     from .sweep import chunks, iter_chunk_rows, not_run_row
 
@@ -652,9 +809,18 @@ def cmd_sweep(args) -> int:
     runs = sweep_runs(cfg, list(cfg.sweep) + list(args.param))  # checks every point first
     out = _sweep_out(args, cfg)
     _check_file_output(out, (".csv",), "--out")
+    part = _partial_path(out)
+    _check_collisions([("--out", out, False), ("--out", _config_path(out), False),
+                       ("--out (partial)", part, False),
+                       ("--out (partial)", _config_path(part), False)])
     if args.scheduler:
         _require_distributed()
 
+    sweep_cfg = cfg.merged(sweep=tuple(args.param), sweep_out=out.name)
+    header = (_config_header(args.argv, cfg.sequence, "sweep")
+              + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
+    journal = _RowJournal(part, sweep_cfg.to_toml(
+        header + f"\nPartial: the rows of the runs finished so far (of {len(runs)})."))
     bar = Progress(len(runs), f"sweep [{cfg.sequence}]", _progress_enabled(args), unit="run")
     done, counts = {}, {"ok": 0, "warning": 0, "failed": 0}
     interrupted = False
@@ -674,29 +840,41 @@ def cmd_sweep(args) -> int:
                         _warn("sweep", f"{who}: {row['warning']}", bar)
                     counts[row["status"]] += 1
                     done[n] = row
+                had_error = journal.error is not None
+                journal.add(rows)
+                if journal.error is not None and not had_error:
+                    _warn("sweep", f"{_os_text(journal.error)}; the sweep goes on, keeping its "
+                          "rows in memory", bar)
                 bar.update(len(done))
             wall = time.perf_counter() - t0
     except KeyboardInterrupt:
         interrupted = True
     bar.clear()
 
-    sweep_cfg = cfg.merged(sweep=tuple(args.param), sweep_out=out.name)
-    header = (_config_header(args.argv, cfg.sequence, "sweep")
-              + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
     rows = [done.get(n) or not_run_row(n, values, kw) for n, (values, kw) in enumerate(runs)]
     if interrupted:
+        word = _stop_word()
         if not done:
-            print("tongue-ti sweep: interrupted before the first run finished; no result written",
+            print(f"tongue-ti sweep: {word} before the first run finished; no result written",
                   file=sys.stderr)
-            return 130
-        part = _partial_path(out)
-        _write_sweep(part, rows, sweep_cfg,
-                     header + f"\nPartial: interrupted after {len(done)} of {len(runs)} runs.")
-        print(f"tongue-ti sweep: interrupted after {len(done)} of {len(runs)} runs; wrote the "
+            return _stop_code()
+        try:
+            _write_sweep(part, rows, sweep_cfg,
+                         header + f"\nPartial: {word} after {len(done)} of {len(runs)} runs.")
+        except OSError as exc:
+            print(f"tongue-ti sweep: {word} after {len(done)} of {len(runs)} runs; "
+                  f"{_os_text(exc)}; {journal.where()}; {out} is untouched", file=sys.stderr)
+            return _stop_code()
+        print(f"tongue-ti sweep: {word} after {len(done)} of {len(runs)} runs; wrote the "
               f"finished rows to {part} (the others marked 'not run') and {_config_path(part)}; "
               f"{out} is untouched", file=sys.stderr)
-        return 130
-    _write_sweep(out, rows, sweep_cfg, header)
+        return _stop_code()
+    try:
+        _write_sweep(out, rows, sweep_cfg, header)
+    except OSError as exc:  # e.g. the disk filled up: the rows written so far are kept
+        print(f"tongue-ti sweep: error: {_os_text(exc)}; {journal.where()}", file=sys.stderr)
+        return 2
+    journal.remove()
     if not args.quiet:
         print(f"{len(rows)} runs ({counts['ok']} ok, {counts['warning']} with warnings, "
               f"{counts['failed']} failed) in {wall:.1f} s{cluster.where()}; wrote {out} and "
@@ -896,7 +1074,24 @@ def _message(exc) -> str:
 
 
 def main(argv=None) -> int:
+    import threading
+
     argv = list(sys.argv[1:] if argv is None else argv)
+    _SIGNAL["number"] = None
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # a signal before the command started (or after it ended)
+        print(f"tongue-ti: {_stop_word()}; no result written", file=sys.stderr)
+        return _stop_code()
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
@@ -904,8 +1099,16 @@ def main(argv=None) -> int:
         return 2
     args.argv = argv
     debug = bool(os.environ.get("TONGUE_TI_DEBUG"))
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        # e.g. a damaged cache entry: one line that names it, not the warning's source line
+        print(f"tongue-ti {args.command}: warning: {_message(message)}", file=sys.stderr)
+
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            if not debug:
+                warnings.showwarning = one_line
+            return args.func(args)
     except (RunFailed, SimulationDiverged) as exc:
         if debug:
             raise
@@ -920,9 +1123,7 @@ def main(argv=None) -> int:
     except OSError as exc:  # an output that cannot be written: read-only, full disk, …
         if debug:
             raise
-        where = f" {exc.filename!r}" if exc.filename else ""
-        print(f"tongue-ti {args.command}: error: cannot write{where}: "
-              f"{exc.strerror or _message(exc)}", file=sys.stderr)
+        print(f"tongue-ti {args.command}: error: {_os_text(exc)}", file=sys.stderr)
         return 2
     except MemoryError:
         if debug:
@@ -931,8 +1132,8 @@ def main(argv=None) -> int:
               "--batch-size", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"tongue-ti {args.command}: interrupted; no result written", file=sys.stderr)
-        return 130
+        print(f"tongue-ti {args.command}: {_stop_word()}; no result written", file=sys.stderr)
+        return _stop_code()
 
 
 if __name__ == "__main__":
