@@ -779,8 +779,8 @@ class _RowJournal:
                     os.truncate(self.path, size)  # whole rows only (frees the space it took)
                     raise
             self.kept, self.error = len(self.rows), None
-        except OSError as exc:
-            self.error = exc
+        except OSError as exc:  # a full disk names no file: this is the one
+            self.error = exc if exc.filename else OSError(exc.errno, exc.strerror, str(self.path))
 
     def remove(self):
         with signals_deferred():

@@ -107,9 +107,22 @@ class OutputStage:
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
             self.commit()
-        else:
-            self.discard()
+            return False
+        final = self._final_of(exc) if isinstance(exc, OSError) else None
+        self.discard()
+        if final is not None:  # "cannot write '.x.ab12.tmp.csv'" would name no file of the user's
+            raise OSError(exc.errno, exc.strerror, str(final)) from None
         return False
+
+    def _final_of(self, exc):
+        """The output an OSError while writing is about: the one of its temporary file, or the
+        file being written (the last one staged) when the error names none, as a full disk's
+        does; None when it names another file."""
+        if not self._moves:
+            return None
+        if not exc.filename:
+            return self._moves[-1][1]
+        return next((final for tmp, final in self._moves if str(tmp) == str(exc.filename)), None)
 
 
 @contextmanager
