@@ -124,8 +124,8 @@ def read_rows(path):
         return list(csv.DictReader(fh))
 
 
-# -- two processes, one --out; then a damaged cache entry (these fill the cache for the rest) --
-def test_two_processes_writing_one_out(tmp_path, env):
+# -- two processes, one --out; then damaged cache entries (this fills the cache for the rest) --
+def test_two_processes_writing_one_out_then_a_damaged_cache(tmp_path, env):
     procs = [subprocess.Popen([*cli_command(), "simulate", "aka", *SHORT, "--out", "r.npz",
                                "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for _ in range(2)]
@@ -137,11 +137,10 @@ def test_two_processes_writing_one_out(tmp_path, env):
     assert result.ok and result.sequence == "aka" and len(result.time_s) == 241
     assert read_config(tmp_path / "r.config.toml").timing.k_hold_ms == 60
 
-
-def test_a_damaged_cache_entry_is_settled_again(tmp_path, env):
+    # the two settled [a] into the fresh cache: now its entries are damaged
     folder = os.path.join(env["XDG_CACHE_HOME"], "tongue_ti", "equilibria")
     entries = sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".npz"))
-    assert entries, "the previous test settles [a] and caches it"
+    assert entries
     for k, path in enumerate(entries):  # one truncated, the others empty
         data = open(path, "rb").read()
         open(path, "wb").write(data[: len(data) // 2] if k == 0 else b"")
@@ -152,8 +151,8 @@ def test_a_damaged_cache_entry_is_settled_again(tmp_path, env):
     assert all(line.startswith("tongue-ti simulate: warning: the equilibrium cache entry ")
                and "is damaged" in line for line in lines)
     assert SimulationResult.load(tmp_path / "r.npz").ok
-    # rewritten, sound: the next process reads it without a word
-    assert all(os.path.getsize(p) > 1000 for p in entries if os.path.exists(p))
+    # settled again and rewritten whole, with no temporary file beside
+    assert all(os.path.exists(p) and os.path.getsize(p) > 1000 for p in entries)
     assert not [f for f in os.listdir(folder) if not f.endswith(".npz") or f.startswith(".")]
 
 
