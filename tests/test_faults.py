@@ -9,6 +9,7 @@ small driver (``DRIVER``) arms by wrapping one function of the package."""
 import csv
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -74,6 +75,16 @@ elif mode == "fill":  # the disk fills up once the first rows are on it
                         fh.flush()
                 except OSError:
                     pass
+    cli._RowJournal.add = add
+elif mode == "devfull":  # where no tmpfs can be mounted: the CLI's files go to /dev/full
+    import builtins
+    real = cli._RowJournal.add
+    def full_open(file, mode="r", *a, **k):
+        return builtins.open("/dev/full" if "w" in mode or "a" in mode else file, mode, *a, **k)
+    def add(self, rows):
+        real(self, rows)
+        if self.kept:
+            cli.open = full_open  # cli.py's own open(): the journal and the final table
     cli._RowJournal.add = add
 sys.exit(cli.main(sys.argv[1:]))
 """
@@ -212,34 +223,45 @@ def test_sigterm_during_a_sweep_keeps_the_finished_rows(tmp_path, env):
 
 
 # -- a full disk -----------------------------------------------------------------------------
-def test_a_disk_that_fills_up_during_a_sweep(tmp_path, env):
-    """On a 1 MiB tmpfs of its own (a private mount namespace; root or user namespaces): the
-    disk fills up once the first row is on it.  Elsewhere the test is skipped."""
+def tmpfs_works(folder):
     if shutil.which("unshare") is None:
-        pytest.skip("no unshare(1): cannot mount a small tmpfs here")
+        return False
     probe = subprocess.run(["unshare", "-rm", "sh", "-c", f"mount -t tmpfs -o size=64k tmpfs "
-                            f"{tmp_path}"], capture_output=True, text=True)
-    if probe.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {probe.stderr.strip()}")
-    disk, after = tmp_path / "disk", tmp_path / "after"
-    disk.mkdir()
-    args = " ".join(f"'{a}'" for a in [*cli_command("fill:-"), "sweep", "aka", *SHORT, "--param",
-                                       "k_back.GGp=0:2:3", "--batch-size", "1", "--out",
-                                       "sw.csv", "--quiet"])
-    script = (f"mount -t tmpfs -o size=1m tmpfs {disk} && cd {disk} && {{ {args}; echo $? > "
-              f"{tmp_path}/rc; }}; rm -f fill; cp -a {disk} {after}")
-    r = subprocess.run(["unshare", "-rm", "sh", "-c", script], env=env, capture_output=True,
-                       text=True, timeout=300)
-    assert (tmp_path / "rc").read_text().strip() == "2", r.stderr
+                            f"{folder}"], capture_output=True, text=True)
+    return probe.returncode == 0
+
+
+def test_a_disk_that_fills_up_during_a_sweep(tmp_path, env):
+    """On a 1 MiB tmpfs of its own (a private mount namespace; root or user namespaces), filled
+    up once the first row is on it; where no tmpfs can be mounted, the command's writes go to
+    /dev/full from then on."""
+    sweep = ["sweep", "aka", *SHORT, "--param", "k_back.GGp=0:2:3", "--batch-size", "1",
+             "--out", "sw.csv", "--quiet"]
+    if tmpfs_works(tmp_path):
+        disk, after = tmp_path / "disk", tmp_path / "after"
+        disk.mkdir()
+        args = " ".join(shlex.quote(str(a)) for a in [*cli_command("fill:-"), *sweep])
+        script = (f"mount -t tmpfs -o size=1m tmpfs {disk} && cd {disk} && {{ {args}; echo $? > "
+                  f"{tmp_path}/rc; }}; rm -f fill; cp -a {disk} {after}")
+        r = subprocess.run(["unshare", "-rm", "sh", "-c", script], env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert (tmp_path / "rc").exists(), r.stderr
+        rc = int((tmp_path / "rc").read_text())
+    else:
+        after = tmp_path
+        r = run(sweep, tmp_path, env, mode="devfull:-")
+        rc = r.returncode
+    assert rc == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert "Traceback" not in r.stderr and lines, r.stderr
     # the rows after the first may or may not fit in the journal's last page: a warning if not
     assert all(line.startswith("tongue-ti sweep: warning: cannot write") for line in lines[:-1])
     last = lines[-1]
-    assert last.startswith("tongue-ti sweep: error: cannot write") and "sw.csv" in last, last
-    assert "No space left on device" in last and "rows are in sw.partial.csv" in last, last
+    assert last.startswith("tongue-ti sweep: error: cannot write 'sw.csv'"), last
+    assert "No space left on device" in last and re.search(
+        r"the (1 finished row is|[23] finished rows are) in sw.partial.csv", last), last
     assert files_under(after) == ["sw.partial.config.toml", "sw.partial.csv"]
     rows = read_rows(after / "sw.partial.csv")  # whole rows, as many as the message says
-    n = int(last.split("the ")[-1].split(" finished rows")[0])
+    n = int(re.search(r"the (\d) finished", last).group(1))
     assert len(rows) == n >= 1 and all(row["status"] == "ok" for row in rows)
     assert np.isfinite([float(row["closure_onset_ms"]) for row in rows]).all()

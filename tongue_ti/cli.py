@@ -790,7 +790,8 @@ class _RowJournal:
     def where(self) -> str:
         """Where the finished rows are, for a message."""
         if self.kept:
-            return (f"the {self.kept} finished rows are in {self.path} (with "
+            rows = "row is" if self.kept == 1 else "rows are"
+            return (f"the {self.kept} finished {rows} in {self.path} (with "
                     f"{_config_path(self.path)})")
         return "no finished row could be kept"
 
