@@ -30,7 +30,7 @@ from pathlib import Path
 
 from .config import (SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, _check_param,
                      config_from_result, read_target_file, sweep_runs, validate_simulate_kwargs)
-from .errors import QualityWarning
+from .errors import CacheWarning, QualityWarning
 from .export import MissingDependency, OutputStage, signals_deferred
 from .simulate import DT_RANGE_S, SimulationDiverged, SimulationInterrupted
 
@@ -762,7 +762,7 @@ class _RowJournal:
         self.rows += rows
         columns = table_columns(self.rows)
         try:
-            if columns != self.columns or self.kept == 0:
+            if columns != self.columns or self.kept == 0 or not self.path.is_file():
                 with OutputStage() as stage:
                     with open(stage.path(self.path), "w", newline="", encoding="utf-8") as fh:
                         write_rows(fh, self.rows, columns)
@@ -783,9 +783,14 @@ class _RowJournal:
             self.error = exc if exc.filename else OSError(exc.errno, exc.strerror, str(self.path))
 
     def remove(self):
+        """Delete the journal (the sweep's table is written); one that cannot be deleted only
+        stays behind."""
         with signals_deferred():
             for p in (self.path, _config_path(self.path)):
-                p.unlink(missing_ok=True)
+                try:
+                    p.unlink(missing_ok=True)
+                except OSError:
+                    pass
 
     def where(self) -> str:
         """Where the finished rows are, for a message."""
@@ -1102,11 +1107,15 @@ def _main(argv) -> int:
     debug = bool(os.environ.get("TONGUE_TI_DEBUG"))
 
     def one_line(message, category, filename, lineno, file=None, line=None):
-        # e.g. a damaged cache entry: one line that names it, not the warning's source line
-        print(f"tongue-ti {args.command}: warning: {_message(message)}", file=sys.stderr)
+        # a damaged cache entry: one line that names it, not the warning's source line
+        if issubclass(category, CacheWarning):
+            print(f"tongue-ti {args.command}: warning: {_message(message)}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
 
     try:
         with warnings.catch_warnings():
+            shown = warnings.showwarning
             if not debug:
                 warnings.showwarning = one_line
             return args.func(args)
