@@ -250,6 +250,8 @@ def test_a_huge_axis_is_refused_at_once():
         parse_sweep_axis("k_back.GGp=-1:1:1000000000")
     with pytest.raises(ConfigError, match="more than the 5000 runs"):
         parse_sweep_axis("E_max_pa=" + ",".join(["1e5"] * 5001))
+    with pytest.raises(ConfigError, match="the sweep has 1000000000 runs, more than 5000"):
+        tongue_ti.sweep("aka", {"k_back.GGp": range(10 ** 9)})
     assert time.perf_counter() - t0 < 1.0
 
 

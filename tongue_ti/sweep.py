@@ -27,6 +27,7 @@ Dask's ``distributed.scheduler.allowed-failures``, 3 by default); one that raise
 """
 from __future__ import annotations
 
+import math
 import threading
 import uuid
 import warnings
@@ -83,6 +84,13 @@ def expand(base, params=()) -> list:
         raise ConfigError(f"params={params!r} is a string; give a list of axes, e.g. "
                           f"[{params!r}], a dict {{NAME: values}} or a list of dicts")
     if isinstance(params, dict):
+        # the run count from the axes' sizes, before a billion values are turned into text
+        sizes = [1 if isinstance(v, (str, bool, int, float)) else len(v)
+                 for v in params.values() if isinstance(v, (str, bool, int, float)) or
+                 hasattr(v, "__len__")]
+        if math.prod(sizes) > MAX_SWEEP_RUNS:
+            raise ConfigError(f"the sweep has {math.prod(sizes)} runs, more than "
+                              f"{MAX_SWEEP_RUNS}; use fewer points")
         return sweep_runs(cfg, list(cfg.sweep) + [_axis(k, v) for k, v in params.items()])
     params = list(params)
     if params and all(isinstance(p, dict) for p in params):  # a list of variants
