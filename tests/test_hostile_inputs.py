@@ -191,12 +191,25 @@ def test_a_signal_during_a_sweep_keeps_the_finished_rows(signum, code, word, tmp
         assert [r["status"] for r in csv.DictReader(fh)] == ["ok", "not run", "not run"]
 
 
+def records(stats, n=13):
+    """A SimulationResult of ``n`` records of the rest posture (no run needed) and ``stats``."""
+    model = tongue_ti.TongueModel.default()
+    nodes = np.repeat(np.asarray(model.mesh.nodes, float)[None], n, axis=0)
+    zeros = np.zeros((n, model.mesh.n_nodes))
+    return SimulationResult(
+        time_s=np.arange(n) * 1e-3, nodes_mm=nodes, muscle_force_n=np.zeros((n, 7)),
+        contact_force_n=zeros, penetration_mm=zeros,
+        youngs_modulus_pa=np.full((n, model.mesh.n_elements), 1.5e4),
+        lambda_mm=np.repeat(model.muscles.rest_lambda_mm()[None], n, axis=0),
+        tracked_nodes=tuple(model.tracked_nodes), dt_s=1e-3, sequence="aka", stats=stats)
+
+
 def test_an_interrupted_partial_says_so():
-    fake = types.SimpleNamespace(partial=True, failed_at_ms=12.0, folded=False,
-                                 unconverged_steps=0,
-                                 stats={"failure": "interrupted (Ctrl-C) at t = 12 ms"})
-    notes = SimulationResult.quality_warnings(fake)
-    assert notes == ["partial: interrupted (Ctrl-C) at t = 12 ms"]
+    part = records({"partial": True, "failed_at_s": 0.012,
+                    "failure": "interrupted (Ctrl-C) at t = 12 ms"})
+    assert part.quality_warnings()[0] == "partial: interrupted (Ctrl-C) at t = 12 ms"
+    failed = records({"partial": True, "failed_at_s": 0.012, "failure": "element 3 inverted"})
+    assert failed.quality_warnings()[0] == "partial: the run failed at t = 12.00 ms"
 
 
 # -- item 10: the equilibrium cache ----------------------------------------------------------
