@@ -204,6 +204,30 @@ def records(stats, n=13):
         tracked_nodes=tuple(model.tracked_nodes), dt_s=1e-3, sequence="aka", stats=stats)
 
 
+def test_an_ignored_signal_stays_ignored(tmp_path, monkeypatch):
+    """nohup or a shell's background job starts the command with SIGINT ignored: so it stays."""
+    monkeypatch.chdir(tmp_path)
+
+    def rows_and_signal(chunk):
+        os.kill(os.getpid(), signal.SIGINT)
+        return fake_rows(chunk)
+
+    monkeypatch.setattr(sweep_module, "run_chunk", rows_and_signal)
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        rc = cli.main(["sweep", "aka", "--param", "k_back.GGp=0:1:2", "--batch-size", "1",
+                       "--out", "sw.csv", "--quiet"])
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert rc == 0 and len(read_rows(tmp_path / "sw.csv")) == 2
+
+
+def read_rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
 def test_an_interrupted_partial_says_so():
     part = records({"partial": True, "failed_at_s": 0.012,
                     "failure": "interrupted (Ctrl-C) at t = 12 ms"})

@@ -20,11 +20,13 @@ def _cli_early_signals():
         return
 
     def stop(signum, frame):
-        sys.stderr.write("tongue-ti: interrupted while starting; nothing written\n")
+        word = "terminated (SIGTERM)" if signum == signal.SIGTERM else "interrupted"
+        sys.stderr.write(f"tongue-ti: {word} while starting; nothing written\n")
         raise SystemExit(128 + signum)
 
     for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, stop)
+        if signal.getsignal(s) is not signal.SIG_IGN:  # ignored (nohup, a background job): stays
+            signal.signal(s, stop)
 
 
 _cli_early_signals()

@@ -1086,7 +1086,9 @@ def main(argv=None) -> int:
     _SIGNAL["number"] = None
     if threading.current_thread() is not threading.main_thread():
         return _main(argv)
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # a signal the parent made us ignore (nohup, a shell's background job) stays ignored
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)
+           if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         return _main(argv)
     except KeyboardInterrupt:  # a signal before the command started (or after it ended)
