@@ -27,6 +27,7 @@ Dask's ``distributed.scheduler.allowed-failures``, 3 by default); one that raise
 """
 from __future__ import annotations
 
+import math
 import threading
 import uuid
 import warnings
@@ -79,7 +80,17 @@ def expand(base, params=()) -> list:
     from .config import MAX_SWEEP_RUNS, ConfigError, sweep_runs
 
     cfg = _base_config(base)
+    if isinstance(params, str):  # list("k_back.GGp=-1:1:3") would be its characters
+        raise ConfigError(f"params={params!r} is a string; give a list of axes, e.g. "
+                          f"[{params!r}], a dict {{NAME: values}} or a list of dicts")
     if isinstance(params, dict):
+        # the run count from the axes' sizes, before a billion values are turned into text
+        sizes = [1 if isinstance(v, (str, bool, int, float)) else len(v)
+                 for v in params.values() if isinstance(v, (str, bool, int, float)) or
+                 hasattr(v, "__len__")]
+        if math.prod(sizes) > MAX_SWEEP_RUNS:
+            raise ConfigError(f"the sweep has {math.prod(sizes)} runs, more than "
+                              f"{MAX_SWEEP_RUNS}; use fewer points")
         return sweep_runs(cfg, list(cfg.sweep) + [_axis(k, v) for k, v in params.items()])
     params = list(params)
     if params and all(isinstance(p, dict) for p in params):  # a list of variants
@@ -213,12 +224,15 @@ def table_columns(rows) -> list:
         + ["warning", "error"]
 
 
-def write_rows(fh, rows) -> None:
-    """``rows`` as CSV to the text file ``fh`` (floats exactly, as ``repr`` writes them)."""
+def write_rows(fh, rows, columns=None, header=True) -> None:
+    """``rows`` as CSV to the text file ``fh`` (floats exactly, as ``repr`` writes them), in
+    ``columns`` (default :func:`table_columns`), with the header line unless ``header`` False
+    (rows appended to a file that has it)."""
     import csv
 
-    w = csv.DictWriter(fh, fieldnames=table_columns(rows), restval="")
-    w.writeheader()
+    w = csv.DictWriter(fh, fieldnames=columns or table_columns(rows), restval="")
+    if header:
+        w.writeheader()
     for row in rows:
         w.writerow({c: (repr(float(v)) if isinstance(v, float) else v) for c, v in row.items()})
 
