@@ -485,6 +485,12 @@ def calibrate_targets(model=None, path=None, verbose=True, write=True, grids=Non
     return doc
 
 
+def _miss_text(row) -> str:
+    if row["shortfall"] >= NOT_MEASURED:
+        return "not measured (no contact, or a posture that failed)"
+    return f"misses by {row['shortfall']:.2f} {row['unit']}".rstrip()
+
+
 def format_shortfalls(doc) -> str:
     """The chosen targets and every criterion that gives way, as text lines."""
     lines = []
@@ -494,8 +500,7 @@ def format_shortfalls(doc) -> str:
     missed = [c for c in doc["shortfalls"]["criteria"] if c["shortfall"] > 0]
     lines.append("every criterion holds" if not missed else "gives way:")
     for c in missed:
-        lines.append(f"  level {c['level']}: {c['criterion']}: misses by {c['shortfall']:.2f} "
-                     f"{c['unit']}")
+        lines.append(f"  level {c['level']}: {c['criterion']}: {_miss_text(c)}")
     return "\n".join(lines)
 
 
@@ -546,7 +551,7 @@ def format_criteria(doc) -> str:
     for name, rows in doc.get("criteria", {}).items():
         lines.append(name)
         for r in rows:
-            miss = "" if r["holds"] else f" (misses by {r['shortfall']:.2f} {r['unit']})"
+            miss = "" if r["holds"] else f" ({_miss_text(r)})"
             lines.append(f"  {'holds' if r['holds'] else 'FAILS'}  level {r['level']}: "
                          f"{r['criterion']}{miss}")
     return "\n".join(lines)

@@ -311,9 +311,10 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
                      holds=None))
     for n in names:
         crit = (calibrations.get(n) or {}).get("criteria", {})
-        failed = [f"{t}: level {r['level']} {r['criterion']} (misses by {r['shortfall']:g}"
-                  f"{' ' + r['unit'] if r['unit'] else ''})" for t, rs in crit.items()
-                  for r in rs if not r["holds"]]
+        from .calibration import _miss_text
+
+        failed = [f"{t}: level {r['level']} {r['criterion']} ({_miss_text(r)})"
+                  for t, rs in crit.items() for r in rs if not r["holds"]]
         out.append(Claim(f"speakers_targets_{n}", section,
                          f"speaker {n}: the five targets meet the default model's posture "
                          "criteria measured on this speaker's palate",
