@@ -57,7 +57,7 @@ def test_axes_change_the_documented_lambdas(rest):
 
 
 def test_planned_runs_carry_the_grid_lambdas(rest):
-    grid = StabilityGrid.centred(3, 0.05)
+    grid = StabilityGrid.centred(3, 0.02)  # inside the λ range around k_front (GGp 0.45 x rest)
     model = TongueModel.default()
     smap, runs = stability._plan("iki", grid, 1e-3, model)
     assert smap.target_name == "k_front" and len(smap.rows) == 9 and len(runs) == 9
@@ -73,8 +73,9 @@ def test_planned_runs_carry_the_grid_lambdas(rest):
 
 
 def test_points_outside_the_lambda_range_are_kept_not_run():
-    # b = 0.2 puts λ_STY at 0.39 x rest, s = 0.15 at 0.35: outside 0.4-1.6, not run
-    grid = StabilityGrid(balance=(0.0, 0.2), strength=(0.0, 0.15))
+    # around k_back (STY 0.60, GGp 0.55 x rest): b = 0.4 puts λ_STY at 0.60 - 0.4 r_GGp/r_STY
+    # = 0.39 x rest, s = 0.2 λ_GGp at 0.35: outside 0.4-1.6, not run
+    grid = StabilityGrid(balance=(0.0, 0.4), strength=(0.0, 0.2))
     smap, runs = stability._plan("aka", grid, 1e-3, TongueModel.default())
     assert [k for k, _, _ in runs] == [0]
     st = smap.status()
@@ -85,7 +86,7 @@ def test_points_outside_the_lambda_range_are_kept_not_run():
 def test_shipped_target_cell_equals_a_direct_simulate():
     from tongue_ti import simulate
 
-    grid = StabilityGrid(balance=(0.0, 0.2), strength=(0.0, 0.15))  # one run, three not run
+    grid = StabilityGrid(balance=(0.0, 0.4), strength=(0.0, 0.2))  # one run, three not run
     smap = stability.stability_map("aka", grid, quick=True)
     assert smap.runs == 1 and smap.counts()[OUTSIDE] == 3
     row = smap.rows[0]

@@ -540,8 +540,9 @@ def target_criteria(model, targets) -> dict:
             with np.errstate(invalid="ignore"):
                 s = float(np.nan_to_num(c.shortfall(*(meas[t] for t in c.targets)),
                                         nan=NOT_MEASURED))
+        s = round(min(s, NOT_MEASURED), 3)  # (a criterion holds when it misses by < 1 µm / mN)
         out[c.targets[0]].append({"level": c.level, "criterion": c.text, "holds": s <= 0.0,
-                                  "shortfall": round(min(s, NOT_MEASURED), 3), "unit": c.unit})
+                                  "shortfall": s, "unit": c.unit})
     return out
 
 

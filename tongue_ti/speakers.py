@@ -223,6 +223,8 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
     each speaker; do all speakers run without a fold or divergence; do their targets meet every
     calibration criterion.  ``calibrations`` {speaker: {"criteria": …}}.  A sequence no speaker
     ran (quick mode) leaves its claim not measured."""
+    from .calibration import _miss_text
+
     from .claims import Claim
 
     section = "beyond the paper: speakers (issue 16)"
@@ -311,8 +313,6 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
                      holds=None))
     for n in names:
         crit = (calibrations.get(n) or {}).get("criteria", {})
-        from .calibration import _miss_text
-
         failed = [f"{t}: level {r['level']} {r['criterion']} ({_miss_text(r)})"
                   for t, rs in crit.items() for r in rs if not r["holds"]]
         out.append(Claim(f"speakers_targets_{n}", section,
@@ -413,6 +413,8 @@ def _criteria_cells(rows, calibrations):
     """[(speaker, [cell per target])] of the speakers in ``rows`` from ``calibrations``."""
     from .control import TARGET_NAMES
 
+    from .calibration import _miss_text
+
     out = []
     for name in sorted({r["speaker"] for r in rows if r["speaker"] != "default"}):
         cal = (calibrations or {}).get(name)
@@ -420,8 +422,8 @@ def _criteria_cells(rows, calibrations):
             continue
         cells = []
         for t in TARGET_NAMES:
-            failed = [r["criterion"] + f" ({r['value']})" for r in cal.get("criteria", {}).get(t, [])
-                      if not r["holds"]]
+            failed = [f"level {r['level']} {r['criterion']} ({_miss_text(r)})"
+                      for r in cal.get("criteria", {}).get(t, []) if not r["holds"]]
             note = "not calibrated; " if t in cal.get("not_calibrated", {}) else ""
             cells.append(note + ("FAILS: " + "; ".join(failed) if failed else "all hold"))
         out.append((name, cells))
