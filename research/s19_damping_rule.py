@@ -4,7 +4,10 @@ from the model's own linearisation (tongue_ti.modes): ω = |s| and ζ = −Re s/
 oscillatory mode beside it, at each Rayleigh α given; then the smallest α that gives ζ ≥ 0.7 in
 every posture's lowest mode (tongue_ti.modes.smallest_alpha_for_rule).  --kernel adds the same
 table from the step's Newton matrix (system_matrices), which drops the corotational rotation
-terms and takes the contact's chord slope."""
+terms and takes the contact's chord slope.  --kinematics runs the nine VCVs at each α given (a
+check against speech kinematics, not a tuning goal): per VCV the tracked nodes' peak speed while
+closing and over the run, and the closing movement's duration and distance
+(tongue_ti.paper.closing_kinematics)."""
 import argparse
 
 
@@ -17,6 +20,8 @@ def main(argv=None):
     ap.add_argument("--zeta-min", type=float, default=0.7, help="the rule's ζ (default 0.7)")
     ap.add_argument("--kernel", action="store_true",
                     help="also the table from the Newton matrix of the step")
+    ap.add_argument("--kinematics", action="store_true",
+                    help="run the nine VCVs at each α and print their closing kinematics")
     a = ap.parse_args(argv)
 
     import json
@@ -55,10 +60,36 @@ def main(argv=None):
                 o = f"{osc.omega_rad_s:7.2f} {osc.zeta:5.3f}" if osc else "   none"
                 kind = "" if lo.oscillatory else " (real s: overdamped)"
                 print(f"  {label}{name:8s} {lo.omega_rad_s:7.2f} {lo.zeta:5.3f}{kind:22s} | {o}")
+    if a.kinematics:
+        kinematics(model, targets, alphas)
     for osc in (False, True):
         amin = modes.smallest_alpha_for_rule(lins, zeta_min=a.zeta_min, oscillatory=osc)
         what = "lowest oscillatory mode" if osc else "lowest mode"
         print(f"\nsmallest α with ζ ≥ {a.zeta_min:g} in every posture's {what}: {amin:.2f} 1/s")
+
+
+def kinematics(model, targets, alphas):
+    import numpy as np
+
+    import tongue_ti
+    from tongue_ti.paper import SEQUENCES, closing_kinematics
+
+    for alpha in alphas:
+        m = model.with_params(rayleigh_alpha_per_s=alpha)
+        runs = tongue_ti.simulate_batch([dict(sequence=q, targets=targets) for q in SEQUENCES],
+                                        model=m)
+        print(f"\nα = {alpha:g} 1/s: nodes 1-4 peak speed while closing (mm/s), closing duration "
+              "(ms), distance (mm); peak speed over the run (mm/s)")
+        rows = []
+        for q, r in zip(SEQUENCES, runs):
+            k = closing_kinematics(r)
+            rows.append(k)
+            f = lambda z, d=0: " ".join(f"{v:6.{d}f}" for v in z)
+            print(f"  {q}: {f(k['peak_speed_mm_s'])} | {f(k['duration_ms'])} | "
+                  f"{f(k['distance_mm'], 1)} | run {f(k['run_peak_speed_mm_s'])}")
+        for key in ("peak_speed_mm_s", "duration_ms", "distance_mm", "run_peak_speed_mm_s"):
+            v = np.array([k[key] for k in rows])
+            print(f"  range {key}: {v.min():.1f}-{v.max():.1f}")
 
 
 if __name__ == "__main__":

@@ -154,12 +154,11 @@ def test_modal_frequency_matches_free_vibration_and_damping_ratio_decay():
     assert decay == pytest.approx(np.exp(-zeta[0] * omega[0] * measured), rel=0.05)
 
 
-def test_the_relaxed_tongues_lowest_mode_is_critically_damped():
-    # the stated criterion of ModelParams.rayleigh_alpha_per_s: with a whole tongue's mass
-    # (inertia width 35 mm), the lowest rest mode -- the fore-aft rocking about the mandible
-    # insertion, which hardly changes fibre lengths, so the reflex damping misses it -- is
-    # critically damped by α = 2·ω₁ (ζ₁ = 1 within 5 %); the higher passive modes are not
-    # (the reflex damping of active muscles damps a moving tongue)
+def test_the_relaxed_tongues_lowest_mode_does_not_ring():
+    # the relaxed tongue at rest (α's criterion before issue 26, now implied by the damping rule
+    # of tests/test_damping_rule.py): with a whole tongue's mass (inertia width 35 mm), the
+    # lowest rest mode -- the fore-aft rocking about the mandible insertion, which hardly changes
+    # fibre lengths, so the reflex damping misses it -- is at least critically damped, α ≥ 2·ω₁
     import tongue_ti
 
     m = tongue_ti.TongueModel.default()
@@ -171,6 +170,5 @@ def test_the_relaxed_tongues_lowest_mode_is_critically_damped():
     assert 5 < omega[0] < 10
     node3 = m.tracked_nodes[2]
     assert abs(modes[0, node3, 0]) > 2 * abs(modes[0, node3, 1])  # mostly fore-aft at the dorsum
-    assert zeta[0] == pytest.approx(1.0, abs=0.05)
-    assert p.rayleigh_alpha_per_s == pytest.approx(2 * omega[0], rel=0.05)
-    assert np.all(zeta[1:] < 1.0)
+    assert zeta[0] >= 1.0
+    assert p.rayleigh_alpha_per_s >= 2 * omega[0]

@@ -44,12 +44,18 @@ class ModelParams:
     # tongues weigh 70–150 g; docs/model.md, Mass and damping).  The stiffness and the forces keep
     # the 0.5 mm slice of ``thickness_mm``
     inertia_width_mm: float = 35.0
-    # Rayleigh damping C = αM + βK, besides the muscles' reflex damping (mu_reflex_s), which is
-    # the main damping of a moving, active tongue.  α: the relaxed tongue at rest does not ring,
-    # its lowest mode (7.4 rad/s with the whole-tongue mass: a fore-aft rocking about the mandible
-    # insertion that hardly changes fibre lengths, so the reflex damping misses it) is critically
-    # damped, α = 2·ω₁ (fem.modal_damping).  Chosen before any VCV was run with it
-    rayleigh_alpha_per_s: float = 15.0  # mass-proportional damping
+    # Rayleigh damping C = αM + βK, besides the muscles' reflex damping (mu_reflex_s) and the
+    # contact's μ_c·ṗ.  α by the stated rule (docs/model.md, Mass and damping; chosen before any
+    # VCV was run with it): the lowest damped mode of every target posture (the vowels free, both
+    # [k] with the palate, muscles and contact active) has ζ ≥ 0.7, from the model's own M, C and
+    # tangent K (tongue_ti.modes).  The reflex cannot supply it: the vowels' muscles pull almost
+    # nothing ([u] 0.03 N); β would have to be ≈ 0.03 s and would swamp the step's matrix with
+    # stiffness.  α is mass-proportional, like SPEECHart's uniform nodal friction (α ≈ 37 1/s).
+    # The smallest α meeting the rule: 43.1 1/s (k_front's lowest mode, 32 rad/s, sets it);
+    # 50 gives ζ ≥ 0.81 (k_front 0.81, k_back 0.84, the vowels' lowest modes overdamped); was 15
+    # (the relaxed tongue's lowest mode critically damped, ζ 0.26 in k_front).  Rerun
+    # modes.smallest_alpha_for_rule when the targets change (research/s19_damping_rule.py)
+    rayleigh_alpha_per_s: float = 50.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 25.0  # one-sided mouth-floor support (penalty; 50 per mm of thickness)
     formulation: str = "corotational"  # or "linear" (strict small strain)

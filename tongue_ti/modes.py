@@ -150,9 +150,12 @@ def _perturbation_mm(equilibrium):
     return float(min(1e-6, 1e-3 * pen.min())) if len(pen) else 1e-6
 
 
-def linearise(model, equilibrium, *, palate, target="", steps_s=FIT_STEPS_S) -> Linearisation:
+def linearise(model, equilibrium, *, palate, target="", steps_s=FIT_STEPS_S,
+              check_fit=True) -> Linearisation:
     """M, C, K of ``equilibrium`` (a :class:`~tongue_ti.simulate.Equilibrium` of ``model``,
-    settled with the palate switch ``palate``) from the step gradient's exact Jacobian."""
+    settled with the palate switch ``palate``) from the step gradient's exact Jacobian
+    (about 1 s per step size here).  ``check_fit``: measure ``fit_residual`` at a fourth step
+    size (else it is nan)."""
     sim = _posture_simulator(model, equilibrium, palate)
     free = sim.mesh_arrays.free.reshape(-1) > 0
     idx = np.nonzero(free)[0]
@@ -163,9 +166,11 @@ def linearise(model, equilibrium, *, palate, target="", steps_s=FIT_STEPS_S) -> 
     mass = np.repeat(sim.mesh_arrays.mass, 2)[idx]
     mass_error = float(np.abs(M - np.diag(mass)).max() / mass.max())
     # the fit's check: J at a fourth step size against M + hC + h²K
-    h4 = 3.0 * steps_s[-1]
-    J4 = _step_jacobian(sim, x0, h4, idx, eps)
-    fit_residual = float(np.abs(J4 - (M + h4 * C + h4 * h4 * K)).max() / np.abs(J4).max())
+    fit_residual = float("nan")
+    if check_fit:
+        h4 = 3.0 * steps_s[-1]
+        J4 = _step_jacobian(sim, x0, h4, idx, eps)
+        fit_residual = float(np.abs(J4 - (M + h4 * C + h4 * h4 * K)).max() / np.abs(J4).max())
     pen = np.asarray(equilibrium.penetration_mm, float)
     contact = tuple(int(n) for n in np.nonzero(pen > 0)[0]) if palate else ()
     return Linearisation(target=target, palate=bool(palate), free_dofs=idx, nodes_mm=x0,
