@@ -86,7 +86,8 @@ def kinematics(model, targets, alphas):
             rows.append(k)
             f = lambda z, d=0: " ".join(f"{v:6.{d}f}" for v in z)
             print(f"  {q}: {f(k['peak_speed_mm_s'])} | {f(k['duration_ms'])} | "
-                  f"{f(k['distance_mm'], 1)} | run {f(k['run_peak_speed_mm_s'])}")
+                  f"{f(k['distance_mm'], 1)} | run {f(k['run_peak_speed_mm_s'])} | CG iterations "
+                  f"{r.stats['cg_iterations']:.0f}, Newton {r.stats['newton_iterations']:.0f}")
         for key in ("peak_speed_mm_s", "duration_ms", "distance_mm", "run_peak_speed_mm_s"):
             v = np.array([k[key] for k in rows])
             print(f"  range {key}: {v.min():.1f}-{v.max():.1f}")
