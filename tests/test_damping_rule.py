@@ -173,17 +173,20 @@ def _free_decay(model, eq, palate, amplitude_mm, periods=2.6):
 
 def test_a_kicked_k_back_decays_at_the_lowest_modes_rate(postures):
     # the rule's ζ against the simulator itself: k_back with the palate at α = 15 (where it
-    # rings) kicked by 1e-6 mm along its lowest mode (below its smallest penetration, 1.7e-5 mm:
-    # the contact stays linear), integrated by the model's own implicit step beside an unkicked
-    # copy (their difference removes the settle's residual drift).  The logarithmic decrement
-    # over one period gives ζ, the extrema's spacing the damped period
+    # rings) kicked along its lowest mode by at most 1e-6 mm and a twentieth of its smallest
+    # penetration (1.7e-5 mm on the targets of this test's writing: the contact stays linear),
+    # integrated by the model's own implicit step beside an unkicked copy (their difference
+    # removes the settle's residual drift).  The logarithmic decrement over one period gives ζ,
+    # the extrema's spacing the damped period
     model, eqs, _ = postures
     m15 = model.with_params(rayleigh_alpha_per_s=15.0, newton_tol_mm=1e-10, cg_tol=1e-10)
-    mode, y, dt = _free_decay(m15, eqs["k_back"], True, 1e-6)
+    pen = eqs["k_back"].penetration_mm
+    amplitude = min(1e-6, 0.05 * pen[pen > 0].min())
+    mode, y, dt = _free_decay(m15, eqs["k_back"], True, amplitude)
     assert mode.oscillatory and mode.zeta < 0.4
     a = np.abs(y)
     ext = [k for k in range(1, len(y) - 1) if a[k] >= a[k - 1] and a[k] >= a[k + 1]
-           and a[k] > 1e-3 * 1e-6]
+           and a[k] > 1e-3 * amplitude]
     assert len(ext) >= 4
     delta = np.log(a[ext[0]] / a[ext[2]])  # extrema 0 and 2: one period apart
     zeta = delta / np.sqrt(4 * np.pi ** 2 + delta ** 2)

@@ -48,14 +48,16 @@ class ModelParams:
     # contact's μ_c·ṗ.  α by the stated rule (docs/model.md, Mass and damping; chosen before any
     # VCV was run with it): the lowest damped mode of every target posture (the vowels free, both
     # [k] with the palate, muscles and contact active) has ζ ≥ 0.7, from the model's own M, C and
-    # tangent K (tongue_ti.modes).  The reflex cannot supply it: the vowels' muscles pull almost
-    # nothing ([u] 0.03 N); β would have to be ≈ 0.03 s and would swamp the step's matrix with
-    # stiffness.  α is mass-proportional, like SPEECHart's uniform nodal friction (α ≈ 37 1/s).
-    # The smallest α meeting the rule: 43.1 1/s (k_front's lowest mode, 32 rad/s, sets it);
-    # 50 gives ζ ≥ 0.81 (k_front 0.81, k_back 0.84, the vowels' lowest modes overdamped); was 15
-    # (the relaxed tongue's lowest mode critically damped, ζ 0.26 in k_front).  Rerun
+    # tangent K (tongue_ti.modes).  The reflex cannot supply it: it acts through active fibres,
+    # and the vowels' muscles pull little; β would have to be ≈ 0.03 s, which overdamps every
+    # mode above 2/β = 67 rad/s (each shape change of the tissue lagging by β = 30 ms).  α is
+    # mass-proportional, like SPEECHart's uniform nodal friction (α = 36.75 1/s).
+    # The smallest α meeting the rule on the targets of issue 26 (main 278f8ce): 47.5 1/s
+    # (k_front's lowest mode, 36 rad/s, sets it; 43.1 on the targets before them); 55 gives
+    # ζ ≥ 0.81 (k_front 0.81, k_back 0.84, the vowels' lowest modes overdamped); was 15 (the
+    # relaxed tongue's lowest mode critically damped; k_front then had ζ 0.24).  Rerun
     # modes.smallest_alpha_for_rule when the targets change (research/s19_damping_rule.py)
-    rayleigh_alpha_per_s: float = 50.0  # mass-proportional damping
+    rayleigh_alpha_per_s: float = 55.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 25.0  # one-sided mouth-floor support (penalty; 50 per mm of thickness)
     formulation: str = "corotational"  # or "linear" (strict small strain)
