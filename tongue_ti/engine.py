@@ -20,6 +20,13 @@ N_MUSCLES = len(MUSCLES)
 # status code of a simulation paused by Simulator.settle once it has settled (the kernel skips
 # every simulation whose status is not 0; failures are > 0)
 SETTLED = -1
+# The Rayleigh α of a settle (1/s), whatever the model's: a static posture does not depend on the
+# damping, and a settle reaches it fastest near critical damping of the relaxed tongue's lowest
+# mode (2·ω₁ = 15 1/s, the model's α before issue 26).  The model's α = 55 1/s, set by the damping
+# rule for moving postures, overdamps the soft postures' lowest modes into a creep (α/ω² ≈ 0.5 s
+# for [u]): IL alone at 0.91 × rest took the whole 3 s without settling (0.95 s at 15 1/s).
+# With 15 the settled postures are those of every settle before issue 26, bit for bit
+SETTLE_ALPHA_PER_S = 15.0
 
 
 class SimulationDiverged(RuntimeError):
@@ -221,7 +228,8 @@ class Simulator:
             raise failed[min(failed)]
 
     def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
-               check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None):
+               check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None,
+               alpha_per_s=SETTLE_ALPHA_PER_S):
         """Hold constant λ (B, 7) from the current state until every node is slower than
         ``tol_mm_s``; returns (time each took s, its final max speed mm/s), arrays (B,).  A node's
         speed is its mean over the last check interval (``check_every_s``: the distance it moved
@@ -231,12 +239,16 @@ class Simulator:
         ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
         ``raise_on_failure=False`` a failed simulation stops (``state.code[b] > 0``)
         while the others go on.  A simulation that has settled is paused (the kernel skips it)
-        while the others go on, so that its posture does not depend on the rest of the batch."""
+        while the others go on, so that its posture does not depend on the rest of the batch.
+        The settle damps with Rayleigh α = ``alpha_per_s`` + ``extra_alpha`` instead of the
+        model's (:data:`SETTLE_ALPHA_PER_S`; None: the model's α + ``extra_alpha``)."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
         from .kernels.step import P_ALPHA, P_BDF2, P_TIME0
 
         saved_alpha = s.par[:, P_ALPHA].copy()
+        if alpha_per_s is not None:
+            s.par[:, P_ALPHA] = alpha_per_s
         s.par[:, P_ALPHA] += extra_alpha
         saved_t0 = s.par[:, P_TIME0].copy()
         s.par[:, P_TIME0] = 0.0
