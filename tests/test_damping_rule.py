@@ -216,3 +216,23 @@ def test_speechart_nodal_friction_equals_alpha_37():
                               r"masse_totale = ([0-9./ ]+);")
     alpha = modes.speechart_equivalent_alpha_per_s(f, total, 17 * 13)
     assert alpha == pytest.approx(36.75, abs=0.01)
+
+
+def test_settles_do_not_depend_on_the_models_damping():
+    # a static posture is the damping's business only through the settle's speed: settles damp
+    # with engine.SETTLE_ALPHA_PER_S whatever the model's α, so the targets are the same posture
+    # at α = 15 and 55 1/s, bit for bit
+    from tongue_ti.control import load_targets
+    from tongue_ti.engine import SETTLE_ALPHA_PER_S
+    from tongue_ti.kernels.step import P_ALPHA
+    from tongue_ti.simulate import EQUILIBRIUM_DT_S, EQUILIBRIUM_TOL_MM_S
+
+    lam = load_targets()["u"][None]
+    out = []
+    for alpha in (SETTLE_ALPHA_PER_S, 55.0):
+        sim = Simulator(tongue_ti.TongueModel.default().with_params(rayleigh_alpha_per_s=alpha),
+                        batch=1, palate=False)
+        sim.settle(lam, dt_s=EQUILIBRIUM_DT_S, tol_mm_s=EQUILIBRIUM_TOL_MM_S)
+        out.append(sim.state.x[0].copy())
+        assert sim.state.par[0, P_ALPHA] == alpha  # the model's α is restored afterwards
+    assert np.array_equal(out[0], out[1])
