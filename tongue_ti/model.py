@@ -65,7 +65,7 @@ PARAM_RANGES = {
     "inertia_width_mm": _r(0, 200, "mm", "a tongue is about 50 mm wide", lo_open=True),
     # α ≥ 1000 /s stops any motion within a millisecond; β = 0.1 s over-damps every mode
     # above 20 rad/s (the defaults: α = 15 /s, critical for the lowest mode, β = 2e-4 s)
-    "rayleigh_alpha_per_s": _r(0, 1000, "1/s", "mass-proportional damping; 15 by default"),
+    "rayleigh_alpha_per_s": _r(0, 1000, "1/s", "mass-proportional damping; 55 by default (the damping rule)"),
     "rayleigh_beta_s": _r(0, 0.1, "s", "stiffness-proportional damping; 2e-4 by default"),
     "floor_stiffness_n_per_mm": _r(0, 1e5, "N/mm", "25 by default"),
     "c_per_mm": _r(0, 10, "1/mm", "Laboissière et al.: 0.112", lo_open=True),

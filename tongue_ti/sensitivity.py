@@ -32,12 +32,12 @@ __all__ = ["WIDTHS_MM", "ALPHAS_PER_S", "QUICK_WIDTHS_MM", "QUICK_ALPHAS_PER_S",
            "mass_damping_sensitivity"]
 
 # the ranges (docs/model.md, Mass and damping): widths 25–45 mm ≈ 71–129 g around the chosen
-# 35 mm (100 g); α 7.5 (half the criterion's), 15 (α = 2·ω₁, the default) and 40 1/s (the
-# published values of related models: SPEECHart ≈ 37, Buchaillard et al. 2009 40)
+# 35 mm (100 g); α around the damping rule's 55 1/s (issue 26): 37 (SPEECHart's nodal friction,
+# 36.75; the rule's own threshold is 47.5), 55 (the default) and 110 1/s (twice it)
 WIDTHS_MM = (25.0, 35.0, 45.0)
-ALPHAS_PER_S = (7.5, 15.0, 40.0)
+ALPHAS_PER_S = (37.0, 55.0, 110.0)
 QUICK_WIDTHS_MM = (25.0, 35.0)
-QUICK_ALPHAS_PER_S = (15.0, 40.0)
+QUICK_ALPHAS_PER_S = (37.0, 55.0)
 # the claim groups of paper.claims that need only VCV runs with the palate
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "contact", "forces",
                 "mesh")
