@@ -108,9 +108,18 @@ def cli_command(mode=None):
     return [sys.executable, "-c", DRIVER, mode] if mode else [sys.executable, "-m", "tongue_ti.cli"]
 
 
+def default_signals():
+    """In the child before exec: SIGINT and SIGTERM as a terminal's child gets them.  A test run
+    started in the background (``cmd &``, nohup) inherits SIGINT ignored, and the CLI rightly
+    keeps a signal it was started ignoring ignored, so the children must not inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def run(args, cwd, env, mode=None, timeout=300):
     return subprocess.run([*cli_command(mode), *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+                          capture_output=True, text=True, timeout=timeout,
+                          preexec_fn=default_signals)
 
 
 def files_under(folder):
@@ -139,7 +148,8 @@ def read_rows(path):
 def test_two_processes_writing_one_out_then_a_damaged_cache(tmp_path, env):
     procs = [subprocess.Popen([*cli_command(), "simulate", "aka", *SHORT, "--out", "r.npz",
                                "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+                              stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
+             for _ in range(2)]
     for p in procs:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
@@ -171,7 +181,7 @@ def test_two_processes_writing_one_out_then_a_damaged_cache(tmp_path, env):
 def test_ctrl_c_while_starting(tmp_path, env):
     p = subprocess.Popen([*cli_command(), "simulate", "aka", *SHORT, "--out", "r.npz"],
                          cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                         text=True, preexec_fn=default_signals)
     time.sleep(0.15)  # in the package's imports (they take about 0.2 s)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
@@ -244,7 +254,7 @@ def test_a_disk_that_fills_up_during_a_sweep(tmp_path, env):
         script = (f"mount -t tmpfs -o size=1m tmpfs {disk} && cd {disk} && {{ {args}; echo $? > "
                   f"{tmp_path}/rc; }}; rm -f fill; cp -a {disk} {after}")
         r = subprocess.run(["unshare", "-rm", "sh", "-c", script], env=env, capture_output=True,
-                           text=True, timeout=300)
+                           text=True, timeout=300, preexec_fn=default_signals)
         assert (tmp_path / "rc").exists(), r.stderr
         rc = int((tmp_path / "rc").read_text())
     else:

@@ -181,9 +181,15 @@ def test_a_signal_during_a_sweep_keeps_the_finished_rows(signum, code, word, tmp
         return fake_rows(chunk)
 
     monkeypatch.setattr(sweep_module, "run_chunk", rows_then_signal)
-    before = signal.getsignal(signal.SIGTERM)
-    rc = cli.main(["sweep", "aka", "--param", "k_back.GGp=0:2:3", "--batch-size", "1",
-                   "--out", "sw.csv", "--quiet"])
+    # a test run started in the background inherits SIGINT ignored, which main() keeps: give
+    # this process Python's own handler, as a terminal's child has it
+    saved_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        before = signal.getsignal(signal.SIGTERM)
+        rc = cli.main(["sweep", "aka", "--param", "k_back.GGp=0:2:3", "--batch-size", "1",
+                       "--out", "sw.csv", "--quiet"])
+    finally:
+        signal.signal(signal.SIGINT, saved_int)
     err = capsys.readouterr().err
     assert rc == code and f"{word} after 1 of 3 runs" in err, err
     assert signal.getsignal(signal.SIGTERM) == before  # main() restores the handlers
