@@ -212,16 +212,16 @@ class Criterion:
     unit: str = "mm"
 
 
-def _nodes(m):
-    return ("xmean", "x1", "x2", "x3")
+# level 2 compares the mean x of tracked nodes 1–4 and the x of each of nodes 1–3
+PLACEMENT_MEASURES = ("xmean", "x1", "x2", "x3")
 
 
 def _in_front(k, v):  # k at least K_IN_FRONT_MM in front of (smaller x than) v at every measure
-    return sum(_short(k[n] - (v[n] - K_IN_FRONT_MM)) for n in _nodes(k))
+    return sum(_short(k[n] - (v[n] - K_IN_FRONT_MM)) for n in PLACEMENT_MEASURES)
 
 
 def _behind_by(k, v, lo, hi):  # k behind v by lo..hi mm at every measure
-    return sum(_band(k[n] - v[n], lo, hi) for n in _nodes(k))
+    return sum(_band(k[n] - v[n], lo, hi) for n in PLACEMENT_MEASURES)
 
 
 def _forces(m, name):
@@ -485,7 +485,8 @@ def calibrate_targets(model=None, path=None, verbose=True, write=True, grids=Non
     return doc
 
 
-def _miss_text(row) -> str:
+def shortfall_text(row) -> str:
+    """A criterion row's shortfall as words: "misses by 2.30 mm", or why it was not measured."""
     if row["shortfall"] >= NOT_MEASURED:
         return "not measured (no contact, or a posture that failed)"
     return f"misses by {row['shortfall']:.2f} {row['unit']}".rstrip()
@@ -500,7 +501,7 @@ def format_shortfalls(doc) -> str:
     missed = [c for c in doc["shortfalls"]["criteria"] if c["shortfall"] > 0]
     lines.append("every criterion holds" if not missed else "gives way:")
     for c in missed:
-        lines.append(f"  level {c['level']}: {c['criterion']}: {_miss_text(c)}")
+        lines.append(f"  level {c['level']}: {c['criterion']}: {shortfall_text(c)}")
     return "\n".join(lines)
 
 
@@ -552,7 +553,7 @@ def format_criteria(doc) -> str:
     for name, rows in doc.get("criteria", {}).items():
         lines.append(name)
         for r in rows:
-            miss = "" if r["holds"] else f" ({_miss_text(r)})"
+            miss = "" if r["holds"] else f" ({shortfall_text(r)})"
             lines.append(f"  {'holds' if r['holds'] else 'FAILS'}  level {r['level']}: "
                          f"{r['criterion']}{miss}")
     return "\n".join(lines)

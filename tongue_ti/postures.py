@@ -199,10 +199,7 @@ def contact_regions(nodes_mm, model, tolerance_mm=CONTACT_TOLERANCE_MM) -> list:
 
 def tracked_x_mm(nodes_mm, model) -> np.ndarray:
     """x (mm) of the four tracked dorsal nodes, nodes 1–4 (front to back)."""
-    from .model import TRACKED_COLUMNS
-
-    mesh = model.mesh
-    return np.array([float(np.asarray(nodes_mm)[mesh.node_id(c, 12), 0]) for c in TRACKED_COLUMNS])
+    return np.asarray(nodes_mm, float)[list(model.tracked_nodes), 0]
 
 
 def highest_point_mm(nodes_mm, model) -> np.ndarray:

@@ -223,7 +223,7 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
     each speaker; do all speakers run without a fold or divergence; do their targets meet every
     calibration criterion.  ``calibrations`` {speaker: {"criteria": …}}.  A sequence no speaker
     ran (quick mode) leaves its claim not measured."""
-    from .calibration import _miss_text
+    from .calibration import shortfall_text
 
     from .claims import Claim
 
@@ -313,7 +313,7 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
                      holds=None))
     for n in names:
         crit = (calibrations.get(n) or {}).get("criteria", {})
-        failed = [f"{t}: level {r['level']} {r['criterion']} ({_miss_text(r)})"
+        failed = [f"{t}: level {r['level']} {r['criterion']} ({shortfall_text(r)})"
                   for t, rs in crit.items() for r in rs if not r["holds"]]
         out.append(Claim(f"speakers_targets_{n}", section,
                          f"speaker {n}: the five targets meet the default model's posture "
@@ -413,7 +413,7 @@ def _criteria_cells(rows, calibrations):
     """[(speaker, [cell per target])] of the speakers in ``rows`` from ``calibrations``."""
     from .control import TARGET_NAMES
 
-    from .calibration import _miss_text
+    from .calibration import shortfall_text
 
     out = []
     for name in sorted({r["speaker"] for r in rows if r["speaker"] != "default"}):
@@ -422,7 +422,7 @@ def _criteria_cells(rows, calibrations):
             continue
         cells = []
         for t in TARGET_NAMES:
-            failed = [f"level {r['level']} {r['criterion']} ({_miss_text(r)})"
+            failed = [f"level {r['level']} {r['criterion']} ({shortfall_text(r)})"
                       for r in cal.get("criteria", {}).get(t, []) if not r["holds"]]
             note = "not calibrated; " if t in cal.get("not_calibrated", {}) else ""
             cells.append(note + ("FAILS: " + "; ".join(failed) if failed else "all hold"))
