@@ -10,11 +10,12 @@ import taichi as ti
 
 import tongue_ti
 from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
-from tongue_ti.kernels.fe import NDF, NDI
+from tongue_ti.kernels.packs import NDF, NDI
 from tongue_ti.kernels.band import band_factor
-from tongue_ti.kernels.step import (P_ALPHA, P_BETA, P_KFLOOR, W_P, W_Q, W_Z, Coef,
-                                    apply_operator, band_assemble, precondition, total_force,
-                                    update_state)
+from tongue_ti.kernels.layout import P_ALPHA, P_BETA, P_KFLOOR, W_P, W_Q, W_Z
+from tongue_ti.kernels.packs import Coef
+from tongue_ti.kernels.solver import apply_operator, band_assemble, precondition
+from tongue_ti.kernels.system import total_force, update_state
 
 simulate_module = importlib.import_module("tongue_ti.simulate")
 NAMES = ["apply_operator", "precondition", "update_state", "total_force", "band_assemble+factor",
@@ -22,7 +23,7 @@ NAMES = ["apply_operator", "precondition", "update_state", "total_force", "band_
 
 
 @ti.kernel
-def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: NDF,
+def profile(x: NDF, v: NDF, E: NDF, lin: NDF, w: NDF, X: NDF, quads: NDI, khat: NDF,
             grad0: NDF, mass: NDF, free: NDF, floor_y: NDF, f_ext: NDF, fib_start: NDI,
             pt_node: NDI, pt_xy: NDF, fib_muscle: NDI, fib_scale: NDF, fib_share: NDF,
             elem_muscle: NDF, con_node: NDI, palate: NDF, n_contact: ti.i32, lam_t: NDF,
@@ -37,7 +38,7 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
                  dt, dt * dt, dt)
         for r in range(reps):
             if what == 0:
-                apply_operator(w, W_Q, W_P, x, quads, khat, E, rot, mass, free, floor_y,
+                apply_operator(w, W_Q, W_P, x, quads, khat, E, lin, mass, free, floor_y,
                                fib_start, pt_node, seg, fstate, con_node, n_contact, cstate,
                                par[b, P_KFLOOR], b, a)
             elif what == 1:
@@ -47,11 +48,11 @@ def profile(x: NDF, v: NDF, E: NDF, rot: NDF, w: NDF, X: NDF, quads: NDI, khat: 
                              fib_share, elem_muscle, con_node, palate, n_contact, lam_t, lam_v,
                              par, mpar, seg, fstate, mforce, cstate, pen, b, t, 1, 0.0)
             elif what == 3:
-                total_force(w, x, v, X, quads, khat, grad0, E, rot, mass, floor_y, f_ext,
+                total_force(w, x, v, X, quads, khat, grad0, E, lin, mass, floor_y, f_ext,
                             fib_start, pt_node, seg, fstate, con_node, n_contact, cstate, par, b, True,
                             0, 0.0)
             elif what == 4:
-                acc += band_assemble(chol, x, quads, khat, E, rot, mass, free, floor_y,
+                acc += band_assemble(chol, x, quads, khat, E, lin, mass, free, floor_y,
                                      fib_start, pt_node, seg, fstate, con_node, n_contact,
                                      cstate, par[b, P_KFLOOR], b, a, fib_long, seg_long,
                                      slot_fib, slot_seg, ut, wb, sfac)
@@ -73,7 +74,7 @@ def main():
     sim.set_positions(0, tongue_ti.equilibrium("a").nodes_mm)
     sim.state.run(0, 400, dt, rec_every=1 << 30)
     s, mesh, mu, c = sim.state, sim.state.mesh, sim.state.muscles, sim.state.contact
-    args = (s.x, s.v, s.E, s.rot, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
+    args = (s.x, s.v, s.E, s.lin, s.w, mesh.X, mesh.quads, mesh.khat, mesh.grad0, mesh.mass,
             mesh.free, mesh.floor_y, s.f_ext, mu.fib_start, mu.pt_node, mu.pt_xy, mu.fib_muscle,
             mu.fib_scale, mu.fib_share, mu.elem_muscle, c.con_node, c.palate, int(c.n_contact),
             s.lam_t, s.lam_v, s.par, s.mpar, s.seg, s.fstate, s.mforce, s.cstate, s.pen, s.chol,

@@ -1068,7 +1068,7 @@ def run_shipped(args):
     this script (ramp, dt, t_max, tol), records every 1 ms for the worst det J, and the
     API's own tongue_ti.equilibria (dt 1 ms, 0.1 s ramp, up to 3 s)."""
     os.environ["TONGUE_TI_EQUILIBRIUM_CACHE"] = "0"
-    from tongue_ti.kernels.step import P_BDF2, P_TIME0
+    from tongue_ti.kernels.layout import P_BDF2, P_TIME0
     from tongue_ti.simulate import SETTLED, Simulator
 
     model = tongue_ti.TongueModel.default()
@@ -1326,7 +1326,7 @@ def trace_shipped(args):
     element), the smallest Gauss-point ratio and the shortest fibre segment in the last states
     before the "a Newton step diverged" stop."""
     os.environ["TONGUE_TI_EQUILIBRIUM_CACHE"] = "0"
-    from tongue_ti.kernels.step import P_BDF2, P_TIME0
+    from tongue_ti.kernels.layout import P_BDF2, P_TIME0
     from tongue_ti.simulate import Simulator
 
     model = tongue_ti.TongueModel.default()

@@ -19,7 +19,7 @@ def main(argv=None):
     ap.add_argument("t_ms", type=float, help="the state's time (ms): one step before the failure")
     a = ap.parse_args(argv)
     import tongue_ti
-    from tongue_ti.kernels.step import P_NEWTON
+    from tongue_ti.kernels.layout import P_NEWTON
 
     tongue_ti.init("cpu")
     m = variant(a.variant)

@@ -23,7 +23,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     import tongue_ti
     from tongue_ti.geometry import quad_signed_areas_mm2
-    from tongue_ti.kernels.step import P_NEWTON
+    from tongue_ti.kernels.layout import P_NEWTON
 
     tongue_ti.init("cpu")
     m = variant(a.variant)

@@ -89,7 +89,7 @@ def test_the_engine_stops_each_simulation_at_its_own_end():
     # Simulator.run(end_steps=...): a simulation of 0 steps keeps its start record, one of 6
     # steps is the one run alone for 6 (records, state and step count), while a third goes on
     from tongue_ti.engine import Simulator
-    from tongue_ti.kernels.step import S_STEPS
+    from tongue_ti.kernels.layout import S_STEPS
 
     model = tongue_ti.TongueModel.default()
     rest = model.muscles.rest_lambda_mm()

@@ -224,7 +224,7 @@ def test_settles_do_not_depend_on_the_models_damping():
     # at α = 15 and 55 1/s, bit for bit
     from tongue_ti.control import load_targets
     from tongue_ti.engine import SETTLE_ALPHA_PER_S
-    from tongue_ti.kernels.step import P_ALPHA
+    from tongue_ti.kernels.layout import P_ALPHA
     from tongue_ti.simulate import EQUILIBRIUM_DT_S, EQUILIBRIUM_TOL_MM_S
 
     lam = load_targets()["u"][None]

@@ -95,9 +95,9 @@ def test_kernel_internal_force_matches_numpy(formulation):
     R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
     x = (nodes @ R.T + rng.normal(0, 0.5, nodes.shape))[None].copy()
     E = rng.uniform(12e3, 100e3, (1, len(quads)))
-    rot = np.zeros((1, len(quads), 11))
+    lin = np.zeros((1, len(quads), 11))
     out = np.zeros((1, 1, len(nodes), 2))
-    fe.internal_force(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, rot,
+    fe.internal_force(x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, lin,
                       int(formulation == "corotational"), out)
     ref = np.zeros_like(nodes)
     for e, q in enumerate(quads):
@@ -106,10 +106,10 @@ def test_kernel_internal_force_matches_numpy(formulation):
     # the tangent action is the warped shear stiffness R K Rᵀ plus k_v q qᵀ, q = ∂(det F)/∂x
     p = rng.normal(size=(1, 1, len(nodes), 2))
     act = np.zeros_like(p)
-    fe.stiffness_action(p, mesh.quads, mesh.khat, E, rot, act)
+    fe.stiffness_action(p, mesh.quads, mesh.khat, E, lin, act)
     ref_act = np.zeros_like(nodes)
     for e, q in enumerate(quads):
-        c, s = rot[0, e, :2]
+        c, s = lin[0, e, :2]
         Rb = np.kron(np.eye(4), np.array([[c, -s], [s, c]]))
         K_shear, kv, g = fem.element_parts(nodes[q], E[0, e], NU, T_MM)
         if formulation == "linear":
@@ -125,9 +125,9 @@ def test_kernel_internal_force_matches_numpy(formulation):
 def _kernel_force(mesh, x, formulation, E=E_PA):
     n_el = mesh.n_elements
     Eb = np.full((1, n_el), E)
-    rot = np.zeros((1, n_el, 11))
+    lin = np.zeros((1, n_el, 11))
     out = np.zeros((1, 1, mesh.n_nodes, 2))
-    fe.internal_force(x[None].copy(), mesh.X, mesh.quads, mesh.khat, mesh.grad0, Eb, rot,
+    fe.internal_force(x[None].copy(), mesh.X, mesh.quads, mesh.khat, mesh.grad0, Eb, lin,
                       int(formulation == "corotational"), out)
     return out[0, 0]
 

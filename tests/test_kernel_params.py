@@ -1,5 +1,5 @@
 """The kernel's parameter table (kernels.state.PARAM_COLUMNS): one set of names and defaults,
-those of ModelParams (issue 19)."""
+those of ModelParams."""
 from dataclasses import fields
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 
 from tongue_ti.errors import UnknownNameError
 from tongue_ti.kernels import state as ks
-from tongue_ti.kernels import step as st
+from tongue_ti.kernels import layout as st
 from tongue_ti.model import ModelParams
 
 
@@ -21,15 +21,15 @@ def test_every_kernel_column_comes_from_one_model_parameter():
 
 
 def test_the_defaults_are_model_params_defaults():
-    values = ks.kernel_param_values()
+    values = ks.kernel_param_values(ModelParams())
     p = ModelParams()
     assert values == {n: getattr(p, n) for n, _, _ in ks.PARAM_COLUMNS}
     # a change names a ModelParams field; an unknown name says so
-    assert ks.kernel_param_values(newton_iterations=3)["newton_iterations"] == 3
+    assert ks.kernel_param_values(ModelParams(), newton_iterations=3)["newton_iterations"] == 3
     with pytest.raises(UnknownNameError, match="alpha_per_s"):
-        ks.kernel_param_values(alpha_per_s=1.0)
+        ks.kernel_param_values(ModelParams(), alpha_per_s=1.0)
     with pytest.raises(ValueError, match="integrator"):
-        ks.kernel_param_values(integrator="rk4")
+        ks.kernel_param_values(ModelParams(), integrator="rk4")
 
 
 def test_set_params_writes_the_encoded_values():
@@ -68,7 +68,7 @@ def test_every_argpack_member_is_an_array_of_its_source_with_the_packs_type():
                 assert isinstance(value, int)
                 continue
             assert isinstance(value, np.ndarray), (group, name)
-            want = np.int32 if name in st._INT_MEMBERS else np.float64
+            want = np.int32 if name in st.INT_MEMBERS else np.float64
             assert value.dtype == want, (group, name, value.dtype)
     scalars = 4  # step0, n_steps, rec_every, dt (the template arguments take no slot)
     assert len(st.PACK_MEMBERS) + len(names) + scalars <= 64

@@ -6,7 +6,7 @@ import pytest
 
 import tongue_ti
 from tongue_ti import muscles as mu
-from tongue_ti.kernels import step as st
+from tongue_ti.kernels import layout as st
 from tongue_ti.simulate import Simulator
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels.layout import STATUS_PAUSED
 from .muscles import MUSCLES, to_kernel_arrays
 from .runtime import ensure_init
 
@@ -19,13 +20,13 @@ N_MUSCLES = len(MUSCLES)
 
 # status code of a simulation paused by Simulator.settle once it has settled (the kernel skips
 # every simulation whose status is not 0; failures are > 0)
-SETTLED = -1
+SETTLED = STATUS_PAUSED
 # The Rayleigh α of a settle (1/s), whatever the model's: a static posture does not depend on the
 # damping, and a settle reaches it fastest near critical damping of the relaxed tongue's lowest
-# mode (2·ω₁ = 15 1/s, the model's α before issue 26).  The model's α = 55 1/s, set by the damping
+# mode (2·ω₁ = 15 1/s, the model's α in its first releases).  The model's α = 55 1/s, set by the damping
 # rule for moving postures, overdamps the soft postures' lowest modes into a creep (α/ω² ≈ 0.5 s
 # for [u]): IL alone at 0.91 × rest took the whole 3 s without settling (0.95 s at 15 1/s).
-# With 15 the settled postures are those of every settle before issue 26, bit for bit
+# With 15 a settled posture does not depend on the model's α
 SETTLE_ALPHA_PER_S = 15.0
 
 
@@ -159,7 +160,7 @@ class Simulator:
         with ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where
         it stopped) and :meth:`failures` says which failed.
         """
-        from .kernels.step import S_STEPS, ST_STEP
+        from .kernels.layout import S_STEPS, ST_STEP
 
         s = self.state
         ends = (np.full(self.batch, n_steps, np.int64) if end_steps is None
@@ -205,7 +206,8 @@ class Simulator:
     def failures(self, dt_s, labels=None) -> dict:
         """{simulation index: SimulationDiverged} for every failed simulation of the batch; a
         message names run b as ``labels[b]`` (default ``"simulation b"``)."""
-        from .kernels.step import P_TIME0
+        from .kernels.layout import (P_TIME0, STATUS_CRUSHED, STATUS_NEWTON_DIVERGED,
+                                     STATUS_NO_DESCENT, STATUS_NON_FINITE)
 
         s = self.state
         out = {}
@@ -217,24 +219,24 @@ class Simulator:
             t = s.par[b, P_TIME0] + step * dt_s
             col, row = divmod(int(node), mesh.n_rows)
             where = f"node {int(node)} (column {col}, row {row})"
-            if code == 1:
+            if code == STATUS_NON_FINITE:
                 msg = (f"{who} diverged at t = {1e3 * t:.2f} ms: non-finite or huge state "
                        f"at {where}; try a smaller dt_s (now {dt_s:g} s)")
-            elif code == 4:
+            elif code == STATUS_NEWTON_DIVERGED:
                 msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: a Newton step diverged, "
                        f"{where} moving at {value:.3g} mm/s (limit max_speed_mm_s); the muscle "
-                       f"commands load the soft mesh beyond what it can carry "
-                       f"(docs/model_research.md S11), or dt_s (now {dt_s:g} s) is too large")
+                       f"commands load the soft mesh beyond what it can carry, or dt_s "
+                       f"(now {dt_s:g} s) is too large")
                 if crushed > 0:
                     ecol, erow = divmod(int(crushed) - 1, mesh.n_rows - 1)
                     msg += (f"; in the same step element {int(crushed) - 1} (column {ecol}, row "
                             f"{erow}) was crushed or inverted (area ratio {ratio:.3f})")
-            elif code == 5:
+            elif code == STATUS_NO_DESCENT:
                 msg = (f"{who} stopped at t = {1e3 * t:.2f} ms: the incremental potential's "
                        f"Newton iterations find no step that lowers it, or do not converge "
                        f"within newton_iterations, even split into sub-steps of {value:.3g} s "
                        f"(dt_s {dt_s:g} s / 2^{int(np.log2(dt_s / value))})")
-            elif code == 3:
+            elif code == STATUS_CRUSHED:
                 ecol, erow = divmod(int(node), mesh.n_rows - 1)
                 msg = (f"{who} failed at t = {1e3 * t:.2f} ms: element {int(node)} "
                        f"(column {ecol}, row {erow}) is crushed or inverted (area ratio "
@@ -270,7 +272,7 @@ class Simulator:
         model's (:data:`SETTLE_ALPHA_PER_S`; None: the model's α + ``extra_alpha``)."""
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
-        from .kernels.step import P_ALPHA, P_BDF2, P_TIME0
+        from .kernels.layout import P_ALPHA, P_BDF2, P_TIME0
 
         saved_alpha = s.par[:, P_ALPHA].copy()
         if alpha_per_s is not None:
@@ -343,7 +345,7 @@ def _full_penetration(sim, b, rec=None):
 def solver_stats(row) -> dict:
     """The solver's counts of one simulation (a row of ``BatchState.stats``) by name
     (``kernels.step.STATS``): the counts as ints, the residual and Φ's rise as floats."""
-    from .kernels.step import STATS
+    from .kernels.layout import STATS
 
     col = dict(zip(STATS, row))
     order = ("steps", "cg_iterations", "newton_iterations", "factorizations", "chord_steps",
@@ -355,7 +357,7 @@ def solver_stats(row) -> dict:
 
 
 def _palate_distance(rec_gap):
-    from .kernels.step import GAP_NONE_MM
+    from .kernels.layout import GAP_NONE_MM
 
     d = np.asarray(rec_gap, float).copy()
     d[d >= GAP_NONE_MM] = np.nan  # no dorsal node under the palate

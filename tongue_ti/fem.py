@@ -256,6 +256,7 @@ class PassiveBody:
                  k_floor_n_per_mm=0.0, batch=1, integration="selective"):
         from .kernels.problem import prepare_mesh
         from .kernels.state import BatchState, ContactArrays, MuscleArrays
+        from .model import ModelParams
 
         self.mesh = prepare_mesh(nodes_mm, quads, nu, thickness_mm, fixed_nodes=fixed_nodes,
                                  floor_nodes=floor_nodes, density_kg_m3=density_kg_m3,
@@ -264,7 +265,7 @@ class PassiveBody:
                                 ContactArrays.none(), int(batch), 1)
         self.alpha, self.beta, self.k_floor = float(alpha_per_s), float(beta_s), float(k_floor_n_per_mm)
         self.corotational = formulation == "corotational"
-        self.state.set_params(**self._kernel_params())
+        self.state.set_params(ModelParams(), **self._kernel_params())
         # without muscles the moduli stay at E_passive: give every element its own E_pa
         self._E = np.broadcast_to(np.asarray(E_pa, float), (self.mesh.n_elements,)).copy()
         self.time_s = 0.0
@@ -305,8 +306,11 @@ class PassiveBody:
 
     def _run(self, n_steps, dt_s, implicit, cg_tol=1e-10, max_cg=2000):
         s = self.state
-        s.set_params(**{**self._kernel_params(), "cg_tol": cg_tol, "max_cg_iterations": max_cg,
-                        "E_passive_pa": 1.0, "E_max_pa": 1.0})
+        from .model import ModelParams
+
+        s.set_params(ModelParams(), **{**self._kernel_params(), "cg_tol": cg_tol,
+                                       "max_cg_iterations": max_cg, "E_passive_pa": 1.0,
+                                       "E_max_pa": 1.0})
         # E = E_passive when no muscle is active; scale khat per element instead
         mesh = self.mesh
         khat, grad0 = mesh.khat, mesh.grad0
@@ -339,12 +343,12 @@ class PassiveBody:
         rng = np.random.default_rng(0)
         p = rng.normal(size=(1, 1, m.n_nodes, 2)) * m.free
         out = np.zeros_like(p)
-        rot = np.zeros((1, m.n_elements, 11))
-        fe.internal_force(m.X[None].copy(), m.X, m.quads, m.khat, m.grad0, self._E[None], rot,
+        lin = np.zeros((1, m.n_elements, 11))
+        fe.internal_force(m.X[None].copy(), m.X, m.quads, m.khat, m.grad0, self._E[None], lin,
                           int(self.corotational), out)  # fills the rest linearisation
         lam = 0.0
         for _ in range(iterations):
-            fe.stiffness_action(p, m.quads, m.khat, self._E[None], rot, out)
+            fe.stiffness_action(p, m.quads, m.khat, self._E[None], lin, out)
             q = out / m.mass[None, None, :, None] * m.free
             lam = float(np.sum(q * p) / np.sum(p * p))
             p = q / np.linalg.norm(q)

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .kernels.layout import SEG_EPS_MM
+
 MUSCLES = ("GGp", "GGa", "HG", "STY", "SL", "IL", "VERT")
 MUSCLE_NAMES = {
     "GGp": "genioglossus posterior", "GGa": "genioglossus anterior", "HG": "hyoglossus",
@@ -235,7 +237,7 @@ def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.
 # A fibre segment's length is √(|d|² + ε²) − ε in the force law: smooth where an element edge
 # crossed by a fibre is crushed to a point (its plain length has a kink there); rest lengths
 # (λ at rest) keep |d|, from which this differs by ε²/2|d| ≈ 5e-7 mm for the shortest segment
-SEGMENT_EPS_MM = 1.0e-3
+SEGMENT_EPS_MM = SEG_EPS_MM
 
 
 def _length_gradient(tangents):

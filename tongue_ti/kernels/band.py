@@ -20,7 +20,7 @@ row.  Every function sees only its arguments.
 import numpy as np
 import taichi as ti
 
-from .fe import ROT_COS, ROT_KV, ROT_Q, ROT_SIN
+from .layout import LIN_COS, LIN_KV, LIN_Q, LIN_SIN, SF_K0, SF_K1, SF_NONZERO, SF_SCRATCH
 
 
 def band_half_width(quads) -> int:
@@ -61,13 +61,13 @@ def band_clear(chol: ti.template(), b):
 
 @ti.func
 def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template(),
-                    E: ti.template(), rot: ti.template(), free: ti.template(), b, scale):
+                    E: ti.template(), lin: ti.template(), free: ti.template(), b, scale):
     """A += scale·K_t with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (as add_stiffness_action)."""
     for e in range(quads.shape[0]):
-        c = rot[b, e, ROT_COS]
-        s = rot[b, e, ROT_SIN]
+        c = lin[b, e, LIN_COS]
+        s = lin[b, e, LIN_SIN]
         w = scale * E[b, e]
-        kv = scale * rot[b, e, ROT_KV]
+        kv = scale * lin[b, e, LIN_KV]
         for i in range(4):  # runtime loops: 16 unrolled copies of band_add_block made
             ni = quads[e, i]  # this the largest part of the fused kernel's code
             for j in range(4):
@@ -82,10 +82,10 @@ def band_add_tissue(chol: ti.template(), quads: ti.template(), khat: ti.template
                     a01 = c * k01 - s * k11
                     a10 = s * k00 + c * k10
                     a11 = s * k01 + c * k11
-                    qi0 = rot[b, e, ROT_Q + 2 * i]
-                    qi1 = rot[b, e, ROT_Q + 2 * i + 1]
-                    qj0 = rot[b, e, ROT_Q + 2 * j]
-                    qj1 = rot[b, e, ROT_Q + 2 * j + 1]
+                    qi0 = lin[b, e, LIN_Q + 2 * i]
+                    qi1 = lin[b, e, LIN_Q + 2 * i + 1]
+                    qj0 = lin[b, e, LIN_Q + 2 * j]
+                    qj1 = lin[b, e, LIN_Q + 2 * j + 1]
                     band_add_block(chol, b, ni, nj,
                                    w * (a00 * c - a01 * s) + kv * qi0 * qj0,
                                    w * (a00 * s + a01 * c) + kv * qi0 * qj1,
@@ -202,9 +202,9 @@ def dense_cholesky(S: ti.template(), b):
 
 @ti.func
 def woodbury_mark(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b):
-    """First half of the Woodbury set-up: sfac[b, i, m + 1] = 1 marks a non-zero column ũ_i
-    (the others are skipped when applying) and sfac[b, i, m + 2 : m + 4] holds the range
-    [k0, k1) of its non-zero entries (a fibre touches a few dozen of the 442 DOFs); ũ_i is
+    """First half of the Woodbury set-up: sfac[b, i, m + SF_NONZERO] = 1 marks a non-zero
+    column ũ_i (the others are skipped when applying) and sfac[b, i, m + SF_K0], [.., m + SF_K1]
+    hold the range [k0, k1) of its non-zero entries (a fibre touches a few dozen of the 442 DOFs); ũ_i is
     copied to wb[b, i] for the band solve in place (zero columns give wb[b, i] = 0)."""
     m = ut.shape[1]
     n = ut.shape[2]
@@ -215,11 +215,11 @@ def woodbury_mark(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b):
             if ut[b, i, k] != 0.0:
                 k0 = ti.min(k0, k)
                 k1 = k + 1
-        sfac[b, i, m + 1] = 0.0
+        sfac[b, i, m + SF_NONZERO] = 0.0
         if k1 > k0:
-            sfac[b, i, m + 1] = 1.0
-        sfac[b, i, m + 2] = ti.cast(k0, ti.f64)
-        sfac[b, i, m + 3] = ti.cast(k1, ti.f64)
+            sfac[b, i, m + SF_NONZERO] = 1.0
+        sfac[b, i, m + SF_K0] = ti.cast(k0, ti.f64)
+        sfac[b, i, m + SF_K1] = ti.cast(k1, ti.f64)
         for k in range(wb.shape[2]):
             wb[b, i, k] = ut[b, i, k]
 
@@ -231,8 +231,9 @@ def woodbury_finish(ut: ti.template(), wb: ti.template(), sfac: ti.template(), b
     for i in range(m):
         for j in range(i + 1):
             acc = 0.0
-            if sfac[b, i, m + 1] != 0.0 and sfac[b, j, m + 1] != 0.0:
-                for k in range(ti.cast(sfac[b, i, m + 2], ti.i32), ti.cast(sfac[b, i, m + 3], ti.i32)):
+            if sfac[b, i, m + SF_NONZERO] != 0.0 and sfac[b, j, m + SF_NONZERO] != 0.0:
+                for k in range(ti.cast(sfac[b, i, m + SF_K0], ti.i32),
+                           ti.cast(sfac[b, i, m + SF_K1], ti.i32)):
                     acc += ut[b, i, k] * wb[b, j, k]
             sfac[b, i, j] = acc
         sfac[b, i, i] = sfac[b, i, i] + 1.0
@@ -255,7 +256,7 @@ def band_precondition(chol: ti.template(), ut: ti.template(), wb: ti.template(),
     for row in range(r0, m + 1):
         solve = 1
         if row < m:
-            if sfac[b, row, m + 1] == 0.0:
+            if sfac[b, row, m + SF_NONZERO] == 0.0:
                 solve = 0
         if solve != 0:
             band_solve(chol, wb, row, wb, row, b)
@@ -268,29 +269,30 @@ def band_precondition(chol: ti.template(), ut: ti.template(), wb: ti.template(),
 def woodbury_apply(ut: ti.template(), wb: ti.template(), sfac: ti.template(), z: ti.template(),
                    zrow, b):
     """z ← z − W (I + ŨᵀW)⁻¹ Ũᵀ z with W = (L Lᵀ)⁻¹ Ũ: turns z = (L Lᵀ)⁻¹ r into P⁻¹ r
-    (Sherman–Morrison–Woodbury).  ``sfac[b, i, m]`` is scratch for the small solve; Ũᵀz runs
+    (Sherman–Morrison–Woodbury).  ``sfac[b, i, m + SF_SCRATCH]`` is scratch for the small solve; Ũᵀz runs
     over each column's non-zero range only."""
     m = ut.shape[1]
     n = ut.shape[2]
     for i in range(m):
         acc = 0.0
-        if sfac[b, i, m + 1] != 0.0:
-            for k in range(ti.cast(sfac[b, i, m + 2], ti.i32), ti.cast(sfac[b, i, m + 3], ti.i32)):
+        if sfac[b, i, m + SF_NONZERO] != 0.0:
+            for k in range(ti.cast(sfac[b, i, m + SF_K0], ti.i32),
+                           ti.cast(sfac[b, i, m + SF_K1], ti.i32)):
                 acc += ut[b, i, k] * z[b, zrow, k]
-        sfac[b, i, m] = acc
+        sfac[b, i, m + SF_SCRATCH] = acc
     for i in range(m):  # forward
-        s = sfac[b, i, m]
+        s = sfac[b, i, m + SF_SCRATCH]
         for k in range(i):
-            s -= sfac[b, i, k] * sfac[b, k, m]
-        sfac[b, i, m] = s / sfac[b, i, i]
+            s -= sfac[b, i, k] * sfac[b, k, m + SF_SCRATCH]
+        sfac[b, i, m + SF_SCRATCH] = s / sfac[b, i, i]
     for ii in range(m):  # backward
         i = m - 1 - ii
-        s = sfac[b, i, m]
+        s = sfac[b, i, m + SF_SCRATCH]
         for k in range(i + 1, m):
-            s -= sfac[b, k, i] * sfac[b, k, m]
-        sfac[b, i, m] = s / sfac[b, i, i]
+            s -= sfac[b, k, i] * sfac[b, k, m + SF_SCRATCH]
+        sfac[b, i, m + SF_SCRATCH] = s / sfac[b, i, i]
     for i in range(m):
-        y = sfac[b, i, m]
-        if sfac[b, i, m + 1] != 0.0:
+        y = sfac[b, i, m + SF_SCRATCH]
+        if sfac[b, i, m + SF_NONZERO] != 0.0:
             for k in range(n):
                 z[b, zrow, k] = z[b, zrow, k] - wb[b, i, k] * y

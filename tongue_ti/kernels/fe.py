@@ -9,11 +9,11 @@ with a leading batch index ``b`` wherever a quantity differs between simulations
   integration); ``grad0`` (E, 5, 2): rows 0–3 the shape-function gradients at the element
   centre, row 4 = (centre-point volumetric coefficient λ·t·A0 per Pa, 0); ``mass`` (N,) lumped nodal mass in N·s²/mm (= tonnes); ``free`` (N, 2)
   1.0 for a free DOF, 0.0 for a fixed one.
-* state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``rot`` (B, E, 11)
+* state (batched): ``x`` (B, N, 2) mm; ``E`` (B, E) Young's modulus in Pa; ``lin`` (B, E, 11)
   each element's linearisation: cos/sin of its corotation, q = ∂e_v/∂x (8), U''(J)·E·k_v; the
   time step keeps a copy of those taken at the step's start in columns 11–21 (B, E, 22) for
   its Rayleigh damping matrix.  Force and vector arguments carry a slot index after
-  the batch index (see ``tongue_ti.kernels.step``).
+  the batch index (see ``tongue_ti.kernels.layout``).
 
 Loops inside a ``@ti.func`` run serially for one simulation ``b``; the kernels put the batch
 index in the outermost (parallel) loop, so one launch advances every simulation by many steps.
@@ -23,8 +23,9 @@ race-free (``+=`` on a global would compile to an atomic).
 
 import taichi as ti
 
-NDF = ti.types.ndarray(dtype=ti.f64)
-NDI = ti.types.ndarray(dtype=ti.i32)
+from .layout import (GAUSS_SIGN_ETA, GAUSS_SIGN_XI, GAUSS_XI, LIN_BARRIER, LIN_BASE, LIN_COS,
+                     LIN_GAUSS, LIN_KV, LIN_Q, LIN_SIN, LIN_WIDTH)
+from .packs import NDF, NDI
 
 # Gauss-point barrier of the barrier law: below this ratio of a Gauss point's det ∂x/∂ξ to its
 # rest value the element gains the energy (k_v/4)·b(r), b = −(r − r̂)² ln(r / r̂), C² at r̂ and
@@ -32,19 +33,6 @@ NDI = ti.types.ndarray(dtype=ti.i32)
 # guards only the centre); above r̂ it is zero (the default runs stay above 0.18; a barrier at
 # the corners instead would act in them: their corner ratios go below 0 in [iki], [ika]).
 FOLD_BARRIER_RATIO = 0.1
-# the columns of rot[b, e] (fe.add_internal_force): the element's linearisation, cos θ, sin θ, the
-# volumetric gradient q (8) and k_v·u'' (ROT_KV); the same 11 at the step's start from ROT_BASE
-# (the damping matrix's); the number of active Gauss barriers; then per Gauss point b''(r) and
-# ∂r/∂x (8), from ROT_GAUSS
-ROT_COS, ROT_SIN, ROT_Q, ROT_KV = 0, 1, 2, 10
-ROT_LINEAR = 11  # columns of one linearisation
-ROT_BASE = ROT_LINEAR
-ROT_BARRIER = 2 * ROT_LINEAR  # 22
-ROT_GAUSS = ROT_BARRIER + 1
-ROT_WIDTH = ROT_GAUSS + 4 * 9
-GAUSS_XI = 0.5773502691896257
-GAUSS_SIGN_XI = (-1.0, 1.0, 1.0, -1.0)
-GAUSS_SIGN_ETA = (-1.0, -1.0, 1.0, 1.0)
 
 
 @ti.func
@@ -102,13 +90,13 @@ def volumetric_energy(J, volume_law):
 @ti.func
 def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.template(),
                        quads: ti.template(), khat: ti.template(), grad0: ti.template(),
-                       E: ti.template(), rot: ti.template(), b, corotational: ti.i32, sign,
+                       E: ti.template(), lin: ti.template(), b, corotational: ti.i32, sign,
                        v: ti.template(), beta, damping: ti.template(), volume_law,
                        lag_damping):
-    """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``rot``; with
+    """fout[b, slot] += sign · f_int(x), storing each element's linearisation in ``lin``; with
     ``damping`` (static) also sign · β K v (the stiffness-proportional damping force, in the
     same element loop), with K the current K_t, or with ``lag_damping`` the one stored at the
-    step's start in rot[b, e, ROT_BASE:ROT_BARRIER] (a constant matrix, so that damping is a dissipation
+    step's start in lin[b, e, LIN_BASE:LIN_BARRIER] (a constant matrix, so that damping is a dissipation
     potential of the step); ``lag_damping`` 2 stores the current one there first (the first
     evaluation of a step, at its predictor: the matrix is then second-order accurate).  Returns (W, D, smallest centre det F): the elastic energy and
     D = ½ β vᵀK v (N·mm·s⁻¹ — the step multiplies it by its h).
@@ -118,14 +106,14 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
     the exact area change (so large stretches cannot lose area as they do with tr ε);
     linear: u_l = x − X and e_v = m·B(0)(x − X) (always U = ½ e_v²).  U is
     :func:`volumetric_energy` by ``volume_law``.  The force is the exact gradient of W,
-    including the rotation's dependence on x.  ``rot[b, e]`` = (cos θ, sin θ, q (8),
+    including the rotation's dependence on x.  ``lin[b, e]`` = (cos θ, sin θ, q (8),
     U''·E k_v) with q = ∂e_v/∂x, used by the Gauss–Newton tangent.
     """
     W = 0.0
     D = 0.0
     jmin = 1.0e30
     barrier = 0
-    if corotational != 0 and volume_law == 1 and rot.shape[2] >= ROT_WIDTH:
+    if corotational != 0 and volume_law == 1 and lin.shape[2] >= LIN_WIDTH:
         barrier = 1
     cor = 0.0
     if corotational != 0:
@@ -137,8 +125,8 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         r = ti.sqrt(fa * fa + fb * fb)
         c = fb / r
         s = fa / r
-        rot[b, e, ROT_COS] = c
-        rot[b, e, ROT_SIN] = s
+        lin[b, e, LIN_COS] = c
+        lin[b, e, LIN_SIN] = s
         ul = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -149,11 +137,11 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         sdm = s
         if ti.static(damping):
             if lag_damping == 2:  # this evaluation fixes the step's damping matrix
-                rot[b, e, ROT_BASE + ROT_COS] = c
-                rot[b, e, ROT_BASE + ROT_SIN] = s
+                lin[b, e, LIN_BASE + LIN_COS] = c
+                lin[b, e, LIN_BASE + LIN_SIN] = s
             if lag_damping != 0:
-                cd = rot[b, e, ROT_BASE + ROT_COS]
-                sdm = rot[b, e, ROT_BASE + ROT_SIN]
+                cd = lin[b, e, LIN_BASE + LIN_COS]
+                sdm = lin[b, e, LIN_BASE + LIN_SIN]
             for i in ti.static(range(4)):
                 n = quads[e, i]
                 vl[2 * i] = cd * v[b, n, 0] + sdm * v[b, n, 1]
@@ -199,12 +187,12 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
         u = volumetric_energy(ev + 1.0, law)
         W += kv * u[0]
         for k in ti.static(range(8)):
-            rot[b, e, ROT_Q + k] = q[k]
-        rot[b, e, ROT_KV] = kv * u[2]
+            lin[b, e, LIN_Q + k] = q[k]
+        lin[b, e, LIN_KV] = kv * u[2]
         if ti.static(damping):
             if lag_damping == 2:
                 for k in ti.static(range(9)):
-                    rot[b, e, ROT_BASE + ROT_Q + k] = rot[b, e, ROT_Q + k]
+                    lin[b, e, LIN_BASE + LIN_Q + k] = lin[b, e, LIN_Q + k]
         inv = 1.0 / (fa * fa + fb * fb)
         pv = kv * u[1]  # the volumetric pressure term
         pd = 0.0  # β k_v (q·v) of the damping, along q (the current or the start's)
@@ -214,9 +202,9 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
             for k in ti.static(range(8)):
                 qd[k] = q[k]
             if lag_damping != 0:
-                kvd = rot[b, e, ROT_BASE + ROT_KV]
+                kvd = lin[b, e, LIN_BASE + LIN_KV]
                 for k in ti.static(range(8)):
-                    qd[k] = rot[b, e, ROT_BASE + ROT_Q + k]
+                    qd[k] = lin[b, e, LIN_BASE + LIN_Q + k]
             qv = 0.0
             for i in ti.static(range(4)):
                 n = quads[e, i]
@@ -240,8 +228,8 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
                 d_rest = gauss_jacobian(X0, X1, X2, X3, gi, GAUSS_XI)[0]
                 gj = gauss_jacobian(x0, x1, x2, x3, gi, GAUSS_XI)
                 r = gj[0] / d_rest
-                col = ROT_GAUSS + 9 * gi
-                rot[b, e, col] = 0.0
+                col = LIN_GAUSS + 9 * gi
+                lin[b, e, col] = 0.0
                 if r < FOLD_BARRIER_RATIO:
                     kap = 0.25 * kv
                     rh = FOLD_BARRIER_RATIO
@@ -250,14 +238,14 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
                         W += -kap * (r - rh) * (r - rh) * lg
                         db = kap * (-2.0 * (r - rh) * lg - (r - rh) * (r - rh) / r)
                         d2b = kap * (-2.0 * lg - 4.0 * (r - rh) / r + (r - rh) * (r - rh) / (r * r))
-                        rot[b, e, col] = d2b
+                        lin[b, e, col] = d2b
                         for k in ti.static(range(8)):
                             gb[k] += db * gj[1 + k] / d_rest
-                            rot[b, e, col + 1 + k] = gj[1 + k] / d_rest
+                            lin[b, e, col + 1 + k] = gj[1 + k] / d_rest
                         n_active += 1
                     else:
                         W = ti.math.inf
-            rot[b, e, ROT_BARRIER] = n_active
+            lin[b, e, LIN_BARRIER] = n_active
         for i in ti.static(range(4)):
             n = quads[e, i]
             g0 = grad0[e, i, 0]
@@ -272,22 +260,22 @@ def add_internal_force(fout: ti.template(), slot, x: ti.template(), X: ti.templa
 @ti.func
 def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
                          quads: ti.template(), khat: ti.template(), E: ti.template(),
-                         rot: ti.template(), b, scale):
+                         lin: ti.template(), b, scale):
     """yout[b, yslot] += scale · K_t p with K_t = Σ_e R_e (E_e K̂_e) R_eᵀ + E_e k_v q qᵀ (warped
-    shear stiffness plus the Gauss–Newton volumetric term; ``rot`` from add_internal_force)."""
+    shear stiffness plus the Gauss–Newton volumetric term; ``lin`` from add_internal_force)."""
     for e in range(quads.shape[0]):
         # every load of the element first: a store to yout could alias any array, so a load
         # after the first store would be repeated (the compiler cannot prove otherwise)
-        c = rot[b, e, ROT_COS]
-        s = rot[b, e, ROT_SIN]
+        c = lin[b, e, LIN_COS]
+        s = lin[b, e, LIN_SIN]
         nd = ti.Vector([quads[e, 0], quads[e, 1], quads[e, 2], quads[e, 3]])
         pg = ti.Vector.zero(ti.f64, 8)
         q = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             pg[2 * i] = p[b, pslot, nd[i], 0]
             pg[2 * i + 1] = p[b, pslot, nd[i], 1]
-            q[2 * i] = rot[b, e, ROT_Q + 2 * i]
-            q[2 * i + 1] = rot[b, e, ROT_Q + 2 * i + 1]
+            q[2 * i] = lin[b, e, LIN_Q + 2 * i]
+            q[2 * i + 1] = lin[b, e, LIN_Q + 2 * i + 1]
         pl = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             pl[2 * i] = c * pg[2 * i] + s * pg[2 * i + 1]
@@ -296,7 +284,7 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
         sv = 0.0
         for i in ti.static(range(4)):
             sv += q[2 * i] * pg[2 * i] + q[2 * i + 1] * pg[2 * i + 1]
-        sv *= scale * rot[b, e, ROT_KV]
+        sv *= scale * lin[b, e, LIN_KV]
         out = ti.Vector.zero(ti.f64, 8)
         for i in ti.static(range(4)):
             ax = 0.0
@@ -306,17 +294,17 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
                 ay += khat[e, 2 * i + 1, j] * pl[j]
             out[2 * i] = w * (c * ax - s * ay) + sv * q[2 * i]
             out[2 * i + 1] = w * (s * ax + c * ay) + sv * q[2 * i + 1]
-        if rot.shape[2] >= ROT_WIDTH:
-            if rot[b, e, ROT_BARRIER] > 0.0:  # Gauss–Newton part b''(r) ∇r ∇rᵀ of the barrier
+        if lin.shape[2] >= LIN_WIDTH:
+            if lin[b, e, LIN_BARRIER] > 0.0:  # Gauss–Newton part b''(r) ∇r ∇rᵀ of the barrier
                 for gi in ti.static(range(4)):
-                    col = ROT_GAUSS + 9 * gi
-                    d2b = rot[b, e, col]
+                    col = LIN_GAUSS + 9 * gi
+                    d2b = lin[b, e, col]
                     if d2b != 0.0:
                         gp = 0.0
                         for k in ti.static(range(8)):
-                            gp += rot[b, e, col + 1 + k] * pg[k]
+                            gp += lin[b, e, col + 1 + k] * pg[k]
                         for k in ti.static(range(8)):
-                            out[k] += scale * d2b * gp * rot[b, e, col + 1 + k]
+                            out[k] += scale * d2b * gp * lin[b, e, col + 1 + k]
         for i in ti.static(range(4)):
             yout[b, yslot, nd[i], 0] = yout[b, yslot, nd[i], 0] + out[2 * i]
             yout[b, yslot, nd[i], 1] = yout[b, yslot, nd[i], 1] + out[2 * i + 1]
@@ -324,11 +312,11 @@ def add_stiffness_action(yout: ti.template(), yslot, p: ti.template(), pslot,
 
 @ti.func
 def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), khat: ti.template(),
-                           E: ti.template(), rot: ti.template(), b, scale):
+                           E: ti.template(), lin: ti.template(), b, scale):
     """dout[b, dslot] += scale · diag(K_t)."""
     for e in range(quads.shape[0]):
-        c = rot[b, e, ROT_COS]
-        s = rot[b, e, ROT_SIN]
+        c = lin[b, e, LIN_COS]
+        s = lin[b, e, LIN_SIN]
         w = scale * E[b, e]
         for i in ti.static(range(4)):
             n = quads[e, i]
@@ -336,9 +324,9 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
             kxy = khat[e, 2 * i, 2 * i + 1]
             kyy = khat[e, 2 * i + 1, 2 * i + 1]
             # (R k Rᵀ) diagonal of the 2×2 nodal block
-            kv = scale * rot[b, e, ROT_KV]
-            qx = rot[b, e, ROT_Q + 2 * i]
-            qy = rot[b, e, ROT_Q + 2 * i + 1]
+            kv = scale * lin[b, e, LIN_KV]
+            qx = lin[b, e, LIN_Q + 2 * i]
+            qy = lin[b, e, LIN_Q + 2 * i + 1]
             dout[b, dslot, n, 0] = dout[b, dslot, n, 0] + w * (c * c * kxx - 2 * c * s * kxy + s * s * kyy) + kv * qx * qx
             dout[b, dslot, n, 1] = dout[b, dslot, n, 1] + w * (s * s * kxx + 2 * c * s * kxy + c * c * kyy) + kv * qy * qy
 
@@ -347,22 +335,22 @@ def add_stiffness_diagonal(dout: ti.template(), dslot, quads: ti.template(), kha
 # Kernels
 # --------------------------------------------------------------------------------------------
 @ti.kernel
-def internal_force(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, rot: NDF,
+def internal_force(x: NDF, X: NDF, quads: NDI, khat: NDF, grad0: NDF, E: NDF, lin: NDF,
                    corotational: ti.i32, out: NDF):
     """out[b, 0] = f_int(x[b]) for every simulation b (out has shape (B, 1, N, 2))."""
     for b in range(x.shape[0]):
         for n in range(x.shape[1]):
             out[b, 0, n, 0] = 0.0
             out[b, 0, n, 1] = 0.0
-        add_internal_force(out, 0, x, X, quads, khat, grad0, E, rot, b, corotational, 1.0,
+        add_internal_force(out, 0, x, X, quads, khat, grad0, E, lin, b, corotational, 1.0,
                            x, 0.0, False, 0, 0)
 
 
 @ti.kernel
-def stiffness_action(p: NDF, quads: NDI, khat: NDF, E: NDF, rot: NDF, out: NDF):
-    """out[b, 0] = K_t p[b, 0] (p, out of shape (B, 1, N, 2)), with the rotations in rot."""
+def stiffness_action(p: NDF, quads: NDI, khat: NDF, E: NDF, lin: NDF, out: NDF):
+    """out[b, 0] = K_t p[b, 0] (p, out of shape (B, 1, N, 2)), with the rotations in lin."""
     for b in range(p.shape[0]):
         for n in range(p.shape[2]):
             out[b, 0, n, 0] = 0.0
             out[b, 0, n, 1] = 0.0
-        add_stiffness_action(out, 0, p, 0, quads, khat, E, rot, b, 1.0)
+        add_stiffness_action(out, 0, p, 0, quads, khat, E, lin, b, 1.0)

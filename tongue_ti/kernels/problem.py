@@ -8,8 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .layout import N_MUSCLES
+
 NO_FLOOR = -1.0e30  # floor_y of nodes without the one-sided support
-N_MUSCLES = 7  # GGp, GGa, HG, STY, SL, IL, VERT (muscles.MUSCLES); the kernels unroll over them
 
 
 @dataclass

@@ -1,4 +1,5 @@
-"""Allocation of the batched arrays that :func:`tongue_ti.kernels.step.run_steps` works on."""
+"""Allocation of the batched arrays that :func:`tongue_ti.kernels.step.run_steps` works on, and
+the launches of the kernels on them."""
 from __future__ import annotations
 
 import weakref
@@ -8,8 +9,10 @@ import numpy as np
 from taichi.lang import impl
 from taichi.lang.argpack import ArgPack
 
-from . import fe
-from . import step as st
+from . import layout as st
+from .diagnostics import step_potential, system_matrices
+from .packs import PACK_TYPES
+from .step import run_steps
 from .band import band_half_width
 from .problem import MeshArrays, MuscleArrays
 
@@ -23,8 +26,8 @@ def _flag(value):
 
 
 # The kernel's parameter table: the ModelParams field behind each column of ``par``
-# (kernels.step.P_*) and how it is encoded there.  One set of names and defaults, those of
-# ModelParams (issue 19); P_TIME0, the run's start time, is set by the engine.
+# (kernels.layout.P_*) and how it is encoded there.  One set of names and defaults, those of
+# ModelParams; P_TIME0, the run's start time, is set by the engine.
 PARAM_COLUMNS = (
     ("rayleigh_alpha_per_s", st.P_ALPHA, float),
     ("rayleigh_beta_s", st.P_BETA, float),
@@ -55,13 +58,12 @@ PARAM_COLUMNS = (
 )
 
 
-def kernel_param_values(params=None, **changes) -> dict:
-    """{ModelParams field: value} of :data:`PARAM_COLUMNS` for ``params`` (default ModelParams())
-    with ``changes`` over it; unknown names and values outside an enumeration raise."""
+def kernel_param_values(params, **changes) -> dict:
+    """{ModelParams field: value} of :data:`PARAM_COLUMNS` for ``params`` (a ModelParams, or any
+    object with those attributes) with ``changes`` over it; unknown names and values outside an
+    enumeration raise."""
     from ..errors import UnknownNameError
-    from ..model import ModelParams
 
-    params = params if params is not None else ModelParams()
     names = [name for name, _, _ in PARAM_COLUMNS]
     unknown = sorted(set(changes) - set(names))
     if unknown:
@@ -130,9 +132,9 @@ class _ProgramArgPack(ArgPack):
 
 def pack(group, source):
     """The kernels' argpack of ``group`` filled with ``source``'s attributes of the same names
-    (the members :data:`tongue_ti.kernels.step.PACK_MEMBERS` ``[group]``): arrays as they are,
+    (the members :data:`tongue_ti.kernels.layout.PACK_MEMBERS` ``[group]``): arrays as they are,
     the one scalar (``n_contact``) as an int."""
-    pack_type = st.PACK_TYPES[group]
+    pack_type = PACK_TYPES[group]
     entries = {name: getattr(source, name) for name in st.PACK_MEMBERS[group]}
     if "n_contact" in entries:
         entries["n_contact"] = int(entries["n_contact"])
@@ -141,7 +143,7 @@ def pack(group, source):
 
 def record_layout(n_nodes, n_dorsal, n_elements):
     """{name: (slice of a record row, shape)} of ``BatchState.rec``'s last axis, as
-    kernels.step.record writes it."""
+    kernels.system.record writes it."""
     layout, at = {}, 0
     for name, shape in (("rec_x", (n_nodes, 2)), ("rec_m", (N_MUSCLES,)), ("rec_cf", (n_dorsal,)),
                         ("rec_pen", (n_dorsal,)), ("rec_E", (n_elements,)), ("rec_gap", ())):
@@ -183,7 +185,6 @@ class BatchState:
         P = len(self.muscles.pt_node)
         F = max(self.muscles.n_fibres, 1)
         D = len(self.contact.con_node)
-        R = max(self.n_records, 1)
         self.x = np.repeat(self.mesh.X[None], B, axis=0)
         self.v = np.zeros((B, N, 2))
         self.dv = np.zeros((B, N, 2))
@@ -192,9 +193,9 @@ class BatchState:
         self.xp = np.zeros((B, N, 2))
         self.vp = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
-        # linearisation, its copy at the step's start, the Gauss barriers (fe.ROT_WIDTH)
-        self.rot = np.zeros((B, n_el, fe.ROT_WIDTH))
-        self.rot[..., fe.ROT_COS] = 1.0
+        # linearisation, its copy at the step's start, the Gauss barriers (st.LIN_WIDTH)
+        self.lin = np.zeros((B, n_el, st.LIN_WIDTH))
+        self.lin[..., st.LIN_COS] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
         self.lam_t = np.zeros((B, 1))
@@ -235,7 +236,7 @@ class BatchState:
     @property
     def code(self) -> np.ndarray:
         """(B,) each simulation's status code (``status[:, ST_CODE]``: 0 running or done, > 0
-        failed, kernels.step), a view: writing into it writes the status."""
+        failed: kernels.layout.STATUS_*), a view: writing into it writes the status."""
         return self.status[:, st.ST_CODE]
 
     def reset_solver(self):
@@ -243,9 +244,8 @@ class BatchState:
         or the parameters were changed from Python)."""
         self.solver[:] = [-1.0, -1.0, -1.0, 0.0]
 
-    def set_params(self, params=None, *, rows=slice(None), time0_s=0.0, **changes):
-        """Write the kernel parameters of ``rows`` from ``params`` (a ModelParams, default its
-        defaults) with ``changes`` (ModelParams field names) over it: :data:`PARAM_COLUMNS`
+    def set_params(self, params, *, rows=slice(None), time0_s=0.0, **changes):
+        """Write the kernel parameters of ``rows`` from ``params`` (a ModelParams) with ``changes`` (ModelParams field names) over it: :data:`PARAM_COLUMNS`
         is the one table of names, and ModelParams holds the one set of defaults.  The
         changes are not validated as a ModelParams would be (tests set E_max_pa = E_passive_pa
         = 1 to scale the element matrices themselves), except for the names and the
@@ -257,7 +257,7 @@ class BatchState:
         p[..., st.P_TIME0] = time0_s
 
     def packs(self, *groups):
-        """The kernels' argpacks of ``groups`` (:data:`tongue_ti.kernels.step.PACK_MEMBERS`),
+        """The kernels' argpacks of ``groups`` (:data:`tongue_ti.kernels.layout.PACK_MEMBERS`),
         each filled with the arrays of the same names: the mesh's, the muscles', the contact's
         and this state's own.  Built at each launch (a pack refers to the arrays it was given:
         the kernels write into this state's arrays)."""
@@ -267,25 +267,25 @@ class BatchState:
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         # the Jacobi path is a separate kernel instance, compiled only when a row asks for it
         jacobi = int(bool((self.par[:, st.P_PRECOND] == st.PRECOND_JACOBI).any()))
-        st.run_steps(*self.packs(*st.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
+        run_steps(*self.packs(*st.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
                      float(dt_s), int(bool(implicit)), jacobi)
 
     def step_potential(self, v, xo, vo, t_s, h_s, *, set_base=True):
         """Diagnostic (tests): (Φ, smallest centre det F, smallest Gauss det ∂x/∂ξ, ∇Φ (N, 2))
         of simulation 0's incremental potential at velocity ``v`` for a step of size ``h_s``
-        from (``xo``, ``vo``) ending at ``t_s`` (:func:`tongue_ti.kernels.step.step_potential`).
+        from (``xo``, ``vo``) ending at ``t_s`` (:func:`tongue_ti.kernels.diagnostics.step_potential`).
         Overwrites x, v, xo, vo and the muscle and contact state of simulation 0."""
         self.v[0], self.xo[0], self.vo[0] = v, xo, vo
         out = np.zeros(3)
-        st.step_potential(*self.packs("mesh", "muscles", "contact", "control", "state"),
+        step_potential(*self.packs("mesh", "muscles", "contact", "control", "state"),
                           float(t_s), float(h_s), int(bool(set_base)), out)
         return out[0], out[1], out[2], -self.w[0, st.W_F].copy()
 
     def system_matrices(self, t_s, h_s):
         """Diagnostic (tests, research): (SPD flag, A, P⁻¹) for simulation 0 at its current state:
         the implicit step's matrix A = M + h C + h² K and the banded preconditioner's inverse,
-        full 2N × 2N with the fixed DOFs included (:func:`tongue_ti.kernels.step.system_matrices`)."""
+        full 2N × 2N with the fixed DOFs included (:func:`tongue_ti.kernels.diagnostics.system_matrices`)."""
         n = 2 * self.mesh.X.shape[0]
         A, Pinv = np.zeros((n, n)), np.zeros((n, n))
-        ok = st.system_matrices(*self.packs(*st.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
+        ok = system_matrices(*self.packs(*st.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
         return ok, A, Pinv
