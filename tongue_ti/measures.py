@@ -108,11 +108,12 @@ def constriction_x_mm(nodes_mm, model=None):
     """x (mm) of the constriction of a (virtual) target shape: the dorsal node furthest beyond
     (or closest under) the palatal contour; the highest dorsal node where no node lies under
     the palate."""
-    from . import geometry
+    from .mesh import dorsal_contour
+    from .vocal_tract import palate_gap_mm
 
     model = _model(model)
-    gap = geometry.palate_gap_mm(nodes_mm, model.mesh, model.vocal_tract)
-    d = geometry.dorsal_contour(nodes_mm, model.mesh)
+    gap = palate_gap_mm(nodes_mm, model.mesh, model.vocal_tract)
+    d = dorsal_contour(nodes_mm, model.mesh)
     if np.isfinite(gap).any():
         return float(d[int(np.nanargmin(gap)), 0])
     return float(d[int(np.argmax(d[:, 1])), 0])
@@ -124,7 +125,7 @@ def constriction_x_mm(nodes_mm, model=None):
 def palate_gap_series_mm(path_mm, palate_mm):
     """(T,) vertical gap (mm) from a node path (T, 2) up to the palatal polyline at the node's x
     (positive: below the palate, negative: beyond it, nan where the palate does not span x)."""
-    from .geometry import _curve_y_above
+    from .curves import _curve_y_above
 
     poly = np.asarray(palate_mm, float)
     return np.array([_curve_y_above(poly, x, y) for x, y in np.asarray(path_mm, float)])

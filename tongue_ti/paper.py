@@ -324,8 +324,8 @@ def palate_comparison(sequence="aka", *, quick=False, model=None, **kw) -> Palat
     """Figure 14: the same commands with and without palate; the instants, the separation of the
     two runs before/after first contact and how close the no-palate run gets to the virtual
     target."""
-    from . import geometry
     from .control import parse_sequence
+    from .mesh import dorsal_contour
     from .simulate import equilibrium, simulate_batch
 
     model = _model(model)
@@ -347,8 +347,8 @@ def palate_comparison(sequence="aka", *, quick=False, model=None, **kw) -> Palat
         before, after = float(d.max()), float("nan")
     k = knots_s(without_p)
     j = min(int(np.searchsorted(without_p.time_s, k[3] - 1e-12)), len(without_p.time_s) - 1)
-    dors_run = geometry.dorsal_contour(without_p.nodes_mm[j], model.mesh)
-    dors_tgt = geometry.dorsal_contour(tgt.nodes_mm, model.mesh)
+    dors_run = dorsal_contour(without_p.nodes_mm[j], model.mesh)
+    dors_tgt = dorsal_contour(tgt.nodes_mm, model.mesh)
     dist = float(np.sqrt(np.mean(np.sum((dors_run - dors_tgt) ** 2, axis=1))))
     areas = (float(with_p.signed_loop_area_mm2()[NODE3]),
              float(without_p.signed_loop_area_mm2()[NODE3]))

@@ -211,7 +211,7 @@ def highest_point_mm(nodes_mm, model) -> np.ndarray:
 def virtual_depth_mm(nodes_mm, model) -> float:
     """How far (mm) the posture reaches beyond the palate (the largest vertical crossing of the
     palate by a dorsal node; < 0 when it stays below)."""
-    from .geometry import palate_gap_mm
+    from .vocal_tract import palate_gap_mm
 
     return -float(np.nanmin(palate_gap_mm(nodes_mm, model.mesh, model.vocal_tract)))
 
@@ -221,7 +221,7 @@ def outline_crossings(nodes_mm, mesh) -> int:
     outline.  A posture whose outline crosses itself (a tip curled through the tongue's own
     body) is no posture, even when every element keeps a positive Jacobian: the model has no
     self-contact."""
-    from .geometry import outline
+    from .mesh import outline
 
     p = outline(nodes_mm, mesh)
     a, b = p[:-1], p[1:]
