@@ -32,8 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .control import max_shift_mm, shifted_target  # noqa: F401  (re-exported)
-from .judges import (CLAIM_GROUPS, EDGE_BAND, LARGE_SHIFT, SMALL_SHIFT,  # noqa: F401
-                     _claims_forces, _margin, claims, closure_target_distances_mm, target_checks)
+from .judges import CLAIM_GROUPS, claims  # noqa: F401  (re-exported)
+from .judges_k_target import LARGE_SHIFT, SMALL_SHIFT  # noqa: F401
+from .judges_mechanics import _claims_forces, target_checks  # noqa: F401
+from .judges_vcv import closure_target_distances_mm  # noqa: F401
+from .judges_verdicts import EDGE_BAND, _margin  # noqa: F401
 from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES,  # noqa: F401
                        V1_ORDER, _model, closing_kinematics, closing_phase_index,
                        constriction_x_mm, detect_reversal, figure14_instants,

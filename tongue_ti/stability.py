@@ -38,7 +38,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, InputTypeError, check_real
-from .judges import EDGE_BAND, SENSITIVE_SHARE, SMALL_SHIFT, STABLE_SHARE  # noqa: F401
+from .judges_k_target import SENSITIVE_SHARE, SMALL_SHIFT, STABLE_SHARE  # noqa: F401
+from .judges_verdicts import EDGE_BAND  # noqa: F401
 from .muscles import MUSCLES
 
 __all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANGE",
