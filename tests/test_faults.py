@@ -84,7 +84,8 @@ elif mode == "devfull":  # where no tmpfs can be mounted: the CLI's files go to 
     def add(self, rows):
         real(self, rows)
         if self.kept:
-            cli.open = full_open  # cli.py's own open(): the journal and the final table
+            # the sweep command's own open(): the journal and the final table
+            sys.modules["tongue_ti.cli.sweep"].open = full_open
     cli._RowJournal.add = add
 sys.exit(cli.main(sys.argv[1:]))
 """

@@ -26,6 +26,7 @@ from tongue_ti.results import SimulationResult
 
 sim_module = importlib.import_module("tongue_ti.simulate")
 sweep_module = sys.modules["tongue_ti.sweep"]
+cli_sweep = importlib.import_module("tongue_ti.cli.sweep")  # the sweep command's module
 
 
 def files_under(folder):
@@ -139,14 +140,14 @@ def fake_rows(chunk):
 def test_a_full_disk_at_the_end_of_a_sweep_keeps_the_rows(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sweep_module, "run_chunk", fake_rows)
-    real = cli._write_sweep
+    real = cli_sweep._write_sweep
 
     def full(out, *args):
         if out.name == "sw.csv":  # the final table: the disk is full by now
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(out))
         return real(out, *args)
 
-    monkeypatch.setattr(cli, "_write_sweep", full)
+    monkeypatch.setattr(cli_sweep, "_write_sweep", full)  # where cmd_sweep looks it up
     rc = cli.main(["sweep", "aka", "--param", "k_back.GGp=0:3:4", "--batch-size", "1",
                    "--out", "sw.csv", "--quiet"])
     err = capsys.readouterr().err

@@ -50,6 +50,7 @@ def __getattr__(name):  # lazy submodules, so `import tongue_ti` stays light
 
     if name in ("fem", "geometry", "figures", "kernels", "muscles", "control", "calibration",
                 "report", "claims", "config", "export", "cli", "sensitivity", "speechart", "engine",
-                "equilibrium_cache", "paper", "measures", "judges", "stability"):
+                "equilibrium_cache", "paper", "measures", "judges", "stability", "mesh",
+                "vocal_tract", "geometry_params"):
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'tongue_ti' has no attribute {name!r}")
