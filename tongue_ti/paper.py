@@ -32,8 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .control import max_shift_mm, shifted_target  # noqa: F401  (re-exported)
-from .judges import (CLAIM_GROUPS, EDGE_BAND, LARGE_SHIFT, SMALL_SHIFT,  # noqa: F401
-                     _claims_forces, _margin, claims, closure_target_distances_mm, target_checks)
+from .judges import CLAIM_GROUPS, claims  # noqa: F401  (re-exported)
+from .judges_k_target import LARGE_SHIFT, SMALL_SHIFT  # noqa: F401
+from .judges_mechanics import _claims_forces, target_checks  # noqa: F401
+from .judges_vcv import closure_target_distances_mm  # noqa: F401
+from .judges_verdicts import EDGE_BAND, _margin  # noqa: F401
 from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES,  # noqa: F401
                        V1_ORDER, _model, closing_kinematics, closing_phase_index,
                        constriction_x_mm, detect_reversal, figure14_instants,
@@ -324,8 +327,8 @@ def palate_comparison(sequence="aka", *, quick=False, model=None, **kw) -> Palat
     """Figure 14: the same commands with and without palate; the instants, the separation of the
     two runs before/after first contact and how close the no-palate run gets to the virtual
     target."""
-    from . import geometry
     from .control import parse_sequence
+    from .mesh import dorsal_contour
     from .simulate import equilibrium, simulate_batch
 
     model = _model(model)
@@ -347,8 +350,8 @@ def palate_comparison(sequence="aka", *, quick=False, model=None, **kw) -> Palat
         before, after = float(d.max()), float("nan")
     k = knots_s(without_p)
     j = min(int(np.searchsorted(without_p.time_s, k[3] - 1e-12)), len(without_p.time_s) - 1)
-    dors_run = geometry.dorsal_contour(without_p.nodes_mm[j], model.mesh)
-    dors_tgt = geometry.dorsal_contour(tgt.nodes_mm, model.mesh)
+    dors_run = dorsal_contour(without_p.nodes_mm[j], model.mesh)
+    dors_tgt = dorsal_contour(tgt.nodes_mm, model.mesh)
     dist = float(np.sqrt(np.mean(np.sum((dors_run - dors_tgt) ** 2, axis=1))))
     areas = (float(with_p.signed_loop_area_mm2()[NODE3]),
              float(without_p.signed_loop_area_mm2()[NODE3]))
