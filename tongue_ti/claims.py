@@ -41,7 +41,7 @@ class Claim:
     @property
     def beyond_paper(self) -> bool:
         """A row the paper does not make (its ``section`` starts with "beyond the paper", e.g.
-        the speakers of issue 16): listed apart from the paper's claims."""
+        the SPEECHart speakers): listed apart from the paper's claims."""
         return self.section.lower().startswith("beyond the paper")
 
     @property

@@ -51,7 +51,7 @@ def _r(lo, hi, unit="", why="", *, lo_open=False, hi_open=False):
     return ParamRange(float(lo), float(hi), unit, why, lo_open, hi_open)
 
 
-# Every numeric ModelParams field's range (issue 27): the physical parameters within about a
+# Every numeric ModelParams field's range: the physical parameters within about a
 # decade of what tongue tissue and speech movements allow (an infinite modulus or damping, or a
 # density of 1e300 kg/m³, gave a crushed mesh or a frozen run that reported ok), the solver's
 # tolerances within what lets a converged step mean a solved one.
@@ -81,7 +81,7 @@ PARAM_RANGES = {
     "dt_s": _r(*DT_RANGE_S, "s", "the steps the integrator is validated for"),
     # a Newton step is judged converged by the size of its correction, which means something
     # only when the linear solve behind it was solved: with cg_tol >= 1 CG returns a zero
-    # correction and every step "converges" where it stands (issue 27: a frozen tongue, ok).
+    # correction and every step "converges" where it stands (a frozen tongue, reported ok).
     # 1e-2 is ten times the default 1e-3; below 1e-15 is round-off (CG would always stop at
     # max_cg_iterations)
     "cg_tol": _r(1e-15, 1e-2, "", "relative CG residual; 1e-3 by default"),
@@ -142,7 +142,7 @@ class ModelParams:
     # and the vowels' muscles pull little; β would have to be ≈ 0.03 s, which overdamps every
     # mode above 2/β = 67 rad/s (each shape change of the tissue lagging by β = 30 ms).  α is
     # mass-proportional, like SPEECHart's uniform nodal friction (α = 36.75 1/s).
-    # The smallest α meeting the rule on the targets of issue 26 (main 278f8ce): 47.5 1/s
+    # The smallest α meeting the rule on the shipped targets (main 278f8ce): 47.5 1/s
     # (k_front's lowest mode, 36 rad/s, sets it; 43.1 on the targets before them); 55 gives
     # ζ ≥ 0.81 (k_front 0.81, k_back 0.84, the vowels' lowest modes overdamped); was 15 (the
     # relaxed tongue's lowest mode critically damped; k_front then had ζ 0.24).  Rerun
@@ -153,8 +153,8 @@ class ModelParams:
     formulation: str = "corotational"  # or "linear" (strict small strain)
     # the volumetric energy per unit E·k_v: "log_barrier" J − 1 − ln J (unbounded as det F → 0,
     # ½(J − 1)² to second order) or "quadratic" ½(J − 1)² (finite at J = 0: an element can
-    # invert; the default with the "newton" time step before issue 14); the linear formulation
-    # always uses the quadratic one
+    # invert; the default with the "newton" time step, before the incremental potential); the
+    # linear formulation always uses the quadratic one
     volumetric_energy: str = "log_barrier"
     # muscles (Feldman λ model, design §3); order of tuples: GGp, GGa, HG, STY, SL, IL, VERT
     c_per_mm: float = 0.112  # exponential force-length slope (Laboissière et al. 1996)
@@ -207,7 +207,8 @@ class ModelParams:
     # back-tracking (Armijo) line search that accepts only iterates lowering it and folding no
     # element, splitting the step when no step along the Newton direction does or when its
     # iterations do not converge; "newton": the undamped Newton iterations of the force balance
-    # (the default before issue 14; they diverge under strong commands, docs S11, S15)
+    # (the default before the incremental potential; they diverge under strong commands,
+    # research/model_research.md S11, S15)
     time_step: str = "incremental_potential"
     # Newton iterations of each backward-Euler step at most (1 = linearly implicit); they stop
     # when the position correction is below newton_tol_mm (the [aka] trajectory is then within

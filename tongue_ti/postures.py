@@ -22,7 +22,7 @@ import numpy as np
 
 # the dorsal contour is sampled at this spacing (mm) between its nodes for the measures below
 SAMPLE_MM = 0.05
-# a point of the contour within this distance (mm) of the palate is in contact (issue 26: the
+# a point of the contour within this distance (mm) of the palate is in contact (the
 # contact region is the part of the contour within 0.1 mm of the palate; the kernels' contact
 # starts at 0 mm, this tolerance keeps a region from flickering with last-bit differences)
 CONTACT_TOLERANCE_MM = 0.1

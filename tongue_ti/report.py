@@ -7,7 +7,7 @@ one self-contained HTML page per report (code cells collapsed, figures first), a
 
 Adding a report is one line in :data:`REPORTS`; one notebook may appear several times with
 different parameters (and names), e.g.
-``ReportSpec("fig06_aka", "fig06_vcv.ipynb", {"sequence": "aka"}, "Figure 6 — [aka]")``.
+``ReportSpec("fig06_aka", "fig06_09_vcv.ipynb", {"sequence": "aka"}, "Figure 6 — [aka]")``.
 
 Every notebook receives ``claims_dir`` (absolute path; write ``<claims_dir>/<name>.claims.json``
 there with :func:`tongue_ti.claims.claims_to_json`), ``report_name`` and, in quick mode,
@@ -86,7 +86,7 @@ REPORTS: list[ReportSpec] = [
     ReportSpec("fig14", "fig14_no_palate.ipynb", {}, "Figure 14 — [aka] with and without palate", {}),
     ReportSpec("sensitivity", "sensitivity.ipynb", {},
                "Sensitivity — claims over mass and damping", {}),
-    # issue 16, beyond the paper: one page per SPEECHart speaker (speakers.speaker_dir(); a
+    # beyond the paper: one page per SPEECHart speaker (speakers.speaker_dir(); a
     # page says so when the file is absent), quick mode runs the first one only, then the summary
     *[ReportSpec(f"speaker_{name}", "speaker.ipynb", {"speaker": name},
                  f"Speaker {name} — targets and Figures 6–9", {} if k == 0 else {"skip": True})

@@ -8,7 +8,7 @@ Definitions shared by tests, notebooks and reports:
   is where the dorsum first comes within 0.1 mm, on its way in, as long as a real contact
   follows.  A smaller touch distance put the onset on the first bounce: the dorsum reaches the
   palate at 0.2–0.5 m/s, grazes it and bounces off by 0.02–0.2 mm for a few milliseconds, and
-  whether the first graze came within 10 µm (the distance used until issue 26) changed with the
+  whether the first graze came within 10 µm (the distance used before S21) changed with the
   time step, moving [aka]'s onset by 4–19 ms and node 3's slide by 0.7–5 mm between dt = 0.5
   and 0.25 ms; at 0.1 mm the approach, which is resolved at either dt, decides
   (docs/model_research.md S21).  Stretches with real contact (p > 0) separated by up to 15 ms

@@ -32,7 +32,7 @@ __all__ = ["WIDTHS_MM", "ALPHAS_PER_S", "QUICK_WIDTHS_MM", "QUICK_ALPHAS_PER_S",
            "mass_damping_sensitivity"]
 
 # the ranges (docs/model.md, Mass and damping): widths 25–45 mm ≈ 71–129 g around the chosen
-# 35 mm (100 g); α around the damping rule's 55 1/s (issue 26): 37 (SPEECHart's nodal friction,
+# 35 mm (100 g); α around the damping rule's 55 1/s: 37 (SPEECHart's nodal friction,
 # 36.75; the rule's own threshold is 47.5), 55 (the default) and 110 1/s (twice it)
 WIDTHS_MM = (25.0, 35.0, 45.0)
 ALPHAS_PER_S = (37.0, 55.0, 110.0)
@@ -42,8 +42,6 @@ QUICK_ALPHAS_PER_S = (37.0, 55.0)
 CLAIM_GROUPS = ("vcv_loops", "ika", "slide_by_v1", "release", "fig11", "contact", "forces",
                 "mesh")
 SLIDE_SEQUENCES = ("aka", "uku", "iki", "ika")  # the columns of the slide table
-
-_STATUSES = ("holds", "fails", "not-measured")
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Speakers (issue 16): five SPEECHart anatomies, their targets, and how the [k] loops vary.
+"""Speakers: five SPEECHart anatomies, their targets, and how the [k] loops vary.
 
 The paper says the sliding amplitude "depends on speaker specific properties, at a control and
 at a physical level" (§3.3.1.3) and could not measure it.  Here each speaker file
@@ -227,7 +227,7 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
 
     from .claims import Claim
 
-    section = "beyond the paper: speakers (issue 16)"
+    section = "beyond the paper: SPEECHart speakers"
     names = sorted({r["speaker"] for r in rows if r["speaker"] != "default"})
     if not speakers_found or not names:
         why = ("not measured: the SPEECHart speaker files were not found (folder "
@@ -431,8 +431,8 @@ def _criteria_cells(rows, calibrations):
 
 
 def table_text(rows, sequences=SEQUENCES) -> str:
-    """The cross-speaker table as Markdown text (the closing note of issue 16): per sequence
-    the default model's row, each speaker's, then the spread over the speakers."""
+    """The cross-speaker table as Markdown text: per sequence the default model's row, each
+    speaker's, then the spread over the speakers."""
     cols = [("speaker", "speaker"), ("status", "run"),
             ("closure_behind_junction_mm", "closure − junction x (mm)"),
             ("closure_columns", "columns"), ("closure_duration_ms", "closure (ms)"),

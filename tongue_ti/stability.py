@@ -1,5 +1,5 @@
 """Stability maps of the [k] target: node 3's slide and loop orientation over a 2-D grid of
-changes of the shipped [k] target (issue 17; the paper's abstract and §3.3.2: the forward loop
+changes of the shipped [k] target (the paper's abstract and §3.3.2: the forward loop
 "is very stable" for V1 = [a], [u] and "quite sensitive" for V1 = [i]).  No plotting here:
 :func:`tongue_ti.figures.figure_stability_maps` draws a :class:`StabilityMap`.
 

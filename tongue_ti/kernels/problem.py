@@ -138,8 +138,3 @@ def prepare_mesh(nodes_mm, quads, nu, thickness_mm, *, fixed_nodes=(), floor_nod
     return MeshArrays(X=X, quads=q, khat=khat, grad0=grad0, detj_gauss=detj, mass=mass,
                       free=free, floor_y=floor_y, nu=float(nu), thickness_mm=float(thickness_mm))
 
-
-def element_stiffness_matrices(mesh: MeshArrays, E_pa) -> np.ndarray:
-    """(E, 8, 8) element stiffness in N/mm for the given per-element moduli (Pa)."""
-    E = np.broadcast_to(np.asarray(E_pa, float), (mesh.n_elements,))
-    return mesh.khat * E[:, None, None]

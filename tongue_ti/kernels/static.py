@@ -26,7 +26,10 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     corot = int(formulation == "corotational")
     max_cg = int(max_iter) if max_iter is not None else 20 * 2 * n + 100
     mus, con = MuscleArrays.none(n_el), ContactArrays.none()
-    seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 7))
+    # no fibres and no contact nodes: one row each, as wide as the kernel's columns
+    seg = np.zeros((1, 1, step.SEG_INV_LENGTH + 1))
+    fstate = np.zeros((1, 1, step.FS_PSI + 1))
+    cstate = np.zeros((1, 1, step.C_WIDTH))
     step.static_newton(pack("mesh", mesh), x, E, rot, f, work, du, mus.fib_start, mus.pt_node, seg,
                      fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)), np.zeros((1, 1, 2 * n)),
                      np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot, float(k_floor),
