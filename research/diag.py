@@ -1,4 +1,4 @@
-"""E0 (docs/model_research.md): settle targets of the shipped table without the palate and print
+"""E0 (model_research.md): settle targets of the shipped table without the palate and print
 the most crushed elements, the tongue's area change, each dorsal column's position, displacement
 and palate gap, and the muscle forces.
 

@@ -1,4 +1,4 @@
-"""E9, extended grid (docs/model_research.md): GGp {0.65, 0.6, 0.55} x STY {0.75, 0.7, 0.65, 0.6}
+"""E9, extended grid (model_research.md): GGp {0.65, 0.6, 0.55} x STY {0.75, 0.7, 0.65, 0.6}
 (+ IL at rest) without the palate, and three HG-dominated [a] commands with it, on a layout.
 
     python research/e10.py sty5 [--max-time 1.5]

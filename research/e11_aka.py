@@ -1,4 +1,4 @@
-"""E10 (docs/model_research.md): [aka] with a given [a] and k_back command (fractions of rest λ) on a
+"""E10 (model_research.md): [aka] with a given [a] and k_back command (fractions of rest λ) on a
 layout, e.g. the HG-dominated [a] and the spread STY:
 
     python research/e11_aka.py sty5 '{"HG": 0.8, "GGa": 1.1}' '{"GGp": 0.6, "STY": 0.65, "IL": 1.0}'

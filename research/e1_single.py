@@ -1,4 +1,4 @@
-"""E1 (docs/model_research.md): what each muscle does alone, no palate: GGp and STY at 0.85, 0.75,
+"""E1 (model_research.md): what each muscle does alone, no palate: GGp and STY at 0.85, 0.75,
 0.65 x rest λ and the k_back command GGp 0.725 + STY 0.655 (+ IL at rest), with activation
 stiffening and without it (E_max = E_passive).
 

@@ -1,4 +1,4 @@
-"""E2 (docs/model_research.md): GGp on columns 1-5 or 1-6 only (layouts ggp1to5, ggp1to6 of
+"""E2 (model_research.md): GGp on columns 1-5 or 1-6 only (layouts ggp1to5, ggp1to6 of
 research/data/), alone at 0.85, 0.75, 0.65 x rest λ and with STY (+ IL at rest), no palate.
 
     python research/e2_ggp.py [--layouts ggp1to5 ggp1to6] [--max-time 1.5]

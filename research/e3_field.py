@@ -1,4 +1,4 @@
-"""E3 (docs/model_research.md): the displacement field of GGp alone and STY alone (0.65 x rest λ,
+"""E3 (model_research.md): the displacement field of GGp alone and STY alone (0.65 x rest λ,
 no palate) on rows 12, 9, 6, 3, with the package's layout and with GGp on columns 1-5.
 
     python research/e3_field.py [--layouts none ggp1to5] [--max-time 1.5]

@@ -1,4 +1,4 @@
-"""E4 (docs/model_research.md): fix the anterior edge (column 16, rows 1-8) as a stand-in for the
+"""E4 (model_research.md): fix the anterior edge (column 16, rows 1-8) as a stand-in for the
 mandible and incisors and settle GGp and [k]-like commands, no palate, with the package's layout
 and with GGp on columns 1-5.
 

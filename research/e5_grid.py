@@ -1,4 +1,4 @@
-"""E5 (docs/model_research.md): where [a]-like commands put node 3 (HG x GGa grid, with the
+"""E5 (model_research.md): where [a]-like commands put node 3 (HG x GGa grid, with the
 palate), against the [k] targets: an HG-dominated [a] is back and low.
 
     python research/e5_grid.py [--hg 0.95 0.9 0.85 0.8] [--gga 1.1 0.9 0.8] [--max-time 1.5]

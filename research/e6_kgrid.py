@@ -1,4 +1,4 @@
-"""E6 and E9 (docs/model_research.md): the [k] grid GGp {0.85, 0.8, 0.75, 0.7} x STY {0.7, 0.65,
+"""E6 and E9 (model_research.md): the [k] grid GGp {0.85, 0.8, 0.75, 0.7} x STY {0.7, 0.65,
 0.6, 0.55} x rest λ (+ IL at rest), no palate: which commands tear the mesh, with the package's
 layout or a variant (E9: sty5).
 

@@ -1,4 +1,4 @@
-"""E7 (docs/model_research.md): trace the settle of the [k]-like command GGp 0.75, STY 0.6 (+ IL at
+"""E7 (model_research.md): trace the settle of the [k]-like command GGp 0.75, STY 0.6 (+ IL at
 rest), no palate, every 10 ms up to a failure: most crushed element, muscle forces, the most
 stretched fibre, GGa's fibre stretches, node 3 and the tip.
 

@@ -1,4 +1,4 @@
-"""E8 (docs/model_research.md): the same [k]-like settle as E7 (GGp 0.75, STY 0.6, IL at rest, no
+"""E8 (model_research.md): the same [k]-like settle as E7 (GGp 0.75, STY 0.6, IL at rest, no
 palate) step by step from 85 ms for 30 ms: most crushed element, the fastest node, CG and Newton
 iterations of the step, and the forces - the point load of STY's fibre end ploughing through.
 

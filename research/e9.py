@@ -1,4 +1,4 @@
-"""E9 (docs/model_research.md): STY alone 0.6 and the grid GGp {0.8, 0.7} x STY {0.7, 0.6, 0.5}
+"""E9 (model_research.md): STY alone 0.6 and the grid GGp {0.8, 0.7} x STY {0.7, 0.6, 0.5}
 (+ IL at rest), no palate, on alternative insertion layouts (sty_e5, g5_sty_e5, sty_e6, g5_sty5).
 
     python research/e9.py sty_e5 g5_sty_e5 sty_e6 g5_sty5 [--max-time 1.5]

@@ -1,4 +1,4 @@
-"""Session-1 helpers (docs/model_research.md E0-E10): build a model variant, settle muscle
+"""Session-1 helpers (model_research.md E0-E10): build a model variant, settle muscle
 commands with or without the palate, and print one report line per settle.
 
 The E scripts import this module (``from exp import ...``; Python puts the script's folder on the

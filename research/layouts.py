@@ -1,4 +1,4 @@
-"""Write the variant muscle layouts of docs/model_research.md E2, E9 and S5.2 (the layout_*.json
+"""Write the variant muscle layouts of research/model_research.md E2, E9 and S5.2 (the layout_*.json
 files in research/data/) from the package's tongue_ti/data/muscles.json.
 
     python research/layouts.py --list

@@ -1,4 +1,4 @@
-"""S13 (docs/model_research.md): issue 3's "must hold" numbers of the default model: slides at dt,
+"""S13 (model_research.md): issue 3's "must hold" numbers of the default model: slides at dt,
 dt/2, dt/4, trajectory changes, area, penetration, mesh, loops, closure, forces and moduli, and the
 no-palate [aka] against the k_back equilibrium.
 

@@ -1,4 +1,4 @@
-"""S13 (docs/model_research.md): node-3 forward slides of the nine VCVs for several closure touch
+"""S13 (model_research.md): node-3 forward slides of the nine VCVs for several closure touch
 distances, each for the default / tight (cg_tol 1e-10, newton_tol_mm 1e-7, 30 iterations) / dt/2 /
 dt/4 runs, and the worst spread across the four.
 

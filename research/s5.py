@@ -1,4 +1,4 @@
-"""S5 harness (docs/model_research.md S5): model variants for the tubercle / thinner-tissue study.
+"""S5 harness (model_research.md S5): model variants for the tubercle / thinner-tissue study.
 
     python research/s5.py VARIANT [TARGETS.json] [--out RESULTS.json] [--dt S]
 

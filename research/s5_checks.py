@@ -1,4 +1,4 @@
-"""S5.3 (docs/model_research.md): the remaining tests/test_vcv.py checks for an s5.py variant and
+"""S5.3 (model_research.md): the remaining tests/test_vcv.py checks for an s5.py variant and
 target table: dt halving of [aka], [aka] without the palate against the k_back equilibrium,
 virtual [k] targets, and where the targets lie.
 

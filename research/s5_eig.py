@@ -1,4 +1,4 @@
-"""S5.1 (docs/model_research.md): smallest eigenvalues of the implicit step's matrix A (and of its
+"""S5.1 (model_research.md): smallest eigenvalues of the implicit step's matrix A (and of its
 stiffness part) one step before a blow-up, and the first Newton correction of the next step with
 the residual it answers.
 

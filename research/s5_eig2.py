@@ -1,4 +1,4 @@
-"""S5.1 (docs/model_research.md): which term makes the implicit step's matrix A(h) nearly singular
+"""S5.1 (model_research.md): which term makes the implicit step's matrix A(h) nearly singular
 before a blow-up?  Smallest eigenvalues of A against the smallest nodal mass, with the muscles as
 they are and with every muscle silenced (their tangent removed), and where the softest mode lives.
 

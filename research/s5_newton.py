@@ -1,4 +1,4 @@
-"""S5.1 (docs/model_research.md): replay the step of a VCV that blows up with 1..N Newton iterations
+"""S5.1 (model_research.md): replay the step of a VCV that blows up with 1..N Newton iterations
 and show each iterate (largest move, most crushed element, forces), then the first iterate's fibre
 tensions and fastest nodes.
 

@@ -1,4 +1,4 @@
-"""S5.3 (docs/model_research.md): the solver-tolerance checks of tests/test_band.py on the package's
+"""S5.3 (model_research.md): the solver-tolerance checks of tests/test_band.py on the package's
 default model: [aka] at several newton_tol_mm against a converged run, and the Jacobi / refactoring
 preconditioner agreement at tight tolerances.
 

@@ -1,4 +1,4 @@
-"""S5.1 (docs/model_research.md): trace a VCV of an s5.py variant step by step up to its failure:
+"""S5.1 (model_research.md): trace a VCV of an s5.py variant step by step up to its failure:
 most crushed element, column 0's area ratios, the fastest node, forces, and (after --dense-from-ms)
 the solver's counts and the fibres above 0.3 N.
 

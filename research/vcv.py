@@ -1,4 +1,4 @@
-"""E0 and E10 (docs/model_research.md): run V1-C-V2 sequences on a model and target table and print
+"""E0 and E10 (model_research.md): run V1-C-V2 sequences on a model and target table and print
 the headline measures (closure, forward slide of tracked nodes 1-4, loops, peak forces, the tongue's
 largest area change) and, unless --quiet, node 3 at a few instants.
 

@@ -118,7 +118,7 @@ def test_default_tolerances_within_002_mm_of_a_converged_run_until_the_impact(
 
 @pytest.mark.xfail(strict=True, reason="the 100 g dorsum's impact on the palate amplifies the "
                    "1e-3 mm Newton tolerance ~200-fold: tracked nodes 0.24 mm from the converged "
-                   "run after it (1e-4 mm: 0.15 mm; docs/model_research.md S17)")
+                   "run after it (1e-4 mm: 0.15 mm; research/model_research.md S17)")
 def test_default_tolerances_within_0p01_mm_of_a_converged_run(aka_default_and_converged):
     run, ref = aka_default_and_converged
     tracked = list(run.tracked_nodes)

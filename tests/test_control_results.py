@@ -199,7 +199,7 @@ def test_closure_bridges_a_bounce_but_not_a_release():
     r = synthetic_result(+1)
     r.time_s = np.arange(len(r.time_s)) * 1e-3  # records every ms; contact at records 30–59
     # a bounce: 12 ms without contact (13 ms between touches; the whole-tongue dorsum bounces
-    # off the palate for 4-12 ms at first touch, docs/model_research.md S17)
+    # off the palate for 4-12 ms at first touch, research/model_research.md S17)
     r.penetration_mm[31:43] = 0.0
     assert r.closure_index == (30, 59)
     r.penetration_mm[10:13, 116] = 0.05  # an earlier touch, released for 18 ms
@@ -288,7 +288,7 @@ def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path)
 def test_a_diverged_newton_step_is_reported_as_such():
     # the divergence watch's report (status code 4: a node faster than max_speed_mm_s), from an
     # injected status: whether a given strong command diverges depends on the CPU's last bits
-    # (docs/model_research.md S11, S14), so no test relies on a real divergence
+    # (research/model_research.md S11, S14), so no test relies on a real divergence
     import importlib
 
     S = importlib.import_module("tongue_ti.simulate")

@@ -324,7 +324,7 @@ def test_contact_is_frictionless_and_one_sided(model):
 def test_fibre_insertions_lie_in_their_muscle_tissue(model):
     # every element around a free end node of a fibre belongs to that fibre's muscle, so that the
     # insertion stiffens with the muscle (a passive insertion let STY's end node plough through
-    # the mesh in the 0.5 mm slice, docs/model_research.md S5)
+    # the mesh in the 0.5 mm slice, research/model_research.md S5)
     mesh, lay = model.mesh, model.muscles
     fixed = set(mesh.fixed_nodes.tolist())
     for fib in lay.fibres:

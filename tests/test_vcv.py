@@ -112,7 +112,7 @@ def test_halving_dt_changes_tracked_nodes_by_less_than_half_a_mm(runs, aka_half_
 @pytest.mark.xfail(strict=True, reason="with a whole tongue's inertia the dorsum hits the palate at "
                    "0.2-0.5 m/s and bounces: in the 30 ms after the impact the tracked nodes at dt "
                    "and dt/2 differ by up to 0.32 mm (0.19 mm at dt/2 against dt/4), before it "
-                   "and after the closure by <= 0.04 mm (docs/model_research.md S17)")
+                   "and after the closure by <= 0.04 mm (research/model_research.md S17)")
 def test_halving_dt_changes_tracked_nodes_by_less_than_005_mm(runs, aka_half_dt):
     # BDF2 (the default): 0.007 mm with the 1.4 g slice; backward Euler gives 0.06 mm
     assert np.abs(runs["aka"].tracked_path_mm() - aka_half_dt.tracked_path_mm()).max() < 0.05

@@ -125,7 +125,7 @@ class ModelParams:
     # 0.5–1.5 N band) belong to the paper's slice, whose forces this one reproduces: they do not
     # scale.  0.5 mm puts the main muscles' speech forces in the paper's 0.5–1.5 N band
     # (GGp 1.00–1.23 N, STY 0.69–0.76 N in [aka], [uku], [iki], [ika]; 1 mm needed 3.6–5.5 N and
-    # 2.3 N, and saturated the moduli) (docs/model_research.md, S5)
+    # 2.3 N, and saturated the moduli) (research/model_research.md, S5)
     thickness_mm: float = 0.5
     density_kg_m3: float = 1040.0  # soft tissue, 1000-1050 kg/m^3
     # the inertia's effective out-of-plane width: the mass is area × width × density, that of a
@@ -161,7 +161,7 @@ class ModelParams:
     mu_reflex_s: float = 0.01  # reflex damping: activation uses l − λ + μ·dl/dt
     # recruitment ramp δ (mm): the force grows as exp(c·s(A)) − 1 with s = A²/2δ for A < δ and
     # A − δ/2 beyond, a C¹ onset instead of the kink of [A]⁺ (0 = the sharp λ model), so that
-    # Newton does not cycle on a fibre that sits at its threshold (docs/model_research.md, S3)
+    # Newton does not cycle on a fibre that sits at its threshold (research/model_research.md, S3)
     activation_onset_mm: float = 0.5
     # force capacity ρ per mm² of muscle cross-section (calibrated: 0.01 for a 1 mm slice)
     rho_n_per_mm2: float = 0.005
@@ -218,11 +218,11 @@ class ModelParams:
     # newton_tol_mm holds for steps of this length; shorter steps use newton_tol_mm × dt / this
     # (a per-step error ∝ dt keeps what a run accumulates over T/dt steps independent of dt;
     # with a fixed tolerance, [uku] at dt = 0.125 ms once ended 0.12 mm from the converged run;
-    # docs/model_research.md S9)
+    # research/model_research.md S9)
     newton_tol_dt_s: float = 0.5e-3
     max_penetration_mm: float = 2.0  # a run whose penetration exceeds this stops with an error
     # a run stops with an error when a node ends a step faster than this: tongue speeds are
-    # below 1 m/s, a diverged Newton step gives 10^5-10^6 mm/s (docs/model_research.md S11)
+    # below 1 m/s, a diverged Newton step gives 10^5-10^6 mm/s (research/model_research.md S11)
     max_speed_mm_s: float = 1.0e4
 
     def __post_init__(self):

@@ -150,7 +150,7 @@ def _with_insertion_elements(fibres, elements, mesh):
     A fibre's tension enters the tissue at its end nodes.  Left passive (12 kPa) around such a
     node, the tissue lets it plough through the mesh once the muscle stiffening is below
     saturation: with half the force per mm of thickness, STY's end node (11, 10), inside GGa and
-    VERT elements, ran away within a step at 1 N of STY (docs/model_research.md, S5).  The
+    VERT elements, ran away within a step at 1 N of STY (research/model_research.md, S5).  The
     insertion is tissue of the muscle, so it stiffens with it."""
     fixed = set(np.asarray(mesh.fixed_nodes).tolist())
     quads = np.asarray(mesh.quads)

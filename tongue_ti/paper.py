@@ -387,7 +387,7 @@ def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
     (diverges, or does not settle in time) is settled again at the ``weaker`` fractions of its
     rest λ (those above ``fraction``, in order) and the first that settles is kept; a muscle that
     fails at all of them is returned as the last exception.  Whether IL alone at 0.85 × rest
-    settles depends on the machine (docs/model_research.md S13, S14).
+    settles depends on the machine (research/model_research.md S13, S14).
     :func:`muscle_actions` reports the fraction each muscle used."""
     from .control import SILENT_FRACTION
     from .simulate import equilibria, single_muscle_equilibria

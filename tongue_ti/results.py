@@ -11,7 +11,7 @@ Definitions shared by tests, notebooks and reports:
   whether the first graze came within 10 µm (the distance used before S21) changed with the
   time step, moving [aka]'s onset by 4–19 ms and node 3's slide by 0.7–5 mm between dt = 0.5
   and 0.25 ms; at 0.1 mm the approach, which is resolved at either dt, decides
-  (docs/model_research.md S21).  Stretches with real contact (p > 0) separated by up to 15 ms
+  (research/model_research.md S21).  Stretches with real contact (p > 0) separated by up to 15 ms
   are one closure (a bounce at first touch), and a graze (within the touch distance, no
   penetration) up to 15 ms before or after a closure joins it, and so does a graze up to 15 ms
   before or after that one, and so on (the dorsum chatters against the palate as it arrives);
@@ -126,7 +126,7 @@ class SimulationResult:
         # at most CLOSURE_GAP_S apart up to a closure, or away from it, join it: the dorsum
         # chatters against the palate as it arrives (grazes and bounces of 0.05–0.4 mm for
         # ~15 ms), and which of those grazes happened to penetrate changed with the time step
-        # (docs/model_research.md S21)
+        # (research/model_research.md S21)
         graze_s, graze_e = starts[~real], ends[~real]
         for k in range(len(keep_s)):
             for a, z in zip(graze_s[::-1], graze_e[::-1]):  # back from the closure's onset
