@@ -1,16 +1,26 @@
-# The two commands of the README: `make test` and `make report`.
+# The commands of the README: `make test`, `make report`, `make docs` (and `make bench`).
 # Each creates .venv when it is missing and installs what it needs into it.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP_DEV := $(VENV)/.installed-dev
 STAMP_NB := $(VENV)/.installed-notebooks
+STAMP_DOCS := $(VENV)/.installed-docs
+# the API reference's modules: the package (its page documents the names of tongue_ti.__all__ and
+# brings the modules simulate and sweep) and the public modules; not the Taichi kernels and the
+# internal runtime, templating and equilibrium_cache
+API_MODULES := tongue_ti tongue_ti.model tongue_ti.results tongue_ti.control tongue_ti.engine \
+	tongue_ti.config tongue_ti.export tongue_ti.errors tongue_ti.measures tongue_ti.postures \
+	tongue_ti.modes tongue_ti.muscles tongue_ti.geometry tongue_ti.fem tongue_ti.paper \
+	tongue_ti.judges tongue_ti.claims tongue_ti.calibration tongue_ti.speakers \
+	tongue_ti.speechart tongue_ti.stability tongue_ti.sensitivity tongue_ti.robustness \
+	tongue_ti.figures tongue_ti.report tongue_ti.cli
 
 export ENABLE_TAICHI_HEADER_PRINT := 0
 export TI_SKIP_VERSION_CHECK := on
 export MPLBACKEND := Agg
 
-.PHONY: test report bench clean
+.PHONY: test report docs bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -24,14 +34,22 @@ $(STAMP_NB): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev,notebooks]"
 	touch $@
 
+$(STAMP_DOCS): $(PY) pyproject.toml
+	$(PY) -m pip install --quiet -e ".[docs]"
+	touch $@
+
 test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
 	$(PY) -m pytest -q
 
 report: $(STAMP_NB)
 	$(PY) -m tongue_ti.report
 
+docs: $(STAMP_DOCS)  # the API reference (pdoc) → docs/api/index.html (git-ignored)
+	rm -rf docs/api
+	$(PY) -m pdoc --docformat numpy -o docs/api $(API_MODULES)
+
 bench: $(STAMP_DEV)  # timings on this machine → benchmarks/results.json (several minutes)
 	$(PY) benchmarks/bench.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache build *.egg-info
+	rm -rf $(VENV) .pytest_cache build *.egg-info docs/api
