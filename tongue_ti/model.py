@@ -1,7 +1,16 @@
 """TongueModel: the mesh, the vocal tract and the physical parameters, as frozen dataclasses.
 
 Nothing here touches Taichi: a model is plain data that the simulator converts at the kernel
-boundary.
+boundary.  :class:`ModelParams` holds every physical and numerical parameter, each numeric one
+checked against its range in :data:`PARAM_RANGES`; :class:`TongueModel` the default tongue
+(:meth:`TongueModel.default`) or a SPEECHart speaker's (:meth:`TongueModel.from_speechart`).
+
+Examples
+--------
+>>> from tongue_ti import TongueModel
+>>> model = TongueModel.default().with_params(rayleigh_alpha_per_s=40.0)
+>>> model.params.dt_s
+0.0005
 """
 from __future__ import annotations
 
@@ -25,9 +34,19 @@ DT_RANGE_S = (1e-5, 2e-3)
 
 @dataclass(frozen=True)
 class ParamRange:
-    """The allowed values of a numeric :class:`ModelParams` field: ``lo`` to ``hi`` (``lo_open``:
-    ``lo`` itself excluded, ``hi_open`` likewise), in ``unit``; ``why`` says where the bounds
-    come from."""
+    """The allowed values of a numeric :class:`ModelParams` field.
+
+    Attributes
+    ----------
+    lo, hi : float
+        The bounds, in ``unit``.
+    unit : str
+        The field's unit ("" for a pure number).
+    why : str
+        Where the bounds come from (the default value, the literature).
+    lo_open, hi_open : bool
+        True when ``lo`` (``hi``) itself is excluded.
+    """
 
     lo: float
     hi: float
@@ -37,6 +56,7 @@ class ParamRange:
     hi_open: bool = False
 
     def contains(self, x: float) -> bool:
+        """True when ``x`` lies within the range (open ends excluded)."""
         return ((x > self.lo if self.lo_open else x >= self.lo)
                 and (x < self.hi if self.hi_open else x <= self.hi))
 
@@ -64,7 +84,7 @@ PARAM_RANGES = {
     "density_kg_m3": _r(100, 1e4, "kg/m^3", "soft tissue: 1000–1100"),
     "inertia_width_mm": _r(0, 200, "mm", "a tongue is about 50 mm wide", lo_open=True),
     # α ≥ 1000 /s stops any motion within a millisecond; β = 0.1 s over-damps every mode
-    # above 20 rad/s (the defaults: α = 15 /s, critical for the lowest mode, β = 2e-4 s)
+    # above 20 rad/s (the defaults: α = 55 /s by the damping rule, β = 2e-4 s)
     "rayleigh_alpha_per_s": _r(0, 1000, "1/s", "mass-proportional damping; 55 by default (the damping rule)"),
     "rayleigh_beta_s": _r(0, 0.1, "s", "stiffness-proportional damping; 2e-4 by default"),
     "floor_stiffness_n_per_mm": _r(0, 1e5, "N/mm", "25 by default"),
@@ -99,8 +119,28 @@ PARAM_RANGES = {
 
 
 def check_param_range(name: str, value, allowed: ParamRange) -> float:
-    """``value`` as a float when it is a finite number within ``allowed``; else an
-    :class:`~tongue_ti.errors.InputError` naming ``name``, the value and the range."""
+    """A parameter's value checked against its range.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the error message.
+    value : float
+        The value as given.
+    allowed : ParamRange
+        Its range.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        When ``value`` is not a finite number or lies outside ``allowed`` (the message names
+        ``name``, the value and the range).
+    """
     from .errors import InputError, check_real
 
     x = check_real(name, value, str(allowed))
@@ -111,9 +151,81 @@ def check_param_range(name: str, value, allowed: ParamRange) -> float:
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Physical and numerical parameters of the tongue model.
+    """Physical and numerical parameters of the tongue model (frozen; change with :meth:`replace`
+    or :meth:`TongueModel.with_params`).
 
-    Units: moduli Pa, lengths mm, density kg/m^3, damping coefficients 1/s (alpha) and s (beta).
+    Every field has a default (the shipped model) and every numeric one a range,
+    :data:`PARAM_RANGES`; a value of the wrong kind, out of its range or not among a choice's
+    values raises on construction (:class:`~tongue_ti.errors.InputError`, ``ValueError``).
+    The reasons behind each default are in the comments of the source and in docs/model.md.
+
+    Attributes
+    ----------
+    E_passive_pa, E_max_pa : float
+        Young's modulus of passive and of fully activated tissue (Pa; paper §2.2.3: 12 250 and
+        100 000).
+    nu : float
+        Poisson's ratio (plane strain; 0.49).
+    thickness_mm : float
+        Out-of-plane thickness of the midsagittal slice whose stiffness and forces are modelled
+        (mm; 0.5).
+    density_kg_m3 : float
+        Tissue density (kg/m³; 1040).
+    inertia_width_mm : float
+        Out-of-plane width of the inertia: mass = area × width × density (mm; 35, a whole
+        tongue of 100 g).
+    rayleigh_alpha_per_s, rayleigh_beta_s : float
+        Rayleigh damping C = αM + βK (α in 1/s, 55 by the damping rule of :mod:`tongue_ti.modes`;
+        β in s, 2e-4).
+    floor_stiffness_n_per_mm : float
+        Stiffness of the one-sided mouth-floor support (N/mm; 25).
+    formulation : str
+        "corotational" (large rotations; default) or "linear" (small strain).
+    volumetric_energy : str
+        "log_barrier" (default; unbounded as an element collapses) or "quadratic".
+    c_per_mm : float
+        Slope of the exponential force–length law (1/mm; 0.112).
+    mu_reflex_s : float
+        Reflex damping μ: activation A = l − λ + μ·dl/dt (s; 0.01).
+    activation_onset_mm : float
+        Recruitment ramp δ of the activation (mm; 0.5; 0 is the sharp λ model).
+    rho_n_per_mm2, force_cap_n_per_mm2 : float
+        Force capacity ρ and maximal force of a muscle per mm² of cross-section (N/mm²).
+    F_sat_n : tuple of float
+        Force at which each muscle's modulus reaches ``E_max_pa`` (N; GGp, GGa, HG, STY, SL,
+        IL, VERT).
+    stiffening_exponent : float
+        p of the activation stiffening E = E_p + (E_max − E_p)·min(1, F/F_sat)^p (2/3).
+    contact_alpha, contact_mu, contact_n : float
+        The contact law of paper eq. 1, F = p^n (α + μ ṗ) (N, mm, s; 60, 0.5, 0.8).
+    dt_s : float
+        The integration time step (s; 5e-4), within :data:`DT_RANGE_S`.
+    cg_tol : float
+        Relative residual of each CG solve (1e-3).
+    max_cg_iterations : int
+        CG iterations per solve at most (400).
+    preconditioner : str
+        "band" (banded Cholesky with a low-rank correction; default) or "jacobi".
+    refactor_cg_iterations : int
+        The band factor is rebuilt when a solve with an older one needs more iterations (4).
+    chord_check : bool
+        Try the preconditioner's estimate of a Newton correction before a full solve (True).
+    integrator : str
+        "bdf2" (second order; default) or "backward_euler".
+    time_step : str
+        The implicit step's scheme: "incremental_potential" (each step minimises its
+        incremental potential by Newton with a line search; default) or "newton" (the undamped
+        Newton iteration of the force balance).
+    newton_iterations : int
+        Newton iterations of a step at most (10; 1 is the linearly implicit step).
+    newton_tol_mm : float
+        A step has converged when its position correction is below this (mm; 1e-3) ...
+    newton_tol_dt_s : float
+        ... for steps of this length (s; 5e-4); shorter steps scale it by dt / this.
+    max_penetration_mm : float
+        A run whose palate penetration exceeds this stops with an error (mm; 2).
+    max_speed_mm_s : float
+        A run where a node ends a step faster than this stops with an error (mm/s; 1e4).
     """
 
     E_passive_pa: float = 12250.0  # paper §2.2.3
@@ -169,21 +281,21 @@ class ModelParams:
     # force at which E reaches E_max: GGp 2.8 N and HG 0.8 N from the paper (§2.2.3).  The paper
     # gives no value for GGa and STY; they take GGp's 2.8 N, the value for which the law below
     # puts 0.5–1.5 N at 40–70 kPa, the paper's band for speech forces (with 2 N, chosen for the
-    # old linear law, STY passed 75 kPa from 1.21 N; docs S13).  Cross-sections cannot set them:
+    # old linear law, STY passed 75 kPa from 1.21 N; research S13).  Cross-sections cannot set them:
     # the paper's HG, the largest, saturates first.  The thin intrinsic muscles 1 N
     F_sat_n: tuple = (2.8, 2.8, 0.8, 2.8, 1.0, 1.0, 1.0)
     # activation stiffening E = E_passive + (E_max − E_passive)·min(1, F/F_sat)^p.  The original
     # linear law (docs/model.md, Activation stiffening) (p = 1) cannot hold the paper's three statements together (§2.2.3: E_max at
     # 2.8 N for GGp, 40–75 kPa at 0.5–1.5 N): it gives GGp 28 kPa at 0.5 N.  p is fitted to the
     # band's low end, GGp 40 kPa at 0.5 N (p ≤ ln(27.75/87.75)/ln(0.5/2.8) = 0.668), and the high
-    # end checks it: 70 kPa at 1.5 N.  Any p in [0.537, 0.668] meets both ends (docs S13)
+    # end checks it: 70 kPa at 1.5 N.  Any p in [0.537, 0.668] meets both ends (research S13)
     stiffening_exponent: float = 2.0 / 3.0
     # tongue-palate contact, paper eq. 1 (N, mm, s)
     contact_alpha: float = 60.0
     contact_mu: float = 0.5
     contact_n: float = 0.8
     # integration
-    dt_s: float = 0.5e-3  # time step of the linearly implicit integrator
+    dt_s: float = 0.5e-3  # time step of the implicit integrator
     # relative residual of each CG solve: an inexact Newton step (the iterations go on until
     # the position correction is below newton_tol_mm), 1e-3 keeps [aka], [uku], [iki], [ika]
     # within 0.004 mm of a tight run (cg_tol 1e-10, newton_tol_mm 1e-7); the last Newton
@@ -279,6 +391,23 @@ class ModelParams:
             )
 
     def replace(self, **changes) -> "ModelParams":
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            Field names and their new values.
+
+        Returns
+        -------
+        ModelParams
+            The new parameters, checked as on construction.
+
+        Raises
+        ------
+        tongue_ti.errors.UnknownNameError
+            When a name is not a field (the message lists the fields).
+        """
         unknown = sorted(set(changes) - set(self.__dataclass_fields__))
         if unknown:
             from .errors import UnknownNameError
@@ -298,7 +427,26 @@ def _params_dict(params):
 
 @dataclass(frozen=True)
 class TongueModel:
-    """The default tongue: rest mesh, vocal-tract contours, muscle layout and parameters."""
+    """A tongue: rest mesh, vocal-tract contours, muscle layout and parameters (frozen).
+
+    Build the shipped tongue with :meth:`default` and a SPEECHart speaker's with
+    :meth:`from_speechart`; :meth:`with_params` changes parameters.
+
+    Attributes
+    ----------
+    mesh : tongue_ti.geometry.Mesh
+        The rest mesh: 221 nodes (mm) as 17 columns × 13 rows, node id 13·column + row, and 192
+        quads.
+    vocal_tract : tongue_ti.geometry.VocalTract
+        The contours: hard palate and velum (the contact surface), pharyngeal wall and others
+        (mm).
+    muscles : tongue_ti.muscles.MuscleLayout
+        The seven muscles' macro-fibres, element sets and rest lengths.
+    params : ModelParams
+        Physical and numerical parameters.
+    source : str or None
+        The SPEECHart file the tongue was read from; None for the default tongue.
+    """
 
     mesh: geometry.Mesh
     vocal_tract: geometry.VocalTract
@@ -329,6 +477,8 @@ class TongueModel:
         return tuple(self.params.rho_n_per_mm2 * self.muscles.cross_section_mm2[m] for m in MUSCLES)
 
     def force_cap_n(self):
+        """Maximal force (N) of each muscle, GGp … VERT: ``force_cap_n_per_mm2`` × its
+        cross-section."""
         from .muscles import MUSCLES
 
         return tuple(self.params.force_cap_n_per_mm2 * self.muscles.cross_section_mm2[m]
@@ -336,17 +486,37 @@ class TongueModel:
 
     @staticmethod
     def default() -> "TongueModel":
+        """The shipped tongue with the default :class:`ModelParams` (built once, then shared:
+        it is immutable)."""
         return _default_model()
 
     @staticmethod
     def from_speechart(path, params: ModelParams | None = None) -> "TongueModel":
-        """A speaker's tongue from a SPEECHart model file: its mesh (the file's node order is
-        this one's, node id 13·column + row), its vocal tract (palate = ``upperIncisorPalate``
-        from the incisor edge + ``velum``, front to back) and the shipped muscle layout by node
-        index with its bony origins at the speaker's landmarks (styloid = ``xyStyloidProcess``,
-        hyoid_HG = ``xyHyoB``, hyoid_IL = ``xyHyoA``); :mod:`tongue_ti.speechart`.  A file that
-        is not such a model raises :class:`tongue_ti.speechart.SpeechartError` naming the file
-        and the field."""
+        """A speaker's tongue from a SPEECHart model file.
+
+        Its mesh (the file's node order is this one's, node id 13·column + row), its vocal
+        tract (palate = ``upperIncisorPalate`` from the incisor edge + ``velum``, front to
+        back) and the shipped muscle layout by node index with its bony origins at the
+        speaker's landmarks (styloid = ``xyStyloidProcess``, hyoid_HG = ``xyHyoB``, hyoid_IL =
+        ``xyHyoA``); the reader is :mod:`tongue_ti.speechart`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            A SPEECHart ``*_model.xml`` file (see :func:`tongue_ti.speakers.speaker_files`).
+        params : ModelParams, optional
+            The parameters (default: ``ModelParams()``).
+
+        Returns
+        -------
+        TongueModel
+            The speaker's tongue, ``source`` the file's absolute path.
+
+        Raises
+        ------
+        tongue_ti.speechart.SpeechartError
+            When the file is not such a model (the message names the file and the field).
+        """
         from . import muscles, speechart
 
         mesh, vocal_tract, bony = speechart.load_speechart(path)
@@ -360,6 +530,23 @@ class TongueModel:
                            source=str(Path(path).resolve()))
 
     def with_params(self, **changes) -> "TongueModel":
+        """The same tongue with some parameters changed.
+
+        Parameters
+        ----------
+        **changes
+            :class:`ModelParams` field names and their new values.
+
+        Returns
+        -------
+        TongueModel
+            A new model; this one is unchanged.
+
+        Raises
+        ------
+        tongue_ti.errors.UnknownNameError
+            When a name is not a :class:`ModelParams` field.
+        """
         return replace(self, params=self.params.replace(**changes))
 
 

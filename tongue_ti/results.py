@@ -40,7 +40,7 @@ import numpy as np
 
 from .muscles import MUSCLES
 
-TRACKED_LABELS = ("node 1", "node 2", "node 3", "node 4")  # front to back
+N_TRACKED = 4  # tracked nodes 1-4, front to back (model.TRACKED_COLUMNS)
 CLOSURE_GAP_S = 0.015  # contact gaps up to this long do not end a closure (a bounce)
 CLOSURE_DISTANCE_MM = 0.1  # a dorsal node within 0.1 mm of the palate touches it (module docstring)
 # a loop smaller than either has no orientation (module docstring, *loop orientation*)
@@ -50,15 +50,46 @@ LOOP_MIN_EXTENT_MM = 0.1
 
 @dataclass(eq=False)
 class SimulationResult:
-    """Arrays of one simulation (T records).
+    """The records of one simulation (T records, every 1 ms by default) and its measures.
 
-    ``time_s`` (T,); ``nodes_mm`` (T, 221, 2); ``muscle_force_n`` (T, 7) in the order
-    GGp, GGa, HG, STY, SL, IL, VERT; ``contact_force_n`` (T, 221) normal palate force per node
-    (zero off the dorsum); ``penetration_mm`` (T, 221); ``youngs_modulus_pa`` (T, 192);
-    ``tracked_nodes`` the four node ids front to back; ``dt_s`` the integration step;
-    ``lambda_mm`` (T, 7) the command; ``closure_s`` (onset, release) or (nan, nan);
-    ``palate_distance_mm`` (T,) the smallest signed distance of a dorsal node to the palate
-    (negative: penetration; None without a palate or from files written before it existed).
+    What :func:`tongue_ti.simulate` returns, and :meth:`load` reads back.  The measures
+    (:attr:`closure_s`, :meth:`forward_slide_mm`, :meth:`loop_orientation`, …) follow the
+    definitions of the module docstring; :attr:`ok` and :meth:`quality_warnings` say how far
+    to trust the run.
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        (T,) record times (s).
+    nodes_mm : numpy.ndarray
+        (T, N, 2) node positions (mm; N = 221 for the default mesh).
+    muscle_force_n : numpy.ndarray
+        (T, 7) each muscle's force (N), in the order GGp, GGa, HG, STY, SL, IL, VERT.
+    contact_force_n : numpy.ndarray
+        (T, N) normal palate force on each node (N; zero off the dorsum).
+    penetration_mm : numpy.ndarray
+        (T, N) each node's penetration into the palate (mm; > 0 in contact).
+    youngs_modulus_pa : numpy.ndarray
+        (T, n_elements) each element's Young's modulus (Pa), stiffened by activation.
+    lambda_mm : numpy.ndarray
+        (T, 7) the command: each muscle's threshold length λ (mm).
+    tracked_nodes : tuple of int
+        The four tracked node ids of Figures 6–9, front to back (node 1 … node 4).
+    dt_s : float
+        The integration time step (s).
+    sequence : str
+        The sequence simulated ("aka"; "" for a command given otherwise).
+    palate : bool
+        Whether tongue–palate contact was on.
+    config : dict
+        The run's settings (``config["params"]``: the :class:`~tongue_ti.model.ModelParams`
+        fields; timing, targets), what :func:`tongue_ti.config.config_from_result` writes.
+    stats : dict
+        Solver statistics (steps, CG and Newton iterations, the worst Gauss-point Jacobian
+        ratio, and for a partial result the failure).
+    palate_distance_mm : numpy.ndarray or None
+        (T,) the smallest signed distance of a dorsal node to the palate (mm; negative:
+        penetration); None without a palate or from files written before it existed.
     """
 
     time_s: np.ndarray
@@ -179,25 +210,53 @@ class SimulationResult:
         return ends[0]
 
     def tracked_path_mm(self, node=None) -> np.ndarray:
-        """(T, 4, 2) positions of the tracked nodes, or (T, 2) of one node id."""
+        """Positions of the tracked nodes over the run.
+
+        Parameters
+        ----------
+        node : int, optional
+            One node id (any node, not only a tracked one).
+
+        Returns
+        -------
+        numpy.ndarray
+            (T, 4, 2) positions (mm) of the tracked nodes, front to back, or (T, 2) of ``node``.
+        """
         ids = list(self.tracked_nodes) if node is None else node
         return self.nodes_mm[:, ids]
 
     def tracked_speed_mm_s(self) -> np.ndarray:
-        """(T, 4) speed of each tracked node (mm/s), central differences of the records."""
+        """Speed of each tracked node.
+
+        Returns
+        -------
+        numpy.ndarray
+            (T, 4) speeds (mm/s), by central differences of the records.
+        """
         return np.linalg.norm(np.gradient(self.tracked_path_mm(), self.time_s, axis=0), axis=2)
 
     def slide_mm(self) -> np.ndarray:
-        """(4, 2) displacement of each tracked node from closure onset to release (NaN without
-        closure)."""
+        """Displacement of each tracked node from closure onset to release.
+
+        Returns
+        -------
+        numpy.ndarray
+            (4, 2) displacements (mm; x + backward, y + up); NaN without closure.
+        """
         ends = self._closure_ends()
         if ends is None:
             return np.full((len(self.tracked_nodes), 2), np.nan)
         return ends[2] - ends[1]
 
     def slide_path_length_mm(self) -> np.ndarray:
-        """(4,) path length (mm) of each tracked node from closure onset to release: how far it
-        travelled, whatever the direction (not the slide, :meth:`forward_slide_mm`)."""
+        """How far each tracked node travelled from closure onset to release, whatever the
+        direction (not the slide: :meth:`forward_slide_mm`).
+
+        Returns
+        -------
+        numpy.ndarray
+            (4,) path lengths (mm); NaN without closure.
+        """
         ends = self._closure_ends()
         if ends is None:
             return np.full(len(self.tracked_nodes), np.nan)
@@ -206,32 +265,61 @@ class SimulationResult:
         return np.linalg.norm(np.diff(p, axis=0), axis=2).sum(axis=0)
 
     def forward_slide_mm(self) -> np.ndarray:
-        """(4,) **the slide**: each tracked node's forward (−x) displacement (mm) from closure
-        onset to release, the closure being the contact of any dorsal node with the palate;
-        > 0 forward, < 0 backward, NaN without closure.  Every claim, table and figure uses this
-        one measure: its sign is the slide's direction, its magnitude the slide's size
-        (docs/model.md, Measured outcomes); :meth:`slide_path_length_mm` is the distance
-        travelled."""
+        """**The slide**: each tracked node's forward (−x) displacement from closure onset to
+        release, the closure being the contact of any dorsal node with the palate.
+
+        Every claim, table and figure uses this one measure: its sign is the slide's direction,
+        its magnitude the slide's size (docs/model.md, Measured outcomes);
+        :meth:`slide_path_length_mm` is the distance travelled.
+
+        Returns
+        -------
+        numpy.ndarray
+            (4,) slides (mm), node 1 … node 4: > 0 forward, < 0 backward; NaN without closure.
+        """
         return -self.slide_mm()[:, 0]
 
     def signed_loop_area_mm2(self) -> np.ndarray:
-        """(4,) shoelace area of each tracked node's whole path (closed back to its start);
-        positive = counter-clockwise = forward loop in this frame."""
+        """Signed (shoelace) area of each tracked node's whole path, closed back to its start.
+
+        Returns
+        -------
+        numpy.ndarray
+            (4,) areas (mm²): positive is counter-clockwise, the forward loop in this frame.
+        """
         p = self.tracked_path_mm()
         x, y = p[..., 0], p[..., 1]
         return 0.5 * np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0)
 
     def loop_orientation(self) -> list:
-        """'counter-clockwise' (forward loop), 'clockwise' or 'none' per tracked node: 'none'
-        when the path's |signed area| is below LOOP_MIN_AREA_MM2 or its extent (the larger side
-        of its bounding box) below LOOP_MIN_EXTENT_MM (module docstring)."""
+        """The orientation of each tracked node's loop.
+
+        Returns
+        -------
+        list of str
+            Per tracked node, front to back: "counter-clockwise" (the forward loop),
+            "clockwise" or "none", the last when the path's absolute signed area is below
+            :data:`LOOP_MIN_AREA_MM2` or its extent (the larger side of its bounding box) below
+            :data:`LOOP_MIN_EXTENT_MM` (module docstring).
+        """
         extent = np.ptp(self.tracked_path_mm(), axis=0).max(axis=-1)
         return ["none" if not (abs(a) >= LOOP_MIN_AREA_MM2 and e >= LOOP_MIN_EXTENT_MM)
                 else "counter-clockwise" if a > 0 else "clockwise"
                 for a, e in zip(self.signed_loop_area_mm2(), extent)]
 
     def first_move_after_release_mm(self, window_s=0.02) -> np.ndarray:
-        """(4, 2) displacement of each tracked node during ``window_s`` after release."""
+        """Displacement of each tracked node just after the release.
+
+        Parameters
+        ----------
+        window_s : float
+            How long after the release (s; 0.02).
+
+        Returns
+        -------
+        numpy.ndarray
+            (4, 2) displacements (mm); NaN without closure.
+        """
         ends = self._closure_ends()
         if ends is None:
             return np.full((len(self.tracked_nodes), 2), np.nan)
@@ -240,11 +328,13 @@ class SimulationResult:
         return self.tracked_path_mm()[j] - p_off
 
     def max_penetration_mm(self) -> float:
+        """The largest penetration of any node into the palate over the run (mm)."""
         return float(self.penetration_mm.max())
 
     def penetration_oscillation_mm(self) -> float:
-        """Largest peak-to-peak swing of a contacting node's penetration over 5 ms windows
-        during closure (the contact 'oscillation' of paper §2.2.4)."""
+        """The contact's "oscillation" of paper §2.2.4: the largest peak-to-peak swing (mm) of
+        a contacting node's penetration over 5 ms windows during the closure (0 without
+        closure)."""
         idx = self.closure_index
         if idx is None:
             return 0.0
@@ -260,9 +350,14 @@ class SimulationResult:
         return worst
 
     def peak_muscle_force_n(self) -> dict:
+        """{muscle: its largest force over the run (N)}, GGp … VERT."""
         return {m: float(self.muscle_force_n[:, k].max()) for k, m in enumerate(MUSCLES)}
 
     def summary(self) -> dict:
+        """The run's main measures as a JSON-able dict: sequence, palate, dt_s, the
+        :meth:`quality` fields, ``closure_onset_ms`` / ``closure_release_ms``, ``slide_mm``,
+        ``forward_slide_mm``, ``loop_orientation``, ``peak_muscle_force_n`` (N) and
+        ``max_penetration_mm``."""
         on, off = self.closure_s
         return {
             "sequence": self.sequence, "palate": self.palate, "dt_s": self.dt_s, **self.quality(),
@@ -370,33 +465,94 @@ class SimulationResult:
         return summary_row(self)
 
     def to_csv(self, path):
-        """Time series CSV: time, tracked nodes x/y (mm), muscle forces (N) and λ (mm), contact."""
+        """Write the time series as CSV (:func:`tongue_ti.export.write_csv`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The CSV file: one row per record with the time, the tracked nodes' x/y (mm), the
+            muscle forces (N) and λ (mm), and the contact.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .export import write_csv
 
         return write_csv(self, path)
 
     def to_ema_csv(self, path, sample_rate_hz=None):
-        """The tracked nodes as virtual EMA sensors T1–T4 (front to back), optionally resampled."""
+        """Write the tracked nodes as virtual EMA sensors T1–T4, front to back
+        (:func:`tongue_ti.export.write_ema_csv`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The CSV file.
+        sample_rate_hz : float, optional
+            Resample to this rate (Hz); default: the records' own times.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .export import write_ema_csv
 
         return write_ema_csv(self, path, sample_rate_hz=sample_rate_hz)
 
     def to_vtk(self, directory, every=1):
-        """A ParaView time series (``.pvd`` + ``.vtu`` frames) in ``directory``; needs meshio."""
+        """Write a ParaView time series (``.pvd`` + ``.vtu`` frames); needs meshio
+        (:func:`tongue_ti.export.write_vtk`).
+
+        Parameters
+        ----------
+        directory : str or pathlib.Path
+            The folder to write into.
+        every : int
+            Write every ``every``-th record (1: all).
+
+        Returns
+        -------
+        pathlib.Path
+            The ``.pvd`` file.
+        """
         from .export import write_vtk
 
         return write_vtk(self, directory, every=every)
 
     def to_xdmf(self, path, every=1):
-        """One XDMF file for ParaView (first-frame geometry + displacement); needs meshio."""
+        """Write one XDMF file for ParaView (first-frame geometry + displacement); needs meshio
+        (:func:`tongue_ti.export.write_xdmf`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.xdmf`` file (data inline, no HDF5 file).
+        every : int
+            Write every ``every``-th record (1: all).
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .export import write_xdmf
 
         return write_xdmf(self, path, every=every)
 
     # -- persistence --------------------------------------------------------------------------
     def save(self, path):
-        """Write a .npz (arrays exact, metadata as JSON); a partial result says so in its
-        metadata (``partial``, ``failed_at_ms``)."""
+        """Write the result as a .npz archive (arrays exact, metadata as JSON).
+
+        A partial result says so in its metadata (``partial``, ``failed_at_ms``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file (NumPy adds ``.npz`` when the name lacks it).
+        """
         meta = {"tracked_nodes": list(map(int, self.tracked_nodes)), "dt_s": self.dt_s,
                 "sequence": self.sequence, "palate": self.palate, "config": self.config,
                 "stats": self.stats}
@@ -414,9 +570,25 @@ class SimulationResult:
 
     @staticmethod
     def load(path) -> "SimulationResult":
-        """The result saved at ``path`` by :meth:`save`.  A missing file, a file that is not a
-        .npz archive (a text file, a truncated download) or an archive of other arrays raises
-        :class:`~tongue_ti.errors.InputError` naming the file and what was expected."""
+        """Read a result written by :meth:`save` (or ``tongue-ti simulate --out``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The .npz file.
+
+        Returns
+        -------
+        SimulationResult
+
+        Raises
+        ------
+        tongue_ti.errors.InputError
+            For a missing file, a file that is not a .npz archive (a text file, a truncated
+            download), an archive of other arrays, or arrays that do not fit together (shapes,
+            non-finite values, times that do not increase); the message names the file and
+            what was expected.
+        """
         import zipfile
         import zlib
 
@@ -515,9 +687,9 @@ def _record_problem(result) -> str | None:
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (np.isfinite(dt) and dt > 0):
         return f"has dt_s={dt!r}: expected a time step > 0 s"
     tracked = result.tracked_nodes
-    if (len(tracked) != len(TRACKED_LABELS)
+    if (len(tracked) != N_TRACKED
             or not all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n < N
                        for n in tracked)):
-        return (f"has tracked_nodes {list(tracked)}: expected {len(TRACKED_LABELS)} node ids "
+        return (f"has tracked_nodes {list(tracked)}: expected {N_TRACKED} node ids "
                 f"in [0, {N})")
     return None
