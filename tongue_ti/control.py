@@ -32,7 +32,31 @@ MAX_TOTAL_MS = 60_000.0  # the longest sequence a run accepts (its records are k
 
 @dataclass(frozen=True)
 class Timing:
-    """Table I of the paper (ms): V1 hold, V1→[k] transition, [k] hold, [k]→V2, V2 hold."""
+    """The durations of a V1-[k]-V2 sequence (ms), Table I of the paper by default.
+
+    λ is held at V1's target, moves at a constant rate to the [k] target, is held, and moves on
+    to V2's target, all muscles together.  :meth:`from_any` builds one from a dict with short
+    keys.
+
+    Attributes
+    ----------
+    v1_hold_ms : float
+        V1 held (150 ms).
+    vc_transition_ms : float
+        V1 → [k] (30 ms).
+    k_hold_ms : float
+        [k] held (100 ms).
+    cv_transition_ms : float
+        [k] → V2 (30 ms).
+    v2_hold_ms : float
+        V2 held (150 ms).
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        On construction, for a duration that is not a finite number ≥ 0 ms or a total outside
+        (0, 60 000] ms.
+    """
 
     v1_hold_ms: float = 150.0
     vc_transition_ms: float = 30.0
@@ -50,21 +74,49 @@ class Timing:
 
     @property
     def total_ms(self) -> float:
+        """The whole sequence's duration (ms)."""
         return (self.v1_hold_ms + self.vc_transition_ms + self.k_hold_ms
                 + self.cv_transition_ms + self.v2_hold_ms)
 
     def knots_s(self):
-        """Times (s) of the six λ knots: V1, V1, k, k, V2, V2."""
+        """The times of the six λ knots: V1, V1, k, k, V2, V2.
+
+        Returns
+        -------
+        numpy.ndarray
+            (6,) times (s) from the sequence's start.
+        """
         edges = np.cumsum([0.0, self.v1_hold_ms, self.vc_transition_ms, self.k_hold_ms,
                            self.cv_transition_ms, self.v2_hold_ms])
         return edges * 1e-3
 
     @staticmethod
     def from_any(timing, base=None) -> "Timing":
-        """``None`` (Table I), a Timing, or a dict of Timing fields (short keys ``hold``/``trans``
-        set both vowel holds / both transitions; ``k_hold`` the consonant hold) on top of
-        ``base`` (default Table I).  A short key and a field it sets, given different values
-        (``{"hold": 100, "v1_hold_ms": 200}``), are a conflict: an InputError naming both."""
+        """A Timing from any of the forms the API accepts.
+
+        Parameters
+        ----------
+        timing : None, Timing or dict
+            None (``base``), a Timing (returned as it is), or a dict of Timing fields in ms;
+            the short keys ``hold`` (both vowel holds), ``trans`` (both transitions) and
+            ``k_hold`` (the consonant hold) set several fields at once.
+        base : Timing, optional
+            What the dict changes (default: Table I).
+
+        Returns
+        -------
+        Timing
+
+        Raises
+        ------
+        tongue_ti.errors.UnknownNameError
+            For a key that is neither a field nor a short key.
+        tongue_ti.errors.InputError
+            For a duration that is not a finite number ≥ 0 ms, or a short key and a field it sets
+            given different values (``{"hold": 100, "v1_hold_ms": 200}``; the message names both).
+        tongue_ti.errors.InputTypeError
+            When ``timing`` is none of the three forms.
+        """
         if timing is None:
             return base or Timing()
         if isinstance(timing, Timing):
@@ -99,6 +151,18 @@ TIMING_ALIASES = {"hold": ("v1_hold_ms", "v2_hold_ms"),
 
 @dataclass(frozen=True)
 class Sequence:
+    """A parsed V1-[k]-V2 sequence (:func:`parse_sequence`).
+
+    Attributes
+    ----------
+    v1, v2 : str
+        The vowels' target names ("a", "i" or "u").
+    consonant_target : str
+        The [k] target: "k_front" or "k_back".
+    text : str
+        The sequence as given, lower case ("aka").
+    """
+
     v1: str
     consonant_target: str
     v2: str
@@ -106,10 +170,34 @@ class Sequence:
 
 
 def parse_sequence(sequence: str, k_target: str | None = None) -> Sequence:
-    """``"aka"`` → Sequence(v1="a", consonant_target="k_back", v2="a").
+    """Parse a V1-[k]-V2 sequence string.
 
-    The front [k] target follows V1 = [i], the back one any other V1, unless ``k_target``
-    ("k_front" or "k_back") says otherwise.
+    Parameters
+    ----------
+    sequence : str
+        Three letters: a vowel (a, i, u), ``k``, a vowel; case and surrounding spaces are
+        ignored.
+    k_target : {"k_front", "k_back"}, optional
+        The [k] target; by default the front one after V1 = [i] and the back one after any
+        other V1.
+
+    Returns
+    -------
+    Sequence
+
+    Raises
+    ------
+    tongue_ti.errors.InputTypeError
+        When ``sequence`` is not a string.
+    ValueError
+        For any other string (the message names an unknown phoneme) or ``k_target``.
+
+    Examples
+    --------
+    >>> parse_sequence("aka")
+    Sequence(v1='a', consonant_target='k_back', v2='a', text='aka')
+    >>> parse_sequence("iku").consonant_target
+    'k_front'
     """
     if not isinstance(sequence, str):
         raise InputTypeError("sequence", sequence, "a V1-k-V2 string like 'aka'",
@@ -137,16 +225,51 @@ REST_MATCH_MM = 1e-3
 
 
 def load_targets(path=None) -> dict:
-    """{name: λ (7,) mm} from ``data/targets.json`` (or a targets file of the same layout)."""
+    """The targets of a targets file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A targets file (JSON, the layout of ``tongue_ti/data/targets.json``, which is the
+        default).
+
+    Returns
+    -------
+    dict
+        {target name: (7,) λ (mm), GGp … VERT}.
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        When the file is not a targets file (:func:`target_document`).
+    """
     doc = target_document(path)
     return {name: np.array([entry["lambda_mm"][m] for m in MUSCLES], float)
             for name, entry in doc["targets"].items()}
 
 
 def target_document(path=None) -> dict:
-    """The parsed targets file (default ``data/targets.json``).  A file written by
-    ``python -m tongue_ti.calibration --speaker`` has the same layout.  A file that is not one
-    raises an :class:`InputError` naming the file and what is missing."""
+    """A targets file, parsed and checked.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        The file (default: the shipped ``tongue_ti/data/targets.json``); one written by
+        ``python -m tongue_ti.calibration --speaker`` has the same layout.
+
+    Returns
+    -------
+    dict
+        The JSON document: ``targets`` ({name: {"lambda_mm": {muscle: λ}}, …}),
+        ``rest_lambda_mm`` ({muscle: rest λ}) and whatever else the file holds.
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        When the file is missing, not JSON, or lacks a table (the message names the file and
+        what is missing); :class:`~tongue_ti.errors.UnknownNameError` for an unknown target
+        name.
+    """
     p = Path(path or TARGETS_PATH)
     what = f"targets file {str(p)!r}"
     if not p.is_file():
@@ -191,18 +314,43 @@ def target_document(path=None) -> dict:
 
 
 def target_fractions(path=None) -> dict:
-    """{name: λ / rest λ (7,)} of a targets file: how its targets carry over to a tongue with
-    other rest lengths (a speaker, ``TongueModel.from_speechart``)."""
+    """How a targets file's targets carry over to a tongue with other rest lengths (a speaker,
+    :meth:`tongue_ti.TongueModel.from_speechart`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        The targets file (default: the shipped one).
+
+    Returns
+    -------
+    dict
+        {target name: (7,) λ / rest λ}.
+    """
     doc = target_document(path)
     rest = np.array([doc["rest_lambda_mm"][m] for m in MUSCLES], float)
     return {name: lam / rest for name, lam in load_targets(path).items()}
 
 
 def targets_for_rest(rest_lambda_mm, path=None) -> dict:
-    """{name: λ (7,) mm} of a targets file for a tongue whose rest λ are ``rest_lambda_mm``:
-    the stored λ when the file was made for these rest lengths (within ``REST_MATCH_MM``),
-    otherwise each λ as the same fraction of that muscle's rest λ (the first guess for a
-    speaker: ``λ_file / rest_file × rest``)."""
+    """A targets file's targets for a tongue with the given rest λ.
+
+    The stored λ when the file was made for these rest lengths (within
+    :data:`REST_MATCH_MM`), otherwise each λ as the same fraction of that muscle's rest λ
+    (the first guess for a speaker: λ_file / rest_file × rest).
+
+    Parameters
+    ----------
+    rest_lambda_mm : array_like
+        (7,) the tongue's rest λ (mm).
+    path : str or pathlib.Path, optional
+        The targets file (default: the shipped one).
+
+    Returns
+    -------
+    dict
+        {target name: (7,) λ (mm)}.
+    """
     doc = target_document(path)
     rest_file = np.array([doc["rest_lambda_mm"][m] for m in MUSCLES], float)
     rest = np.asarray(rest_lambda_mm, float)
@@ -223,7 +371,26 @@ def targets_for_rest(rest_lambda_mm, path=None) -> dict:
 
 
 def as_lambda_vector(value, name="target") -> np.ndarray:
-    """A λ vector from an array of 7 or a {muscle: λ} dict (missing muscles are an error)."""
+    """A λ vector from either of its two forms.
+
+    Parameters
+    ----------
+    value : array_like or dict
+        7 numbers (GGp … VERT) or a {muscle: λ} dict naming every muscle.
+    name : str
+        What the value is, for error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        (7,) λ (mm).
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        For a missing or unknown muscle, a wrong count or a value that is not a number
+        (a string such as "30" is refused, not converted).
+    """
     if isinstance(value, dict):
         unknown = sorted(set(value) - set(MUSCLES))
         if unknown:
@@ -247,6 +414,28 @@ def as_lambda_vector(value, name="target") -> np.ndarray:
 
 
 def check_lambda(lam, rest_lambda_mm, name="target"):
+    """A λ vector checked against the allowed range.
+
+    Parameters
+    ----------
+    lam : array_like or dict
+        The λ vector (:func:`as_lambda_vector`'s forms).
+    rest_lambda_mm : array_like
+        (7,) the tongue's rest λ (mm).
+    name : str
+        What the value is, for error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        (7,) λ (mm).
+
+    Raises
+    ------
+    ValueError
+        For a non-finite λ or one outside :data:`LAMBDA_RANGE_OF_REST` × its rest λ (the
+        message gives the range in mm).
+    """
     lam = as_lambda_vector(lam, name)
     if not np.all(np.isfinite(lam)):
         bad = [MUSCLES[i] for i in np.nonzero(~np.isfinite(lam))[0]]
@@ -262,11 +451,29 @@ def check_lambda(lam, rest_lambda_mm, name="target"):
 
 
 def resolve_targets(targets, rest_lambda_mm) -> dict:
-    """The shipped targets for a tongue with rest λ ``rest_lambda_mm`` (as stored for the
-    default tongue, carried over as fractions of rest λ to any other, :func:`targets_for_rest`)
-    updated with ``targets`` ({name: λ vector or {muscle: λ}}), or those of a targets file
-    (``targets`` a path, e.g. one written by ``python -m tongue_ti.calibration --speaker``),
-    checked."""
+    """The five targets of a run, checked.
+
+    Parameters
+    ----------
+    targets : None, dict, str or os.PathLike
+        None (the shipped targets), a dict {target name: λ vector or {muscle: λ}} that
+        updates them, or the path of a targets file (e.g. one written by
+        ``python -m tongue_ti.calibration --speaker``).
+    rest_lambda_mm : array_like
+        (7,) the tongue's rest λ (mm): the shipped targets are stored for the default
+        tongue and carried over to any other as fractions of rest λ (:func:`targets_for_rest`).
+
+    Returns
+    -------
+    dict
+        {target name: (7,) λ (mm)} for "a", "i", "u", "k_front", "k_back".
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        For an unknown target name, a file without all five targets, or a λ out of range
+        (:func:`check_lambda`).
+    """
     if isinstance(targets, (str, PathLike)):
         out = targets_for_rest(rest_lambda_mm, targets)
         missing = [n for n in TARGET_NAMES if n not in out]
@@ -291,7 +498,24 @@ def resolve_targets(targets, rest_lambda_mm) -> dict:
 
 
 def sequence_schedule(seq: Sequence, targets: dict, timing: Timing):
-    """(knot times s (6,), λ at the knots (6, 7)) for a V1-[k]-V2 sequence."""
+    """The λ knots of a sequence.
+
+    Parameters
+    ----------
+    seq : Sequence
+        The sequence (:func:`parse_sequence`).
+    targets : dict
+        {target name: (7,) λ (mm)} (:func:`resolve_targets`).
+    timing : Timing
+        The durations.
+
+    Returns
+    -------
+    times_s : numpy.ndarray
+        (6,) knot times (s).
+    lambda_mm : numpy.ndarray
+        (6, 7) λ at the knots (mm); λ moves linearly between them.
+    """
     for name in (seq.v1, seq.consonant_target, seq.v2):
         if name not in targets:
             raise UnknownNameError("target", name, ", ".join(sorted(targets)), "is not a known target")
@@ -311,15 +535,47 @@ def _shift_vector(direction):
 
 
 def shifted_target(lam_mm, shift_mm, direction="backward"):
-    """λ (7,) shifted by ``shift_mm`` along the GGp/STY balance ('backward': λ_STY −s,
-    λ_GGp +s; 'forward': the opposite)."""
+    """A target shifted along the GGp/STY balance (Figures 12–13, sweeps).
+
+    Parameters
+    ----------
+    lam_mm : array_like
+        (7,) the target's λ (mm).
+    shift_mm : float
+        The shift (mm).
+    direction : {"backward", "forward"}
+        "backward": λ_STY − shift, λ_GGp + shift (more STY, less GGp); "forward" the opposite.
+
+    Returns
+    -------
+    numpy.ndarray
+        (7,) the shifted λ (mm).
+    """
     if direction not in ("backward", "forward"):
         raise ValueError(f"direction={direction!r}: allowed 'backward', 'forward'")
     return np.asarray(lam_mm, float) + shift_mm * _shift_vector(direction)
 
 
 def max_shift_mm(lam_mm, rest_lambda_mm, direction="backward", margin=0.02):
-    """Largest shift keeping λ_GGp and λ_STY inside the allowed range (× rest λ, with margin)."""
+    """The largest shift of :func:`shifted_target` that keeps λ_GGp and λ_STY inside the allowed
+    range.
+
+    Parameters
+    ----------
+    lam_mm : array_like
+        (7,) the target's λ (mm).
+    rest_lambda_mm : array_like
+        (7,) the rest λ (mm).
+    direction : {"backward", "forward"}
+        The shift's direction.
+    margin : float
+        Kept clear of the range's ends, as a fraction of rest λ (0.02).
+
+    Returns
+    -------
+    float
+        The shift (mm, ≥ 0).
+    """
     lo = np.asarray(rest_lambda_mm) * (LAMBDA_RANGE_OF_REST[0] + margin)
     hi = np.asarray(rest_lambda_mm) * (LAMBDA_RANGE_OF_REST[1] - margin)
     d = _shift_vector(direction)
