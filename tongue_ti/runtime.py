@@ -20,6 +20,9 @@ os.environ.setdefault("TI_SKIP_VERSION_CHECK", "on")
 
 
 def cache_dir() -> Path:
+    """The folder of Taichi's offline kernel cache: ``$XDG_CACHE_HOME/tongue_ti/taichi``, else
+    ``~/.cache/tongue_ti/taichi``.
+    """
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "tongue_ti" / "taichi"
 
@@ -31,8 +34,20 @@ STALE_CACHE_LOCK_S = 600.0
 
 
 def clear_stale_cache_lock(path, max_age_s=STALE_CACHE_LOCK_S) -> bool:
-    """Remove ``path``/ticache.lock when it is older than ``max_age_s`` (a killed process's);
-    returns whether it did."""
+    """Remove a lock file that a killed process left in Taichi's kernel cache.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The cache folder (:func:`cache_dir`).
+    max_age_s : float
+        A ``ticache.lock`` older than this (s) is removed.
+
+    Returns
+    -------
+    bool
+        Whether a lock was removed.
+    """
     import time
 
     lock = Path(path) / "ticache.lock"
@@ -46,10 +61,35 @@ def clear_stale_cache_lock(path, max_age_s=STALE_CACHE_LOCK_S) -> bool:
 
 
 def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, **kwargs):
-    """Start Taichi for tongue_ti (float64).
+    """Start Taichi for tongue_ti, in float64, its banners silenced.
 
-    ``arch``: ``"cpu"`` or ``"gpu"`` (CUDA/Vulkan/Metal, whichever Taichi finds).  Extra keyword
-    arguments go to ``ti.init``.  Returns the Taichi arch actually used.
+    The first simulation calls it with the defaults when nobody did.  Calling it again with the
+    same settings does nothing.
+
+    Parameters
+    ----------
+    arch : {"cpu", "gpu"}
+        "gpu" is CUDA, Vulkan or Metal, whichever Taichi finds.
+    debug : bool
+        Taichi's debug mode (bounds checks; slow).
+    offline_cache : bool
+        Keep compiled kernels in :func:`cache_dir` (a fresh process then starts in seconds,
+        not the ≈ 20 s of compiling).
+    **kwargs
+        Passed on to ``taichi.init``.
+
+    Returns
+    -------
+    taichi arch
+        The arch Taichi actually uses.
+
+    Raises
+    ------
+    ValueError
+        For another ``arch``.
+    RuntimeError
+        When Taichi already runs with other settings: restarting it would invalidate every
+        live simulator (call :func:`reset` first).
     """
     import taichi as ti
 
@@ -83,13 +123,15 @@ def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, 
 
 
 def ensure_init():
-    """Start Taichi on the CPU with defaults unless the user already called :func:`init`."""
+    """Start Taichi on the CPU with the defaults unless :func:`init` already ran."""
     if not _state["initialized"]:
         init("cpu")
 
 
 def reset():
-    """Shut Taichi down (fields and simulators become invalid); the next use re-initialises."""
+    """Shut Taichi down; its fields and every simulator become invalid, and the next use starts it
+    again.
+    """
     if _state["initialized"]:
         import taichi as ti
 
@@ -98,4 +140,5 @@ def reset():
 
 
 def is_initialized() -> bool:
+    """Whether Taichi is running (:func:`init` ran and :func:`reset` did not follow)."""
     return _state["initialized"]
