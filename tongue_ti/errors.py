@@ -15,7 +15,27 @@ __all__ = ["InputError", "InputTypeError", "UnknownNameError", "QualityWarning",
 
 
 class InputError(ValueError):
-    """A bad value: ``parameter``, ``value`` (as given) and ``allowed`` (text)."""
+    """A bad input value; the message says what was given and what is allowed.
+
+    The message reads ``parameter=value problem; allowed: allowed``, so that a user (or the
+    CLI's one-line message) can fix the call without a traceback.  A ``ValueError``.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name as the caller knows it (``"dt_s"``, ``"timing_ms['hold']"``).
+    value : object
+        The value as given.
+    allowed : str
+        What is allowed, in words.
+    problem : str, optional
+        What is wrong with the value (default "is not allowed").
+
+    Attributes
+    ----------
+    parameter, value, allowed
+        As given.
+    """
 
     def __init__(self, parameter: str, value, allowed: str, problem: str | None = None):
         self.parameter, self.value, self.allowed = parameter, value, allowed
@@ -24,19 +44,48 @@ class InputError(ValueError):
 
 
 class InputTypeError(InputError, TypeError):
-    """A value of the wrong kind (a string where a number belongs, …)."""
+    """A value of the wrong kind (a string where a number belongs, …): an :class:`InputError` and
+    a ``TypeError``.
+    """
 
 
 class UnknownNameError(InputError, KeyError):
     """A name that is not one of the allowed ones (a model parameter, timing key, muscle,
-    target); also a ``KeyError``, as these were before."""
+    target): an :class:`InputError` and a ``KeyError``, as these were before.
+    """
 
     __str__ = BaseException.__str__  # (KeyError's would quote the message)
 
 
 def check_real(parameter: str, value, allowed: str = "a finite number", *,
                lo: float | None = None, hi: float | None = None, finite: bool = True) -> float:
-    """``value`` as a float when it is a real number (not a string or bool) within [lo, hi]."""
+    """A real number checked.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the message.
+    value : object
+        The value as given.
+    allowed : str
+        What is allowed, in words, for the message.
+    lo, hi : float, optional
+        Bounds (inclusive).
+    finite : bool
+        Refuse ±inf too (NaN is always refused).
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    InputTypeError
+        For a value that is not a real number (a string, a bool).
+    InputError
+        For NaN, an infinity (with ``finite``) or a value outside [lo, hi].
+    """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputTypeError(parameter, value, allowed, f"is a {type(value).__name__}, not a number")
     x = float(value)
@@ -48,7 +97,24 @@ def check_real(parameter: str, value, allowed: str = "a finite number", *,
 
 
 def check_bool(parameter: str, value) -> bool:
-    """True/False (a NumPy bool too); anything else, such as the string 'no', is refused."""
+    """A bool checked.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the message.
+    value : object
+        The value as given: True or False (a NumPy bool too).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    InputTypeError
+        For anything else, such as the string "no" or the number 1.
+    """
     import numpy as np
 
     if isinstance(value, (bool, np.bool_)):
@@ -58,9 +124,24 @@ def check_bool(parameter: str, value) -> bool:
 
 
 def distinct_format(value: float, *limits: float, digits: int = 2) -> list[str]:
-    """``value`` and ``limits`` formatted with the fewest decimals (≥ ``digits``) that tell the
-    value apart from every limit it differs from (so 17.6457 against 17.6501 is not shown as
-    '17.65 is outside [17.65, …]')."""
+    """Numbers formatted so that a value can be told apart from the limits it is compared with.
+
+    Parameters
+    ----------
+    value : float
+        The value.
+    *limits : float
+        The limits.
+    digits : int
+        The fewest decimals.
+
+    Returns
+    -------
+    list of str
+        ``value`` and each limit with the fewest decimals (≥ ``digits``) that tell the value
+        apart from every limit it differs from (so 17.6457 against 17.6501 is not shown as
+        "17.65 is outside [17.65, …]").
+    """
     for nd in range(digits, 12):
         texts = [f"{v:.{nd}f}" for v in (value, *limits)]
         if all(texts[0] != t or value == lim for t, lim in zip(texts[1:], limits)):
