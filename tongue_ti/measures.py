@@ -38,15 +38,38 @@ def _model(model=None):
 # Closing phase and loop direction (Figures 6-13)
 # ============================================================================================
 def knots_s(result) -> np.ndarray:
-    """The six λ knot times (s) of a result: V1 hold end … V2 end (Table I or its override)."""
+    """The six λ knot times of a result's sequence: V1, V1, k, k, V2, V2 (Table I or the run's
+    own timing).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A V1-[k]-V2 run.
+
+    Returns
+    -------
+    numpy.ndarray
+        (6,) times (s).
+    """
     from .control import Timing
 
     return Timing.from_any((result.config or {}).get("timing_ms")).knots_s()
 
 
 def closing_phase_index(result):
-    """(start, end) record indices of the closing phase: from the end of the V1 hold to closure
-    onset, or to the end of the V1→[k] transition when there is no closure."""
+    """The closing phase: from the end of the V1 hold to closure onset, or to the end of the
+    V1 → [k] transition when there is no closure.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A V1-[k]-V2 run.
+
+    Returns
+    -------
+    tuple of int
+        (start, end) record indices.
+    """
     t = np.asarray(result.time_s)
     k = knots_s(result)
     i0 = int(np.searchsorted(t, k[1] - 1e-12))
@@ -56,11 +79,24 @@ def closing_phase_index(result):
 
 
 def closing_kinematics(result, threshold=0.1) -> dict:
-    """How the tongue moves to the closure, for a comparison with speech kinematics (docs/model.md,
-    Mass and damping): per tracked node (4,), over the closing phase (:func:`closing_phase_index`,
-    from the end of the V1 hold to closure onset), ``peak_speed_mm_s``, ``duration_ms`` (from the
-    first record faster than ``threshold`` × that peak to closure onset) and ``distance_mm`` (the
-    straight displacement over that time); and ``run_peak_speed_mm_s`` over the whole run."""
+    """How the tongue moves to the closure, for a comparison with speech kinematics
+    (docs/model.md, Mass and damping).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A V1-[k]-V2 run.
+    threshold : float
+        The movement starts at the first record faster than ``threshold`` × the peak speed.
+
+    Returns
+    -------
+    dict
+        Per tracked node ((4,) arrays), over the closing phase (:func:`closing_phase_index`):
+        ``peak_speed_mm_s``; ``duration_ms`` from the movement's start to closure onset;
+        ``distance_mm``, the straight displacement over that time; and
+        ``run_peak_speed_mm_s``, the peak over the whole run.
+    """
     i0, i1 = closing_phase_index(result)
     v = result.tracked_speed_mm_s()
     p = result.tracked_path_mm()
@@ -76,9 +112,24 @@ def closing_kinematics(result, threshold=0.1) -> dict:
 
 
 def horizontal_direction_mm(result, node=NODE3, fallback=True):
-    """(forward mm, basis) of a tracked node during closure: −Δx from closure onset to release
-    (``basis="closure"``).  Without closure and with ``fallback``, the same over the [k] command
-    hold (``basis="k_hold"``); else (nan, "no closure")."""
+    """A tracked node's forward movement during the closure.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A V1-[k]-V2 run.
+    node : int
+        Index in ``tracked_nodes`` (default node 3).
+    fallback : bool
+        Without closure, measure over the [k] command hold instead.
+
+    Returns
+    -------
+    forward_mm : float
+        −Δx (mm) from closure onset to release (or over the [k] hold); NaN when neither.
+    basis : str
+        "closure", "k_hold" or "no closure".
+    """
     if result.closure_index is not None:
         return float(result.forward_slide_mm()[node]), "closure"
     if not fallback:
@@ -91,9 +142,22 @@ def horizontal_direction_mm(result, node=NODE3, fallback=True):
 
 
 def detect_reversal(forward_mm, baseline_sign=None, tol_mm=0.0):
-    """Index of the first entry of ``forward_mm`` (entry 0 the unshifted baseline) whose sign is
-    opposite to the baseline's (``baseline_sign`` or sign of entry 0), beyond ``tol_mm``; None
-    when none reverses or the baseline has no direction."""
+    """The first entry whose direction is opposite to the baseline's.
+
+    Parameters
+    ----------
+    forward_mm : array_like
+        Forward slides (mm); entry 0 is the unshifted baseline.
+    baseline_sign : float, optional
+        The baseline's direction (default: the sign of entry 0).
+    tol_mm : float
+        A reversed entry must exceed this in size (mm).
+
+    Returns
+    -------
+    int or None
+        Its index; None when none reverses or the baseline has no direction.
+    """
     f = np.asarray(forward_mm, float)
     s0 = np.sign(f[0]) if baseline_sign is None else np.sign(baseline_sign)
     if not np.isfinite(s0) or s0 == 0:
@@ -105,9 +169,21 @@ def detect_reversal(forward_mm, baseline_sign=None, tol_mm=0.0):
 
 
 def constriction_x_mm(nodes_mm, model=None):
-    """x (mm) of the constriction of a (virtual) target shape: the dorsal node furthest beyond
-    (or closest under) the palatal contour; the highest dorsal node where no node lies under
-    the palate."""
+    """Where a (virtual) target shape constricts.
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+
+    Returns
+    -------
+    float
+        x (mm) of the dorsal node furthest beyond (or closest under) the palatal contour; of
+        the highest dorsal node where no node lies under the palate.
+    """
     from . import geometry
 
     model = _model(model)
@@ -122,8 +198,21 @@ def constriction_x_mm(nodes_mm, model=None):
 # Figure 14: crossings of the palate line
 # ============================================================================================
 def palate_gap_series_mm(path_mm, palate_mm):
-    """(T,) vertical gap (mm) from a node path (T, 2) up to the palatal polyline at the node's x
-    (positive: below the palate, negative: beyond it, nan where the palate does not span x)."""
+    """The vertical gap from a node's path up to the palate.
+
+    Parameters
+    ----------
+    path_mm : array_like
+        (T, 2) positions (mm).
+    palate_mm : array_like
+        (P, 2) the palatal polyline (mm).
+
+    Returns
+    -------
+    numpy.ndarray
+        (T,) gaps (mm): positive below the palate, negative beyond it, NaN where the palate
+        does not span the node's x.
+    """
     from .geometry import _curve_y_above
 
     poly = np.asarray(palate_mm, float)
@@ -131,9 +220,20 @@ def palate_gap_series_mm(path_mm, palate_mm):
 
 
 def palate_crossings(gap_mm):
-    """(upward, downward) crossing record indices of a gap series: upward at k when
-    gap[k-1] > 0 >= gap[k] (the node passes up through the palate line), downward at k when
-    gap[k-1] <= 0 < gap[k]; nan samples break a crossing."""
+    """Where a gap series crosses the palate line.
+
+    Parameters
+    ----------
+    gap_mm : array_like
+        (T,) gaps (:func:`palate_gap_series_mm`).
+
+    Returns
+    -------
+    upward, downward : numpy.ndarray
+        Record indices k of the crossings: upward where gap[k-1] > 0 >= gap[k] (the node
+        passes up through the palate line), downward where gap[k-1] <= 0 < gap[k]; NaN
+        samples break a crossing.
+    """
     g = np.asarray(gap_mm, float)
     a, b = g[:-1], g[1:]
     ok = np.isfinite(a) & np.isfinite(b)
@@ -143,10 +243,22 @@ def palate_crossings(gap_mm):
 
 
 def figure14_instants(result_no_palate, palate_mm):
-    """The Figure 14 instants from a no-palate run (record indices, None where not found):
-    ``node3_up`` node 3 passes upward through the palate line; ``node2_up`` node 2 does (first
-    time at or after ``node3_up`` when that exists); ``node3_down`` the record just before node 3
-    passes downward again."""
+    """The instants of Figure 14 in a run without palate.
+
+    Parameters
+    ----------
+    result_no_palate : SimulationResult
+        The run.
+    palate_mm : array_like
+        (P, 2) the palatal polyline (mm).
+
+    Returns
+    -------
+    dict
+        Record indices, None where not found: ``node3_up`` node 3 passes upward through the
+        palate line; ``node2_up`` node 2 does (the first time at or after ``node3_up`` when
+        that exists); ``node3_down`` the record just before node 3 passes downward again.
+    """
     p = result_no_palate.tracked_path_mm()
     g3 = palate_gap_series_mm(p[:, 2], palate_mm)
     g2 = palate_gap_series_mm(p[:, 1], palate_mm)
@@ -166,14 +278,40 @@ def figure14_instants(result_no_palate, palate_mm):
 # Slides, forces, muscle actions
 # ============================================================================================
 def forward_slides_mm(results: dict, node=NODE3) -> dict:
-    """{sequence: the slide of a tracked node, its forward (−x) displacement (mm) from closure
-    onset to release (``SimulationResult.forward_slide_mm``)} (nan: no closure)."""
+    """One tracked node's slide in several runs.
+
+    Parameters
+    ----------
+    results : dict
+        {sequence: SimulationResult}.
+    node : int
+        Index in ``tracked_nodes`` (default node 3).
+
+    Returns
+    -------
+    dict
+        {sequence: the forward (−x) slide (mm) from closure onset to release,
+        :meth:`~tongue_ti.results.SimulationResult.forward_slide_mm`}; NaN without closure.
+    """
     return {s: float(r.forward_slide_mm()[node]) for s, r in results.items()}
 
 
 def forward_slide_by_v1_mm(results: dict, node=NODE3) -> dict:
-    """{V1: mean forward slide (mm) over the sequences starting with V1} (nan where none
-    closed)."""
+    """The mean slide by first vowel.
+
+    Parameters
+    ----------
+    results : dict
+        {sequence: SimulationResult}.
+    node : int
+        Index in ``tracked_nodes`` (default node 3).
+
+    Returns
+    -------
+    dict
+        {V1: mean forward slide (mm) over the sequences starting with V1}; NaN where none
+        closed.
+    """
     amp = forward_slides_mm(results, node)
     out = {}
     for v1 in V1_ORDER:
@@ -184,7 +322,20 @@ def forward_slide_by_v1_mm(results: dict, node=NODE3) -> dict:
 
 
 def peak_forces_and_moduli(result, model=None) -> dict:
-    """{muscle: (peak force N, mean Young's modulus of its elements at that instant Pa)}."""
+    """Each muscle's peak force and the stiffness of its tissue then.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run.
+    model : TongueModel, optional
+        Its tongue (default: the shipped one).
+
+    Returns
+    -------
+    dict
+        {muscle: (peak force (N), mean Young's modulus of its elements at that instant (Pa))}.
+    """
     model = _model(model)
     out = {}
     for k, m in enumerate(MUSCLES):
@@ -211,21 +362,53 @@ MUSCLE_ACTION_CLAIMS = {
 
 
 def recruited_fraction(equilibrium, muscle, model=None) -> float:
-    """λ / rest λ of ``muscle`` in a single-muscle equilibrium."""
+    """How far a muscle is recruited in a single-muscle equilibrium.
+
+    Parameters
+    ----------
+    equilibrium : Equilibrium
+        A settled posture.
+    muscle : str
+        The muscle's short name.
+    model : TongueModel, optional
+        Its tongue (default: the shipped one).
+
+    Returns
+    -------
+    float
+        λ / rest λ of ``muscle``.
+    """
     model = _model(model)
     k = MUSCLES.index(muscle)
     return float(np.asarray(equilibrium.lambda_mm)[k] / model.muscles.rest_lambda_mm()[k])
 
 
 def muscle_actions(equilibria_by_muscle: dict, model=None, tol_mm=0.2, votes=None) -> dict:
-    """Figure 3 descriptors from {muscle: Equilibrium} (:func:`single_muscle_equilibria`):
-    {muscle: {descriptor: mm, ..., "holds": bool|None, "statement": str}}.
+    """Figure 3: what each muscle does alone, against §2.1.1's statements.
 
-    Descriptors (displacements from rest, mm): ``body_dx`` mean x of all free nodes,
-    ``dorsum_dy`` mean y of the dorsal nodes, ``front_dorsum_dy`` of the front third of the
-    dorsum, ``velar_dorsum_dy`` the largest rise of a dorsal node behind the PNS, ``tip_dx``,
-    ``tip_dy`` of the tip column.  A sign "holds" when it exceeds ``tol_mm``.  An entry that is
-    an exception (a failed settle) gives holds=None.
+    Parameters
+    ----------
+    equilibria_by_muscle : dict
+        {muscle: Equilibrium, or the exception of a failed settle}
+        (:func:`tongue_ti.paper.single_muscle_equilibria_safe`).
+    model : TongueModel, optional
+        Their tongue (default: the shipped one).
+    tol_mm : float
+        A descriptor's sign holds when it exceeds this (mm).
+    votes : dict, optional
+        {muscle: {fraction: Equilibrium or exception}}
+        (:func:`tongue_ti.paper.single_muscle_votes`): the same test at several commands,
+        judged by majority.
+
+    Returns
+    -------
+    dict
+        {muscle: {descriptor: mm, …, "holds": bool or None, "statement": str, …}}.  The
+        descriptors are displacements from rest (mm): ``body_dx`` the mean x of all free
+        nodes, ``dorsum_dy`` the mean y of the dorsal nodes, ``front_dorsum_dy`` that of the
+        front third of the dorsum, ``velar_dorsum_dy`` the largest rise of a dorsal node
+        behind the PNS, ``tip_dx`` and ``tip_dy`` of the tip column.  A failed settle gives
+        holds=None.
     """
     model = _model(model)
     out = {}
