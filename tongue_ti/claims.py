@@ -20,12 +20,29 @@ __all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", 
 class Claim:
     """One claim of the paper and what this run measured.
 
-    ``holds``: True (measured, holds), False (measured, does not hold), None (not measured).
-    ``report``: the report that measured it (filled in by :func:`collect_claims` when empty).
-    ``margin``: how far the deciding measured value lies from its threshold (text with unit;
-    positive on the side of the verdict's "holds"), ``near_edge``: True when that distance is
-    so small that the verdict could flip with last-bit differences between machines or a
-    tighter solver (see :data:`tongue_ti.judges.EDGE_BAND`).
+    Attributes
+    ----------
+    id : str
+        A short unique name ("fig8_iki_backward").
+    section : str
+        Where the paper makes it ("§3.2.1, Fig 8"); a section starting with "beyond the
+        paper" marks a row the paper does not make (:attr:`beyond_paper`).
+    paper_statement : str
+        What the paper says.
+    measured : str
+        What the model gave, with units.
+    tolerance : str
+        How the verdict was judged.
+    holds : bool or None
+        True (measured, holds), False (measured, does not hold), None (not measured).
+    report : str
+        The report that measured it (filled in by :func:`collect_claims` when empty).
+    margin : str
+        How far the deciding measured value lies from its threshold (text with unit; positive
+        on the side of the verdict's "holds").
+    near_edge : bool
+        True when that distance is so small that the verdict could flip with last-bit
+        differences between machines or a tighter solver (:data:`tongue_ti.judges.EDGE_BAND`).
     """
 
     id: str
@@ -46,7 +63,7 @@ class Claim:
 
     @property
     def status(self) -> str:
-        """'holds', 'fails' or 'not-measured' (only a literal True counts as holding)."""
+        """"holds", "fails" or "not-measured" (only a literal True counts as holding)."""
         if self.holds is True:
             return "holds"
         if self.holds is False:
@@ -55,6 +72,18 @@ class Claim:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Claim":
+        """A Claim from a dict (one entry of a claims file).
+
+        Parameters
+        ----------
+        d : dict
+            The fields; unknown keys are dropped, non-string texts converted, and a ``holds`` that
+            is not a JSON true/false is "not measured".
+
+        Returns
+        -------
+        Claim
+        """
         names = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in names}
         holds = kw.get("holds")
@@ -68,7 +97,18 @@ class Claim:
 
 
 def format_claim(c: "Claim") -> str:
-    """One line for a notebook or a terminal: status, id, measured value and margin."""
+    """One line for a notebook or a terminal.
+
+    Parameters
+    ----------
+    c : Claim
+        The claim.
+
+    Returns
+    -------
+    str
+        Its status, id, measured value and margin (marked when near the edge).
+    """
     line = f"{c.status:>12}  {c.id}: {c.measured}"
     if c.margin:
         line += f"  [margin {c.margin}" + ("; NEAR THE EDGE" if c.near_edge else "") + "]"
@@ -80,12 +120,28 @@ _LABEL = {"holds": "holds", "fails": "does not hold", "not-measured": "not measu
 
 def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
                        subtitle: str = "", back_link: str | None = "index.html") -> Path:
-    """Write a self-contained HTML table of ``claims`` to ``path``; returns the path.
+    """Write a self-contained HTML table of claims.
 
     Rows are green (holds), red (does not hold) or grey (not measured); the page is the
     template ``tongue_ti/templates/claims.html.j2``.  Rows beyond the paper
-    (:attr:`Claim.beyond_paper`) come in a table of their own after the paper's, with their own
-    counts.
+    (:attr:`Claim.beyond_paper`) come in a table of their own after the paper's, with their
+    own counts.
+
+    Parameters
+    ----------
+    claims : iterable of Claim or dict
+        The rows.
+    path : str or pathlib.Path
+        The page (its folder is created).
+    title, subtitle : str
+        The page's headings.
+    back_link : str or None
+        The link back to the index ("index.html"; None for none).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
     """
     from .templating import render
 
@@ -105,7 +161,21 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
 
 
 def claims_to_json(claims, path) -> Path:
-    """Write ``claims`` (Claim objects or dicts) as JSON ``{"claims": [...]}``; returns the path."""
+    """Write claims as JSON, ``{"claims": [...]}``.
+
+    Parameters
+    ----------
+    claims : iterable of Claim or dict
+        The claims.
+    path : str or pathlib.Path
+        The file (its folder is created); a notebook writes
+        ``<claims_dir>/<report name>.claims.json``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     items = [asdict(c if isinstance(c, Claim) else Claim.from_dict(c)) for c in claims]
@@ -114,7 +184,17 @@ def claims_to_json(claims, path) -> Path:
 
 
 def claims_from_json(path) -> list[Claim]:
-    """Read a file written by :func:`claims_to_json` (a bare JSON list is accepted too)."""
+    """Read a file written by :func:`claims_to_json` (a bare JSON list is accepted too).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    list of Claim
+    """
     data = json.loads(Path(path).read_text(encoding="utf-8"))
     if isinstance(data, dict):
         data = data.get("claims", [])
@@ -123,10 +203,22 @@ def claims_from_json(path) -> list[Claim]:
 
 def collect_claims(json_dir, out_path=None, title: str = "Paper claims vs. model",
                    subtitle: str = "") -> Path | None:
-    """Merge ``json_dir/*.claims.json`` (sorted by name) into one HTML page.
+    """Merge the claims files of a folder into one HTML page.
 
-    ``out_path`` defaults to ``json_dir/../claims.html``. Returns the page's path, or None when
-    there is no claims file (then no page is written).
+    Parameters
+    ----------
+    json_dir : str or pathlib.Path
+        The folder of ``*.claims.json`` files (read sorted by name; a file that cannot be read
+        becomes a row saying so).
+    out_path : str or pathlib.Path, optional
+        The page (default ``json_dir/../claims.html``).
+    title, subtitle : str
+        The page's headings.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The page, or None when there is no claims file (then no page is written).
     """
     json_dir = Path(json_dir)
     files = sorted(json_dir.glob("*.claims.json")) if json_dir.is_dir() else []
