@@ -58,7 +58,19 @@ QUICK_DT_S = 1e-3  # quick mode (notebook tests): twice the default step
 
 
 def run_options(quick=False, **kw) -> dict:
-    """Keyword arguments for :func:`tongue_ti.simulate` in quick or full mode (``kw`` wins)."""
+    """Keyword arguments for :func:`tongue_ti.simulate` in quick or full mode.
+
+    Parameters
+    ----------
+    quick : bool
+        Quick mode (the notebooks' tests): ``dt_s = QUICK_DT_S``.
+    **kw
+        Further arguments; they win (a ``dt_s`` of None is dropped).
+
+    Returns
+    -------
+    dict
+    """
     opts = {"dt_s": QUICK_DT_S} if quick else {}
     opts.update({k: v for k, v in kw.items() if not (k == "dt_s" and v is None)})
     return opts
@@ -68,17 +80,43 @@ def run_options(quick=False, **kw) -> dict:
 # VCV runs
 # ============================================================================================
 def vcv(sequence, *, quick=False, **kw):
-    """One V1-[k]-V2 simulation (Figures 6–9); ``kw`` goes to :func:`tongue_ti.simulate`."""
+    """One V1-[k]-V2 simulation (Figures 6–9).
+
+    Parameters
+    ----------
+    sequence : str
+        "aka", "iki", ….
+    quick : bool
+        Quick mode (:func:`run_options`).
+    **kw
+        Passed on to :func:`tongue_ti.simulate`.
+
+    Returns
+    -------
+    SimulationResult
+    """
     from .simulate import simulate
 
     return simulate(sequence, **run_options(quick, **kw))
 
 
 def nine_sequences(*, quick=False, sequences=SEQUENCES, **kw) -> dict:
-    """All V1-[k]-V2 sequences (default the nine of Figure 10) in one :func:`simulate_batch`;
-    returns {sequence: SimulationResult} in the order given.  When the batch fails
-    (:class:`~tongue_ti.simulate.SimulationDiverged`), the sequences run one at a time and a
-    sequence that fails alone maps to None."""
+    """Several V1-[k]-V2 sequences in one :func:`tongue_ti.simulate_batch` (Figure 10, §3.3.1.3).
+
+    Parameters
+    ----------
+    quick : bool
+        Quick mode (:func:`run_options`).
+    sequences : sequence of str
+        The sequences (default the nine of Figure 10, :data:`SEQUENCES`).
+    **kw
+        Passed on to each run.
+
+    Returns
+    -------
+    dict
+        {sequence: SimulationResult, or None for a run that failed}, in the order given.
+    """
     opts = run_options(quick, **kw)
     results = _safe_batch([dict(sequence=s, **opts) for s in sequences])
     return dict(zip(sequences, results))
@@ -103,7 +141,20 @@ def _safe_batch(specs):
 
 
 def virtual_targets(names=("k_back", "k_front"), *, model=None) -> dict:
-    """{name: no-palate Equilibrium of the target, or None when its settle fails}."""
+    """The [k] targets' postures without palate (their virtual equilibria, §3.1.3).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The targets (default k_back, k_front).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+
+    Returns
+    -------
+    dict
+        {name: Equilibrium, or None when its settle fails}.
+    """
     from .control import load_targets
 
     table = load_targets()
@@ -122,16 +173,38 @@ def _safe_equilibrium(lam, model):
 
 @dataclass
 class ReversalSearch:
-    """Result of :func:`loop_reversal_search` (Figures 12–13).
+    """The result of :func:`loop_reversal_search` (Figures 12–13).
 
-    ``shifts_mm`` the λ shifts simulated (0 first), ``forward_mm`` node 3's forward motion during
-    closure for each, ``basis`` 'closure' or 'k_hold' per run; ``boundary_index`` the first
-    reversing shift (None: no reversal within the range); ``boundary_shift_mm`` its λ shift
-    (mm per muscle, ±), ``boundary_lambda_mm`` its [k] target; ``constriction_x_mm`` /
-    ``boundary_constriction_x_mm`` the no-palate constriction of the original / boundary target,
-    ``constriction_shift_mm`` their difference (+ = backward); ``results`` every run (same order as
-    ``shifts_mm``); ``baseline`` / ``boundary`` the unshifted and boundary runs; ``target_nodes``
-    (original, boundary) no-palate equilibria."""
+    Attributes
+    ----------
+    sequence, direction, target_name : str
+        The sequence, the shift's direction ("backward" or "forward") and the [k] target
+        shifted.
+    shifts_mm : numpy.ndarray
+        The λ shifts simulated (mm per muscle; 0 first).
+    forward_mm : numpy.ndarray
+        Node 3's forward movement during the closure for each (mm).
+    basis : list of str
+        Per run, "closure" or "k_hold" (:func:`horizontal_direction_mm`), or "failed".
+    original_lambda_mm : numpy.ndarray
+        (7,) the unshifted target (mm).
+    boundary_index : int or None
+        The first reversing shift; None when none reverses within the range.
+    boundary_shift_mm : float
+        Its shift (mm; NaN without one).
+    boundary_lambda_mm : numpy.ndarray or None
+        (7,) its [k] target (mm).
+    constriction_x_mm, boundary_constriction_x_mm : float
+        x (mm) of the no-palate constriction of the original and of the boundary target.
+    constriction_shift_mm : float
+        Their difference (mm; + backward).
+    pns_x_mm : float
+        x of the posterior nasal spine, the end of the hard palate (mm).
+    results : list
+        Every run (SimulationResult or None), in the order of ``shifts_mm``.
+    target_nodes : tuple
+        (original, boundary) no-palate equilibrium node positions, (N, 2) mm or None.
+    """
 
     sequence: str
     direction: str
@@ -152,29 +225,50 @@ class ReversalSearch:
 
     @property
     def found(self) -> bool:
+        """Whether a shift reversed the movement."""
         return self.boundary_index is not None
 
     @property
     def baseline(self):
+        """The unshifted run."""
         return self.results[0]
 
     @property
     def boundary(self):
+        """The first reversing run, or None."""
         return self.results[self.boundary_index] if self.found else None
 
     @property
     def lambda_shift_mm(self) -> np.ndarray:
-        """(7,) boundary λ minus original λ (nan without a boundary)."""
+        """(7,) boundary λ minus original λ (mm; NaN without a boundary)."""
         if not self.found:
             return np.full(len(MUSCLES), np.nan)
         return self.boundary_lambda_mm - self.original_lambda_mm
 
     def relative_lambda_change(self, rest_lambda_mm) -> float:
-        """Largest |Δλ| / rest λ over the muscles at the boundary (nan without one)."""
+        """The largest relative λ change at the boundary.
+
+        Parameters
+        ----------
+        rest_lambda_mm : array_like
+            (7,) rest λ (mm).
+
+        Returns
+        -------
+        float
+            The largest absolute Δλ / rest λ over the muscles (NaN without a boundary).
+        """
         return float(np.nanmax(np.abs(self.lambda_shift_mm) / np.asarray(rest_lambda_mm)))
 
     def table(self) -> list:
-        """Rows (shift mm, forward mm, basis, loop orientation of node 3) for display."""
+        """The runs for display.
+
+        Returns
+        -------
+        list of tuple
+            (shift (mm), forward movement (mm), basis, node 3's loop orientation or "failed"),
+            one per run.
+        """
         rows = []
         for s, f, b, r in zip(self.shifts_mm, self.forward_mm, self.basis, self.results):
             rows.append((float(s), float(f), b,
@@ -184,17 +278,42 @@ class ReversalSearch:
 
 def loop_reversal_search(sequence="aka", direction=None, n=8, quick=False, *, max_shift=None,
                          refine=None, model=None, **kw) -> ReversalSearch:
-    """Figures 12/13: the smallest shift of the [k] target along the GGp/STY balance that
-    reverses node 3's horizontal direction during closure.
+    """Figures 12–13: the smallest shift of the [k] target along the GGp/STY balance that
+    reverses node 3's horizontal direction during the closure.
 
-    ``direction`` 'backward' (more STY, less GGp: λ_STY −s, λ_GGp +s) or 'forward'; by default
-    the direction that can reverse the model's own movement: backward when the unshifted run's
-    node 3 moves forward during closure (Figure 12's case), forward when it moves backward
-    (Figure 13's), and the paper's choice for its V1 (backward for [a], [u]; forward for [i])
-    when the unshifted run has no horizontal direction.  ``n`` shifts evenly spaced up to ``max_shift`` mm
-    (default: what the λ range allows, at most 12 mm) run in one batch with the unshifted
-    baseline; ``refine`` bisection steps (default 2, 0 when ``quick``) then narrow the boundary.
-    Quick mode uses ``dt_s = QUICK_DT_S`` and at most 4 shifts."""
+    Parameters
+    ----------
+    sequence : str
+        The sequence ("aka").
+    direction : {"backward", "forward"}, optional
+        "backward" is more STY, less GGp (λ_STY − s, λ_GGp + s).  By default the direction
+        that can reverse the model's own movement: backward when the unshifted run's node 3
+        moves forward during the closure (Figure 12's case), forward when it moves backward
+        (Figure 13's), and the paper's choice for its V1 (backward for [a], [u]; forward for
+        [i]) when the unshifted run has no horizontal direction.
+    n : int
+        Shifts evenly spaced up to ``max_shift``, run in one batch with the unshifted
+        baseline (at most 4 in quick mode).
+    quick : bool
+        Quick mode: ``dt_s = QUICK_DT_S``, no refinement by default.
+    max_shift : float, optional
+        The largest shift (mm; default what the λ range allows, at most 12 mm).
+    refine : int, optional
+        Bisection steps that narrow the boundary (default 2, 0 when ``quick``).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+    **kw
+        Passed on to each run (``targets``, ``k_target``, ``dt_s`` …).
+
+    Returns
+    -------
+    ReversalSearch
+
+    Raises
+    ------
+    RuntimeError
+        When the unshifted run fails.
+    """
     from .control import load_targets, parse_sequence
 
     model = _model(model)
@@ -295,14 +414,29 @@ def loop_reversal_search(sequence="aka", direction=None, n=8, quick=False, *, ma
 # ============================================================================================
 @dataclass
 class PalateComparison:
-    """[aka] (or another sequence) with and without palate (Figure 14).
+    """A sequence with and without palate (Figure 14): :func:`palate_comparison`'s result.
 
-    ``instants`` record indices of :func:`figure14_instants` (no-palate run);
-    ``target_nodes`` the [k] target's no-palate equilibrium; ``first_contact_index`` closure onset
-    of the palate run; ``max_gap_before_mm`` / ``max_gap_after_mm`` the largest distance between
-    the two runs' tracked nodes before / after first contact; ``target_distance_mm`` RMS distance
-    of the no-palate dorsum at the end of the [k] hold to the virtual target's dorsum;
-    ``loop_area_mm2`` node 3's signed loop area (palate, no palate)."""
+    Attributes
+    ----------
+    sequence : str
+        The sequence.
+    with_palate, without_palate : SimulationResult
+        The two runs.
+    instants : dict
+        Record indices of :func:`figure14_instants` in the run without palate.
+    target_nodes : numpy.ndarray
+        (N, 2) the [k] target's no-palate equilibrium (mm).
+    first_contact_index : int or None
+        Closure onset of the run with palate (record index).
+    max_gap_before_mm, max_gap_after_mm : float
+        The largest distance between the two runs' tracked nodes before and after first
+        contact (mm).
+    target_distance_mm : float
+        RMS distance of the no-palate dorsum at the end of the [k] hold to the virtual
+        target's dorsum (mm).
+    loop_area_mm2 : tuple of float
+        Node 3's signed loop area (mm²), with and without palate.
+    """
 
     sequence: str
     with_palate: object
@@ -316,14 +450,37 @@ class PalateComparison:
     loop_area_mm2: tuple
 
     def instant_times_ms(self) -> dict:
+        """The Figure 14 instants as times.
+
+        Returns
+        -------
+        dict
+            {instant: time (ms) in the run without palate, or None}.
+        """
         t = self.without_palate.time_s
         return {k: (None if v is None else 1e3 * float(t[v])) for k, v in self.instants.items()}
 
 
 def palate_comparison(sequence="aka", *, quick=False, model=None, **kw) -> PalateComparison:
-    """Figure 14: the same commands with and without palate; the instants, the separation of the
-    two runs before/after first contact and how close the no-palate run gets to the virtual
-    target."""
+    """Figure 14: the same commands with and without palate.
+
+    Parameters
+    ----------
+    sequence : str
+        The sequence ("aka").
+    quick : bool
+        Quick mode (:func:`run_options`).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+    **kw
+        Passed on to both runs.
+
+    Returns
+    -------
+    PalateComparison
+        The instants, the separation of the two runs before and after first contact and how
+        close the run without palate gets to the virtual target.
+    """
     from . import geometry
     from .control import parse_sequence
     from .simulate import equilibrium, simulate_batch
@@ -383,12 +540,28 @@ def _unsettled_as_failure(eq, muscle, fraction):
 
 def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
                                   weaker=(0.88, 0.91, 0.94, 0.97)) -> dict:
-    """:func:`tongue_ti.simulate.single_muscle_equilibria`, but a muscle whose settle fails
+    """Each muscle alone, settled without palate (Figure 3), retried weaker where a settle fails.
+
+    :func:`tongue_ti.simulate.single_muscle_equilibria`, but a muscle whose settle fails
     (diverges, or does not settle in time) is settled again at the ``weaker`` fractions of its
-    rest λ (those above ``fraction``, in order) and the first that settles is kept; a muscle that
-    fails at all of them is returned as the last exception.  Whether IL alone at 0.85 × rest
-    settles depends on the machine (research/model_research.md S13, S14).
-    :func:`muscle_actions` reports the fraction each muscle used."""
+    rest λ (those above ``fraction``, in order) and the first that settles is kept.  Whether IL
+    alone at 0.85 × rest settles depends on the machine (research/model_research.md S13, S14);
+    :func:`muscle_actions` reports the fraction each muscle used.
+
+    Parameters
+    ----------
+    fraction : float
+        The command: the muscle's λ as a fraction of its rest λ (the others silent).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+    weaker : sequence of float
+        The fractions to retry at.
+
+    Returns
+    -------
+    dict
+        {muscle: Equilibrium, or the last exception when every fraction failed}.
+    """
     from .control import SILENT_FRACTION
     from .simulate import equilibria, single_muscle_equilibria
 
@@ -409,8 +582,21 @@ def single_muscle_equilibria_safe(fraction=0.85, *, model=None,
 
 
 def single_muscle_votes(fractions=FIG3_VOTE_FRACTIONS, *, model=None) -> dict:
-    """{muscle: {fraction: Equilibrium, or the exception of a settle that failed or did not
-    settle}}: each muscle alone at each fraction of its rest λ (the others silent), one batch."""
+    """Each muscle alone at several commands, settled in one batch (Figure 3's votes).
+
+    Parameters
+    ----------
+    fractions : sequence of float
+        The commands, as fractions of the muscle's rest λ (the others silent).
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+
+    Returns
+    -------
+    dict
+        {muscle: {fraction: Equilibrium, or the exception of a settle that failed or did not
+        settle}}.
+    """
     from .control import SILENT_FRACTION
     from .simulate import equilibria
 
