@@ -41,8 +41,15 @@ MAIN_FORCES = ("GGp", "GGa", "HG", "STY")  # the muscles the targets recruit
 
 
 def speaker_dir() -> Path:
-    """The folder of the SPEECHart files: ``$TONGUE_TI_SPEECHART``, else ``../shared/speechart``
-    beside the repository."""
+    """The folder of the SPEECHart speaker files.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$TONGUE_TI_SPEECHART`` when set; else ``shared/speechart`` in the folder that holds
+        the repository checkout (for a checkout at ``~/src/tongue_ti``:
+        ``~/src/shared/speechart``).  The folder need not exist.
+    """
     env = os.environ.get(SPEAKER_DIR_ENV)
     if env:
         return Path(env)
@@ -50,8 +57,19 @@ def speaker_dir() -> Path:
 
 
 def speaker_files(folder=None) -> dict:
-    """{speaker name: path} of the ``*_model.xml`` files in ``folder`` (default
-    :func:`speaker_dir`), sorted by name; empty when the folder is absent."""
+    """The SPEECHart speaker files of a folder.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path, optional
+        The folder (default :func:`speaker_dir`).
+
+    Returns
+    -------
+    dict
+        {speaker name: path} of the ``*_model.xml`` files (``av_model.xml`` is speaker
+        "av"), sorted by name; empty when the folder is absent.
+    """
     folder = Path(folder) if folder is not None else speaker_dir()
     if not folder.is_dir():
         return {}
@@ -73,9 +91,27 @@ def _cache_key(path) -> str:
 
 
 def speaker_targets(path, *, cache=True, verbose=False):
-    """(targets file path, its document) of a speaker: :func:`calibrate_speaker`'s output,
-    computed once and cached (``cache=False`` recalibrates; ``TONGUE_TI_EQUILIBRIUM_CACHE=0``
-    switches the cache off as for the settled postures)."""
+    """A speaker's five targets, calibrated on its own palate, computed once and cached.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The speaker's ``*_model.xml`` file.
+    cache : bool
+        Use the cache (``$XDG_CACHE_HOME/tongue_ti/speaker_targets``, keyed by the file's
+        bytes and the calibration's sources); False recalibrates.
+        ``TONGUE_TI_EQUILIBRIUM_CACHE=0`` switches the cache off as for the settled postures.
+    verbose : bool
+        Print the calibration's progress.
+
+    Returns
+    -------
+    path : pathlib.Path
+        The targets file (:func:`tongue_ti.calibration.calibrate_speaker`'s output; the
+        layout of ``tongue_ti/data/targets.json``).
+    document : dict
+        Its contents, with the criteria each target meets.
+    """
     from .calibration import calibrate_speaker
     from .equilibrium_cache import folder as eq_folder
 
@@ -102,10 +138,23 @@ def speaker_targets(path, *, cache=True, verbose=False):
 # measures of one run
 # --------------------------------------------------------------------------------------------
 def closure_place(result, model) -> dict:
-    """Where the closure is: the contact-force weighted mean (x, y) of the dorsal nodes in
-    contact over the closure (mm), ``behind_junction_mm`` its x minus that of the speaker's
-    hard palate–velum junction (+ behind it, on the velum), and the dorsal ``columns`` that
-    touched.  NaN without closure."""
+    """Where a run's closure is.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    model : TongueModel
+        Its tongue.
+
+    Returns
+    -------
+    dict
+        ``x_mm``, ``y_mm``: the contact-force weighted mean position of the dorsal nodes in
+        contact over the closure (mm); ``behind_junction_mm``: that x minus the speaker's hard
+        palate–velum junction's (+ behind it, on the velum); ``columns``: the dorsal columns
+        that touched.  NaN (and no columns) without closure.
+    """
     from .calibration import velopalatal_junction_mm
 
     idx = result.closure_index
@@ -127,8 +176,27 @@ def closure_place(result, model) -> dict:
 
 
 def sequence_row(speaker, sequence, result, model) -> dict:
-    """The table row of one run (a SimulationResult or the SimulationDiverged that stopped it):
-    ``status`` ok / warning (folded, unconverged) / diverged, ``problem`` where and when."""
+    """The cross-speaker table's row of one run.
+
+    Parameters
+    ----------
+    speaker : str
+        The speaker's name ("default" for the shipped tongue).
+    sequence : str
+        The sequence.
+    result : SimulationResult, SimulationDiverged or None
+        The run, or what stopped it (None: it did not run).
+    model : TongueModel
+        The speaker's tongue.
+
+    Returns
+    -------
+    dict
+        ``status`` ("ok", "warning": folded or unconverged, "diverged") and ``problem`` (where
+        and when), the closure's place (:func:`closure_place`) and duration (ms), node 3's
+        forward slide (mm), vertical slide (mm) and loop, the peak muscle forces (N), the
+        largest penetration (mm) and the worst Jacobian ratio.
+    """
     from .simulate import SimulationDiverged
 
     row = {"speaker": speaker, "sequence": sequence}
@@ -158,9 +226,30 @@ def sequence_row(speaker, sequence, result, model) -> dict:
 
 
 def run_model(speaker, model, *, targets=None, sequences=SEQUENCES, quick=False, **kw) -> dict:
-    """Run ``sequences`` on ``model`` with ``targets`` (a targets file path, a dict or None: the
-    shipped targets, as fractions of rest λ for a speaker) in one batch; a run that diverges
-    keeps its place.  Returns {"results": {seq: result or SimulationDiverged}, "rows": [...]}."""
+    """Run sequences on one tongue in one batch.
+
+    Parameters
+    ----------
+    speaker : str
+        The speaker's name, for the rows.
+    model : TongueModel
+        The tongue.
+    targets : str, pathlib.Path, dict or None
+        A targets file, a dict of targets, or None: the shipped targets (carried over as
+        fractions of rest λ to a speaker).
+    sequences : sequence of str
+        The sequences (default [aka], [uku], [iki], [ika]).
+    quick : bool
+        Quick mode (:func:`tongue_ti.paper.run_options`).
+    **kw
+        Passed on to each run.
+
+    Returns
+    -------
+    dict
+        ``results``: {sequence: SimulationResult or the SimulationDiverged that stopped it};
+        ``rows``: their :func:`sequence_row` rows.
+    """
     from .paper import run_options
     from .simulate import simulate_batch
 
@@ -180,9 +269,24 @@ SPREAD_COLUMNS = ("closure_behind_junction_mm", "closure_duration_ms", "node3_fo
 
 
 def spread(rows, sequences=SEQUENCES, exclude=("default",)) -> list:
-    """Per sequence, over the speakers' rows (not ``exclude``d, runs that did not diverge):
-    min, max, range (max − min) and mean of each of ``SPREAD_COLUMNS``, and the loop
-    orientations of node 3 counted ({"counter-clockwise": n, "clockwise": m})."""
+    """How the speakers' rows vary, per sequence.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`sequence_row` rows.
+    sequences : sequence of str
+        The sequences.
+    exclude : sequence of str
+        Speakers left out (the default tongue).
+
+    Returns
+    -------
+    list of dict
+        Per sequence, over the runs that did not diverge: ``n_speakers``, ``n_diverged``, the
+        count of node 3's loop orientations (``loops``) and, for each of
+        :data:`SPREAD_COLUMNS`, its min, max, range, mean and count.
+    """
     out = []
     for s in sequences:
         sel = [r for r in rows if r["sequence"] == s and r["speaker"] not in exclude
@@ -204,7 +308,13 @@ def spread(rows, sequences=SEQUENCES, exclude=("default",)) -> list:
 
 
 def table_columns():
-    """(column key, heading) of the cross-speaker table."""
+    """The cross-speaker table's columns.
+
+    Returns
+    -------
+    list of tuple
+        (row key, heading) pairs.
+    """
     return [("speaker", "speaker"), ("sequence", "sequence"), ("status", "run"),
             ("closure_behind_junction_mm", "closure behind junction (mm)"),
             ("closure_columns", "dorsal columns in contact (16 = tip)"),
@@ -218,11 +328,26 @@ def table_columns():
 
 
 def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> list:
-    """The "beyond the paper" rows of the claims page: do the paper's qualitative predictions
-    for [aka]/[uku] (forward loops), [iki] (backward) and [ika] (node 3 back 1–3 mm) hold in
-    each speaker; do all speakers run without a fold or divergence; do their targets meet every
-    calibration criterion.  ``calibrations`` {speaker: {"criteria": …}}.  A sequence no speaker
-    ran (quick mode) leaves its claim not measured."""
+    """The "beyond the paper" rows of the claims page, on the SPEECHart speakers.
+
+    Do the paper's qualitative predictions for [aka]/[uku] (forward loops), [iki] (backward)
+    and [ika] (node 3 back 1–3 mm) hold in each speaker; do all speakers run without a fold or
+    divergence; do their targets meet every calibration criterion.  A sequence no speaker ran
+    (quick mode) leaves its claim not measured.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`sequence_row` rows of every speaker (and the default tongue).
+    calibrations : dict
+        {speaker: {"criteria": …}} (:func:`read_rows`).
+    speakers_found : bool
+        False when the speaker files were not found (one not-measured row says so).
+
+    Returns
+    -------
+    list of tongue_ti.claims.Claim
+    """
     from .calibration import shortfall_text
 
     from .claims import Claim
@@ -329,8 +454,27 @@ def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> lis
 # between the report pages: each speaker page writes its rows, the summary page reads them
 # --------------------------------------------------------------------------------------------
 def write_rows(path, speaker, rows, calibration_doc=None, quick=False) -> Path:
-    """``<claims_dir>/<report>.speaker.json``: one speaker's rows, the criteria of its targets
-    (``calibration_doc``'s ``criteria`` and which targets were not calibrated) and the mode."""
+    """Write one speaker's rows for the summary page.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        ``<claims_dir>/<report>.speaker.json``.
+    speaker : str
+        The speaker's name.
+    rows : list of dict
+        Its :func:`sequence_row` rows.
+    calibration_doc : dict, optional
+        Its targets document (:func:`speaker_targets`): the criteria and which targets were
+        not calibrated are kept.
+    quick : bool
+        The mode, so that the summary ignores a stale file of the other mode.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     doc = calibration_doc or {}
@@ -343,8 +487,21 @@ def write_rows(path, speaker, rows, calibration_doc=None, quick=False) -> Path:
 
 
 def read_rows(folder, quick=False) -> dict:
-    """The rows the speaker pages wrote to ``folder`` in the same mode (a stale file of the
-    other mode is ignored): {"rows", "calibrations" {speaker: {"criteria", …}}, "speakers"}."""
+    """Read the rows the speaker pages wrote.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The folder of ``*.speaker.json`` files.
+    quick : bool
+        The mode; files of the other mode are ignored.
+
+    Returns
+    -------
+    dict
+        ``rows`` (all speakers'), ``calibrations`` ({speaker: {"criteria", "not_calibrated"}})
+        and ``speakers`` (the names, in file order).
+    """
     rows, calib, names = [], {}, []
     folder = Path(folder)
     for f in sorted(folder.glob("*.speaker.json")) if folder.is_dir() else []:
@@ -374,10 +531,26 @@ def _cell(value, key):
 
 
 def table_html(rows, sequences=SEQUENCES, speakers_found=True, calibrations=None) -> str:
-    """The cross-speaker table (template ``speakers_table.html.j2``): per sequence the default
-    model's row, each speaker's, and the spread over the speakers; then the calibration
-    criteria per speaker from ``calibrations`` ({speaker: {"criteria", "not_calibrated"}},
-    :func:`read_rows`)."""
+    """The cross-speaker table as HTML (template ``speakers_table.html.j2``).
+
+    Per sequence the default model's row, each speaker's, and the spread over the speakers;
+    then the calibration criteria per speaker.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`sequence_row` rows.
+    sequences : sequence of str
+        The sequences.
+    speakers_found : bool
+        False when the speaker files were not found (the page says where it looked).
+    calibrations : dict, optional
+        {speaker: {"criteria", "not_calibrated"}} (:func:`read_rows`).
+
+    Returns
+    -------
+    str
+    """
     from .control import TARGET_NAMES
     from .templating import render
 
@@ -432,7 +605,19 @@ def _criteria_cells(rows, calibrations):
 
 def table_text(rows, sequences=SEQUENCES) -> str:
     """The cross-speaker table as Markdown text: per sequence the default model's row, each
-    speaker's, then the spread over the speakers."""
+    speaker's, then the spread over the speakers.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`sequence_row` rows.
+    sequences : sequence of str
+        The sequences.
+
+    Returns
+    -------
+    str
+    """
     cols = [("speaker", "speaker"), ("status", "run"),
             ("closure_behind_junction_mm", "closure − junction x (mm)"),
             ("closure_columns", "columns"), ("closure_duration_ms", "closure (ms)"),
