@@ -78,8 +78,21 @@ def _check_axis(name, values):
 
 @dataclass(frozen=True)
 class StabilityGrid:
-    """The grid: ``balance`` and ``strength`` values (fractions of rest λ, increasing; see the
-    module's docstring for what they do to the target)."""
+    """The grid of a stability map (see the module's docstring for what its axes do to the
+    target).
+
+    Attributes
+    ----------
+    balance : tuple of float
+        The balance values b (fractions of rest λ, strictly increasing, within (−1, 1)).
+    strength : tuple of float
+        The strength values s (likewise).
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        On construction, for an axis that is empty, not increasing or out of range.
+    """
 
     balance: tuple
     strength: tuple
@@ -91,9 +104,24 @@ class StabilityGrid:
     @classmethod
     def centred(cls, n=FULL_N, half_range=FULL_HALF_RANGE, n_strength=None,
                 half_range_strength=None) -> "StabilityGrid":
-        """``n`` balance values evenly spaced over ±``half_range`` and ``n_strength`` (default
-        ``n``) strength values over ±``half_range_strength`` (default ``half_range``); an odd
-        count puts the shipped target (0, 0) on the grid, n = 1 is the shipped target alone."""
+        """A grid centred on the shipped target.
+
+        Parameters
+        ----------
+        n : int
+            Balance values, evenly spaced over ±``half_range``; an odd count puts the shipped
+            target (0, 0) on the grid, 1 is the shipped target alone.
+        half_range : float
+            The balance axis's half range (fraction of rest λ, in [0, 1)).
+        n_strength : int, optional
+            Strength values (default ``n``).
+        half_range_strength : float, optional
+            The strength axis's half range (default ``half_range``).
+
+        Returns
+        -------
+        StabilityGrid
+        """
         n_strength = n if n_strength is None else n_strength
         half_s = half_range if half_range_strength is None else half_range_strength
         axes = []
@@ -122,11 +150,28 @@ class StabilityGrid:
         return (len(self.strength), len(self.balance))
 
     def points(self) -> list:
-        """[(balance, strength)] in run order: strength outer, balance inner."""
+        """The grid points in run order (strength outer, balance inner).
+
+        Returns
+        -------
+        list of tuple
+            (balance, strength) pairs.
+        """
         return [(b, s) for s in self.strength for b in self.balance]
 
     def index(self, balance, strength):
-        """(i_strength, j_balance) of a grid point, or None when it is not on the grid."""
+        """Where a point lies on the grid.
+
+        Parameters
+        ----------
+        balance, strength : float
+            The point.
+
+        Returns
+        -------
+        tuple of int or None
+            (i_strength, j_balance), or None when the point is not on the grid.
+        """
         jb = [j for j, b in enumerate(self.balance) if abs(b - balance) <= _GRID_TOL]
         js = [i for i, s in enumerate(self.strength) if abs(s - strength) <= _GRID_TOL]
         return (js[0], jb[0]) if jb and js else None
@@ -152,7 +197,17 @@ def _sequence(sequence):
 
 
 def recruited_muscles(target_lambda_mm, rest_lambda_mm) -> tuple:
-    """The muscles a target recruits: λ below the rest λ (GGp, STY, IL for both [k] targets)."""
+    """The muscles a target recruits: λ below the rest λ (GGp, STY, IL for both [k] targets).
+
+    Parameters
+    ----------
+    target_lambda_mm, rest_lambda_mm : array_like
+        (7,) the target's and the rest λ (mm).
+
+    Returns
+    -------
+    tuple of str
+    """
     lam, rest = np.asarray(target_lambda_mm, float), np.asarray(rest_lambda_mm, float)
     return tuple(m for m, a, r in zip(MUSCLES, lam, rest) if a < r)
 
@@ -169,19 +224,53 @@ def _delta_mm(balance, strength, base_lambda_mm, rest_lambda_mm) -> np.ndarray:
 
 
 def target_lambda_mm(balance, strength, base_lambda_mm, rest_lambda_mm) -> np.ndarray:
-    """(7,) the [k] target of grid point (``balance``, ``strength``) from the shipped target
-    ``base_lambda_mm`` (see the module's docstring)."""
+    """The [k] target of one grid point (see the module's docstring).
+
+    Parameters
+    ----------
+    balance, strength : float
+        The point (fractions of rest λ).
+    base_lambda_mm, rest_lambda_mm : array_like
+        (7,) the shipped target and the rest λ (mm).
+
+    Returns
+    -------
+    numpy.ndarray
+        (7,) λ (mm).
+    """
     return np.asarray(base_lambda_mm, float) + _delta_mm(balance, strength, base_lambda_mm,
                                                          rest_lambda_mm)
 
 
 @dataclass
 class StabilityMap:
-    """One sequence's map: ``rows`` one dict per grid point (run order of
-    :meth:`StabilityGrid.points`) with ``balance``, ``strength``, ``balance_shift_mm`` (the
-    Figure 12–13 shift, mm per muscle, + backward), the target's λ (``lambda_<muscle>_mm``),
-    ``status`` (ok / warning / failed / outside λ range), the sweep's summary measures
-    (``node3_forward_slide_mm``, ``node3_loop``, ``node3_loop_area_mm2`` …) and ``error``."""
+    """One sequence's stability map (:func:`stability_map`).
+
+    Attributes
+    ----------
+    sequence, target_name : str
+        The sequence and the [k] target varied.
+    grid : StabilityGrid
+        The grid.
+    rows : list of dict
+        One per grid point, in the run order of :meth:`StabilityGrid.points`: ``balance``,
+        ``strength``, ``balance_shift_mm`` (the Figure 12–13 shift, mm per muscle, +
+        backward), the target's λ (``lambda_<muscle>_mm``), ``status`` (ok, warning, failed,
+        outside λ range), the sweep's summary measures (``node3_forward_slide_mm``,
+        ``node3_loop``, ``node3_loop_area_mm2`` …) and ``error``.
+    base_lambda_mm, rest_lambda_mm : numpy.ndarray
+        (7,) the shipped target and the rest λ (mm).
+    dt_s : float
+        The time step (s).
+    seconds : float
+        Wall time of the runs (s; all maps made together).
+    recruited : tuple of str
+        The muscles the strength axis changes (:func:`recruited_muscles`).
+    quick : bool
+        Made in quick mode.
+    extra : dict
+        ``seconds``, ``runs_all``, ``batch_size``, ``runs_per_s`` and ``scheduler``.
+    """
 
     sequence: str
     target_name: str
@@ -203,8 +292,19 @@ class StabilityMap:
         return out
 
     def values(self, column) -> np.ndarray:
-        """(n_strength, n_balance) a numeric column; nan where the row has none (a failed run,
-        a point outside the λ range, no closure for a closure measure)."""
+        """One numeric column over the grid.
+
+        Parameters
+        ----------
+        column : str
+            A row key ("node3_forward_slide_mm").
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_strength, n_balance); NaN where the row has none (a failed run, a point outside the
+            λ range, no closure for a closure measure).
+        """
         def get(row):
             v = row.get(column)
             return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else np.nan
@@ -219,8 +319,15 @@ class StabilityMap:
         return self._grid_of(lambda r: r["status"] in ("ok", "warning"), fill=False, dtype=bool)
 
     def orientation(self) -> np.ndarray:
-        """(n_strength, n_balance) node 3's loop: +1 counter-clockwise (the paper's forward
-        loop), −1 clockwise, 0 not measured (failed run or not run)."""
+        """Node 3's loop over the grid.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_strength, n_balance) ints: +1 counter-clockwise (the paper's forward loop), −1
+            clockwise, 0 not measured (failed run or not run); a loop too small to orient gets its
+            area's sign.
+        """
         def code(row):
             if row["status"] not in ("ok", "warning"):
                 return 0
@@ -233,11 +340,13 @@ class StabilityMap:
         return self._grid_of(code, fill=0, dtype=int)
 
     def forward_slide_mm(self) -> np.ndarray:
-        """(n_strength, n_balance) node 3's forward (−x) slide during closure (nan: no closure
-        or not measured)."""
+        """(n_strength, n_balance) node 3's forward (−x) slide during closure (mm; NaN: no closure
+        or not measured).
+        """
         return self.values("node3_forward_slide_mm")
 
     def loop_area_mm2(self) -> np.ndarray:
+        """(n_strength, n_balance) node 3's signed loop area (mm²; NaN: not measured)."""
         return self.values("node3_loop_area_mm2")
 
     @property
@@ -263,7 +372,19 @@ class StabilityMap:
                 if r["status"] == "failed"]
 
     def share(self, half=NEIGHBOURHOOD, edge_mm2=None) -> dict:
-        """:func:`neighbourhood_share` of this map."""
+        """:func:`neighbourhood_share` of this map.
+
+        Parameters
+        ----------
+        half : float
+            The neighbourhood's half width (fraction of rest λ; 0.05).
+        edge_mm2 : float, optional
+            Loops up to this area count as uncertain (default the edge band).
+
+        Returns
+        -------
+        dict
+        """
         return neighbourhood_share(self.grid, self.orientation(), self.loop_area_mm2(), half=half,
                                    edge_mm2=edge_mm2)
 
@@ -280,16 +401,38 @@ class StabilityMap:
 
 def neighbourhood_share(grid, orientation, loop_area_mm2=None, *, half=NEIGHBOURHOOD,
                         edge_mm2=None) -> dict:
-    """The share of the ±``half`` neighbourhood of the shipped target (grid points with
-    |b| ≤ half and |s| ≤ half) whose node 3 loop has the shipped target's orientation.
+    """How much of the shipped target's neighbourhood keeps node 3's loop orientation.
 
-    ``orientation`` (n_strength, n_balance) of +1 / −1 / 0 (0: not measured), ``loop_area_mm2``
-    the signed areas.  Returns ``points`` (in the neighbourhood), ``measured``, ``kept``,
-    ``share`` (kept / measured; nan when none is measured or the centre is not), ``centre``
-    (its orientation, +1 / −1 / 0) and, with areas, ``uncertain``: the measured points whose
-    |area| ≤ ``edge_mm2`` (default :data:`tongue_ti.judges.EDGE_BAND` mm²), whose orientation
-    last-bit differences could flip, with ``share_low`` / ``share_high`` the share with all of
-    them counted as reversed / kept."""
+    The neighbourhood is the grid points with −half ≤ b ≤ half and −half ≤ s ≤ half.
+
+    Parameters
+    ----------
+    grid : StabilityGrid
+        The grid; it must hold the shipped target (0, 0).
+    orientation : array_like
+        (n_strength, n_balance) +1 / −1 / 0 (0: not measured).
+    loop_area_mm2 : array_like, optional
+        (n_strength, n_balance) the signed loop areas (mm²), for the uncertain points.
+    half : float
+        The neighbourhood's half width (fraction of rest λ; 0.05).
+    edge_mm2 : float, optional
+        A loop whose area is at most this (default :data:`tongue_ti.judges.EDGE_BAND`'s mm²)
+        is uncertain: last-bit differences could flip its orientation.
+
+    Returns
+    -------
+    dict
+        ``points`` (in the neighbourhood), ``measured``, ``kept``, ``share`` (kept /
+        measured; NaN when none is measured or the centre is not), ``centre`` (its
+        orientation, +1 / −1 / 0), ``half`` and, with areas, ``uncertain`` (the measured
+        points within the edge band), ``edge_mm2``, ``share_low`` / ``share_high`` (the share
+        with all of them counted as reversed / kept).
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        For an ``orientation`` of the wrong shape or a grid without the shipped target.
+    """
     o = np.asarray(orientation)
     if o.shape != grid.shape:
         raise InputError("orientation", o.shape, f"an array of shape {grid.shape} (strength, "
@@ -321,13 +464,26 @@ def neighbourhood_share(grid, orientation, loop_area_mm2=None, *, half=NEIGHBOUR
 
 
 def nearest_reversals(grid, orientation) -> dict:
-    """The distance (fraction of rest λ) from the shipped target to the nearest grid point along
-    each axis whose ``orientation`` (+1 / −1; 0 not measured) is the opposite of the centre's:
-    ``backward`` (b > 0, s = 0), ``forward`` (b < 0), ``stronger`` (s > 0, b = 0), ``weaker``
-    (s < 0); None where no point of that half-axis reverses, with ``*_searched`` the furthest
-    measured point of that half-axis (so "none within it") and ``*_unmeasured`` the points left
-    out (failed or not run).  ``balance`` / ``strength`` the nearer of the two sides and
-    ``anywhere`` the nearest reversed point of the whole map (Euclidean in (b, s))."""
+    """How far from the shipped target the loop first reverses, along each axis.
+
+    Parameters
+    ----------
+    grid : StabilityGrid
+        The grid; it must hold the shipped target (0, 0).
+    orientation : array_like
+        (n_strength, n_balance) +1 / −1 / 0 (0: not measured).
+
+    Returns
+    -------
+    dict
+        The distance (fraction of rest λ) to the nearest grid point whose orientation is the
+        opposite of the centre's: ``backward`` (b > 0, s = 0), ``forward`` (b < 0),
+        ``stronger`` (s > 0, b = 0), ``weaker`` (s < 0), None where no point of that half-axis
+        reverses, with ``*_searched`` the furthest measured point of that half-axis and
+        ``*_unmeasured`` the points left out (failed or not run); ``balance`` /
+        ``strength`` the nearer of the two sides; ``anywhere`` (and ``anywhere_point``) the
+        nearest reversed point of the whole map (Euclidean in (b, s)); ``centre``.
+    """
     o = np.asarray(orientation)
     centre = grid.index(0.0, 0.0)
     if centre is None:
@@ -426,14 +582,38 @@ def _merge(row, swept):
 
 def stability_maps(sequences=SEQUENCES, grid=None, *, quick=False, dt_s=None, client=None,
                    batch_size=None, progress=None) -> dict:
-    """{sequence: :class:`StabilityMap`} of each of ``sequences`` over ``grid`` (default
-    :func:`full_grid`, quick mode :func:`quick_grid`), every run of every map through
-    :mod:`tongue_ti.sweep`'s chunks of ``batch_size`` (default
-    :data:`tongue_ti.sweep.DEFAULT_BATCH_SIZE`) runs: in this process when ``client`` is None,
-    else on the Dask cluster of the dask.distributed ``client``.  ``dt_s`` the time step
-    (default the model's; quick mode :data:`tongue_ti.paper.QUICK_DT_S`).  ``progress`` a
-    callable given (chunks done, chunks in all) as chunks finish.  ``extra["seconds"]`` /
-    ``extra["runs_per_s"]`` the wall time and throughput of all maps together."""
+    """The stability maps of several sequences, every run through :mod:`tongue_ti.sweep`'s
+    chunks.
+
+    Parameters
+    ----------
+    sequences : str or sequence of str
+        The sequences (default [aka], [uku], [iki]), each once.
+    grid : StabilityGrid, optional
+        The grid (default :func:`full_grid`; in quick mode :func:`quick_grid`).
+    quick : bool
+        Quick mode: the quick grid, ``dt_s = QUICK_DT_S``.
+    dt_s : float, optional
+        The time step (s; default the model's).
+    client : dask.distributed.Client, optional
+        Run the chunks on its Dask cluster (default: in this process).
+    batch_size : int, optional
+        Runs per chunk (default :data:`tongue_ti.sweep.DEFAULT_BATCH_SIZE`).
+    progress : callable, optional
+        Called with (chunks done, chunks in all) as chunks finish.
+
+    Returns
+    -------
+    dict
+        {sequence: StabilityMap}; each map's ``extra["seconds"]`` and
+        ``extra["runs_per_s"]`` are the wall time and throughput of all maps together.
+
+    Raises
+    ------
+    tongue_ti.errors.InputError
+        For no sequence, a repeated or unknown one, a grid that is not a StabilityGrid or a
+        bad ``dt_s``.
+    """
     from .model import ModelParams, TongueModel
     from .paper import QUICK_DT_S
     from .sweep import DEFAULT_BATCH_SIZE, chunks, iter_chunk_rows
@@ -485,14 +665,37 @@ def stability_maps(sequences=SEQUENCES, grid=None, *, quick=False, dt_s=None, cl
 
 
 def stability_map(sequence="aka", grid=None, **kw) -> StabilityMap:
-    """The :class:`StabilityMap` of one sequence (see :func:`stability_maps`)."""
+    """The stability map of one sequence.
+
+    Parameters
+    ----------
+    sequence : str
+        The sequence ("aka").
+    grid : StabilityGrid, optional
+        The grid (see :func:`stability_maps`).
+    **kw
+        :func:`stability_maps`' other arguments.
+
+    Returns
+    -------
+    StabilityMap
+    """
     return stability_maps((sequence,), grid, **kw)[_sequence(sequence).text]
 
 
 def write_csv(maps, path) -> None:
-    """Every row of ``maps`` ({sequence: StabilityMap}) as one CSV file, a row per grid point
-    (floats exactly, as ``repr`` writes them; a failed run's error and a point outside the λ
-    range's reason in ``error``)."""
+    """Write maps as one CSV file, a row per grid point.
+
+    Floats are written exactly (as ``repr`` writes them); a failed run's error and a point
+    outside the λ range's reason are in ``error``.
+
+    Parameters
+    ----------
+    maps : dict
+        {sequence: StabilityMap}.
+    path : str or pathlib.Path
+        The file.
+    """
     import csv
 
     rows = [r for m in maps.values() for r in m.rows]
@@ -511,10 +714,21 @@ def write_csv(maps, path) -> None:
 # claims
 # --------------------------------------------------------------------------------------------
 def claims(maps) -> list:
-    """The claim rows ``stability_aka``, ``stability_uku``, ``stability_iki`` judged from
-    ``maps`` ({sequence: StabilityMap}) by :func:`tongue_ti.judges.claims` (group
-    ``stability``: the share of the ±5 % neighbourhood keeping node 3's loop orientation
-    against :data:`STABLE_SHARE` / :data:`SENSITIVE_SHARE`, and the nearest reversals)."""
+    """The claim rows ``stability_aka``, ``stability_uku``, ``stability_iki``.
+
+    Judged by :func:`tongue_ti.judges.claims` (group ``stability``): the share of the ±5 %
+    neighbourhood keeping node 3's loop orientation against :data:`STABLE_SHARE` /
+    :data:`SENSITIVE_SHARE`, and the nearest reversals.
+
+    Parameters
+    ----------
+    maps : dict
+        {sequence: StabilityMap}.
+
+    Returns
+    -------
+    list of tongue_ti.claims.Claim
+    """
     from .judges import claims as _claims
 
     return _claims(stability_maps=maps, groups=["stability"])
