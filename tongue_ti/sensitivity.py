@@ -46,8 +46,19 @@ SLIDE_SEQUENCES = ("aka", "uku", "iki", "ika")  # the columns of the slide table
 
 @dataclass(frozen=True)
 class Combination:
-    """One (inertia width, Rayleigh α) point: ``mass_g`` the tongue's total mass with that width,
-    ``default`` True for the shipped :class:`~tongue_ti.model.ModelParams` values."""
+    """One (inertia width, Rayleigh α) point.
+
+    Attributes
+    ----------
+    inertia_width_mm : float
+        ``ModelParams.inertia_width_mm`` (mm).
+    rayleigh_alpha_per_s : float
+        ``ModelParams.rayleigh_alpha_per_s`` (1/s).
+    mass_g : float
+        The tongue's total mass with that width (g).
+    default : bool
+        True for the shipped :class:`~tongue_ti.model.ModelParams` values.
+    """
 
     inertia_width_mm: float
     rayleigh_alpha_per_s: float
@@ -56,16 +67,37 @@ class Combination:
 
     @property
     def label(self) -> str:
+        """A short label: "35 mm (100 g), α 55/s (default)"."""
         return (f"{self.inertia_width_mm:g} mm ({self.mass_g:.0f} g), "
                 f"α {self.rayleigh_alpha_per_s:g}/s" + (" (default)" if self.default else ""))
 
 
 @dataclass(frozen=True)
 class SequenceMeasure:
-    """One sequence of one combination.  ``ok`` False: the run failed (``error`` says why) and
-    every measure is nan / empty.  ``trusted`` is :attr:`SimulationResult.ok` (finished, no
-    folded element, every Newton step converged) and ``warnings`` its reasons otherwise.
-    Slide and closure times are nan without closure."""
+    """The measures of one sequence of one combination (:func:`sequence_measure`).
+
+    Attributes
+    ----------
+    sequence : str
+        The sequence.
+    ok : bool
+        False when the run failed: ``error`` says why and every measure is NaN or empty.
+    error : str
+        The failure's message.
+    node3_forward_slide_mm : float
+        Node 3's forward slide during the closure (mm; NaN without closure).
+    closure_onset_ms, closure_release_ms : float
+        The closure (ms; NaN without closure).
+    node3_loop : str
+        Node 3's loop orientation.
+    peak_speed_mm_s : float
+        :func:`peak_speed_mm_s` (mm/s).
+    trusted : bool
+        :attr:`SimulationResult.ok <tongue_ti.results.SimulationResult.ok>`: finished, no
+        folded element, every Newton step converged.
+    warnings : tuple of str
+        The reasons otherwise (:meth:`~tongue_ti.results.SimulationResult.quality_warnings`).
+    """
 
     sequence: str
     ok: bool
@@ -81,8 +113,22 @@ class SequenceMeasure:
 
 @dataclass
 class CombinationResult:
-    """The claims and per-sequence measures of one :class:`Combination`.  ``error`` non-empty:
-    the combination could not be measured at all (its claims are then empty)."""
+    """The claims and per-sequence measures of one :class:`Combination`.
+
+    Attributes
+    ----------
+    combination : Combination
+        The point.
+    claims : list of tongue_ti.claims.Claim
+        The claims of the chosen groups.
+    measures : dict
+        {sequence: SequenceMeasure}.
+    seconds : float
+        Wall time (s).
+    error : str
+        Non-empty when the combination could not be measured at all (its claims are then
+        empty).
+    """
 
     combination: Combination
     claims: list = field(default_factory=list)
@@ -92,24 +138,59 @@ class CombinationResult:
 
     @property
     def failed_sequences(self) -> list:
+        """The sequences whose run failed."""
         return [s for s, m in self.measures.items() if not m.ok]
 
     def claim(self, claim_id):
-        """The :class:`~tongue_ti.claims.Claim` with that id, or None."""
+        """One claim of this combination.
+
+        Parameters
+        ----------
+        claim_id : str
+            The claim's id.
+
+        Returns
+        -------
+        tongue_ti.claims.Claim or None
+        """
         return next((c for c in self.claims if c.id == claim_id), None)
 
 
 def peak_speed_mm_s(result) -> float:
-    """Largest speed (mm/s) of a tracked node over the run: the maximum of
-    :meth:`~tongue_ti.results.SimulationResult.tracked_speed_mm_s` (central differences of the
-    records, 1 ms apart), the speed Figure 10's kinematics table reports."""
+    """The largest speed of a tracked node over a run, the speed Figure 10's kinematics table
+    reports.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    float
+        The maximum of :meth:`~tongue_ti.results.SimulationResult.tracked_speed_mm_s`
+        (mm/s; central differences of the records, 1 ms apart); NaN for fewer than two
+        records.
+    """
     if len(result.time_s) < 2:
         return float("nan")
     return float(np.max(result.tracked_speed_mm_s()))
 
 
 def sequence_measure(sequence, result) -> SequenceMeasure:
-    """The measures of one run; ``result`` a SimulationResult, or an exception (failed run)."""
+    """The measures of one run.
+
+    Parameters
+    ----------
+    sequence : str
+        The sequence.
+    result : SimulationResult, BaseException or None
+        The run, or the exception of a failed one.
+
+    Returns
+    -------
+    SequenceMeasure
+    """
     if isinstance(result, BaseException) or result is None:
         msg = "no result" if result is None else str(result) or type(result).__name__
         return SequenceMeasure(sequence, ok=False, error=msg)
@@ -128,8 +209,23 @@ def _cell_status(c) -> str:
 
 @dataclass
 class SensitivityResult:
-    """Everything :func:`mass_damping_sensitivity` measured, one entry of ``combinations`` per
-    (width, α), widths outer, α inner."""
+    """Everything :func:`mass_damping_sensitivity` measured.
+
+    Attributes
+    ----------
+    widths_mm : tuple of float
+        The inertia widths (mm).
+    alphas_per_s : tuple of float
+        The Rayleigh α values (1/s).
+    quick : bool
+        Measured in quick mode.
+    sequences : tuple of str
+        The sequences run.
+    combinations : list of CombinationResult
+        One per (width, α), widths outer, α inner.
+    seconds : float
+        Wall time of the whole sweep (s).
+    """
 
     widths_mm: tuple
     alphas_per_s: tuple
@@ -154,11 +250,16 @@ class SensitivityResult:
 
     # -- tables -----------------------------------------------------------------------------
     def verdict_table(self) -> list:
-        """One row per claim id: ``{"id", "section", "statement", "cells": [Claim or None per
-        combination], "verdicts": [status per combination], "robust": True / False / None}``.
-        ``robust`` True: the same measured verdict (holds or fails) in every combination; None:
-        measured in none; False otherwise (the verdict changes, or a combination did not
-        measure it)."""
+        """The verdicts, one row per claim id.
+
+        Returns
+        -------
+        list of dict
+            ``{"id", "section", "statement", "cells": [Claim or None per combination],
+            "verdicts": [status per combination], "robust": True / False / None}``.  ``robust``
+            True: the same measured verdict (holds or fails) in every combination; None: measured
+            in none; False otherwise (the verdict changes, or a combination did not measure it).
+        """
         rows = []
         for cid in self.claim_ids():
             cells = [c.claim(cid) for c in self.combinations]
@@ -173,18 +274,38 @@ class SensitivityResult:
         return rows
 
     def slide_sequences(self, sequences=None) -> tuple:
-        """``sequences``, or by default those of :data:`SLIDE_SEQUENCES` that were run (all
-        run sequences when none of them was)."""
+        """The sequences of the slide table.
+
+        Parameters
+        ----------
+        sequences : sequence of str, optional
+            Returned as given; by default those of :data:`SLIDE_SEQUENCES` that were run (all run
+            sequences when none of them was).
+
+        Returns
+        -------
+        tuple of str
+        """
         if sequences is None:
             sequences = [s for s in SLIDE_SEQUENCES if s in self.sequences] or self.sequences
         return tuple(sequences)
 
     def slide_table(self, sequences=None) -> list:
-        """One row per combination: ``{"combination", "default", "inertia_width_mm", "mass_g",
-        "rayleigh_alpha_per_s", "slides_mm": {sequence: node 3 forward slide}, "peak_speed_mm_s":
-        {sequence: …}, "failed": {sequence: message}, "untrusted": {sequence: its quality
-        warnings}, "error"}`` (nan for a failed run or no closure).  ``sequences`` default:
-        those of :data:`SLIDE_SEQUENCES` that were run."""
+        """The slides, one row per combination.
+
+        Parameters
+        ----------
+        sequences : sequence of str, optional
+            The columns (default :meth:`slide_sequences`).
+
+        Returns
+        -------
+        list of dict
+            ``{"combination", "default", "inertia_width_mm", "mass_g", "rayleigh_alpha_per_s",
+            "slides_mm": {sequence: node 3 forward slide (mm)}, "peak_speed_mm_s": {sequence:
+            mm/s}, "failed": {sequence: message}, "untrusted": {sequence: its quality warnings},
+            "error"}``; NaN for a failed run or no closure.
+        """
         rows = []
         sequences = self.slide_sequences(sequences)
         for c in self.combinations:
@@ -206,8 +327,18 @@ class SensitivityResult:
         return rows
 
     def slide_grid_mm(self, sequence) -> np.ndarray:
-        """(len(widths), len(alphas)) node 3 forward slides of one sequence (nan: failed or
-        no closure)."""
+        """One sequence's slides over the grid.
+
+        Parameters
+        ----------
+        sequence : str
+            The sequence.
+
+        Returns
+        -------
+        numpy.ndarray
+            (len(widths), len(alphas)) node 3's forward slides (mm; NaN: failed or no closure).
+        """
         out = np.full((len(self.widths_mm), len(self.alphas_per_s)), np.nan)
         for k, c in enumerate(self.combinations):
             m = c.measures.get(sequence)
@@ -247,7 +378,17 @@ class SensitivityResult:
 
     def slide_html(self, sequences=None) -> str:
         """The slide table as an HTML fragment: per combination, node 3's forward slide (mm,
-        + forward) and the peak tracked-node speed (mm/s) of each sequence."""
+        + forward) and the peak tracked-node speed (mm/s) of each sequence.
+
+        Parameters
+        ----------
+        sequences : sequence of str, optional
+            The columns (default :meth:`slide_sequences`).
+
+        Returns
+        -------
+        str
+        """
         from .templating import render
 
         sequences = self.slide_sequences(sequences)
@@ -304,15 +445,41 @@ def _run_combination(model, combo, quick, sequences, groups, dt_s) -> Combinatio
 def mass_damping_sensitivity(widths_mm=WIDTHS_MM, alphas_per_s=ALPHAS_PER_S, *, quick=False,
                              sequences=paper.SEQUENCES, groups=CLAIM_GROUPS, model=None,
                              dt_s=None, progress=None) -> SensitivityResult:
-    """Run ``sequences`` (default the nine VCVs) for every (inertia width, Rayleigh α) and
-    measure the claims of ``groups`` and the per-sequence measures.
+    """The claims and slides for every (inertia width, Rayleigh α).
 
-    ``widths_mm`` values of ``ModelParams.inertia_width_mm`` (mm; the mass scales with it),
-    ``alphas_per_s`` of ``rayleigh_alpha_per_s`` (1/s); ``model`` the base model (default
-    :meth:`TongueModel.default`), its other parameters kept; ``quick`` runs with
-    :data:`tongue_ti.paper.QUICK_DT_S` (``dt_s`` overrides).  ``progress`` a callable given each
-    finished :class:`CombinationResult`.  A failed run (or a failed combination) is recorded
-    with its message, never raised."""
+    All sequences of one combination run in one :func:`tongue_ti.simulate_batch`.  A failed
+    run (or a failed combination) is recorded with its message, never raised.
+
+    Parameters
+    ----------
+    widths_mm : sequence of float
+        Values of ``ModelParams.inertia_width_mm`` (mm; the mass scales with it).
+    alphas_per_s : sequence of float
+        Values of ``ModelParams.rayleigh_alpha_per_s`` (1/s).
+    quick : bool
+        Run with :data:`tongue_ti.paper.QUICK_DT_S`.
+    sequences : sequence of str
+        The sequences (default the nine V1-[k]-V2).
+    groups : sequence of str
+        The claim groups (:data:`CLAIM_GROUPS`, those that need only VCV runs with the
+        palate).
+    model : TongueModel, optional
+        The base model (default :meth:`TongueModel.default
+        <tongue_ti.model.TongueModel.default>`); its other parameters are kept.
+    dt_s : float, optional
+        The time step (s; overrides ``quick``'s).
+    progress : callable, optional
+        Called with each finished :class:`CombinationResult`.
+
+    Returns
+    -------
+    SensitivityResult
+
+    Raises
+    ------
+    ValueError
+        For an unknown claim group (before anything runs).
+    """
     from .model import TongueModel
 
     base = model or TongueModel.default()
