@@ -51,6 +51,18 @@ class OutputStage:
         self._moves: list[tuple[Path, Path]] = []
 
     def path(self, final) -> Path:
+        """Stage one output.
+
+        Parameters
+        ----------
+        final : str or pathlib.Path
+            Where the file belongs.
+
+        Returns
+        -------
+        pathlib.Path
+            The temporary file to write instead (beside ``final``, with its suffix).
+        """
         final = Path(final)
         with signals_deferred():  # no temporary file that nobody would remove
             fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.stem}.",
@@ -61,9 +73,23 @@ class OutputStage:
 
     @property
     def finals(self) -> list[Path]:
+        """The final paths staged so far."""
         return [final for _, final in self._moves]
 
     def commit(self) -> list[Path]:
+        """Move every staged file into place, all or nothing.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The final paths.
+
+        Raises
+        ------
+        OSError
+            When a move fails (a directory in the way, a vanished folder), naming the final
+            path; then nothing is left changed.
+        """
         mode = 0o666 & ~_umask()  # mkstemp makes 0600 files; give the usual permissions
         moved, backups = [], []  # finals in place; (backup, final) of the files they replace
         with signals_deferred():
@@ -97,6 +123,7 @@ class OutputStage:
         return moved
 
     def discard(self):
+        """Remove the staged temporary files; nothing is moved."""
         for tmp, _ in self._moves:
             tmp.unlink(missing_ok=True)
         self._moves = []
@@ -171,8 +198,23 @@ def _finish(own, ok=True):
 # summary measures (one flat row: simulate's summary and the sweep CSV share it)
 # --------------------------------------------------------------------------------------------
 def summary_row(result) -> dict:
-    """The measures of docs/model.md, Measured outcomes, as a flat {column: value} (units in
-    the names)."""
+    """A result's measures (docs/model.md, Measured outcomes) as one flat row.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    dict
+        {column: value}, units in the names: the quality fields, ``closure_onset_ms``,
+        ``closure_release_ms``, ``closure_duration_ms``, per tracked node
+        ``node<j>_slide_x_mm``, ``node<j>_slide_y_mm``, ``node<j>_forward_slide_mm``,
+        ``node<j>_loop`` and ``node<j>_loop_area_mm2``, each muscle's
+        ``<muscle>_peak_force_n``, ``max_penetration_mm`` and
+        ``penetration_oscillation_mm``.  The sweep CSV's columns.
+    """
     on, off = result.closure_s
     # rounding to a nanosecond drops float noise such as 204.00000000000003 (the closure ends
     # are interpolated between records, so they need not fall on whole records)
@@ -200,10 +242,23 @@ def summary_row(result) -> dict:
 # time-series CSV
 # --------------------------------------------------------------------------------------------
 def timeseries_table(result):
-    """(column names, (T, C) array): time, tracked nodes x/y, muscle forces and λ, contact.
+    """A result's time series as a table.
 
-    ``contact_force_n`` is the sum of the nodal normal palate forces, ``max_penetration_mm`` the
-    deepest node, ``in_contact`` 1 while a dorsal node touches the palate."""
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    names : list of str
+        The columns: ``time_s``, ``node<j>_x_mm`` / ``node<j>_y_mm`` per tracked node,
+        ``<muscle>_force_n`` and ``<muscle>_lambda_mm`` per muscle, ``contact_force_n`` (the
+        sum of the nodal normal palate forces), ``max_penetration_mm`` (the deepest node) and
+        ``in_contact`` (1 while a dorsal node penetrates the palate).
+    table : numpy.ndarray
+        (T, len(names)) values.
+    """
     names = ["time_s"]
     cols = [result.time_s]
     path = result.tracked_path_mm()
@@ -245,8 +300,23 @@ def _write_table(path, stage, names, table, comments=()) -> Path:
 
 
 def write_csv(result, path, *, stage=None) -> Path:
-    """One row per record (1 ms): ``time_s, node1_x_mm, node1_y_mm, …, GGp_force_n, …,
-    GGp_lambda_mm, …, contact_force_n, max_penetration_mm, in_contact``."""
+    """Write a result's time series as CSV, one row per record (:func:`timeseries_table`'s
+    columns).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run; a partial one says so in a ``#`` header line.
+    path : str or pathlib.Path
+        The file; it appears only when complete.
+    stage : OutputStage, optional
+        Leave the file to this stage to commit (default: moved into place here).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     names, table = timeseries_table(result)
     return _write_table(path, stage, names, table, _partial_note(result))
 
@@ -263,7 +333,18 @@ def _partial_note(result) -> list:
 
 
 def read_csv(path) -> dict:
-    """{column: (T,) array} of a file written by :func:`write_csv` or :func:`write_ema_csv`."""
+    """Read a file written by :func:`write_csv` or :func:`write_ema_csv`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (``#`` lines are skipped).
+
+    Returns
+    -------
+    dict
+        {column: (T,) array}.
+    """
     with open(path, newline="", encoding="utf-8") as fh:
         rows = [r for r in csv.reader(line for line in fh if not line.startswith("#"))]
     names, data = rows[0], np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
@@ -275,8 +356,21 @@ def read_csv(path) -> dict:
 # --------------------------------------------------------------------------------------------
 @dataclass
 class EmaRecording:
-    """Sensor tracks: ``time_s`` (T,), ``positions_mm`` (T, S, 2) for ``sensors`` (S names),
-    ``sample_rate_hz`` and the header's other ``key: value`` lines in ``meta``."""
+    """Sensor tracks, simulated (:func:`ema_recording`) or read (:func:`read_ema_csv`).
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        (T,) sample times (s).
+    positions_mm : numpy.ndarray
+        (T, S, 2) each sensor's position (mm).
+    sensors : tuple of str
+        The S sensor names ("T1" … "T4", front to back).
+    sample_rate_hz : float
+        The sample rate (Hz).
+    meta : dict
+        The header's other ``key: value`` lines (sequence, sensors, units, frame …).
+    """
 
     time_s: np.ndarray
     positions_mm: np.ndarray
@@ -285,12 +379,43 @@ class EmaRecording:
     meta: dict = field(default_factory=dict)
 
     def sensor_mm(self, name) -> np.ndarray:
+        """One sensor's track.
+
+        Parameters
+        ----------
+        name : str
+            The sensor ("T1").
+
+        Returns
+        -------
+        numpy.ndarray
+            (T, 2) positions (mm).
+        """
         return self.positions_mm[:, self.sensors.index(name)]
 
 
 def ema_recording(result, sample_rate_hz=None, sensors=EMA_SENSORS) -> EmaRecording:
-    """The tracked nodes as virtual sensors, at the simulation's record rate (1 kHz) or resampled
-    (linear interpolation) to ``sample_rate_hz`` — e.g. 200 or 250 Hz like many EMA systems."""
+    """The tracked nodes as virtual EMA sensors.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    sample_rate_hz : float, optional
+        Resample (linear interpolation) to this rate (Hz), e.g. 200 or 250 like many EMA
+        systems; default the records' own rate (1 kHz).
+    sensors : sequence of str
+        The sensor names, one per tracked node, front to back ("T1" … "T4").
+
+    Returns
+    -------
+    EmaRecording
+
+    Raises
+    ------
+    ValueError
+        For a rate that is not finite and > 0, or a wrong number of names.
+    """
     t = np.asarray(result.time_s, float)
     p = result.tracked_path_mm()
     native = 1.0 / float(np.median(np.diff(t))) if len(t) > 1 else 0.0
@@ -317,8 +442,29 @@ def ema_recording(result, sample_rate_hz=None, sensors=EMA_SENSORS) -> EmaRecord
 
 
 def write_ema_csv(result, path, *, sample_rate_hz=None, sensors=EMA_SENSORS, stage=None) -> Path:
-    """Header lines ``# key: value`` (source, sequence, sample_rate_hz, sensors, units, frame),
-    then ``time_s, T1_x_mm, T1_y_mm, …, T4_y_mm``."""
+    """Write the tracked nodes as virtual EMA sensors.
+
+    The file holds header lines ``# key: value`` (source, sample_rate_hz, sequence, sensors,
+    units, frame), then ``time_s, T1_x_mm, T1_y_mm, …, T4_y_mm``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : str or pathlib.Path
+        The file; it appears only when complete.
+    sample_rate_hz : float, optional
+        Resample to this rate (Hz; :func:`ema_recording`).
+    sensors : sequence of str
+        The sensor names.
+    stage : OutputStage, optional
+        Leave the file to this stage to commit.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     rec = ema_recording(result, sample_rate_hz, sensors)
     names = ["time_s"] + [f"{s}_{d}_mm" for s in rec.sensors for d in ("x", "y")]
     table = np.column_stack([rec.time_s, rec.positions_mm.reshape(len(rec.time_s), -1)])
@@ -329,8 +475,18 @@ def write_ema_csv(result, path, *, sample_rate_hz=None, sensors=EMA_SENSORS, sta
 
 
 def read_ema_csv(path) -> EmaRecording:
-    """An :class:`EmaRecording` from a file of :func:`write_ema_csv` (or any CSV with a
-    ``time_s`` column and ``NAME_x_mm, NAME_y_mm`` pairs)."""
+    """Read sensor tracks from a file of :func:`write_ema_csv` (or any CSV with a ``time_s``
+    column and ``NAME_x_mm, NAME_y_mm`` pairs).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    EmaRecording
+    """
     meta = {}
     with open(path, encoding="utf-8") as fh:
         for line in fh:
@@ -350,6 +506,17 @@ def read_ema_csv(path) -> EmaRecording:
 # ParaView: VTK series and XDMF through meshio
 # --------------------------------------------------------------------------------------------
 def require_meshio():
+    """The meshio module, which the VTK and XDMF exports need.
+
+    Returns
+    -------
+    module
+
+    Raises
+    ------
+    MissingDependency
+        When meshio is not installed (the message says ``pip install 'tongue_ti[export]'``).
+    """
     try:
         import meshio
     except ImportError:
@@ -388,10 +555,33 @@ def _quads(model):
 
 
 def write_vtk(result, directory, *, stem=None, every=1, model=None, stage=None) -> Path:
-    """``<directory>/<stem>.pvd`` (open it in ParaView; time in s) and one ``<stem>_NNNN.vtu``
-    per written frame (node positions in mm; point data ``displacement_mm`` from the first
-    frame, ``contact_force_n``, ``penetration_mm``; cell data ``youngs_modulus_pa``).
-    ``every`` keeps one record in ``every`` (records are 1 ms apart).  Returns the .pvd path."""
+    """Write a ParaView time series: one ``.pvd`` file and a ``.vtu`` file per frame.
+
+    The frames hold the node positions (mm), point data ``displacement_mm`` (from the first
+    frame), ``contact_force_n`` and ``penetration_mm``, and cell data
+    ``youngs_modulus_pa``; the ``.pvd`` gives their times (s).  Needs meshio.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    directory : str or pathlib.Path
+        The folder to write into.
+    stem : str, optional
+        The files' stem (default the sequence, else "result"): ``<stem>.pvd``,
+        ``<stem>_NNNN.vtu``.
+    every : int
+        Keep one record in ``every`` (records are 1 ms apart; the last is always kept).
+    model : TongueModel, optional
+        The run's tongue, for its quads (default: the shipped one).
+    stage : OutputStage, optional
+        Leave the files to this stage to commit.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``.pvd`` file.
+    """
     meshio = require_meshio()
     directory = Path(directory)
     stem = stem or result.sequence or "result"
@@ -420,9 +610,30 @@ def write_vtk(result, directory, *, stem=None, every=1, model=None, stage=None) 
 
 
 def write_xdmf(result, path, *, every=1, model=None, stage=None) -> Path:
-    """One ``.xdmf`` file (data inline, no HDF5 needed): the first frame's geometry and, per
-    time step, ``displacement_mm`` (use ParaView's *Warp By Vector*), ``contact_force_n``,
-    ``penetration_mm`` and the cells' ``youngs_modulus_pa``."""
+    """Write one ``.xdmf`` file for ParaView (data inline, no HDF5 file).
+
+    It holds the first frame's geometry and, per written record, ``displacement_mm`` (use
+    ParaView's *Warp By Vector*), ``contact_force_n``, ``penetration_mm`` and the cells'
+    ``youngs_modulus_pa``.  Needs meshio.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : str or pathlib.Path
+        The file.
+    every : int
+        Keep one record in ``every`` (the last is always kept).
+    model : TongueModel, optional
+        The run's tongue, for its quads (default: the shipped one).
+    stage : OutputStage, optional
+        Leave the file to this stage to commit.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     meshio = require_meshio()
     quads = _quads(model)
     tmp, own = _staged(path, stage)
