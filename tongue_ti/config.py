@@ -121,8 +121,25 @@ def _check_keys(table, valid, where):
 
 
 def speaker_model(path):
-    """The :class:`~tongue_ti.TongueModel` of a SPEECHart speaker file, loaded once per process
-    (a SpeechartError, a ValueError, names the file and the field when it is not one)."""
+    """The tongue of a SPEECHart speaker file, loaded once per process.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A SPEECHart ``*_model.xml`` file.
+
+    Returns
+    -------
+    TongueModel
+
+    Raises
+    ------
+    ConfigError
+        When the file does not exist.
+    tongue_ti.speechart.SpeechartError
+        When it is not a speaker model (a ``ValueError``; the message names the file and the
+        field).
+    """
     return _speaker_model(str(Path(path).resolve()))
 
 
@@ -137,9 +154,21 @@ def _speaker_model(path):
 
 
 def default_target_lambdas(speaker=None, targets_file=None) -> dict:
-    """{target: {muscle: λ mm}} as shipped in ``data/targets.json`` (or ``targets_file``), for
-    the default tongue or, with ``speaker``, that speaker's (a file made for other rest λ
-    carries over as fractions of rest λ, :func:`tongue_ti.control.targets_for_rest`)."""
+    """The shipped targets (or a targets file's) as tables, for the default tongue or a speaker.
+
+    Parameters
+    ----------
+    speaker : str or pathlib.Path, optional
+        A SPEECHart speaker file: the targets for its tongue (a file made for other rest λ
+        carries over as fractions of rest λ, :func:`tongue_ti.control.targets_for_rest`).
+    targets_file : str or pathlib.Path, optional
+        A targets file (default ``tongue_ti/data/targets.json``).
+
+    Returns
+    -------
+    dict
+        {target: {muscle: λ (mm)}}.
+    """
     from .control import load_targets, targets_for_rest
 
     if speaker is None and targets_file is None:
@@ -156,8 +185,29 @@ def default_target_lambdas(speaker=None, targets_file=None) -> dict:
 
 
 def check_target_table(name, table, where=None, base=None) -> dict:
-    """A full {muscle: λ mm} for target ``name`` from a partial table (missing muscles keep the
-    λ of ``base`` {target: {muscle: λ}}, default the shipped target's)."""
+    """A full λ table for one target from a partial one.
+
+    Parameters
+    ----------
+    name : str
+        The target ("k_back").
+    table : dict or sequence
+        {muscle: λ (mm)} for some muscles, or 7 values.
+    where : str, optional
+        Where the table came from, for messages (default ``[targets.<name>]``).
+    base : dict, optional
+        {target: {muscle: λ}} that muscles left out keep (default the shipped targets).
+
+    Returns
+    -------
+    dict
+        {muscle: λ (mm)} for all seven muscles.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown target or muscle, a wrong count or a value that is not a finite number.
+    """
     where = where or f"[targets.{name}]"
     if name not in TARGET_NAMES:
         raise ConfigError(f"unknown target {name!r} in {where}; valid: {_valid(TARGET_NAMES)}")
@@ -179,10 +229,32 @@ def check_target_table(name, table, where=None, base=None) -> dict:
 class Config:
     """Everything a simulation can be given, in the paper's words and units.
 
-    ``timing`` a :class:`~tongue_ti.control.Timing` (ms); ``targets`` {name: {muscle: λ mm}}
-    (full vectors, overriding the shipped ones); ``params`` :class:`ModelParams` overrides
-    (physics and solver); ``sweep`` the sweep axes as strings (see :func:`parse_sweep_axis`);
-    ``sweep_out`` the sweep CSV's name, relative to the configuration file's folder.
+    Build one from a study file with :meth:`from_file` (the layout of this module's
+    docstring) or a dict with :meth:`from_dict`; :meth:`simulate_kwargs` gives the arguments
+    of :func:`tongue_ti.simulate`.
+
+    Attributes
+    ----------
+    sequence : str or None
+        The V1-[k]-V2 sequence.
+    palate : bool
+        Tongue–palate contact on.
+    k_target : str or None
+        Force the [k] target ("k_front" or "k_back").
+    speaker : str or None
+        A SPEECHart speaker file (path).
+    targets_file : str or None
+        A targets file (``python -m tongue_ti.calibration``; path).
+    timing : tongue_ti.control.Timing
+        The durations (ms).
+    targets : dict
+        {name: {muscle: λ (mm)}}, full vectors overriding the shipped ones.
+    params : dict
+        :class:`~tongue_ti.model.ModelParams` overrides (physics and solver).
+    sweep : tuple of str
+        The sweep axes (:func:`parse_sweep_axis`).
+    sweep_out : str or None
+        The sweep CSV's name, relative to the configuration file's folder.
     """
 
     sequence: str | None = None
@@ -200,8 +272,27 @@ class Config:
     # -- reading --------------------------------------------------------------------------
     @staticmethod
     def from_dict(doc: dict, source: str = "configuration", root=None) -> "Config":
-        """Check ``doc`` (the TOML layout of this module's docstring) and build a Config
-        (relative ``speaker``/``targets_file`` paths are relative to ``root`` when given)."""
+        """Check a configuration document and build a Config.
+
+        Parameters
+        ----------
+        doc : dict
+            The TOML layout of this module's docstring.
+        source : str
+            Where it came from, for messages.
+        root : pathlib.Path, optional
+            Relative ``speaker`` and ``targets_file`` paths are relative to this folder.
+
+        Returns
+        -------
+        Config
+
+        Raises
+        ------
+        ConfigError
+            For an unknown key (the message lists the valid ones), a key in the wrong section or
+            a bad value.
+        """
         _check_keys(doc, TOP_LEVEL_KEYS + SECTIONS, f"{source} (top level)")
         out = {}
         if "sequence" in doc:
@@ -266,6 +357,22 @@ class Config:
 
     @staticmethod
     def from_file(path) -> "Config":
+        """Read a study TOML file.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file; relative paths in it are relative to its folder.
+
+        Returns
+        -------
+        Config
+
+        Raises
+        ------
+        ConfigError
+            For a missing file, bad TOML or a bad key or value.
+        """
         path = Path(path)
         doc = _read_toml(path, "configuration file", "see the layout in tongue_ti.config's docstring")
         return Config.from_dict(doc, source=str(path), root=path.parent)
@@ -273,9 +380,29 @@ class Config:
     # -- combining ------------------------------------------------------------------------
     def merged(self, *, sequence=None, palate=None, k_target=None, timing=None, targets=None,
                params=None, sweep=(), sweep_out=None, speaker=None, targets_file=None) -> "Config":
-        """A copy with later settings (e.g. command-line options) on top; ``timing`` a dict of
-        Timing keys, ``targets`` {name: partial λ table}, ``params`` ModelParams overrides,
-        ``speaker``/``targets_file`` paths."""
+        """A copy with later settings (e.g. command-line options) on top.
+
+        Parameters
+        ----------
+        sequence, palate, k_target : optional
+            Replace this Config's when given.
+        timing : dict, optional
+            Timing keys (ms) over this Config's timing.
+        targets : dict, optional
+            {name: partial λ table (mm)} over this Config's targets.
+        params : dict, optional
+            ModelParams overrides over this Config's.
+        sweep : sequence of str
+            Sweep axes added to this Config's.
+        sweep_out : str, optional
+            The sweep CSV's name.
+        speaker, targets_file : str or pathlib.Path, optional
+            Paths.
+
+        Returns
+        -------
+        Config
+        """
         t = timing_from_dict(timing, "timing", base=self.timing) if timing else self.timing
         speaker = str(speaker) if speaker else self.speaker
         targets_file = str(targets_file) if targets_file else self.targets_file
@@ -294,17 +421,37 @@ class Config:
                        targets_file=targets_file)
 
     def base_targets(self, speaker=None, targets_file=None) -> dict:
-        """{target: {muscle: λ}} a target left out of ``targets`` takes: the shipped ones (or
-        ``targets_file``'s) for the tongue of ``speaker`` (default: this Config's)."""
+        """The targets a target left out of ``targets`` takes.
+
+        Parameters
+        ----------
+        speaker, targets_file : str or pathlib.Path, optional
+            Default: this Config's.
+
+        Returns
+        -------
+        dict
+            {target: {muscle: λ (mm)}}: the shipped ones (or ``targets_file``'s) for the tongue of
+            ``speaker``.
+        """
         return default_target_lambdas(speaker or self.speaker, targets_file or self.targets_file)
 
     def model(self):
-        """The tongue this configuration runs on: the speaker's, or None (the default)."""
+        """The tongue this configuration runs on: the speaker's TongueModel, or None (the default
+        tongue).
+        """
         return speaker_model(self.speaker) if self.speaker else None
 
     # -- using ----------------------------------------------------------------------------
     def simulate_kwargs(self) -> dict:
-        """Keyword arguments of :func:`tongue_ti.simulate` (``sequence`` only when set)."""
+        """The keyword arguments of :func:`tongue_ti.simulate` for this configuration.
+
+        Returns
+        -------
+        dict
+            ``sequence`` (only when set), ``palate``, ``timing_ms``, ``k_target``, ``model``,
+            ``targets`` and the ModelParams overrides.
+        """
         kw = {}
         if self.sequence is not None:
             kw["sequence"] = self.sequence
@@ -321,7 +468,13 @@ class Config:
         return kw
 
     def to_dict(self) -> dict:
-        """The TOML layout (only what differs from the defaults, plus sequence and palate)."""
+        """The configuration in the TOML layout: only what differs from the defaults, plus sequence
+        and palate (paths made absolute).
+
+        Returns
+        -------
+        dict
+        """
         doc = {}
         if self.sequence is not None:
             doc["sequence"] = self.sequence
@@ -348,14 +501,42 @@ class Config:
         return doc
 
     def to_toml(self, header: str = "") -> str:
-        """The TOML text of :meth:`to_dict`; each line of ``header`` becomes a ``#`` comment
-        line above it (tomli-w writes no comments)."""
+        """The configuration as TOML text, which :meth:`from_file` reads again.
+
+        Parameters
+        ----------
+        header : str
+            Each line becomes a ``#`` comment line above the document.
+
+        Returns
+        -------
+        str
+        """
         lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
         return "".join(line + "\n" for line in lines) + dumps_toml(self.to_dict())
 
 
 def timing_from_dict(table, where="timing", base=None) -> Timing:
-    """A Timing from Timing fields or the short keys (ms), on top of ``base`` (Table I)."""
+    """A Timing from a configuration table.
+
+    Parameters
+    ----------
+    table : dict
+        Timing fields or the short keys hold / trans / k_hold (ms).
+    where : str
+        The table's name, for messages.
+    base : Timing, optional
+        What the table changes (default Table I).
+
+    Returns
+    -------
+    tongue_ti.control.Timing
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key, a value that is not a finite number, or keys that conflict.
+    """
     _check_keys(table, TIMING_KEYS + TIMING_ALIASES, where)
     values = {k: _finite_number(v, f"{where} {k}") for k, v in table.items()}
     try:  # on top of base, so that only the keys of this table can conflict with each other
@@ -365,7 +546,24 @@ def timing_from_dict(table, where="timing", base=None) -> Timing:
 
 
 def check_params(params: dict) -> dict:
-    """ModelParams overrides checked by ModelParams itself (ranges) and the time-step range."""
+    """ModelParams overrides, checked by ModelParams itself (kinds and ranges) and against the
+    time step's range.
+
+    Parameters
+    ----------
+    params : dict
+        {field: value}.
+
+    Returns
+    -------
+    dict
+        The values converted to their fields' types.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown field (the message lists the valid ones) or a bad value.
+    """
     unknown = sorted(set(params) - set(PARAM_DEFAULTS))
     if unknown:
         raise ConfigError(f"unknown model parameter(s) {unknown}; valid: {_valid(PARAM_DEFAULTS)}")
@@ -383,11 +581,38 @@ def check_params(params: dict) -> dict:
 
 
 def load_config(path) -> dict:
-    """Keyword arguments of :func:`tongue_ti.simulate` from a study TOML file."""
+    """The keyword arguments of :func:`tongue_ti.simulate` from a study TOML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (the layout of this module's docstring).
+
+    Returns
+    -------
+    dict
+        ``tongue_ti.simulate(**load_config("study.toml"))`` runs it.
+
+    Raises
+    ------
+    ConfigError
+        For a missing file, bad TOML or a bad key or value.
+    """
     return Config.from_file(path).simulate_kwargs()
 
 
 def read_config(path) -> Config:
+    """Read a study TOML file (the same as :meth:`Config.from_file`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    Config
+    """
     return Config.from_file(path)
 
 
@@ -413,8 +638,27 @@ def _read_toml(path: Path, what: str, hint: str) -> dict:
 
 
 def read_target_file(path, name, base=None) -> dict:
-    """λ table of target ``name`` from a TOML file: ``GGp = 30.5`` … at the top level or under a
-    ``[lambda_mm]`` table; muscles left out keep the λ of ``base`` (default the shipped)."""
+    """The λ table of one target from a TOML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file: ``GGp = 30.5`` … at the top level or under a ``[lambda_mm]`` table.
+    name : str
+        The target it is for.
+    base : dict, optional
+        {target: {muscle: λ}} that muscles left out keep (default the shipped targets).
+
+    Returns
+    -------
+    dict
+        {muscle: λ (mm)} for all seven muscles.
+
+    Raises
+    ------
+    ConfigError
+        For a missing file, bad TOML, an unknown muscle or a bad value.
+    """
     path = Path(path)
     doc = _read_toml(path, "target file", "write one 'GGp = 30.5' line per muscle")
     if "lambda_mm" in doc:
@@ -425,7 +669,19 @@ def read_target_file(path, name, base=None) -> dict:
 
 def validate_simulate_kwargs(kwargs: dict) -> None:
     """Every check :func:`tongue_ti.simulate` makes before it starts Taichi (sequence, timing,
-    parameters, time step, target λ ranges), so a bad input fails in well under a second."""
+    parameters, time step, target λ ranges), so that a bad input fails in well under a
+    second.
+
+    Parameters
+    ----------
+    kwargs : dict
+        The arguments of :func:`tongue_ti.simulate`.
+
+    Raises
+    ------
+    ConfigError, ValueError
+        For the first bad input (the message names it).
+    """
     from .control import parse_sequence, resolve_targets
     from .model import TongueModel
     from .simulate import _check_dt
@@ -448,7 +704,19 @@ def validate_simulate_kwargs(kwargs: dict) -> None:
 
 
 def config_from_result(config: dict) -> Config:
-    """A :class:`Config` from ``SimulationResult.config`` (the effective settings of a run)."""
+    """The configuration of a run.
+
+    Parameters
+    ----------
+    config : dict
+        :attr:`SimulationResult.config <tongue_ti.results.SimulationResult.config>`, the
+        effective settings of the run.
+
+    Returns
+    -------
+    Config
+        ``config_from_result(r.config).to_toml()`` is a study file that reruns it.
+    """
     params = dict(config.get("params", {}))
     if "dt_s" in config:
         params["dt_s"] = config["dt_s"]  # the step actually used (simulate's dt_s wins)
@@ -484,7 +752,23 @@ def _toml_plain(value):
 
 
 def dumps_toml(doc: dict) -> str:
-    """TOML text of nested dicts of numbers, strings, booleans and lists (tomli-w)."""
+    """TOML text of nested dicts of numbers, strings, booleans and lists (tomli-w); NumPy scalars
+    become numbers, tuples lists.
+
+    Parameters
+    ----------
+    doc : dict
+        The document.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ConfigError
+        For a non-finite number or a value of another type.
+    """
     import tomli_w
 
     return tomli_w.dumps(_toml_plain(doc))
@@ -495,9 +779,23 @@ def dumps_toml(doc: dict) -> str:
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SweepAxis:
-    """One swept quantity: ``kind`` 'lambda_shift' (target muscle λ + value mm), 'balance_shift'
-    (target moved ``value`` mm along the GGp/STY balance, paper Figures 12–13), 'param'
-    (ModelParams field set to value) or 'timing' (Timing key set to value ms)."""
+    """One swept quantity (:func:`parse_sweep_axis`).
+
+    Attributes
+    ----------
+    text : str
+        The axis as given ("k_back.GGp=-4:4:9").
+    name : str
+        What it sets ("k_back.GGp", "E_max_pa", "timing.trans").
+    kind : str
+        "lambda_shift" (a target muscle's λ + value mm), "balance_shift" (the target moved
+        value mm along the GGp/STY balance, Figures 12–13), "param" (a ModelParams field set
+        to value) or "timing" (a Timing key set to value ms).
+    values : tuple
+        The values.
+    target, muscle : str
+        The target and muscle (or "backward" / "forward", or the timing key) where they apply.
+    """
 
     text: str
     name: str
@@ -508,7 +806,7 @@ class SweepAxis:
 
     @property
     def column(self) -> str:
-        """CSV column name, with the unit."""
+        """The CSV column's name, with the unit ("k_back.GGp_shift_mm")."""
         if self.kind in ("lambda_shift", "balance_shift"):
             return f"{self.name}_shift_mm"
         if self.kind == "timing" and not self.name.endswith("_ms"):
@@ -567,7 +865,27 @@ def _parse_values(text, label):
 
 
 def parse_sweep_axis(text: str) -> SweepAxis:
-    """``"k_back.GGp=-4:4:9"`` → SweepAxis (see ``SWEEP_HELP`` for the grammar)."""
+    """Parse one sweep axis.
+
+    Parameters
+    ----------
+    text : str
+        ``NAME=START:STOP:COUNT`` (COUNT evenly spaced values, both ends included),
+        ``NAME=V1,V2,...`` or ``NAME=V``.  NAME is TARGET.MUSCLE (an additive shift in mm of
+        that target's λ, e.g. ``k_back.GGp=-4:4:9``), TARGET.backward / TARGET.forward (a
+        shift in mm along the GGp/STY balance), a model or solver parameter (an absolute
+        value, e.g. ``E_max_pa=8e4:1.2e5:3``) or timing.KEY (ms, e.g.
+        ``timing.trans=20:40:3``).
+
+    Returns
+    -------
+    SweepAxis
+
+    Raises
+    ------
+    ConfigError
+        For anything else (the message gives the grammar).
+    """
     if not isinstance(text, str) or "=" not in text:
         raise ConfigError(f"sweep parameter {text!r}: expected {SWEEP_HELP}")
     name, _, spec = (s.strip() for s in text.partition("="))
@@ -613,8 +931,28 @@ def parse_sweep_axis(text: str) -> SweepAxis:
 
 
 def sweep_runs(base: Config, axes) -> list:
-    """[(axis values {column: value}, simulate kwargs)] of the Cartesian product of ``axes``
-    applied to ``base``; every run is checked (λ ranges, time step, …) before anything runs."""
+    """The runs of a sweep: the Cartesian product of its axes applied to a base configuration.
+
+    Every run is checked (λ ranges, time step, …) before anything runs.
+
+    Parameters
+    ----------
+    base : Config
+        The base configuration.
+    axes : sequence of str or SweepAxis
+        The axes.
+
+    Returns
+    -------
+    list of tuple
+        (axis values {column: value}, simulate keyword arguments) per run.
+
+    Raises
+    ------
+    ConfigError
+        For no axis, a repeated one, more than :data:`MAX_SWEEP_RUNS` runs, or a point whose
+        run would be refused (the message names the point).
+    """
     from .control import shifted_target
 
     axes = [a if isinstance(a, SweepAxis) else parse_sweep_axis(a) for a in axes]
