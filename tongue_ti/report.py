@@ -43,9 +43,21 @@ NOTEBOOK_ENV = {
 
 @dataclass(frozen=True)
 class ReportSpec:
-    """One report: ``name`` (file stem, unique), ``notebook`` (file in the notebooks folder),
-    ``parameters`` injected by papermill, ``title`` for the index, and ``quick_parameters``
-    merged over ``parameters`` in quick mode."""
+    """One report of :data:`REPORTS`.
+
+    Attributes
+    ----------
+    name : str
+        The file stem of its page, unique ("fig06_aka").
+    notebook : str
+        The notebook, a file of the notebooks folder.
+    parameters : dict
+        Injected by papermill.
+    title : str
+        Its title on the index page.
+    quick_parameters : dict
+        Merged over ``parameters`` in quick mode.
+    """
 
     name: str
     notebook: str
@@ -54,7 +66,17 @@ class ReportSpec:
     quick_parameters: dict = field(default_factory=dict)
 
     def effective_parameters(self, quick: bool) -> dict:
-        """The parameters shown and injected (without the run's ``claims_dir``)."""
+        """The parameters shown and injected (without the run's ``claims_dir``).
+
+        Parameters
+        ----------
+        quick : bool
+            Quick mode: ``quick_parameters`` over ``parameters``, and ``quick=True``.
+
+        Returns
+        -------
+        dict
+        """
         p = dict(self.parameters)
         if quick:
             p.update(self.quick_parameters)
@@ -102,6 +124,28 @@ REPORTS: list[ReportSpec] = [
 
 @dataclass
 class ReportResult:
+    """How one report went (:func:`build_reports`).
+
+    Attributes
+    ----------
+    name, title, notebook : str
+        As in its :class:`ReportSpec`.
+    parameters : dict
+        The parameters it ran with.
+    quick : bool
+        Quick mode.
+    status : str
+        "ok" or "failed".
+    seconds : float
+        Its run time (s).
+    error : str
+        The failure, one line.
+    html, thumbnail, executed : str or None
+        The page, its PNG thumbnail and the executed notebook, relative to the output folder.
+    finished : str
+        When it finished ("YYYY-MM-DD HH:MM").
+    """
+
     name: str
     title: str
     notebook: str
@@ -117,11 +161,33 @@ class ReportResult:
 
     @property
     def ok(self) -> bool:
+        """Whether the report ran without error."""
         return self.status == "ok"
 
 
 @dataclass
 class RunSummary:
+    """The outcome of :func:`build_reports`.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        The output folder.
+    quick : bool
+        Quick mode.
+    results : list of ReportResult
+        This run's reports.
+    index : pathlib.Path
+        ``index.html``.
+    claims : pathlib.Path or None
+        ``claims.html``, or None when no notebook wrote claims.
+    seconds : float
+        The whole run's time (s).
+    cards : list of ReportResult
+        What ``index.html`` shows: this run's reports and, after a partial run
+        (``only``), the earlier ones still on disk.
+    """
+
     out_dir: Path
     quick: bool
     results: list[ReportResult]
@@ -132,9 +198,17 @@ class RunSummary:
 
     @property
     def failures(self) -> int:
+        """The number of reports that failed."""
         return sum(not r.ok for r in self.results)
 
     def produced(self) -> list[Path]:
+        """The files this run wrote.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The pages and thumbnails, ``index.html`` and ``claims.html``.
+        """
         paths = []
         for r in self.results:
             for rel in (r.html, r.thumbnail):
@@ -151,7 +225,25 @@ class RunSummary:
 
 
 def select_reports(specs: Sequence[ReportSpec], only: Iterable[str] | None) -> list[ReportSpec]:
-    """Specs whose name equals or starts with one of ``only`` (all when ``only`` is empty)."""
+    """The reports to run.
+
+    Parameters
+    ----------
+    specs : sequence of ReportSpec
+        All reports.
+    only : iterable of str or None
+        Names or prefixes ("fig06"); empty or None: all.
+
+    Returns
+    -------
+    list of ReportSpec
+        Those whose name equals or starts with one of ``only``, in the order of ``specs``.
+
+    Raises
+    ------
+    ValueError
+        For duplicate names in ``specs``, or an entry of ``only`` that matches none.
+    """
     specs = list(specs)
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
@@ -303,7 +395,24 @@ def _write_thumbnail(png: bytes, path: Path, width: int = 360) -> None:
 
 def write_index(out_dir: Path, cards: Sequence[ReportResult], quick: bool,
                 claims: Path | None) -> Path:
-    """Write ``out_dir/index.html`` (the template ``templates/reports_index.html.j2``)."""
+    """Write ``out_dir/index.html`` (the template ``templates/reports_index.html.j2``).
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The output folder.
+    cards : sequence of ReportResult
+        The reports shown.
+    quick : bool
+        Quick mode.
+    claims : pathlib.Path or None
+        ``claims.html``, linked when it exists.
+
+    Returns
+    -------
+    pathlib.Path
+        The page.
+    """
     from . import __version__
     from .templating import render
 
@@ -344,11 +453,34 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
                   cell_timeout: float | None = None,
                   on_result: Callable[[ReportResult], None] | None = None,
                   on_start: Callable[[ReportSpec], None] | None = None) -> RunSummary:
-    """Run the reports and write the pages; returns a :class:`RunSummary`.
+    """Run the reports and write their pages.
 
-    ``specs`` defaults to :data:`REPORTS`, ``notebooks_dir`` to the repository's ``notebooks/``.
-    ``progress`` (papermill's per-cell bar on stderr): None means only when stdout is a TTY.
-    ``on_start``/``on_result`` are called before/after each report.
+    Each report's notebook is executed with papermill, then written as one self-contained
+    HTML page (code collapsed) with a PNG thumbnail; then ``claims.html`` from the claims the
+    notebooks wrote, and ``index.html``.  One report's failure does not stop the others.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The output folder ("reports").
+    only : iterable of str, optional
+        Run only these reports (names or prefixes, :func:`select_reports`).
+    quick : bool
+        Quick mode: small, fast runs.
+    progress : bool, optional
+        Papermill's per-cell progress bar on stderr; None: only when stdout is a terminal.
+    specs : sequence of ReportSpec, optional
+        The reports (default :data:`REPORTS`).
+    notebooks_dir : str or pathlib.Path, optional
+        Their folder (default the repository's ``notebooks/``).
+    cell_timeout : float, optional
+        Seconds a cell may run.
+    on_start, on_result : callable, optional
+        Called with each ReportSpec before it runs and each ReportResult after.
+
+    Returns
+    -------
+    RunSummary
     """
     t_run = time.perf_counter()
     out_dir = Path(out_dir).resolve()
@@ -449,15 +581,31 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
 def run_reports(out_dir="reports", only=None, quick: bool = False, progress: bool | None = None,
                 *, specs: Sequence[ReportSpec] | None = None, notebooks_dir=None,
                 cell_timeout: float | None = None) -> int:
-    """Execute the reports into ``out_dir``; returns the number of failed reports (0 = all ok).
+    """Execute the reports (see :func:`build_reports` for the arguments).
 
-    See :func:`build_reports` for the arguments and :class:`RunSummary` for the details.
+    Returns
+    -------
+    int
+        The number of failed reports (0: all ok).
     """
     return build_reports(out_dir, only, quick, progress, specs=specs,
                          notebooks_dir=notebooks_dir, cell_timeout=cell_timeout).failures
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m tongue_ti.report`` (what ``make report`` runs): ``--out``, ``--only``,
+    ``--quick``, ``--quiet``, ``--list``.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 all ok, 1 a report failed, 2 bad arguments.
+    """
     ap = argparse.ArgumentParser(prog="python -m tongue_ti.report",
                                  description="Execute the report notebooks into HTML pages.")
     ap.add_argument("--out", default="reports", help="output folder (default: reports)")
