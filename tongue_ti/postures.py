@@ -38,12 +38,25 @@ def _seg_arrays(poly):
 
 
 def signed_distance_to_wall(points, wall):
-    """For each point (n, 2), the signed distance (mm) to the wall polyline (m, 2) and the wall's
-    arclength (mm from its first point) of the nearest wall point.
+    """Each point's signed distance to a wall and where along the wall it is nearest.
 
-    Sign: positive on the right-hand side of the wall as it runs from its first point to its last
-    (below a palate ordered front to back, in front of a pharyngeal wall ordered top to bottom,
-    in the frame with x backward and y up: the tongue's side), negative on the other side."""
+    Parameters
+    ----------
+    points : array_like
+        (n, 2) points (mm).
+    wall : array_like
+        (m, 2) the wall polyline (mm).
+
+    Returns
+    -------
+    distance_mm : numpy.ndarray
+        (n,) signed distances (mm): positive on the right-hand side of the wall as it runs
+        from its first point to its last (below a palate ordered front to back, in front of a
+        pharyngeal wall ordered top to bottom, in the frame with x backward and y up: the
+        tongue's side), negative on the other side.
+    arclength_mm : numpy.ndarray
+        (n,) the wall's arclength (mm from its first point) of the nearest wall point.
+    """
     p = np.asarray(points, float)
     a, d, length, s0 = _seg_arrays(wall)
     ll = np.maximum(length, 1e-12)
@@ -72,8 +85,24 @@ def signed_distance_to_wall(points, wall):
 
 
 def dorsal_samples(nodes_mm, mesh, spacing_mm=SAMPLE_MM):
-    """Points (k, 2) along the dorsal contour (linear between its nodes, root to tip) at about
-    ``spacing_mm``, and each point's fractional dorsal column (0 … 16)."""
+    """Points along the dorsal contour (linear between its nodes, root to tip).
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    mesh : tongue_ti.geometry.Mesh
+        The mesh.
+    spacing_mm : float
+        About this far apart (mm).
+
+    Returns
+    -------
+    points : numpy.ndarray
+        (k, 2) positions (mm).
+    columns : numpy.ndarray
+        (k,) each point's fractional dorsal column (0 root … 16 tip).
+    """
     d = np.asarray(nodes_mm, float)[np.asarray(mesh.dorsal_nodes)]
     pts, cols = [], []
     for c in range(len(d) - 1):
@@ -87,13 +116,36 @@ def dorsal_samples(nodes_mm, mesh, spacing_mm=SAMPLE_MM):
 
 
 def junction_arclength_mm(vocal_tract):
-    """Arclength (mm) of the hard palate / velum junction along ``vocal_tract.palate``."""
+    """Where the hard palate ends along the palate.
+
+    Parameters
+    ----------
+    vocal_tract : tongue_ti.geometry.VocalTract
+        The vocal tract.
+
+    Returns
+    -------
+    float
+        The arclength (mm) of the hard palate / velum junction along ``vocal_tract.palate``.
+    """
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(vocal_tract.hard_palate, float),
                                                axis=0), axis=1)))
 
 
 def lower_pharynx(vocal_tract):
-    """The posterior pharyngeal wall below the uvula (top to bottom), mm."""
+    """The posterior pharyngeal wall below the uvula.
+
+    Parameters
+    ----------
+    vocal_tract : tongue_ti.geometry.VocalTract
+        The vocal tract.
+
+    Returns
+    -------
+    numpy.ndarray
+        (m, 2) the wall, top to bottom (mm); the whole wall when fewer than two of its points
+        lie below the uvula.
+    """
     ph = np.asarray(vocal_tract.pharynx, float)
     uvula_y = float(np.asarray(vocal_tract.velum, float)[-1, 1])
     keep = ph[:, 1] <= uvula_y
@@ -102,7 +154,24 @@ def lower_pharynx(vocal_tract):
 
 @dataclass(frozen=True)
 class Approach:
-    """The closest approach of the dorsal contour to one wall."""
+    """The closest approach of the dorsal contour to one wall (:func:`constrictions`).
+
+    Attributes
+    ----------
+    wall : str
+        "palate", "hard_palate", "velum" or "pharynx".
+    gap_mm : float
+        The signed distance (mm): < 0 when the contour has crossed the wall.
+    tongue_xy_mm : tuple of float
+        The contour's point of closest approach (mm).
+    wall_xy_mm : tuple of float
+        The wall's nearest point (mm).
+    column : float
+        The tongue point's fractional dorsal column (0 root … 16 tip).
+    place_mm : float
+        Along the palate: mm from the hard palate / velum junction (< 0 in front of it); for
+        the pharynx: the wall point's height y (mm).
+    """
 
     wall: str
     gap_mm: float  # signed: < 0 when the contour has crossed the wall
@@ -132,10 +201,22 @@ BODY_LAST_COLUMN = 13
 
 
 def constrictions(nodes_mm, model) -> dict:
-    """The tongue body's closest approach to each wall (dorsal columns 0 … BODY_LAST_COLUMN):
-    {"palate", "hard_palate", "velum", "pharynx"} → :class:`Approach`.  For the palate walls
-    ``place_mm`` is the arclength from the junction (< 0 in front); for the (lower) pharynx the
-    wall point's y."""
+    """The tongue body's closest approach to each wall (dorsal columns 0 … BODY_LAST_COLUMN).
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel
+        The tongue and its vocal tract.
+
+    Returns
+    -------
+    dict
+        {"palate", "hard_palate", "velum", "pharynx"} → :class:`Approach`.  For the palate
+        walls ``place_mm`` is the arclength from the junction (< 0 in front); for the (lower)
+        pharynx the wall point's y.
+    """
     vt = model.vocal_tract
     pts, cols = dorsal_samples(nodes_mm, model.mesh)
     body = cols <= BODY_LAST_COLUMN
@@ -151,7 +232,20 @@ def constrictions(nodes_mm, model) -> dict:
 
 @dataclass(frozen=True)
 class ContactRegion:
-    """One stretch of the dorsal contour within ``CONTACT_TOLERANCE_MM`` of the palate."""
+    """One stretch of the dorsal contour within ``CONTACT_TOLERANCE_MM`` of the palate (or beyond
+    it).
+
+    Attributes
+    ----------
+    front_mm, back_mm : float
+        Its ends along the palate, mm from the junction (< 0 in front of it).
+    front_xy_mm, back_xy_mm : tuple of float
+        Its ends' positions (mm).
+    columns : tuple of float
+        (front, back) fractional dorsal columns.
+    depth_mm : float
+        The deepest crossing of the palate (mm; 0 when the contour only reaches it).
+    """
 
     front_mm: float  # its front end along the palate, mm from the junction (< 0 in front)
     back_mm: float  # its back end, mm from the junction
@@ -162,18 +256,39 @@ class ContactRegion:
 
     @property
     def length_mm(self) -> float:
+        """Its length along the palate (mm)."""
         return self.back_mm - self.front_mm
 
     def junction_distance_mm(self) -> float:
-        """Distance (mm along the palate) from the region to the junction (0 if it spans it)."""
+        """How far the region lies from the hard palate / velum junction.
+
+        Returns
+        -------
+        float
+            The distance along the palate (mm); 0 when the region spans the junction.
+        """
         if self.front_mm <= 0.0 <= self.back_mm:
             return 0.0
         return min(abs(self.front_mm), abs(self.back_mm))
 
 
 def contact_regions(nodes_mm, model, tolerance_mm=CONTACT_TOLERANCE_MM) -> list:
-    """The stretches of the dorsal contour within ``tolerance_mm`` of the palate (or beyond it),
-    longest first: a list of :class:`ContactRegion` (empty without contact)."""
+    """The stretches of the dorsal contour within ``tolerance_mm`` of the palate (or beyond it).
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel
+        The tongue and its vocal tract.
+    tolerance_mm : float
+        The contact distance (mm; :data:`CONTACT_TOLERANCE_MM`).
+
+    Returns
+    -------
+    list of ContactRegion
+        Longest first; empty without contact.
+    """
     vt = model.vocal_tract
     pts, cols = dorsal_samples(nodes_mm, model.mesh)
     dist, s = signed_distance_to_wall(pts, vt.palate)
@@ -198,29 +313,82 @@ def contact_regions(nodes_mm, model, tolerance_mm=CONTACT_TOLERANCE_MM) -> list:
 
 
 def tracked_x_mm(nodes_mm, model) -> np.ndarray:
-    """x (mm) of the four tracked dorsal nodes, nodes 1–4 (front to back)."""
+    """The tracked nodes' x.
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel
+        The tongue.
+
+    Returns
+    -------
+    numpy.ndarray
+        (4,) x (mm) of nodes 1–4, front to back.
+    """
     return np.asarray(nodes_mm, float)[list(model.tracked_nodes), 0]
 
 
 def highest_point_mm(nodes_mm, model) -> np.ndarray:
-    """(x, y) of the highest dorsal node."""
+    """The highest dorsal node.
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel
+        The tongue.
+
+    Returns
+    -------
+    numpy.ndarray
+        (2,) its (x, y) (mm).
+    """
     d = np.asarray(nodes_mm, float)[np.asarray(model.mesh.dorsal_nodes)]
     return d[int(np.argmax(d[:, 1]))]
 
 
 def virtual_depth_mm(nodes_mm, model) -> float:
-    """How far (mm) the posture reaches beyond the palate (the largest vertical crossing of the
-    palate by a dorsal node; < 0 when it stays below)."""
+    """How far a posture reaches beyond the palate.
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    model : TongueModel
+        The tongue and its vocal tract.
+
+    Returns
+    -------
+    float
+        The largest vertical crossing of the palate by a dorsal node (mm; < 0 when the posture
+        stays below it).
+    """
     from .geometry import palate_gap_mm
 
     return -float(np.nanmin(palate_gap_mm(nodes_mm, model.mesh, model.vocal_tract)))
 
 
 def outline_crossings(nodes_mm, mesh) -> int:
-    """How many pairs of non-adjacent segments of the tongue's outline cross: 0 for a simple
-    outline.  A posture whose outline crosses itself (a tip curled through the tongue's own
-    body) is no posture, even when every element keeps a positive Jacobian: the model has no
-    self-contact."""
+    """How often the tongue's outline crosses itself.
+
+    A posture whose outline crosses itself (a tip curled through the tongue's own body) is no
+    posture, even when every element keeps a positive Jacobian: the model has no
+    self-contact.
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    mesh : tongue_ti.geometry.Mesh
+        The mesh.
+
+    Returns
+    -------
+    int
+        The pairs of non-adjacent outline segments that cross: 0 for a simple outline.
+    """
     from .geometry import outline
 
     p = outline(nodes_mm, mesh)
