@@ -44,12 +44,35 @@ FIT_STEPS_S = (1e-3, 2e-3, 4e-3)
 
 @dataclass(frozen=True)
 class Linearisation:
-    """M, C, K of a settled posture on its free DOFs (N–mm–s: N·s²/mm, N·s/mm, N/mm).
+    """M, C, K of a settled posture on its free DOFs (:func:`linearise`).
 
-    ``mass`` is the diagonal of M; ``alpha_per_s`` the Rayleigh α inside ``damping``, so that
-    :meth:`with_alpha` gives C for another α without a new linearisation.  ``fit_residual``
-    is the largest relative misfit of the three-step quadratic fit of J(h) at a fourth h (a
-    check that J is quadratic in h), ``mass_error`` the fit's M against the lumped mass."""
+    Attributes
+    ----------
+    target : str
+        The posture's name.
+    palate : bool
+        Settled with the palate.
+    free_dofs : numpy.ndarray
+        (n,) indices into the (2N,) DOF vector x0, y0, x1, ….
+    nodes_mm : numpy.ndarray
+        (N, 2) the posture (mm).
+    mass : numpy.ndarray
+        (n,) the diagonal of M (N·s²/mm).
+    damping : numpy.ndarray
+        (n, n) C (N·s/mm).
+    stiffness : numpy.ndarray
+        (n, n) K (N/mm).
+    alpha_per_s : float
+        The Rayleigh α inside ``damping`` (1/s), so that :meth:`with_alpha` gives C for
+        another α without a new linearisation.
+    mass_error : float
+        The fit's M against the lumped mass (relative).
+    fit_residual : float
+        The largest relative misfit of the three-step quadratic fit of J(h) at a fourth h (a
+        check that J is quadratic in h; NaN when not checked).
+    contact_nodes : tuple of int
+        The nodes in contact with the palate.
+    """
 
     target: str
     palate: bool
@@ -64,13 +87,34 @@ class Linearisation:
     contact_nodes: tuple = ()
 
     def with_alpha(self, alpha_per_s: float) -> np.ndarray:
-        """C with Rayleigh α = ``alpha_per_s`` instead of the linearised model's α."""
+        """C with another Rayleigh α.
+
+        Parameters
+        ----------
+        alpha_per_s : float
+            The α (1/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n, n) C (N·s/mm).
+        """
         return self.damping + np.diag((float(alpha_per_s) - self.alpha_per_s) * self.mass)
 
 
 @dataclass(frozen=True)
 class Mode:
-    """One damped mode: eigenvalue ``s_per_s``, ω = |s| (rad/s), ζ = −Re s/|s|."""
+    """One damped mode.
+
+    Attributes
+    ----------
+    s_per_s : complex
+        The eigenvalue s (1/s).
+    omega_rad_s : float
+        The natural frequency ω = |s| (rad/s).
+    zeta : float
+        The damping ratio ζ = −Re s / |s|.
+    """
 
     s_per_s: complex
     omega_rad_s: float
@@ -78,10 +122,22 @@ class Mode:
 
     @property
     def oscillatory(self) -> bool:
+        """Whether the mode oscillates (Im s ≠ 0)."""
         return self.s_per_s.imag != 0.0
 
     @staticmethod
     def of(s) -> "Mode":
+        """The mode of an eigenvalue.
+
+        Parameters
+        ----------
+        s : complex
+            The eigenvalue (1/s).
+
+        Returns
+        -------
+        Mode
+        """
         s = complex(s)
         w = abs(s)
         return Mode(s_per_s=s, omega_rad_s=float(w), zeta=float(-s.real / w))
@@ -89,8 +145,23 @@ class Mode:
 
 @dataclass(frozen=True)
 class PostureModes:
-    """The lowest damped modes of one posture: ``lowest`` (smallest |s|) and
-    ``lowest_oscillatory`` (smallest |s| with Im s ≠ 0), ``modes`` the computed ones by |s|."""
+    """The lowest damped modes of one posture (:func:`posture_modes`).
+
+    Attributes
+    ----------
+    target : str
+        The posture's name.
+    palate : bool
+        Settled with the palate.
+    alpha_per_s : float
+        The Rayleigh α (1/s).
+    lowest : Mode
+        The mode with the smallest |s|, oscillatory or not.
+    lowest_oscillatory : Mode or None
+        The smallest |s| with Im s ≠ 0.
+    modes : tuple of Mode
+        The computed modes, by |s|.
+    """
 
     target: str
     palate: bool
@@ -152,10 +223,28 @@ def _perturbation_mm(equilibrium):
 
 def linearise(model, equilibrium, *, palate, target="", steps_s=FIT_STEPS_S,
               check_fit=True) -> Linearisation:
-    """M, C, K of ``equilibrium`` (a :class:`~tongue_ti.simulate.Equilibrium` of ``model``,
-    settled with the palate switch ``palate``) from the step gradient's exact Jacobian
-    (about 1 s per step size here).  ``check_fit``: measure ``fit_residual`` at a fourth step
-    size (else it is nan)."""
+    """M, C, K of a settled posture from the step gradient's exact Jacobian (about 1 s per step
+    size).
+
+    Parameters
+    ----------
+    model : TongueModel
+        The tongue.
+    equilibrium : Equilibrium
+        A settled posture of ``model``.
+    palate : bool
+        Whether it was settled with the palate.
+    target : str
+        Its name, kept in the result.
+    steps_s : sequence of float
+        The three step sizes h of the fit J(h) = M + hC + h²K (s).
+    check_fit : bool
+        Measure ``fit_residual`` at a fourth step size (else it is NaN).
+
+    Returns
+    -------
+    Linearisation
+    """
     sim = _posture_simulator(model, equilibrium, palate)
     free = sim.mesh_arrays.free.reshape(-1) > 0
     idx = np.nonzero(free)[0]
@@ -180,9 +269,28 @@ def linearise(model, equilibrium, *, palate, target="", steps_s=FIT_STEPS_S,
 
 
 def kernel_matrices(model, equilibrium, *, palate, steps_s=FIT_STEPS_S):
-    """(M, C, K) on the free DOFs from the Newton matrix of the implicit step
-    (``BatchState.system_matrices``, A(h) = M + hC + h²K with the approximations of the
-    module docstring), split at three step sizes: a check of :func:`linearise`."""
+    """M, C, K on the free DOFs from the Newton matrix of the implicit step: a check of
+    :func:`linearise`.
+
+    The matrix (``BatchState.system_matrices``, A(h) = M + hC + h²K with the approximations
+    of the module docstring) is split at three step sizes.
+
+    Parameters
+    ----------
+    model : TongueModel
+        The tongue.
+    equilibrium : Equilibrium
+        A settled posture of ``model``.
+    palate : bool
+        Whether it was settled with the palate.
+    steps_s : sequence of float
+        The three step sizes (s).
+
+    Returns
+    -------
+    list of numpy.ndarray
+        [M, C, K], each (n, n).
+    """
     sim = _posture_simulator(model, equilibrium, palate)
     free = sim.mesh_arrays.free.reshape(-1) > 0
     x0 = np.asarray(equilibrium.nodes_mm, float)
@@ -197,11 +305,30 @@ def kernel_matrices(model, equilibrium, *, palate, steps_s=FIT_STEPS_S):
 
 def quadratic_eigenvalues(mass, damping, stiffness, *, n_modes=12, dense=False,
                           vectors=False):
-    """The ``n_modes`` eigenvalues s of (M s² + C s + K) φ = 0 with the smallest |s| (sorted by
-    |s|, conjugates both kept), M = diag(``mass``), from the companion form
-    [[0, I], [−M⁻¹K, −M⁻¹C]].  ``dense``: all 2n by LAPACK (seconds for 442 DOFs); else the
-    smallest by ARPACK in shift-invert about 0 (a factorisation of K).  With ``vectors`` also
-    the displacement parts φ (n, n_modes)."""
+    """The eigenvalues of (M s² + C s + K) φ = 0 with the smallest |s|, from the companion
+    form [[0, I], [−M⁻¹K, −M⁻¹C]].
+
+    Parameters
+    ----------
+    mass : array_like
+        (n,) the diagonal of M.
+    damping, stiffness : array_like
+        (n, n) C and K.
+    n_modes : int
+        How many eigenvalues (conjugates both kept).
+    dense : bool
+        All 2n by LAPACK (seconds for 442 DOFs); else the smallest by ARPACK in shift-invert
+        about 0 (a factorisation of K).
+    vectors : bool
+        Also return the displacement parts φ.
+
+    Returns
+    -------
+    s : numpy.ndarray
+        (n_modes,) complex eigenvalues (1/s), sorted by |s|.
+    phi : numpy.ndarray
+        (n, n_modes), only with ``vectors``.
+    """
     m = np.asarray(mass, float)
     C, K = np.asarray(damping, float), np.asarray(stiffness, float)
     n = len(m)
@@ -237,7 +364,23 @@ def quadratic_eigenvalues(mass, damping, stiffness, *, n_modes=12, dense=False,
 
 
 def posture_modes(lin: Linearisation, alpha_per_s=None, *, n_modes=12, dense=False) -> PostureModes:
-    """The lowest modes of ``lin`` with Rayleigh α = ``alpha_per_s`` (default the model's)."""
+    """The lowest modes of a linearised posture.
+
+    Parameters
+    ----------
+    lin : Linearisation
+        The posture.
+    alpha_per_s : float, optional
+        The Rayleigh α (1/s; default the model's).
+    n_modes : int
+        How many modes.
+    dense : bool
+        Solve densely (:func:`quadratic_eigenvalues`).
+
+    Returns
+    -------
+    PostureModes
+    """
     alpha = lin.alpha_per_s if alpha_per_s is None else float(alpha_per_s)
     s = quadratic_eigenvalues(lin.mass, lin.with_alpha(alpha), lin.stiffness, n_modes=n_modes,
                               dense=dense)
@@ -248,10 +391,21 @@ def posture_modes(lin: Linearisation, alpha_per_s=None, *, n_modes=12, dense=Fal
 
 
 def target_equilibria(model=None, targets=None) -> dict:
-    """{name: Equilibrium} of the five targets as the rule takes them: the vowels settled
-    without the palate (they do not reach it), k_front and k_back with it (muscles and contact
-    active).  ``targets``: a table as :func:`tongue_ti.control.resolve_targets` takes it
-    (default the package's)."""
+    """The five target postures as the damping rule takes them: the vowels settled without the
+    palate (they do not reach it), k_front and k_back with it (muscles and contact active).
+
+    Parameters
+    ----------
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+    targets : optional
+        A table as :func:`tongue_ti.control.resolve_targets` takes it (default the package's).
+
+    Returns
+    -------
+    dict
+        {name: Equilibrium}.
+    """
     from .control import resolve_targets
     from .model import TongueModel
     from .simulate import equilibria
@@ -266,7 +420,20 @@ def target_equilibria(model=None, targets=None) -> dict:
 
 
 def target_linearisations(model=None, targets=None) -> dict:
-    """{name: Linearisation} of the five target postures (:func:`target_equilibria`)."""
+    """The five target postures linearised (:func:`target_equilibria`, :func:`linearise`).
+
+    Parameters
+    ----------
+    model : TongueModel, optional
+        The tongue (default: the shipped one).
+    targets : optional
+        A targets table (default the package's).
+
+    Returns
+    -------
+    dict
+        {name: Linearisation}.
+    """
     from .model import TongueModel
 
     model = model or TongueModel.default()
@@ -276,15 +443,46 @@ def target_linearisations(model=None, targets=None) -> dict:
 
 
 def rule_table(linearisations: dict, alpha_per_s=None, *, n_modes=12) -> dict:
-    """{name: PostureModes} of every linearised posture at α = ``alpha_per_s``."""
+    """Every linearised posture's modes at one α.
+
+    Parameters
+    ----------
+    linearisations : dict
+        {name: Linearisation}.
+    alpha_per_s : float, optional
+        The Rayleigh α (1/s; default each model's).
+    n_modes : int
+        Modes per posture.
+
+    Returns
+    -------
+    dict
+        {name: PostureModes}.
+    """
     return {name: posture_modes(lin, alpha_per_s, n_modes=n_modes)
             for name, lin in linearisations.items()}
 
 
 def rule_margin(linearisations: dict, alpha_per_s, *, zeta_min=ZETA_MIN,
                 oscillatory=False) -> float:
-    """min over postures of ζ(lowest mode) − ``zeta_min`` at α (≥ 0: the rule holds);
-    ``oscillatory`` takes the lowest oscillatory mode instead (a stricter reading)."""
+    """By how much the damping rule holds at one α.
+
+    Parameters
+    ----------
+    linearisations : dict
+        {name: Linearisation}.
+    alpha_per_s : float
+        The Rayleigh α (1/s).
+    zeta_min : float
+        The rule's damping ratio (0.7).
+    oscillatory : bool
+        Judge the lowest oscillatory mode instead (a stricter reading).
+
+    Returns
+    -------
+    float
+        min over the postures of ζ(lowest mode) − ``zeta_min`` (≥ 0: the rule holds).
+    """
     worst = np.inf
     for pm in rule_table(linearisations, alpha_per_s).values():
         md = pm.lowest_oscillatory if oscillatory else pm.lowest
@@ -295,12 +493,37 @@ def rule_margin(linearisations: dict, alpha_per_s, *, zeta_min=ZETA_MIN,
 
 def smallest_alpha_for_rule(linearisations: dict, *, zeta_min=ZETA_MIN, oscillatory=False,
                             hi_per_s=400.0, tol_per_s=0.05) -> float:
-    """The smallest Rayleigh α (1/s) at which the lowest mode of every linearised posture has
-    ζ ≥ ``zeta_min``: a scan (steps of 5 s⁻¹ from 0) for the first α that meets the rule, then
-    bisection to ``tol_per_s``.  Only α changes: M, K and the other damping terms are those of
-    the linearisations (the postures do not depend on α).  Rerun it when the targets change:
-    ``smallest_alpha_for_rule(target_linearisations(model, targets))``.  Raises ValueError
-    when no α up to ``hi_per_s`` meets the rule."""
+    """The smallest Rayleigh α at which the lowest mode of every linearised posture has
+    ζ ≥ ``zeta_min``.
+
+    A scan (steps of 5 1/s from 0) for the first α that meets the rule, then bisection to
+    ``tol_per_s``.  Only α changes: M, K and the other damping terms are those of the
+    linearisations (the postures do not depend on α).  Rerun it when the targets change:
+    ``smallest_alpha_for_rule(target_linearisations(model, targets))``.
+
+    Parameters
+    ----------
+    linearisations : dict
+        {name: Linearisation} (:func:`target_linearisations`).
+    zeta_min : float
+        The rule's damping ratio (0.7).
+    oscillatory : bool
+        Judge the lowest oscillatory mode instead.
+    hi_per_s : float
+        The largest α tried (1/s).
+    tol_per_s : float
+        The bisection's tolerance (1/s).
+
+    Returns
+    -------
+    float
+        α (1/s).
+
+    Raises
+    ------
+    ValueError
+        When no α up to ``hi_per_s`` meets the rule.
+    """
     def ok(a):
         return rule_margin(linearisations, a, zeta_min=zeta_min, oscillatory=oscillatory) >= 0
 
@@ -322,7 +545,21 @@ def smallest_alpha_for_rule(linearisations: dict, *, zeta_min=ZETA_MIN, oscillat
 
 
 def speechart_equivalent_alpha_per_s(friction_n_s_per_mm, total_mass, n_nodes) -> float:
-    """The Rayleigh α equivalent to a uniform nodal friction f (SPEECHart's C = f·I, each DOF):
-    equal dissipation in a uniform translation, α = f·N/Σm = f / mean nodal mass (1/s; f and
-    the mass in the same unit system)."""
+    """The Rayleigh α equivalent to a uniform nodal friction (SPEECHart's C = f·I on each DOF):
+    equal dissipation in a uniform translation.
+
+    Parameters
+    ----------
+    friction_n_s_per_mm : float
+        The friction f.
+    total_mass : float
+        The total mass, in f's unit system.
+    n_nodes : int
+        The number of nodes N.
+
+    Returns
+    -------
+    float
+        α = f·N / Σm = f / mean nodal mass (1/s).
+    """
     return float(friction_n_s_per_mm * n_nodes / total_mass)
