@@ -34,32 +34,76 @@ LAYOUT_PATH = Path(__file__).with_name("data") / "muscles.json"
 
 @dataclass(frozen=True, eq=False)
 class Fibre:
-    """One macro-fibre: ``nodes`` (P,) mesh node ids, −1 where the point is bony; ``bony_mm``
-    (P, 2) coordinates of the bony points (NaN at mesh points)."""
+    """One macro-fibre: a polyline through mesh nodes and bony points.
+
+    Attributes
+    ----------
+    muscle : str
+        Its muscle's short name.
+    nodes : numpy.ndarray
+        (P,) mesh node ids of its points, −1 where a point is bony.
+    bony_mm : numpy.ndarray
+        (P, 2) the bony points' coordinates (mm; NaN at mesh points).
+    """
 
     muscle: str
     nodes: np.ndarray
     bony_mm: np.ndarray
 
     def points_mm(self, nodes_mm):
+        """The fibre's points in a posture.
+
+        Parameters
+        ----------
+        nodes_mm : array_like
+            (N, 2) node positions (mm).
+
+        Returns
+        -------
+        numpy.ndarray
+            (P, 2) positions (mm): the nodes' where the fibre runs through the mesh, the bony
+            points' elsewhere.
+        """
         pts = np.where(self.nodes[:, None] >= 0, np.asarray(nodes_mm)[np.maximum(self.nodes, 0)],
                        self.bony_mm)
         return pts
 
     def length_mm(self, nodes_mm, eps_mm=0.0):
-        """Polyline length; with ``eps_mm`` each segment's smoothed √(|d|² + ε²) − ε (the force
-        law's, :data:`SEGMENT_EPS_MM`)."""
+        """The fibre's length in a posture.
+
+        Parameters
+        ----------
+        nodes_mm : array_like
+            (N, 2) node positions (mm).
+        eps_mm : float
+            With ε > 0 each segment's smoothed length √(|d|² + ε²) − ε (the force law's,
+            :data:`SEGMENT_EPS_MM`).
+
+        Returns
+        -------
+        float
+            The polyline's length (mm).
+        """
         d = np.diff(self.points_mm(nodes_mm), axis=0)
         return float(np.sum(np.sqrt(np.sum(d * d, axis=1) + eps_mm ** 2) - eps_mm))
 
 
 @dataclass(frozen=True, eq=False)
 class MuscleLayout:
-    """Fibres and element sets of the seven muscles on one mesh.
+    """The fibres and element sets of the seven muscles on one mesh (:func:`load_layout`).
 
-    ``fibres`` list of :class:`Fibre`; ``elements`` dict muscle → sorted element ids;
-    ``cross_section_mm2`` dict muscle → whole-muscle cross-section; ``rest_length_mm`` (F,)
-    fibre rest lengths; ``bony_points_mm`` dict name → (x, y).
+    Attributes
+    ----------
+    fibres : tuple of Fibre
+        All fibres, muscle by muscle.
+    elements : dict
+        {muscle: sorted element ids}: the tissue that stiffens with the muscle's force.
+    cross_section_mm2 : dict
+        {muscle: whole-muscle cross-section (mm²)}.
+    rest_length_mm : numpy.ndarray
+        (F,) the fibres' rest lengths (mm).
+    bony_points_mm : dict
+        {name: (x, y) (mm)}: styloid process, hyoid points.
     """
 
     fibres: tuple
@@ -69,24 +113,65 @@ class MuscleLayout:
     bony_points_mm: dict
 
     def fibres_of(self, muscle):
+        """One muscle's fibres.
+
+        Parameters
+        ----------
+        muscle : str
+            The muscle's short name.
+
+        Returns
+        -------
+        list of Fibre
+        """
         return [f for f in self.fibres if f.muscle == muscle]
 
     def rest_lambda_mm(self):
-        """λ vector (7,) at which no muscle produces force at rest: each muscle's longest fibre."""
+        """The rest λ: at which no muscle produces force at rest.
+
+        Returns
+        -------
+        numpy.ndarray
+            (7,) each muscle's longest fibre rest length (mm), GGp … VERT.
+        """
         return np.array([max(self.rest_length_mm[i] for i, f in enumerate(self.fibres)
                              if f.muscle == m) for m in MUSCLES])
 
     def fibre_scale(self):
-        """λ_f / λ for each fibre: its rest length over the longest rest fibre of its muscle."""
+        """Each fibre's share of its muscle's command.
+
+        Returns
+        -------
+        numpy.ndarray
+            (F,) λ_f / λ: the fibre's rest length over its muscle's longest.
+        """
         lam0 = dict(zip(MUSCLES, self.rest_lambda_mm()))
         return np.array([self.rest_length_mm[i] / lam0[f.muscle] for i, f in enumerate(self.fibres)])
 
     def fibre_share(self):
-        """Share of the muscle's capacity carried by each fibre (equal split)."""
+        """Each fibre's share of its muscle's capacity (an equal split).
+
+        Returns
+        -------
+        numpy.ndarray
+            (F,) 1 / the number of fibres of its muscle.
+        """
         counts = {m: len(self.fibres_of(m)) for m in MUSCLES}
         return np.array([1.0 / counts[f.muscle] for f in self.fibres])
 
     def element_membership(self, n_elements):
+        """Which muscles each element belongs to.
+
+        Parameters
+        ----------
+        n_elements : int
+            The mesh's elements.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n_elements, 7) 1.0 where the element is in the muscle's set, else 0.0.
+        """
         out = np.zeros((n_elements, len(MUSCLES)))
         for k, m in enumerate(MUSCLES):
             out[self.elements[m], k] = 1.0
@@ -168,11 +253,29 @@ def _with_insertion_elements(fibres, elements, mesh):
 
 
 def load_layout(mesh, path=None, bony_points=None) -> MuscleLayout:
-    """Build the muscle layout of ``data/muscles.json`` on ``mesh`` (a geometry.Mesh).
+    """The muscle layout of a layout file, built on a mesh.
 
-    ``bony_points``: name → (x, y) mm replacing the file's bony points of those names (a
-    speaker's own styloid process and hyoid, :mod:`tongue_ti.speechart`); the fibres and element
-    rules stay the file's, by node index."""
+    Parameters
+    ----------
+    mesh : tongue_ti.geometry.Mesh
+        The mesh (fibres and element sets are given by node and element index).
+    path : str or pathlib.Path, optional
+        The layout file (default the shipped ``tongue_ti/data/muscles.json``).
+    bony_points : dict, optional
+        {name: (x, y) (mm)} replacing the file's bony points of those names (a speaker's own
+        styloid process and hyoid, :mod:`tongue_ti.speechart`).
+
+    Returns
+    -------
+    MuscleLayout
+
+    Raises
+    ------
+    tongue_ti.errors.UnknownNameError
+        For a bony point the file does not have.
+    ValueError
+        For a bony point that is not a finite (x, y).
+    """
     doc = json.loads(Path(path or LAYOUT_PATH).read_text())
     bony = {k: np.asarray(v, float) for k, v in doc["bony_points_mm"].items()}
     for k, v in (bony_points or {}).items():
@@ -217,7 +320,20 @@ def load_layout(mesh, path=None, bony_points=None) -> MuscleLayout:
 # NumPy reference of the λ model (tests compare the kernels with it)
 # --------------------------------------------------------------------------------------------
 def recruitment(A, onset_mm=0.0):
-    """s(A): 0 for A ≤ 0, A²/(2δ) on 0 < A < δ, A − δ/2 beyond (C¹; δ = 0 gives [A]⁺)."""
+    """The recruitment ramp s(A).
+
+    Parameters
+    ----------
+    A : array_like
+        Activation (mm).
+    onset_mm : float
+        The ramp's length δ (mm); 0 gives the sharp [A]⁺.
+
+    Returns
+    -------
+    numpy.ndarray
+        0 for A ≤ 0, A²/(2δ) on 0 < A < δ, A − δ/2 beyond (C¹).
+    """
     A = np.asarray(A, float)
     if onset_mm <= 0.0:
         return np.maximum(A, 0.0)
@@ -226,8 +342,28 @@ def recruitment(A, onset_mm=0.0):
 
 def fibre_tension_n(length_mm, rate_mm_s, lambda_f_mm, rho_n, cap_n, c_per_mm=0.112, mu_s=0.01,
                     onset_mm=0.0):
-    """T = min(cap, ρ (exp(c·s(A)) − 1)) with A = l − λ_f + μ l̇ and s the recruitment ramp
-    (array-friendly)."""
+    """The λ model's fibre tension (NumPy reference of the kernels'; array-friendly).
+
+    Parameters
+    ----------
+    length_mm, rate_mm_s : array_like
+        The fibre's length l (mm) and lengthening rate l̇ (mm/s).
+    lambda_f_mm : float
+        The fibre's share of the command λ_f (mm).
+    rho_n, cap_n : float
+        The fibre's capacity ρ and force cap (N).
+    c_per_mm : float
+        The force–length slope c (1/mm).
+    mu_s : float
+        The reflex damping μ (s).
+    onset_mm : float
+        The recruitment ramp δ (mm; :func:`recruitment`).
+
+    Returns
+    -------
+    numpy.ndarray
+        T = min(cap, ρ (exp(c·s(A)) − 1)) with A = l − λ_f + μ l̇ (N).
+    """
     A = np.asarray(length_mm) - lambda_f_mm + mu_s * np.asarray(rate_mm_s)
     return np.minimum(rho_n * np.expm1(c_per_mm * recruitment(A, onset_mm)), cap_n)
 
@@ -249,7 +385,30 @@ def _length_gradient(tangents):
 
 def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n, cap_n,
                             c_per_mm=0.112, mu_s=0.01, onset_mm=0.0):
-    """(muscle forces (7,), nodal forces (N, 2)) of the λ model at one state, in NumPy."""
+    """The λ model's forces at one state, in NumPy (tests compare the kernels with it).
+
+    Parameters
+    ----------
+    layout : MuscleLayout
+        The muscles.
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    velocities_mm_s : array_like
+        (N, 2) node velocities (mm/s).
+    lambda_mm : array_like
+        (7,) the command λ (mm).
+    rho_n, cap_n : array_like
+        (7,) each muscle's capacity and force cap (N).
+    c_per_mm, mu_s, onset_mm : float
+        As in :func:`fibre_tension_n`.
+
+    Returns
+    -------
+    muscle_forces_n : numpy.ndarray
+        (7,) each muscle's force: the sum of its fibres' tensions (N).
+    nodal_forces_n : numpy.ndarray
+        (N, 2) the forces on the nodes (N).
+    """
     nodes_mm = np.asarray(nodes_mm, float)
     vel = np.asarray(velocities_mm_s, float)
     scale, share = layout.fibre_scale(), layout.fibre_share()
@@ -276,10 +435,26 @@ def muscle_forces_reference(layout, nodes_mm, velocities_mm_s, lambda_mm, rho_n,
 
 
 def load_shares(layout, nodes_mm, fixed_nodes=()):
-    """Where each muscle's load enters the tissue: for a muscle force of 1 N split over its
-    fibres (``fibre_share``), the magnitude of the nodal force at every mesh node (the tension
-    pulls each point along its adjacent segments; bony points and ``fixed_nodes`` take none),
-    as a share of the muscle's sum.  Returns dict muscle → (N,) shares summing to 1."""
+    """Where each muscle's load enters the tissue.
+
+    For a muscle force of 1 N split over its fibres (``fibre_share``), the magnitude of the
+    nodal force at every mesh node (the tension pulls each point along its adjacent segments;
+    bony points and ``fixed_nodes`` take none), as a share of the muscle's sum.
+
+    Parameters
+    ----------
+    layout : MuscleLayout
+        The muscles.
+    nodes_mm : array_like
+        (N, 2) node positions (mm).
+    fixed_nodes : sequence of int
+        Nodes that take no load.
+
+    Returns
+    -------
+    dict
+        {muscle: (N,) shares summing to 1}.
+    """
     nodes_mm = np.asarray(nodes_mm, float)
     fixed = set(np.asarray(fixed_nodes, int).tolist())
     share = layout.fibre_share()
@@ -301,7 +476,19 @@ def load_shares(layout, nodes_mm, fixed_nodes=()):
 
 
 def to_kernel_arrays(layout, n_elements):
-    """Flatten the layout for the Taichi step (``kernels.problem.MuscleArrays``)."""
+    """The layout flattened for the Taichi step.
+
+    Parameters
+    ----------
+    layout : MuscleLayout
+        The muscles.
+    n_elements : int
+        The mesh's elements.
+
+    Returns
+    -------
+    tongue_ti.kernels.problem.MuscleArrays
+    """
     from .kernels.problem import MuscleArrays
 
     starts, nodes, bony, which = [0], [], [], []
