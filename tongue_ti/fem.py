@@ -184,7 +184,9 @@ def assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm, integration="sel
 
 def reference_static_solve(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, nodal_forces_n,
                            integration="selective"):
-    """Direct linear solve with the NumPy element (test reference)."""
+    """The linear static solve with the NumPy element (the test reference of
+    :func:`static_solve`): same arguments, displacements (N, 2) in mm.
+    """
     K = assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm, integration)
     n = len(nodes_mm)
     free = np.ones(2 * n, bool)
@@ -208,12 +210,48 @@ def static_solve(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, nodal_for
                  return_info=False):
     """Static equilibrium of a quad mesh under nodal forces, solved by the Taichi kernels.
 
-    Parameters: ``nodes_mm`` (N, 2) rest positions; ``quads`` (E, 4) counter-clockwise node
-    ids; ``E_pa`` Young's modulus, a scalar or one per element; ``nu`` Poisson ratio;
-    ``thickness_mm`` out-of-plane thickness; ``fixed_nodes`` ids with zero displacement;
-    ``nodal_forces_n`` (N, 2) applied forces in N; ``formulation`` ``"linear"`` (one
-    Jacobi-preconditioned CG solve) or ``"corotational"`` (Newton iterations, each a CG solve).
-    Returns the displacements (N, 2) in mm (and an info dict when ``return_info``).
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) rest positions (mm).
+    quads : array_like
+        (E, 4) counter-clockwise node ids.
+    E_pa : float or array_like
+        Young's modulus (Pa), a scalar or one per element.
+    nu : float
+        Poisson's ratio, in [0, 0.5).
+    thickness_mm : float
+        Out-of-plane thickness (mm).
+    fixed_nodes : array_like
+        Ids of the nodes held at zero displacement.
+    nodal_forces_n : array_like
+        (N, 2) applied forces (N).
+    formulation : {"linear", "corotational"}
+        "linear": one CG solve; "corotational": Newton iterations, each a CG solve.
+    tol : float
+        Relative residual of the solves (and of Newton).
+    max_iter : int, optional
+        CG iterations per solve at most (default 40·N + 100).
+    integration : {"selective", "full"}
+        Selective-reduced (default; no locking at ν → 0.5) or full 2×2 Gauss integration.
+    return_info : bool
+        Also return the solver's statistics.
+
+    Returns
+    -------
+    u_mm : numpy.ndarray
+        (N, 2) displacements (mm).
+    info : dict
+        With ``return_info``: ``newton_iterations``, ``cg_iterations``,
+        ``relative_residual``.
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shape, node ids out of range, a non-positive modulus or
+        thickness, ν outside [0, 0.5), non-finite forces or an unknown formulation.
+    FloatingPointError
+        When the solve produced non-finite displacements.
     """
     from .kernels.static import solve_static  # Taichi only when used
 
@@ -247,8 +285,44 @@ class PassiveBody:
     """A passive elastic quad mesh advanced in time by the fused Taichi step (no muscles, no
     contact): for tests, examples and textbook problems.
 
-    Holds B copies (``batch``) of the state; ``f_ext`` (B, N, 2) in N is constant between
-    calls.  Damping is Rayleigh, C = α M + β K (``alpha_per_s``, ``beta_s``).
+    Its time step is backward Euler with one Newton step on the quadratic volumetric energy
+    (exact for the linear formulation).
+
+    Parameters
+    ----------
+    nodes_mm : array_like
+        (N, 2) rest positions (mm).
+    quads : array_like
+        (E, 4) counter-clockwise node ids.
+    E_pa : float or array_like
+        Young's modulus (Pa), a scalar or one per element.
+    nu : float
+        Poisson's ratio.
+    thickness_mm : float
+        Out-of-plane thickness (mm).
+    density_kg_m3 : float
+        Density (kg/m³); the mass is lumped.
+    fixed_nodes, floor_nodes : array_like
+        Clamped nodes, and nodes resting on a one-sided floor at their rest height.
+    formulation : {"corotational", "linear"}
+        The tissue's formulation.
+    alpha_per_s, beta_s : float
+        Rayleigh damping C = αM + βK (1/s, s).
+    k_floor_n_per_mm : float
+        The floor's stiffness (N/mm).
+    batch : int
+        B copies of the state.
+    integration : {"selective", "full"}
+        The element's integration.
+
+    Attributes
+    ----------
+    mesh : tongue_ti.kernels.problem.MeshArrays
+        The prepared mesh.
+    state : tongue_ti.kernels.state.BatchState
+        The kernels' arrays.
+    time_s : float
+        The simulated time (s).
     """
 
     def __init__(self, nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes=(),
@@ -285,22 +359,28 @@ class PassiveBody:
 
     @property
     def x(self):
+        """(B, N, 2) node positions (mm)."""
         return self.state.x
 
     @property
     def v(self):
+        """(B, N, 2) node velocities (mm/s)."""
         return self.state.v
 
     @property
     def f_ext(self):
+        """(B, N, 2) external nodal forces (N), constant between calls; set them in place."""
         return self.state.f_ext
 
     @property
     def E(self):
+        """(B, E) the kernels' modulus array (the element moduli ``E_pa`` are folded into the
+        stiffness during a run, so it holds 1.0 then)."""
         return self.state.E
 
     @property
     def displacement_mm(self):
+        """(B, N, 2) displacements from the rest positions (mm)."""
         return self.state.x - self.mesh.X[None]
 
     def _run(self, n_steps, dt_s, implicit, cg_tol=1e-10, max_cg=2000):
@@ -324,15 +404,63 @@ class PassiveBody:
             raise FloatingPointError(f"passive run diverged: status {s.status[s.code > 0][0]}")
 
     def step_implicit(self, n_steps, dt_s, *, cg_tol=1e-10, max_cg=2000):
+        """Advance by implicit steps.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps.
+        dt_s : float
+            Step (s).
+        cg_tol : float
+            Relative residual of each CG solve.
+        max_cg : int
+            CG iterations per solve at most.
+
+        Returns
+        -------
+        numpy.ndarray
+            (B, len(kernels.step.STATS)) solver statistics.
+
+        Raises
+        ------
+        FloatingPointError
+            When the run diverged.
+        """
         self._run(n_steps, dt_s, True, cg_tol, max_cg)
         return self.state.stats.copy()
 
     def step_explicit(self, n_steps, dt_s):
+        """Advance by explicit central-difference steps (stable below :meth:`critical_dt_explicit`).
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps.
+        dt_s : float
+            Step (s).
+
+        Raises
+        ------
+        FloatingPointError
+            When the run diverged.
+        """
         self._run(n_steps, dt_s, False)
 
     def critical_dt_explicit(self, iterations=60):
-        """Stability limit of the explicit step, 2/ω_max (with the Rayleigh terms), from a
-        power iteration of M⁻¹K on the free DOFs at the rest configuration."""
+        """The stability limit of the explicit step, 2/ω_max with the Rayleigh terms, from a power
+        iteration of M⁻¹K on the free DOFs at the rest configuration.
+
+        Parameters
+        ----------
+        iterations : int
+            Power iterations.
+
+        Returns
+        -------
+        float
+            The largest stable step (s).
+        """
         from .kernels import fe
 
         m = self.mesh
@@ -355,13 +483,30 @@ class PassiveBody:
 
 def modal_damping(nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes,
                   alpha_per_s, beta_s, n_modes=6, inertia_width_mm=None):
-    """Lowest undamped modes of a mesh at rest and their Rayleigh damping ratios.
+    """The lowest undamped modes of a mesh at rest and their Rayleigh damping ratios.
 
-    Solves K φ = ω² M φ (selective-reduced stiffness, lumped mass, ``fixed_nodes`` clamped) and
-    ``inertia_width_mm`` sets the mass's width (default the thickness, as
-    ``kernels.problem.prepare_mesh``).  Returns ``(omega_rad_s (n,), damping_ratio (n,),
-    modes (n, N, 2))`` with
-    ζ = α/(2ω) + β·ω/2 for the damping C = α·M + β·K.  Modes are mass-normalised.
+    Solves K φ = ω² M φ (selective-reduced stiffness, lumped mass, ``fixed_nodes`` clamped).
+
+    Parameters
+    ----------
+    nodes_mm, quads, E_pa, nu, thickness_mm, density_kg_m3, fixed_nodes
+        The mesh and its material, as for :class:`PassiveBody`.
+    alpha_per_s, beta_s : float
+        Rayleigh damping C = αM + βK (1/s, s).
+    n_modes : int
+        How many modes.
+    inertia_width_mm : float, optional
+        The mass's out-of-plane width (mm; default the thickness, as
+        ``kernels.problem.prepare_mesh``).
+
+    Returns
+    -------
+    omega_rad_s : numpy.ndarray
+        (n_modes,) natural frequencies (rad/s).
+    damping_ratio : numpy.ndarray
+        (n_modes,) ζ = α/(2ω) + β·ω/2.
+    modes : numpy.ndarray
+        (n_modes, N, 2) mass-normalised mode shapes.
     """
     K = assemble_stiffness(nodes_mm, quads, E_pa, nu, thickness_mm)
     K = K.toarray() if hasattr(K, "toarray") else K
