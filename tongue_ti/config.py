@@ -250,7 +250,7 @@ class Config:
     targets : dict
         {name: {muscle: λ (mm)}}, full vectors overriding the shipped ones.
     params : dict
-        :class:`~tongue_ti.model.ModelParams` overrides (physics and solver).
+        :class:`tongue_ti.model.ModelParams` overrides (physics and solver).
     sweep : tuple of str
         The sweep axes (:func:`parse_sweep_axis`).
     sweep_out : str or None
@@ -709,8 +709,7 @@ def config_from_result(config: dict) -> Config:
     Parameters
     ----------
     config : dict
-        :attr:`SimulationResult.config <tongue_ti.results.SimulationResult.config>`, the
-        effective settings of the run.
+        :attr:`tongue_ti.results.SimulationResult.config`, the effective settings of the run.
 
     Returns
     -------

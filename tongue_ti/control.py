@@ -267,7 +267,7 @@ def target_document(path=None) -> dict:
     ------
     tongue_ti.errors.InputError
         When the file is missing, not JSON, or lacks a table (the message names the file and
-        what is missing); :class:`~tongue_ti.errors.UnknownNameError` for an unknown target
+        what is missing); :class:`tongue_ti.errors.UnknownNameError` for an unknown target
         name.
     """
     p = Path(path or TARGETS_PATH)

@@ -7,7 +7,7 @@ tolerance (``settle``) and the solver's source.  TONGUE_TI_EQUILIBRIUM_CACHE=0 s
 
 :func:`tongue_ti.simulate.equilibria` reads and writes it (and keeps the postures of this
 process in memory); an entry holds the fields of a
-:class:`~tongue_ti.simulate.Equilibrium` but its target name.
+:class:`tongue_ti.simulate.Equilibrium` but its target name.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Exports of a :class:`~tongue_ti.results.SimulationResult` for other tools.
+"""Exports of a :class:`tongue_ti.results.SimulationResult` for other tools.
 
 * ``.npz`` — :meth:`SimulationResult.save` / ``load`` (exact round trip);
 * :func:`write_csv` — one row per record: time, tracked nodes, muscle forces and λ, contact;

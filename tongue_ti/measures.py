@@ -1,7 +1,7 @@
 """Measurements of the paper's quantities on simulation results and equilibria (no plotting).
 
-Nothing here runs a simulation: the functions read :class:`~tongue_ti.results.SimulationResult`
-records and :class:`~tongue_ti.simulate.Equilibrium` postures.  The experiments that run them
+Nothing here runs a simulation: the functions read :class:`tongue_ti.results.SimulationResult`
+records and :class:`tongue_ti.simulate.Equilibrium` postures.  The experiments that run them
 are in :mod:`tongue_ti.paper`, the claims judged from them in :mod:`tongue_ti.judges`; both
 re-export these names (``paper.closing_kinematics`` …).
 
@@ -291,7 +291,7 @@ def forward_slides_mm(results: dict, node=NODE3) -> dict:
     -------
     dict
         {sequence: the forward (−x) slide (mm) from closure onset to release,
-        :meth:`~tongue_ti.results.SimulationResult.forward_slide_mm`}; NaN without closure.
+        :meth:`tongue_ti.results.SimulationResult.forward_slide_mm`}; NaN without closure.
     """
     return {s: float(r.forward_slide_mm()[node]) for s, r in results.items()}
 

@@ -156,7 +156,7 @@ class ModelParams:
 
     Every field has a default (the shipped model) and every numeric one a range,
     :data:`PARAM_RANGES`; a value of the wrong kind, out of its range or not among a choice's
-    values raises on construction (:class:`~tongue_ti.errors.InputError`, ``ValueError``).
+    values raises on construction (:class:`tongue_ti.errors.InputError`, ``ValueError``).
     The reasons behind each default are in the comments of the source and in docs/model.md.
 
     Attributes

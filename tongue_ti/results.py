@@ -82,7 +82,7 @@ class SimulationResult:
     palate : bool
         Whether tongue–palate contact was on.
     config : dict
-        The run's settings (``config["params"]``: the :class:`~tongue_ti.model.ModelParams`
+        The run's settings (``config["params"]``: the :class:`tongue_ti.model.ModelParams`
         fields; timing, targets), what :func:`tongue_ti.config.config_from_result` writes.
     stats : dict
         Solver statistics (steps, CG and Newton iterations, the worst Gauss-point Jacobian

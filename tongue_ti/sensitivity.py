@@ -57,7 +57,7 @@ class Combination:
     mass_g : float
         The tongue's total mass with that width (g).
     default : bool
-        True for the shipped :class:`~tongue_ti.model.ModelParams` values.
+        True for the shipped :class:`tongue_ti.model.ModelParams` values.
     """
 
     inertia_width_mm: float
@@ -93,10 +93,10 @@ class SequenceMeasure:
     peak_speed_mm_s : float
         :func:`peak_speed_mm_s` (mm/s).
     trusted : bool
-        :attr:`SimulationResult.ok <tongue_ti.results.SimulationResult.ok>`: finished, no
-        folded element, every Newton step converged.
+        :attr:`tongue_ti.results.SimulationResult.ok`: finished, no folded element, every
+        Newton step converged.
     warnings : tuple of str
-        The reasons otherwise (:meth:`~tongue_ti.results.SimulationResult.quality_warnings`).
+        The reasons otherwise (:meth:`tongue_ti.results.SimulationResult.quality_warnings`).
     """
 
     sequence: str
@@ -168,7 +168,7 @@ def peak_speed_mm_s(result) -> float:
     Returns
     -------
     float
-        The maximum of :meth:`~tongue_ti.results.SimulationResult.tracked_speed_mm_s`
+        The maximum of :meth:`tongue_ti.results.SimulationResult.tracked_speed_mm_s`
         (mm/s; central differences of the records, 1 ms apart); NaN for fewer than two
         records.
     """
@@ -464,8 +464,8 @@ def mass_damping_sensitivity(widths_mm=WIDTHS_MM, alphas_per_s=ALPHAS_PER_S, *, 
         The claim groups (:data:`CLAIM_GROUPS`, those that need only VCV runs with the
         palate).
     model : TongueModel, optional
-        The base model (default :meth:`TongueModel.default
-        <tongue_ti.model.TongueModel.default>`); its other parameters are kept.
+        The base model (default :meth:`tongue_ti.model.TongueModel.default`); its other
+        parameters are kept.
     dt_s : float, optional
         The time step (s; overrides ``quick``'s).
     progress : callable, optional
