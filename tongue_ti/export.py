@@ -587,7 +587,7 @@ def write_vtk(result, directory, *, stem=None, every=1, model=None, stage=None) 
     stem = stem or result.sequence or "result"
     quads = _quads(model)
     own = OutputStage() if stage is None else None
-    st = stage or own
+    staging = stage or own
     try:
         entries = []
         for k, i in enumerate(_frames(result, every)):
@@ -595,13 +595,13 @@ def write_vtk(result, directory, *, stem=None, every=1, model=None, stage=None) 
             point, cell = _frame_data(result, i)
             mesh = meshio.Mesh(_pad3(result.nodes_mm[i]), [("quad", quads)], point_data=point,
                                cell_data=cell)
-            meshio.write(st.path(directory / name), mesh, file_format="vtu")
+            meshio.write(staging.path(directory / name), mesh, file_format="vtu")
             entries.append(f'    <DataSet timestep="{float(result.time_s[i])!r}" part="0" '
                            f'file="{name}"/>')
         pvd = directory / f"{stem}.pvd"
         text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                 + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
-        st.path(pvd).write_text(text, encoding="utf-8")  # last: it names the frames
+        staging.path(pvd).write_text(text, encoding="utf-8")  # last: it names the frames
     except BaseException:
         _finish(own, ok=False)
         raise

@@ -440,10 +440,10 @@ class SimulationResult:
             out.append(f"partial: {why}" if why.startswith(("interrupted", "terminated")) else
                        f"partial: the run failed at t = {self.failed_at_ms:.2f} ms")
         if self.folded:
-            st = self.stats
-            out.append(f"element {int(st.get('worst_jacobian_element', -1))} folded (Gauss-point "
-                       f"det J / rest {self.worst_jacobian_ratio:+.2f} at "
-                       f"{1e3 * float(st.get('worst_jacobian_time_s', float('nan'))):.0f} ms): "
+            stats = self.stats
+            out.append(f"element {int(stats.get('worst_jacobian_element', -1))} folded (Gauss-"
+                       f"point det J / rest {self.worst_jacobian_ratio:+.2f} at "
+                       f"{1e3 * float(stats.get('worst_jacobian_time_s', float('nan'))):.0f} ms): "
                        "the tissue near it is not trustworthy")
         if self.unconverged_steps:
             n_iter = self.config.get("params", {}).get("newton_iterations", "?")
