@@ -1,5 +1,23 @@
 """tongue_ti: a 2D finite-element biomechanical tongue model with Taichi kernels.
 
+After Perrier, Payan, Zandipour & Perkell's model of velar stops: V1-[k]-V2 sequences from
+muscle commands alone (Feldman's λ model, tongue–palate contact).  Units everywhere: mm, s, N,
+Pa, kg; x grows towards the back of the head, y upwards.
+
+The names below are the API: :func:`simulate` and :func:`simulate_batch` return
+:class:`SimulationResult` records, :func:`equilibrium` a settled posture, :func:`sweep` a
+parameter sweep's rows; :class:`TongueModel` and :class:`ModelParams` are the model,
+:class:`Timing` and :func:`parse_sequence` the control.  The modules:
+
+* ``model``, ``results``, ``control``, ``config`` (study files), ``export`` (CSV, EMA, VTK);
+* ``simulate``, ``engine`` (the :class:`Simulator` behind them), ``sweep``;
+* ``measures``, ``postures``, ``modes`` (damped modes and the damping rule), ``muscles``,
+  ``geometry``, ``fem`` (finite-element entry points on any quad mesh);
+* the paper's experiments and claims: ``paper``, ``judges``, ``claims``, ``calibration``,
+  ``speakers`` and ``speechart`` (SPEECHart anatomies), ``stability``, ``sensitivity``;
+* ``figures``, ``report`` (the executed-notebook reports), ``cli`` (the ``tongue-ti`` command);
+* ``errors``: the input errors every entry point raises.
+
 Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
 """
 
