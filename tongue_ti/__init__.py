@@ -9,14 +9,20 @@ The names below are the API: :func:`simulate` and :func:`simulate_batch` return
 parameter sweep's rows; :class:`TongueModel` and :class:`ModelParams` are the model,
 :class:`Timing` and :func:`parse_sequence` the control.  The modules:
 
-* ``model``, ``results``, ``control``, ``config`` (study files), ``export`` (CSV, EMA, VTK);
-* ``simulate``, ``engine`` (the :class:`Simulator` behind them), ``sweep``;
-* ``measures``, ``postures``, ``modes`` (damped modes and the damping rule), ``muscles``,
-  ``geometry``, ``fem`` (finite-element entry points on any quad mesh);
-* the paper's experiments and claims: ``paper``, ``judges``, ``claims``, ``calibration``,
-  ``speakers`` and ``speechart`` (SPEECHart anatomies), ``stability``, ``sensitivity``;
-* ``figures``, ``report`` (the executed-notebook reports), ``cli`` (the ``tongue-ti`` command);
-* ``errors``: the input errors every entry point raises.
+* :mod:`tongue_ti.model`, :mod:`tongue_ti.results`, :mod:`tongue_ti.control`,
+  :mod:`tongue_ti.config` (study files), :mod:`tongue_ti.export` (CSV, EMA, VTK);
+* :mod:`tongue_ti.simulate`, :mod:`tongue_ti.engine` (the :class:`Simulator` behind them),
+  :mod:`tongue_ti.sweep`;
+* :mod:`tongue_ti.measures`, :mod:`tongue_ti.postures`, :mod:`tongue_ti.modes` (damped modes
+  and the damping rule), :mod:`tongue_ti.muscles`, :mod:`tongue_ti.geometry`,
+  :mod:`tongue_ti.fem` (finite-element entry points on any quad mesh);
+* the paper's experiments and claims: :mod:`tongue_ti.paper`, :mod:`tongue_ti.judges`,
+  :mod:`tongue_ti.claims`, :mod:`tongue_ti.calibration`, :mod:`tongue_ti.speakers` and
+  :mod:`tongue_ti.speechart` (SPEECHart anatomies), :mod:`tongue_ti.stability`,
+  :mod:`tongue_ti.sensitivity`;
+* :mod:`tongue_ti.figures`, :mod:`tongue_ti.report` (the executed-notebook reports),
+  :mod:`tongue_ti.cli` (the ``tongue-ti`` command);
+* :mod:`tongue_ti.errors`: the input errors every entry point raises.
 
 Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
 """
