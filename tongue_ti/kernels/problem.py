@@ -137,4 +137,3 @@ def prepare_mesh(nodes_mm, quads, nu, thickness_mm, *, fixed_nodes=(), floor_nod
     floor_y[floor] = X[floor, 1]
     return MeshArrays(X=X, quads=q, khat=khat, grad0=grad0, detj_gauss=detj, mass=mass,
                       free=free, floor_y=floor_y, nu=float(nu), thickness_mm=float(thickness_mm))
-
