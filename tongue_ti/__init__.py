@@ -1,5 +1,29 @@
 """tongue_ti: a 2D finite-element biomechanical tongue model with Taichi kernels.
 
+After Perrier, Payan, Zandipour & Perkell's model of velar stops: V1-[k]-V2 sequences from
+muscle commands alone (Feldman's λ model, tongue–palate contact).  Units everywhere: mm, s, N,
+Pa, kg; x grows towards the back of the head, y upwards.
+
+The names below are the API: :func:`simulate` and :func:`simulate_batch` return
+:class:`SimulationResult` records, :func:`equilibrium` a settled posture, :func:`sweep` a
+parameter sweep's rows; :class:`TongueModel` and :class:`ModelParams` are the model,
+:class:`Timing` and :func:`parse_sequence` the control.  The modules:
+
+* :mod:`tongue_ti.model`, :mod:`tongue_ti.results`, :mod:`tongue_ti.control`,
+  :mod:`tongue_ti.config` (study files), :mod:`tongue_ti.export` (CSV, EMA, VTK);
+* :mod:`tongue_ti.simulate`, :mod:`tongue_ti.engine` (the :class:`Simulator` behind them),
+  :mod:`tongue_ti.sweep`;
+* :mod:`tongue_ti.measures`, :mod:`tongue_ti.postures`, :mod:`tongue_ti.modes` (damped modes
+  and the damping rule), :mod:`tongue_ti.muscles`, :mod:`tongue_ti.geometry`,
+  :mod:`tongue_ti.fem` (finite-element entry points on any quad mesh);
+* the paper's experiments and claims: :mod:`tongue_ti.paper`, :mod:`tongue_ti.judges`,
+  :mod:`tongue_ti.claims`, :mod:`tongue_ti.calibration`, :mod:`tongue_ti.speakers` and
+  :mod:`tongue_ti.speechart` (SPEECHart anatomies), :mod:`tongue_ti.stability`,
+  :mod:`tongue_ti.sensitivity`;
+* :mod:`tongue_ti.figures`, :mod:`tongue_ti.report` (the executed-notebook reports),
+  :mod:`tongue_ti.cli` (the ``tongue-ti`` command);
+* :mod:`tongue_ti.errors`: the input errors every entry point raises.
+
 Importing the package starts nothing: Taichi is initialised by :func:`init` (or on first use).
 """
 

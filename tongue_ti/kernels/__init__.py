@@ -1,6 +1,7 @@
-"""The Taichi kernels: the bottom layer, which sees only its arguments (arrays and argpacks) and
-imports nothing from the model.  Importing this package imports no Taichi; its modules that
-define kernels do (and start nothing).
+"""The Taichi kernels (internal: the public API is :mod:`tongue_ti`): the bottom layer, which
+sees only its arguments (arrays and argpacks) and imports nothing from the model.  Importing
+this package imports nothing; its modules with Taichi functions and kernels import taichi, and
+none of them starts it (:func:`tongue_ti.init` does, or the first simulation).
 
 - ``layout``: the arrays' column constants, status codes and argpack members (no Taichi)
 - ``packs``: the Taichi argument types

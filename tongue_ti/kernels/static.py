@@ -5,7 +5,8 @@ import numpy as np
 import taichi as ti
 
 from .fe import add_internal_force
-from .layout import LIN_COLUMNS, LIN_COS, S_CG, S_STEPS, S_WORST_CG, W_F
+from .layout import (C_WIDTH, FS_PSI, LIN_COLUMNS, LIN_COS, S_CG, S_STEPS, S_WORST_CG,
+                     SEG_INV_LENGTH, W_F)
 from .packs import NDF, NDI, Coef, Mesh
 from .problem import prepare_mesh
 from .solver import pcg
@@ -80,7 +81,10 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     corot = int(formulation == "corotational")
     max_cg = int(max_iter) if max_iter is not None else 20 * 2 * n + 100
     mus, con = MuscleArrays.none(n_el), ContactArrays.none()
-    seg, fstate, cstate = np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.zeros((1, 1, 7))
+    # no fibres and no contact nodes: one row each, as wide as the kernel's columns
+    seg = np.zeros((1, 1, SEG_INV_LENGTH + 1))
+    fstate = np.zeros((1, 1, FS_PSI + 1))
+    cstate = np.zeros((1, 1, C_WIDTH))
     static_newton(pack("mesh", mesh), x, E, lin, f, work, du, mus.fib_start, mus.pt_node, seg,
                   fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)),
                   np.zeros((1, 1, 2 * n)), np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot,
