@@ -7,7 +7,7 @@ import pytest
 
 from tongue_ti.errors import UnknownNameError
 from tongue_ti.kernels import state as ks
-from tongue_ti.kernels import layout as st
+from tongue_ti.kernels import layout
 from tongue_ti.model import ModelParams
 
 
@@ -16,7 +16,7 @@ def test_every_kernel_column_comes_from_one_model_parameter():
     cols = [c for _, c, _ in ks.PARAM_COLUMNS]
     assert len(set(names)) == len(names) and len(set(cols)) == len(cols)
     # every column of par but the run's start time, and nothing beyond it
-    assert sorted(cols + [st.P_TIME0]) == list(range(st.N_PAR))
+    assert sorted(cols + [layout.P_TIME0]) == list(range(layout.N_PAR))
     assert set(names) <= {f.name for f in fields(ModelParams)}
 
 
@@ -39,14 +39,14 @@ def test_set_params_writes_the_encoded_values():
     model = tongue_ti.TongueModel.default()
     sim = Simulator(model.with_params(formulation="linear", time_step="newton"), batch=2)
     par = sim.state.par
-    assert par[0, st.P_ALPHA] == model.params.rayleigh_alpha_per_s
-    assert par[0, st.P_CORO] == 0.0 and par[0, st.P_POTENTIAL] == 0.0
-    assert par[0, st.P_BDF2] == 1.0 and par[0, st.P_VOLUME] == 1.0
-    assert par[0, st.P_PRECOND] == st.PRECOND_BAND
+    assert par[0, layout.P_ALPHA] == model.params.rayleigh_alpha_per_s
+    assert par[0, layout.P_CORO] == 0.0 and par[0, layout.P_POTENTIAL] == 0.0
+    assert par[0, layout.P_BDF2] == 1.0 and par[0, layout.P_VOLUME] == 1.0
+    assert par[0, layout.P_PRECOND] == layout.PRECOND_BAND
     row0 = par[0].copy()
     sim.state.set_params(model.params, rows=1, time0_s=0.25, preconditioner="jacobi")
-    assert par[1, st.P_PRECOND] == st.PRECOND_JACOBI and par[1, st.P_TIME0] == 0.25
-    assert par[1, st.P_CORO] == 1.0 and np.array_equal(par[0], row0)  # only row 1 changed
+    assert par[1, layout.P_PRECOND] == layout.PRECOND_JACOBI and par[1, layout.P_TIME0] == 0.25
+    assert par[1, layout.P_CORO] == 1.0 and np.array_equal(par[0], row0)  # only row 1 changed
 
 
 def test_every_argpack_member_is_an_array_of_its_source_with_the_packs_type():
@@ -59,19 +59,19 @@ def test_every_argpack_member_is_an_array_of_its_source_with_the_packs_type():
     sim = Simulator(tongue_ti.TongueModel.default(), batch=2)
     s = sim.state
     sources = {"mesh": s.mesh, "muscles": s.muscles, "contact": s.contact}
-    names = [n for members in st.PACK_MEMBERS.values() for n in members]
+    names = [n for members in layout.PACK_MEMBERS.values() for n in members]
     assert len(set(names)) == len(names)
-    for group, members in st.PACK_MEMBERS.items():
+    for group, members in layout.PACK_MEMBERS.items():
         for name in members:
             value = getattr(sources.get(group, s), name)
             if name == "n_contact":
                 assert isinstance(value, int)
                 continue
             assert isinstance(value, np.ndarray), (group, name)
-            want = np.int32 if name in st.INT_MEMBERS else np.float64
+            want = np.int32 if name in layout.INT_MEMBERS else np.float64
             assert value.dtype == want, (group, name, value.dtype)
     scalars = 4  # step0, n_steps, rec_every, dt (the template arguments take no slot)
-    assert len(st.PACK_MEMBERS) + len(names) + scalars <= 64
+    assert len(layout.PACK_MEMBERS) + len(names) + scalars <= 64
 
 
 def test_the_record_views_are_the_columns_of_one_record_array():

@@ -6,7 +6,7 @@ import pytest
 
 import tongue_ti
 from tongue_ti import muscles as mu
-from tongue_ti.kernels import layout as st
+from tongue_ti.kernels import layout
 from tongue_ti.simulate import Simulator
 
 
@@ -235,7 +235,7 @@ def test_contact_force_matches_paper_equation(model):
     sim = Simulator(model, palate=True)
     sim.set_schedule(0, [0.0], (model.muscles.rest_lambda_mm() * 1.5)[None])
     sim.state.x[0] = model.mesh.nodes + [0.0, lift]
-    sim.state.par[0, st.P_PENMAX] = 100.0  # the lift is far beyond the divergence watch
+    sim.state.par[0, layout.P_PENMAX] = 100.0  # the lift is far beyond the divergence watch
     f = force_after_one_explicit_step(sim)
     pen = sim.state.pen[0]
     assert pen.max() > 0.5  # some dorsal nodes are inside the palate
@@ -316,9 +316,9 @@ def test_contact_is_frictionless_and_one_sided(model):
     # moving fast away from the palate: the damping term would pull, the clamp keeps F >= 0
     sim.state.v[0] = [0.0, -1e4]
     sim.state.run(0, 0, 1e-4, rec_every=1)
-    assert sim.state.cstate[0, :, st.C_F].min() >= 0.0
+    assert sim.state.cstate[0, :, layout.C_F].min() >= 0.0
     assert sim.state.pen[0].max() > 0
-    assert (sim.state.cstate[0, sim.state.pen[0] > 0, st.C_F] == 0).all()
+    assert (sim.state.cstate[0, sim.state.pen[0] > 0, layout.C_F] == 0).all()
 
 
 def test_fibre_insertions_lie_in_their_muscle_tissue(model):

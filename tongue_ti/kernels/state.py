@@ -9,15 +9,15 @@ import numpy as np
 from taichi.lang import impl
 from taichi.lang.argpack import ArgPack
 
-from . import layout as st
+from . import layout
 from .diagnostics import step_potential, system_matrices
 from .packs import PACK_TYPES
 from .step import run_steps
 from .band import band_half_width
 from .problem import MeshArrays, MuscleArrays
 
-N_MUSCLES = st.N_MUSCLES
-PRECONDITIONERS = {"jacobi": st.PRECOND_JACOBI, "band": st.PRECOND_BAND}
+N_MUSCLES = layout.N_MUSCLES
+PRECONDITIONERS = {"jacobi": layout.PRECOND_JACOBI, "band": layout.PRECOND_BAND}
 INTEGRATORS = ("backward_euler", "bdf2")
 
 
@@ -29,32 +29,32 @@ def _flag(value):
 # (kernels.layout.P_*) and how it is encoded there.  One set of names and defaults, those of
 # ModelParams; P_TIME0, the run's start time, is set by the engine.
 PARAM_COLUMNS = (
-    ("rayleigh_alpha_per_s", st.P_ALPHA, float),
-    ("rayleigh_beta_s", st.P_BETA, float),
-    ("floor_stiffness_n_per_mm", st.P_KFLOOR, float),
-    ("E_passive_pa", st.P_EPASS, float),
-    ("E_max_pa", st.P_EMAX, float),
-    ("c_per_mm", st.P_C, float),
-    ("mu_reflex_s", st.P_MU, float),
-    ("contact_alpha", st.P_CALPHA, float),
-    ("contact_mu", st.P_CMU, float),
-    ("contact_n", st.P_CN, float),
-    ("max_penetration_mm", st.P_PENMAX, float),
-    ("formulation", st.P_CORO, lambda v: float(v == "corotational")),
-    ("cg_tol", st.P_CGTOL, float),
-    ("max_cg_iterations", st.P_MAXCG, float),
-    ("newton_iterations", st.P_NEWTON, float),
-    ("newton_tol_mm", st.P_NEWTON_TOL, float),
-    ("preconditioner", st.P_PRECOND, lambda v: float(PRECONDITIONERS[v])),
-    ("refactor_cg_iterations", st.P_REFACTOR, float),
-    ("chord_check", st.P_CHORD, _flag),
-    ("integrator", st.P_BDF2, lambda v: float(v == "bdf2")),
-    ("activation_onset_mm", st.P_ONSET, float),
-    ("newton_tol_dt_s", st.P_NEWTON_DT, float),
-    ("max_speed_mm_s", st.P_VMAX, float),
-    ("stiffening_exponent", st.P_EEXP, float),
-    ("time_step", st.P_POTENTIAL, lambda v: float(v == "incremental_potential")),
-    ("volumetric_energy", st.P_VOLUME, lambda v: float(v == "log_barrier")),
+    ("rayleigh_alpha_per_s", layout.P_ALPHA, float),
+    ("rayleigh_beta_s", layout.P_BETA, float),
+    ("floor_stiffness_n_per_mm", layout.P_KFLOOR, float),
+    ("E_passive_pa", layout.P_EPASS, float),
+    ("E_max_pa", layout.P_EMAX, float),
+    ("c_per_mm", layout.P_C, float),
+    ("mu_reflex_s", layout.P_MU, float),
+    ("contact_alpha", layout.P_CALPHA, float),
+    ("contact_mu", layout.P_CMU, float),
+    ("contact_n", layout.P_CN, float),
+    ("max_penetration_mm", layout.P_PENMAX, float),
+    ("formulation", layout.P_CORO, lambda v: float(v == "corotational")),
+    ("cg_tol", layout.P_CGTOL, float),
+    ("max_cg_iterations", layout.P_MAXCG, float),
+    ("newton_iterations", layout.P_NEWTON, float),
+    ("newton_tol_mm", layout.P_NEWTON_TOL, float),
+    ("preconditioner", layout.P_PRECOND, lambda v: float(PRECONDITIONERS[v])),
+    ("refactor_cg_iterations", layout.P_REFACTOR, float),
+    ("chord_check", layout.P_CHORD, _flag),
+    ("integrator", layout.P_BDF2, lambda v: float(v == "bdf2")),
+    ("activation_onset_mm", layout.P_ONSET, float),
+    ("newton_tol_dt_s", layout.P_NEWTON_DT, float),
+    ("max_speed_mm_s", layout.P_VMAX, float),
+    ("stiffening_exponent", layout.P_EEXP, float),
+    ("time_step", layout.P_POTENTIAL, lambda v: float(v == "incremental_potential")),
+    ("volumetric_energy", layout.P_VOLUME, lambda v: float(v == "log_barrier")),
 )
 
 
@@ -135,7 +135,7 @@ def pack(group, source):
     (the members :data:`tongue_ti.kernels.layout.PACK_MEMBERS` ``[group]``): arrays as they are,
     the one scalar (``n_contact``) as an int."""
     pack_type = PACK_TYPES[group]
-    entries = {name: getattr(source, name) for name in st.PACK_MEMBERS[group]}
+    entries = {name: getattr(source, name) for name in layout.PACK_MEMBERS[group]}
     if "n_contact" in entries:
         entries["n_contact"] = int(entries["n_contact"])
     return _ProgramArgPack(pack_type.members, pack_type.dtype, entries)
@@ -193,25 +193,25 @@ class BatchState:
         self.xp = np.zeros((B, N, 2))
         self.vp = np.zeros((B, N, 2))
         self.E = np.zeros((B, n_el))
-        # linearisation, its copy at the step's start, the Gauss barriers (st.LIN_WIDTH)
-        self.lin = np.zeros((B, n_el, st.LIN_WIDTH))
-        self.lin[..., st.LIN_COS] = 1.0
+        # linearisation, its copy at the step's start, the Gauss barriers (layout.LIN_WIDTH)
+        self.lin = np.zeros((B, n_el, layout.LIN_WIDTH))
+        self.lin[..., layout.LIN_COS] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
         self.lam_t = np.zeros((B, 1))
         self.lam_v = np.zeros((B, 1, N_MUSCLES))
-        self.par = np.zeros((B, st.N_PAR))
+        self.par = np.zeros((B, layout.N_PAR))
         self.mpar = np.ones((B, N_MUSCLES, 3))
         self.seg = np.zeros((B, P, 3))
         self.fstate = np.zeros((B, F, 5))  # T, dT/dl, dT/dl̇, l at the step's base, Ψ_f
         self.mforce = np.zeros((B, N_MUSCLES))
-        self.cstate = np.zeros((B, D, st.C_WIDTH))  # columns st.C_*
+        self.cstate = np.zeros((B, D, layout.C_WIDTH))  # columns layout.C_*
         self.pen = np.zeros((B, D))
         self.allocate_records(self.n_records)
         # code, step, node/element, value; then the element crushed in the failing step (+1; 0 =
         # none) and its area ratio, kept when another check stopped the run first
-        self.status = np.zeros((B, st.ST_WIDTH))  # columns st.ST_*
-        self.stats = np.zeros((B, len(st.STATS)))  # columns st.S_*, named by st.STATS
+        self.status = np.zeros((B, layout.ST_WIDTH))  # columns layout.ST_*
+        self.stats = np.zeros((B, len(layout.STATS)))  # columns layout.S_*, named by layout.STATS
         self.solver = np.zeros((B, 4))  # factor age, its active set, its h, Woodbury pending
         self.reset_solver()
         hb = band_half_width(self.mesh.quads)
@@ -237,7 +237,7 @@ class BatchState:
     def code(self) -> np.ndarray:
         """(B,) each simulation's status code (``status[:, ST_CODE]``: 0 running or done, > 0
         failed: kernels.layout.STATUS_*), a view: writing into it writes the status."""
-        return self.status[:, st.ST_CODE]
+        return self.status[:, layout.ST_CODE]
 
     def reset_solver(self):
         """Forget the preconditioner factor: the next launch factors afresh (after the state
@@ -254,7 +254,7 @@ class BatchState:
         p = self.par[rows]
         for name, col, encode in PARAM_COLUMNS:
             p[..., col] = encode(values[name])
-        p[..., st.P_TIME0] = time0_s
+        p[..., layout.P_TIME0] = time0_s
 
     def packs(self, *groups):
         """The kernels' argpacks of ``groups`` (:data:`tongue_ti.kernels.layout.PACK_MEMBERS`),
@@ -266,8 +266,8 @@ class BatchState:
 
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         # the Jacobi path is a separate kernel instance, compiled only when a row asks for it
-        jacobi = int(bool((self.par[:, st.P_PRECOND] == st.PRECOND_JACOBI).any()))
-        run_steps(*self.packs(*st.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
+        jacobi = int(bool((self.par[:, layout.P_PRECOND] == layout.PRECOND_JACOBI).any()))
+        run_steps(*self.packs(*layout.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
                      float(dt_s), int(bool(implicit)), jacobi)
 
     def step_potential(self, v, xo, vo, t_s, h_s, *, set_base=True):
@@ -279,7 +279,7 @@ class BatchState:
         out = np.zeros(3)
         step_potential(*self.packs("mesh", "muscles", "contact", "control", "state"),
                           float(t_s), float(h_s), int(bool(set_base)), out)
-        return out[0], out[1], out[2], -self.w[0, st.W_F].copy()
+        return out[0], out[1], out[2], -self.w[0, layout.W_F].copy()
 
     def system_matrices(self, t_s, h_s):
         """Diagnostic (tests, research): (SPD flag, A, P⁻¹) for simulation 0 at its current state:
@@ -287,5 +287,5 @@ class BatchState:
         full 2N × 2N with the fixed DOFs included (:func:`tongue_ti.kernels.diagnostics.system_matrices`)."""
         n = 2 * self.mesh.X.shape[0]
         A, Pinv = np.zeros((n, n)), np.zeros((n, n))
-        ok = system_matrices(*self.packs(*st.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
+        ok = system_matrices(*self.packs(*layout.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
         return ok, A, Pinv
