@@ -106,7 +106,7 @@ def test_styloglossus_and_inferior_longitudinal_follow_the_paper(model):
 def test_the_tongue_has_a_whole_tongues_mass_and_a_slices_stiffness(model):
     # the inertia's width (35 mm: 100 g, a whole adult tongue, 70-150 g) is its own parameter;
     # the stiffness keeps the 0.5 mm slice's thickness
-    from tongue_ti.simulate import _mesh_arrays
+    from tongue_ti.engine import prepared_mesh
 
     p = model.params
     assert p.inertia_width_mm == 35.0 and p.thickness_mm == 0.5
@@ -115,7 +115,7 @@ def test_the_tongue_has_a_whole_tongues_mass_and_a_slices_stiffness(model):
     assert model.mass_g == pytest.approx(area * 35.0 * p.density_kg_m3 * 1e-6, rel=1e-9)
     wide = model.with_params(inertia_width_mm=70.0)
     assert wide.mass_g == pytest.approx(2 * model.mass_g)
-    a, b = _mesh_arrays(model.mesh, p), _mesh_arrays(model.mesh, wide.params)
+    a, b = prepared_mesh(model.mesh, p), prepared_mesh(model.mesh, wide.params)
     assert np.array_equal(a.khat, b.khat) and np.allclose(b.mass, 2 * a.mass)
     with pytest.raises(ValueError, match="inertia_width_mm"):
         model.with_params(inertia_width_mm=0.0)

@@ -162,19 +162,177 @@ def test_the_package_has_no_import_cycle():
 
 
 def test_the_old_import_paths_still_work():
-    from tongue_ti import paper, simulate  # noqa: F401  (the package exports simulate(); the module:)
     import importlib
 
-    S = importlib.import_module("tongue_ti.simulate")
-    for name in ("Simulator", "SimulationDiverged", "SimulationInterrupted", "Equilibrium",
-                 "equilibria", "equilibrium", "simulate", "simulate_batch", "solver_stats",
-                 "single_muscle_equilibria", "_mesh_arrays", "_mesh_quality", "_check_dt",
-                 "EQUILIBRIUM_DT_S", "EQUILIBRIUM_TOL_MM_S", "DT_RANGE_S", "SETTLED"):
-        assert hasattr(S, name), name
-    assert S.Simulator is importlib.import_module("tongue_ti.engine").Simulator
+    from tongue_ti import paper
+
     assert all(hasattr(paper, name) for name in paper.__all__)
     assert paper.claims is importlib.import_module("tongue_ti.judges").claims
     from tongue_ti.calibration import SILENT_FRACTION
     from tongue_ti.kernels.state import MuscleArrays  # noqa: F401
 
     assert SILENT_FRACTION == 1.1
+
+
+# the private names one module of tongue_ti still imports from another, in the modules being
+# split under issue 28 (cli, judges, geometry); nothing may be added to this list
+PRIVATE_IMPORTS_LEFT = {("tongue_ti.cli", "tongue_ti.config", "_check_param"),
+                        ("tongue_ti.judges", "tongue_ti.measures", "_model"),
+                        ("tongue_ti.measures", "tongue_ti.geometry", "_curve_y_above"),
+                        ("tongue_ti.paper", "tongue_ti.judges", "_claims_forces"),
+                        ("tongue_ti.paper", "tongue_ti.judges", "_margin"),
+                        ("tongue_ti.paper", "tongue_ti.measures", "_model")}
+
+
+def test_no_module_imports_another_ones_private_names():
+    import ast
+    from pathlib import Path
+
+    root = Path(tongue_ti.__file__).resolve().parent
+    found = set()
+    for f in root.rglob("*.py"):
+        parts = list(f.relative_to(root.parent).with_suffix("").parts)
+        package = parts[:-1] if parts[-1] != "__init__" else parts[:-1][:-1]
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package[:len(package) - node.level + 1]
+                source = ".".join(base + ([node.module] if node.module else []))
+                found |= {(".".join(parts), source, a.name) for a in node.names
+                          if a.name.startswith("_") and not a.name.startswith("__")}
+    assert found <= PRIVATE_IMPORTS_LEFT, sorted(found - PRIVATE_IMPORTS_LEFT)
+
+
+def _sections(obj):
+    doc = obj.__doc__ or ""
+    return {name for name in ("Parameters", "Returns", "Raises")
+            if f"{name}\n" in doc and f"{'-' * len(name)}" in doc}
+
+
+def test_the_public_api_is_there_and_documented():
+    from tongue_ti import engine
+    from tongue_ti.simulate import RunSpec, equilibria
+
+    assert len(set(tongue_ti.__all__)) == len(tongue_ti.__all__)
+    for name in tongue_ti.__all__:
+        obj = getattr(tongue_ti, name)
+        if name == "__version__":
+            assert isinstance(obj, str) and obj.count(".") == 2
+            continue
+        assert (obj.__doc__ or "").strip(), f"tongue_ti.{name} has no docstring"
+    assert {"RunSpec", "simulate", "simulate_batch", "equilibrium",
+            "SimulationResult"} <= set(tongue_ti.__all__)
+    assert tongue_ti.RunSpec is RunSpec and tongue_ti.Simulator is engine.Simulator
+    # numpydoc sections on the run API
+    want = {RunSpec: {"Parameters"}, RunSpec.from_any: {"Parameters", "Returns", "Raises"},
+            RunSpec.from_kwargs: {"Parameters", "Returns"}, RunSpec.as_kwargs: {"Returns"},
+            tongue_ti.simulate: {"Parameters", "Returns", "Raises"},
+            tongue_ti.simulate_batch: {"Parameters", "Returns", "Raises"},
+            tongue_ti.equilibrium: {"Parameters", "Returns", "Raises"},
+            equilibria: {"Parameters", "Returns", "Raises"},
+            engine.SettleSettings: {"Parameters"},
+            engine.Simulator: {"Parameters", "Raises"},
+            engine.Simulator.set_schedule: {"Parameters"},
+            engine.Simulator.set_positions: {"Parameters"},
+            engine.Simulator.resize_records: {"Parameters"},
+            engine.Simulator.run: {"Parameters", "Raises"},
+            engine.Simulator.failures: {"Parameters", "Returns"},
+            engine.Simulator.raise_on_failure: {"Parameters", "Raises"},
+            engine.Simulator.settle: {"Parameters", "Returns", "Raises"},
+            engine.Simulator.penetration_mm: {"Parameters", "Returns"},
+            engine.Simulator.result: {"Parameters", "Returns", "Raises"},
+            engine.solver_stats: {"Parameters", "Returns"},
+            engine.mesh_key: {"Parameters", "Returns"},
+            engine.prepared_mesh: {"Parameters", "Returns"}}
+    for obj, sections in want.items():
+        assert sections <= _sections(obj), (obj.__qualname__, sections - _sections(obj))
+
+
+def test_run_specs_convert_at_the_door():
+    from tongue_ti import RunSpec, Timing
+    from tongue_ti.errors import InputTypeError, UnknownNameError
+
+    spec = RunSpec.from_kwargs("iki", palate=False, timing_ms={"hold": 60}, E_max_pa=1.2e5)
+    assert spec == RunSpec("iki", palate=False, timing_ms={"hold": 60},
+                           overrides={"E_max_pa": 1.2e5})
+    assert RunSpec.from_any(spec) is spec and RunSpec.from_any("aka") == RunSpec("aka")
+    assert RunSpec.from_any(spec.as_kwargs()) == spec
+    assert spec.as_kwargs() == dict(sequence="iki", dt_s=None, palate=False, targets=None,
+                                    timing_ms={"hold": 60}, model=None, k_target=None,
+                                    E_max_pa=1.2e5)
+    assert set(RunSpec.keywords()) == {"dt_s", "palate", "targets", "timing_ms", "model",
+                                       "k_target"}
+    # a dict key that is no simulate() keyword is a model parameter, as in simulate(**kw)
+    assert RunSpec.from_any({"sequence": "aka", "overrides": 1}).overrides == {"overrides": 1}
+    with pytest.raises(UnknownNameError, match="has no 'sequence' key"):
+        RunSpec.from_any({"seq": "aka"})
+    with pytest.raises(TypeError, match="a sequence string, a dict or a RunSpec"):
+        RunSpec.from_any(("aka",))
+    with pytest.raises(InputTypeError, match="is a single RunSpec"):
+        tongue_ti.simulate_batch(spec)
+    with pytest.raises(UnknownNameError, match="model parameter='stiffness'"):
+        tongue_ti.simulate_batch([RunSpec("aka", overrides={"stiffness": 3})])
+    with pytest.raises(InputTypeError, match="palate='yes'"):
+        tongue_ti.simulate_batch([RunSpec("aka", palate="yes", timing_ms=Timing())])
+
+
+def test_simulate_simulate_batch_and_equilibrium_behave_as_documented():
+    import numpy as np
+
+    from tongue_ti import Equilibrium, RunSpec, SimulationResult
+    from tongue_ti.simulate import EQUILIBRIUM_TOL_MM_S, RECORD_INTERVAL_S
+
+    short = dict(dt_s=1e-3, timing_ms={"hold": 60, "k_hold": 60})
+    alone = tongue_ti.simulate("aka", **short)
+    batch = tongue_ti.simulate_batch([RunSpec.from_kwargs("aka", **short),
+                                      dict(sequence="aka", **short), "iki"])
+    assert len(batch) == 3 and all(isinstance(r, SimulationResult) for r in batch)
+    arrays = ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
+              "youngs_modulus_pa", "lambda_mm", "palate_distance_mm")
+    for r in batch[:2]:  # each the run it gives alone, bit for bit, whatever the spec's form
+        for a in arrays:
+            assert np.array_equal(getattr(r, a), getattr(alone, a), equal_nan=True), a
+        assert r.config == alone.config and r.stats == alone.stats
+    T = int(round(0.24 / RECORD_INTERVAL_S)) + 1  # 60 + 30 + 60 + 30 + 60 ms
+    n, e = alone.nodes_mm.shape[1], alone.youngs_modulus_pa.shape[1]
+    assert alone.time_s.shape == (T,) and alone.time_s[1] == RECORD_INTERVAL_S
+    assert alone.nodes_mm.shape == (T, n, 2) and alone.muscle_force_n.shape == (T, 7)
+    assert alone.lambda_mm.shape == (T, 7) and alone.contact_force_n.shape == (T, n)
+    assert e == 192 and alone.dt_s == 1e-3 and alone.sequence == "aka" and alone.palate
+    assert alone.config["sequence"] == "aka" and alone.config["timing_ms"]["k_hold_ms"] == 60
+    assert alone.stats["steps"] == 240 and not alone.partial
+    assert {"worst_jacobian_ratio", "start_residual_speed_mm_s"} <= set(alone.stats)
+    assert batch[2].sequence == "iki" and batch[2].time_s[-1] == 0.46  # Table I
+    # from the settled V1 posture: the first record is [a]'s equilibrium
+    eq = tongue_ti.equilibrium("a")
+    assert isinstance(eq, Equilibrium) and eq.target == "a" and eq.palate
+    assert eq.residual_speed_mm_s < EQUILIBRIUM_TOL_MM_S and eq.nodes_mm.shape == (n, 2)
+    assert np.array_equal(alone.nodes_mm[0], eq.nodes_mm)
+    assert alone.stats["start_residual_speed_mm_s"] == eq.residual_speed_mm_s
+
+
+def test_the_simulator_reads_its_records_back():
+    import numpy as np
+
+    from tongue_ti import Simulator, TongueModel
+    from tongue_ti.engine import SettleSettings
+
+    model = TongueModel.default()
+    sim = Simulator(model, batch=2, n_records=11)
+    rest = model.muscles.rest_lambda_mm()
+    for b in range(2):
+        sim.set_schedule(b, [0.0, 0.01], [rest * 1.1, rest * (1.0 - 0.05 * b)])
+    with pytest.raises(RuntimeError, match="nothing has run yet"):
+        sim.result(0)
+    sim.run(10, 1e-3, end_steps=[10, 4])
+    r = sim.result(1, sequence="test", config={"x": 1}, stats={"extra": 2.0})
+    assert r.time_s.shape == (5,) and r.nodes_mm.shape == (5, model.mesh.n_nodes, 2)
+    assert np.array_equal(r.nodes_mm, sim.state.rec_x[1, :5])
+    assert np.allclose(r.lambda_mm[-1], rest * 1.1 + 0.4 * (rest * 0.95 - rest * 1.1))
+    assert r.sequence == "test" and r.config == {"x": 1} and list(r.stats)[-1] == "extra"
+    assert r.stats["steps"] == 4 and sim.result(0).stats["steps"] == 10
+    assert np.array_equal(sim.penetration_mm(0)[sim.state.contact.con_node], sim.state.pen[0])
+    with pytest.raises(IndexError):
+        sim.result(2)
+    with pytest.raises(TypeError):
+        sim.settle(np.array([rest, rest]), tolerance=1.0)
+    assert SettleSettings().cache_key() == (1e-3, 0.05)

@@ -10,7 +10,7 @@ import pytest
 from tongue_ti import figures, sensitivity
 from tongue_ti.claims import Claim
 from tongue_ti.model import ModelParams, TongueModel
-from tongue_ti.simulate import SimulationDiverged
+from tongue_ti.simulate import RunSpec, SimulationDiverged
 
 
 def test_sweep_structure_and_default_mark():
@@ -62,10 +62,11 @@ def _fake_batch(calls):
 
     def fake(specs, *, model=None, on_failure="raise"):
         assert on_failure == "return"
+        specs = [RunSpec.from_any(s) for s in specs]
         calls.append(specs)
-        if specs[0]["model"].params.rayleigh_alpha_per_s == 40.0:
+        if specs[0].model.params.rayleigh_alpha_per_s == 40.0:
             raise RuntimeError("boom: the batch could not start")
-        return [SimulationDiverged(f"{s['sequence']} diverged at t = 0.2 s") for s in specs]
+        return [SimulationDiverged(f"{s.sequence} diverged at t = 0.2 s") for s in specs]
 
     return fake
 

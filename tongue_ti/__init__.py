@@ -34,15 +34,15 @@ from .control import Timing, parse_sequence
 from .model import ModelParams, TongueModel
 from .results import SimulationResult
 from .runtime import init, reset
-from .simulate import (Equilibrium, SimulationDiverged, SimulationInterrupted, Simulator,
-                       equilibrium, simulate, simulate_batch)
+from .simulate import (Equilibrium, RunSpec, SimulationDiverged, SimulationInterrupted,
+                       Simulator, equilibrium, simulate, simulate_batch)
 from .sweep import sweep  # the function; the module is sys.modules["tongue_ti.sweep"]
 
 __version__ = "0.1.0"
 
 __all__ = ["ModelParams", "TongueModel", "SimulationResult", "Simulator", "SimulationDiverged",
-           "SimulationInterrupted", "Equilibrium", "Timing", "equilibrium", "init", "parse_sequence", "reset", "simulate",
-           "simulate_batch", "sweep", "__version__"]
+           "SimulationInterrupted", "Equilibrium", "RunSpec", "Timing", "equilibrium", "init",
+           "parse_sequence", "reset", "simulate", "simulate_batch", "sweep", "__version__"]
 
 
 def __getattr__(name):  # lazy submodules, so `import tongue_ti` stays light

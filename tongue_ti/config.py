@@ -374,9 +374,9 @@ def check_params(params: dict) -> dict:
     try:
         ModelParams(**checked)
         if "dt_s" in checked:
-            from .simulate import _check_dt
+            from .simulate import check_dt
 
-            _check_dt(checked["dt_s"])
+            check_dt(checked["dt_s"])
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
     return checked
@@ -428,7 +428,7 @@ def validate_simulate_kwargs(kwargs: dict) -> None:
     parameters, time step, target λ ranges), so a bad input fails in well under a second."""
     from .control import parse_sequence, resolve_targets
     from .model import TongueModel
-    from .simulate import _check_dt
+    from .simulate import check_dt
 
     kw = dict(kwargs)
     if "sequence" not in kw:
@@ -443,7 +443,7 @@ def validate_simulate_kwargs(kwargs: dict) -> None:
     model = kw.pop("model", None) or TongueModel.default()
     params = check_params(kw)
     model = model.with_params(**params)
-    _check_dt(model.params.dt_s if dt is None else dt)
+    check_dt(model.params.dt_s if dt is None else dt)
     resolve_targets(targets, model.muscles.rest_lambda_mm())
 
 

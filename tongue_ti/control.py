@@ -301,7 +301,7 @@ def sequence_schedule(seq: Sequence, targets: dict, timing: Timing):
 
 
 # -- shifting a target along the GGp/STY balance (Figures 12-13, sweeps) ---------------------
-def _shift_vector(direction):
+def shift_vector(direction):
     """Unit λ change (mm) per mm of shift: backward = more STY (λ down), less GGp (λ up)."""
     d = np.zeros(len(MUSCLES))
     sgn = {"backward": 1.0, "forward": -1.0}[direction]
@@ -315,14 +315,14 @@ def shifted_target(lam_mm, shift_mm, direction="backward"):
     λ_GGp +s; 'forward': the opposite)."""
     if direction not in ("backward", "forward"):
         raise ValueError(f"direction={direction!r}: allowed 'backward', 'forward'")
-    return np.asarray(lam_mm, float) + shift_mm * _shift_vector(direction)
+    return np.asarray(lam_mm, float) + shift_mm * shift_vector(direction)
 
 
 def max_shift_mm(lam_mm, rest_lambda_mm, direction="backward", margin=0.02):
     """Largest shift keeping λ_GGp and λ_STY inside the allowed range (× rest λ, with margin)."""
     lo = np.asarray(rest_lambda_mm) * (LAMBDA_RANGE_OF_REST[0] + margin)
     hi = np.asarray(rest_lambda_mm) * (LAMBDA_RANGE_OF_REST[1] - margin)
-    d = _shift_vector(direction)
+    d = shift_vector(direction)
     lam = np.asarray(lam_mm, float)
     room = []
     for k in np.nonzero(d)[0]:

@@ -1,13 +1,16 @@
 """The engine: :class:`Simulator` owns the kernel arrays of B simulations of one model and
 runs them.
 
-λ schedules in, recorded arrays out.  The user-facing functions (``simulate``,
-``simulate_batch``, ``equilibrium``, ``equilibria`` in :mod:`tongue_ti.simulate`) build the
-schedules from targets and sequence strings (``tongue_ti.control``) and wrap the records in
-``SimulationResult``.  Importing this module starts nothing: Taichi is initialised by the first
-``Simulator``.
+λ schedules in, recorded arrays out (:meth:`Simulator.result` reads one simulation's records
+back as a :class:`~tongue_ti.results.SimulationResult`).  The user-facing functions
+(``simulate``, ``simulate_batch``, ``equilibrium``, ``equilibria`` in :mod:`tongue_ti.simulate`)
+build the schedules from targets and sequence strings (``tongue_ti.control``).  How a settle
+runs is :class:`SettleSettings`, the one place of its time step, tolerance, ramp and damping.
+Importing this module starts nothing: Taichi is initialised by the first ``Simulator``.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -27,6 +30,45 @@ SETTLED = -1
 # for [u]): IL alone at 0.91 × rest took the whole 3 s without settling (0.95 s at 15 1/s).
 # With 15 the settled postures are those of every settle before issue 26, bit for bit
 SETTLE_ALPHA_PER_S = 15.0
+
+
+@dataclass(frozen=True)
+class SettleSettings:
+    """How :meth:`Simulator.settle` settles a posture: the one place of a settle's settings.
+
+    The defaults are those of every settled posture of the package (``tongue_ti.equilibria``,
+    the calibration, the robustness grid): λ ramped over 0.1 s from rest, then held until every
+    node is slower than 0.05 mm/s, 3 s at most, a 1 ms step, Rayleigh α 15 1/s.
+
+    Parameters
+    ----------
+    dt_s : float
+        The time step (s).
+    tol_mm_s : float
+        A simulation has settled when every node is slower than this (mm/s), its speed being
+        its mean over the last check interval.
+    max_time_s : float
+        The longest a settle runs (s of simulated time).
+    ramp_s : float
+        The command ramps over this long (s) from the rest λ to the target (0: no ramp).
+    check_every_s : float
+        The interval (s) between two checks of the speeds.
+    alpha_per_s : float or None
+        The Rayleigh α (1/s) of the settle instead of the model's
+        (:data:`SETTLE_ALPHA_PER_S`); None: the model's own.
+    """
+
+    dt_s: float = 1e-3
+    tol_mm_s: float = 0.05
+    max_time_s: float = 3.0
+    ramp_s: float = 0.1
+    check_every_s: float = 0.05
+    alpha_per_s: float | None = SETTLE_ALPHA_PER_S
+
+    def cache_key(self) -> tuple:
+        """(time step s, tolerance mm/s): what the equilibrium disk cache's key holds of the
+        settle (:func:`tongue_ti.equilibrium_cache.key`'s ``settle``)."""
+        return (self.dt_s, self.tol_mm_s)
 
 
 class SimulationDiverged(RuntimeError):
@@ -56,19 +98,46 @@ class SimulationInterrupted(KeyboardInterrupt):
 _MESH_CACHE: list = []  # [(mesh, (nu, thickness, density, inertia width), MeshArrays)], newest last
 
 
-def _mesh_key(params):
-    """The parameters that fix the element matrices and the lumped mass."""
+def mesh_key(params) -> tuple:
+    """The parameters that fix the element matrices and the lumped mass.
+
+    Parameters
+    ----------
+    params : ModelParams
+        The model's parameters.
+
+    Returns
+    -------
+    tuple of float
+        (ν, thickness mm, density kg/m³, inertia width mm): simulations whose keys and meshes
+        agree can share one :class:`Simulator`.
+    """
     return (float(params.nu), float(params.thickness_mm), float(params.density_kg_m3),
             float(params.inertia_width_mm))
 
 
-def _mesh_arrays(mesh, params):
-    """prepare_mesh for a geometry.Mesh, kept for the last few (mesh, ν, thickness, density,
-    inertia width): the element matrices cost ≈ 2.5 ms, 1–2 % of a simulation (the kernels only
-    read them)."""
+def prepared_mesh(mesh, params):
+    """The kernels' mesh arrays (element matrices, lumped mass, supports) of a mesh.
+
+    ``kernels.problem.prepare_mesh`` for a geometry.Mesh, kept for the last few (mesh, ν,
+    thickness, density, inertia width): the element matrices cost ≈ 2.5 ms, 1–2 % of a
+    simulation (the kernels only read them).
+
+    Parameters
+    ----------
+    mesh : geometry.Mesh
+        The rest mesh (the cache holds it by identity).
+    params : ModelParams
+        The parameters of :func:`mesh_key`.
+
+    Returns
+    -------
+    kernels.problem.MeshArrays
+        Shared by every caller with the same mesh and key: read it, do not write it.
+    """
     from .kernels.problem import prepare_mesh
 
-    key = _mesh_key(params)
+    key = mesh_key(params)
     for entry in _MESH_CACHE:
         if entry[0] is mesh and entry[1] == key:
             return entry[2]
@@ -84,8 +153,33 @@ def _mesh_arrays(mesh, params):
 class Simulator:
     """B simulations of ``model`` advanced together by the fused Taichi step.
 
-    ``models`` may give one model per simulation (same mesh and muscle layout, any parameters;
-    the mesh thickness and Poisson ratio must agree since they fix the element matrices).
+    Parameters
+    ----------
+    model : TongueModel
+        The tongue: mesh, vocal tract, muscle layout and (unless ``models`` says otherwise)
+        parameters of every simulation.
+    batch : int
+        The number of simulations B.
+    palate : bool
+        False: no palate contact (Figure 14).
+    n_records : int
+        Room for this many recorded states per simulation (:meth:`resize_records`).
+    models : list of TongueModel, optional
+        One model per simulation: same mesh and muscle layout, any parameters, but the same
+        :func:`mesh_key` (ν, thickness, density and inertia width fix the element matrices
+        and the lumped mass).
+
+    Raises
+    ------
+    ValueError
+        When ``models`` does not give one model per simulation, or its models do not share
+        mesh and :func:`mesh_key`.
+
+    Notes
+    -----
+    ``state`` (a ``kernels.state.BatchState``) holds the kernel arrays: positions ``state.x``
+    (B, N, 2) mm, muscle forces ``state.mforce`` (B, 7) N, moduli ``state.E`` (B, E) Pa and
+    the records of the last :meth:`run`.
     """
 
     def __init__(self, model, batch=1, *, palate=True, n_records=1, models=None):
@@ -98,11 +192,11 @@ class Simulator:
             raise ValueError("models must give one model per simulation")
         p = model.params
         for m in self.models:
-            if _mesh_key(m.params) != _mesh_key(p) or m.mesh is not model.mesh:
+            if mesh_key(m.params) != mesh_key(p) or m.mesh is not model.mesh:
                 raise ValueError("all simulations of a batch must share mesh, thickness, nu, "
                                  "density and inertia width")
         mesh = model.mesh
-        self.mesh_arrays = _mesh_arrays(mesh, p)
+        self.mesh_arrays = prepared_mesh(mesh, p)
         muscles = to_kernel_arrays(model.muscles, mesh.n_elements)
         if palate:
             contact = ContactArrays(con_node=np.asarray(mesh.dorsal_nodes, np.int32),
@@ -120,12 +214,26 @@ class Simulator:
         self.state.E[:] = p.E_passive_pa
         self.batch = batch
         self.step_index = 0
+        # each simulation's λ schedule as set (times s, λ mm), for result()'s command
+        self.schedules = [None] * batch
+        self._last_run = None  # (dt s, rec_every, start step, end steps) of the last run()
 
     # -- set-up -------------------------------------------------------------------------------
     def set_schedule(self, b, times_s, lambdas_mm):
-        """λ(t) of simulation b: piecewise linear through (times_s[k], lambdas_mm[k, :])."""
+        """Set the muscle command λ(t) of simulation ``b``.
+
+        Parameters
+        ----------
+        b : int
+            The simulation.
+        times_s : array_like, shape (K,)
+            Increasing knot times (s); λ holds its last value after the last.
+        lambdas_mm : array_like, shape (K, 7)
+            λ (mm) of the seven muscles at each knot; λ(t) is piecewise linear between them.
+        """
         times_s = np.asarray(times_s, float)
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(len(times_s), N_MUSCLES)
+        self.schedules[b] = (times_s.copy(), lambdas_mm.copy())
         K = len(times_s)
         s = self.state
         if s.lam_t.shape[1] < K:
@@ -138,26 +246,68 @@ class Simulator:
         s.lam_v[b, K:] = lambdas_mm[-1]
 
     def set_positions(self, b, nodes_mm, velocities_mm_s=None):
+        """Set the state of simulation ``b``.
+
+        Parameters
+        ----------
+        b : int
+            The simulation.
+        nodes_mm : array_like, shape (N, 2)
+            Node positions (mm).
+        velocities_mm_s : array_like, shape (N, 2), optional
+            Node velocities (mm/s); default at rest.
+        """
         self.state.x[b] = nodes_mm
         self.state.v[b] = 0.0 if velocities_mm_s is None else velocities_mm_s
         self.state.dv[b] = 0.0
 
     def resize_records(self, n_records):
+        """Make room for ``n_records`` records per simulation (the old records are lost when
+        the room changes).
+
+        Parameters
+        ----------
+        n_records : int
+            Records per simulation (at least one is kept).
+        """
         if self.state.rec.shape[1] != max(n_records, 1):
             self.state.allocate_records(n_records)
 
     # -- running ------------------------------------------------------------------------------
     def run(self, n_steps, dt_s, *, rec_every=1, chunk_steps=None, start_step=0,
             raise_on_failure=True, end_steps=None):
-        """Advance all simulations by n_steps from global step ``start_step``.
+        """Advance all simulations by ``n_steps`` from global step ``start_step``.
 
-        The kernel runs in chunks (``chunk_steps``) so that a diverging run stops early.
-        ``end_steps`` (B,) ints ≤ n_steps: simulation b stops after ``end_steps[b]`` steps (a
-        batch of runs of different lengths); it is paused there (the kernel skips it), so that
-        neither its state, its failures nor its solver counts depend on the longer runs of its
-        batch.  Raises :class:`SimulationDiverged` naming the time and node when a run fails;
-        with ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where
-        it stopped) and :meth:`failures` says which failed.
+        The kernel runs in chunks (``chunk_steps``) so that a diverging run stops early.  With
+        ``raise_on_failure=False`` the other runs go on (a failed run stays frozen where it
+        stopped) and :meth:`failures` says which failed.  After a Ctrl-C between chunks,
+        ``steps_done`` says how many steps the state holds.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the longest run.
+        dt_s : float
+            The time step (s).
+        rec_every : int
+            Record the state every this many steps (and at the start).
+        chunk_steps : int, optional
+            Steps per kernel launch (default all in one).
+        start_step : int
+            The global step the run starts from (the schedules' time is ``step · dt_s``).
+        raise_on_failure : bool
+            Raise the first failure (True) or let the other runs go on (False).
+        end_steps : array_like of int, shape (B,), optional
+            Simulation b stops after ``end_steps[b]`` ≤ ``n_steps`` steps (a batch of runs of
+            different lengths); it is paused there (the kernel skips it), so that neither its
+            state, its failures nor its solver counts depend on the longer runs of its batch.
+
+        Raises
+        ------
+        SimulationDiverged
+            When a run fails and ``raise_on_failure`` is True, naming its time and node.
+        ValueError
+            When ``end_steps`` lies outside [0, ``n_steps``].
         """
         from .kernels.step import S_STEPS, ST_STEP
 
@@ -166,6 +316,7 @@ class Simulator:
                 else np.asarray(end_steps, np.int64).reshape(self.batch))
         if ends.min(initial=0) < 0 or ends.max(initial=0) > n_steps:
             raise ValueError(f"end_steps must lie in [0, n_steps={n_steps}]")
+        self._last_run = (dt_s, int(rec_every), int(start_step), ends)
         steps_before = s.stats[:, S_STEPS].copy()
         s.status[:] = 0.0
         s.reset_solver()  # the chunks of one call share their factor (chunking-independent)
@@ -203,8 +354,20 @@ class Simulator:
             self.raise_on_failure(dt_s)
 
     def failures(self, dt_s, labels=None) -> dict:
-        """{simulation index: SimulationDiverged} for every failed simulation of the batch; a
-        message names run b as ``labels[b]`` (default ``"simulation b"``)."""
+        """The failed simulations of the batch.
+
+        Parameters
+        ----------
+        dt_s : float
+            The time step of the run (for the failure's time).
+        labels : list of str, optional
+            A message names run b as ``labels[b]`` (default ``"simulation b"``).
+
+        Returns
+        -------
+        dict
+            {simulation index: :class:`SimulationDiverged`} for every failed simulation.
+        """
         from .kernels.step import P_TIME0
 
         s = self.state
@@ -249,38 +412,72 @@ class Simulator:
         return out
 
     def raise_on_failure(self, dt_s):
+        """Raise the :class:`SimulationDiverged` of the first failed simulation, if any.
+
+        Parameters
+        ----------
+        dt_s : float
+            The time step of the run.
+
+        Raises
+        ------
+        SimulationDiverged
+            When a simulation of the batch failed.
+        """
         failed = self.failures(dt_s)
         if failed:
             raise failed[min(failed)]
 
-    def settle(self, lambdas_mm, *, dt_s=2e-3, max_time_s=3.0, tol_mm_s=1e-3, extra_alpha=0.0,
-               check_every_s=0.05, raise_on_failure=True, ramp_s=0.1, start_lambdas_mm=None,
-               alpha_per_s=SETTLE_ALPHA_PER_S):
-        """Hold constant λ (B, 7) from the current state until every node is slower than
-        ``tol_mm_s``; returns (time each took s, its final max speed mm/s), arrays (B,).  A node's
-        speed is its mean over the last check interval (``check_every_s``: the distance it moved
-        over that time): the end-of-step velocity of an implicit step carries its Newton
+    def settle(self, lambdas_mm, settings=SettleSettings(), *, extra_alpha=0.0,
+               raise_on_failure=True, start_lambdas_mm=None, **changes):
+        """Hold constant λ from the current state until every node is slower than the tolerance.
+
+        A node's speed is its mean over the last check interval (the distance it moved over
+        that time): the end-of-step velocity of an implicit step carries its Newton
         tolerance's noise, up to newton_tol_mm / dt (1 mm/s at 1 ms), larger than the
-        tolerance of a settle, while the posture it leaves stands still.  The command
-        ramps over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  With
-        ``raise_on_failure=False`` a failed simulation stops (``state.code[b] > 0``)
-        while the others go on.  A simulation that has settled is paused (the kernel skips it)
-        while the others go on, so that its posture does not depend on the rest of the batch.
-        The settle damps with Rayleigh α = ``alpha_per_s`` + ``extra_alpha`` instead of the
-        model's (:data:`SETTLE_ALPHA_PER_S`; None: the model's α + ``extra_alpha``)."""
+        tolerance of a settle, while the posture it leaves stands still.  The command ramps
+        over ``ramp_s`` from the rest λ (or ``start_lambdas_mm``).  A simulation that has
+        settled is paused (the kernel skips it) while the others go on, so that its posture
+        does not depend on the rest of the batch.  The settle damps with Rayleigh α =
+        ``alpha_per_s`` + ``extra_alpha`` instead of the model's (None: the model's α +
+        ``extra_alpha``) and integrates with backward Euler; the parameters are the model's
+        again afterwards.
+
+        Parameters
+        ----------
+        lambdas_mm : array_like, shape (B, 7)
+            The command (mm) each simulation holds.
+        settings : SettleSettings
+            Time step, tolerance, longest time, ramp, check interval and α.
+        extra_alpha : float
+            Added to the settle's Rayleigh α (1/s).
+        raise_on_failure : bool
+            False: a failed simulation stops (``state.code[b] > 0``) while the others go on.
+        start_lambdas_mm : array_like, shape (B, 7), optional
+            Where the ramp starts (default the larger of rest λ and the target, per muscle).
+        **changes
+            :class:`SettleSettings` fields over ``settings`` (``dt_s=1e-3, tol_mm_s=0.1``).
+
+        Returns
+        -------
+        took_s : ndarray, shape (B,)
+            The simulated time each simulation ran (s).
+        speed_mm_s : ndarray, shape (B,)
+            Its final largest node speed (mm/s).
+
+        Raises
+        ------
+        SimulationDiverged
+            When a simulation fails and ``raise_on_failure`` is True.
+        TypeError
+            When ``changes`` names no :class:`SettleSettings` field.
+        """
+        settings = replace(settings, **changes) if changes else settings
+        dt_s, ramp_s = settings.dt_s, settings.ramp_s
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(self.batch, N_MUSCLES)
         s = self.state
-        from .kernels.step import P_ALPHA, P_BDF2, P_TIME0
-
-        saved_alpha = s.par[:, P_ALPHA].copy()
-        if alpha_per_s is not None:
-            s.par[:, P_ALPHA] = alpha_per_s
-        s.par[:, P_ALPHA] += extra_alpha
-        saved_t0 = s.par[:, P_TIME0].copy()
-        s.par[:, P_TIME0] = 0.0
         # a settle needs damping, not accuracy: backward Euler whatever the model's integrator
-        saved_bdf2 = s.par[:, P_BDF2].copy()
-        s.par[:, P_BDF2] = 0.0
+        saved = s.settle_params(settings.alpha_per_s, extra_alpha)
         if ramp_s > 0:
             # ramp the command from λ = rest (no force at the rest shape) to the target: a
             # sudden jump of an exponential force law would tear the mesh in the first steps
@@ -292,7 +489,7 @@ class Simulator:
         else:
             for b in range(self.batch):
                 self.set_schedule(b, [0.0], lambdas_mm[b][None])
-        n_chunk = max(1, int(round(check_every_s / dt_s)))
+        n_chunk = max(1, int(round(settings.check_every_s / dt_s)))
         t = 0.0
         step = 0
         speed = np.full(self.batch, np.inf)
@@ -300,7 +497,7 @@ class Simulator:
         s.status[:] = 0.0
         s.reset_solver()
         try:
-            while t < max_time_s:
+            while t < settings.max_time_s:
                 before = s.x.copy()
                 s.run(step, n_chunk, dt_s, rec_every=1 << 30)
                 if raise_on_failure:
@@ -312,18 +509,93 @@ class Simulator:
                 speed[running] = moved / (n_chunk * dt_s)
                 took[running] = t
                 if t > ramp_s:
-                    s.code[running & (speed < tol_mm_s)] = SETTLED
+                    s.code[running & (speed < settings.tol_mm_s)] = SETTLED
                 if np.all(s.code != 0):
                     break
         finally:
             s.code[s.code == SETTLED] = 0
-            s.par[:, P_ALPHA] = saved_alpha
-            s.par[:, P_TIME0] = saved_t0
-            s.par[:, P_BDF2] = saved_bdf2
+            s.restore_params(saved)
         return took, speed
 
     def muscle_forces_now(self):
+        """The muscle forces now, (B, 7) N (a copy)."""
         return self.state.mforce.copy()
+
+    # -- reading back -------------------------------------------------------------------------
+    def penetration_mm(self, b):
+        """The palate penetration of simulation ``b`` now, per mesh node.
+
+        Parameters
+        ----------
+        b : int
+            The simulation.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            Penetration (mm) at each node: zero off the dorsum and without a palate.
+        """
+        return _full_penetration(self, b)
+
+    def result(self, b, *, sequence="", config=None, stats=None):
+        """The records of simulation ``b``'s last :meth:`run` as a SimulationResult.
+
+        The records are those of its own run: up to its end step, to its failure when it
+        failed, to the steps done when a Ctrl-C stopped the run.  ``lambda_mm`` is its
+        schedule (:meth:`set_schedule`) at the recorded times.
+
+        Parameters
+        ----------
+        b : int
+            The simulation.
+        sequence : str
+            The result's ``sequence`` label.
+        config : dict, optional
+            The result's ``config`` (the effective settings of the run).
+        stats : dict, optional
+            Entries of the result's ``stats`` after the solver's counts (:func:`solver_stats`).
+
+        Returns
+        -------
+        SimulationResult
+            Copies of the records (the simulator may run again).
+
+        Raises
+        ------
+        RuntimeError
+            Before any :meth:`run`.
+        IndexError
+            When ``b`` is not a simulation of the batch.
+        """
+        from .results import SimulationResult
+
+        if self._last_run is None:
+            raise RuntimeError("Simulator.result: nothing has run yet; call run() first")
+        if not 0 <= b < self.batch:
+            raise IndexError(f"simulation {b} is not one of the batch's {self.batch}")
+        dt, rec_every, start, ends = self._last_run
+        n = int(ends[b]) // rec_every + 1  # its own records
+        failed = self.failures(dt)
+        if b in failed:  # a failed run keeps the records before its failure
+            n = min(n, max(0, failed[b].step - start) // rec_every + 1)
+        done = getattr(self, "steps_done", int(ends[b]))
+        if done < ends[b]:  # stopped (Ctrl-C) before its end
+            n = min(n, done // rec_every + 1)
+        s = self.state
+        t_b = np.arange(n) * rec_every * dt
+        knots, lam = self.schedules[b]
+        lam_t = np.array([np.interp(t_b, knots, lam[:, k]) for k in range(N_MUSCLES)]).T
+        nodes = self.model.mesh.n_nodes
+        pal = self.palate
+        cf = _full_penetration(self, b, s.rec_cf[b, :n]) if pal else np.zeros((n, nodes))
+        pen = _full_penetration(self, b, s.rec_pen[b, :n]) if pal else np.zeros_like(cf)
+        return SimulationResult(
+            time_s=t_b, nodes_mm=s.rec_x[b, :n].copy(), muscle_force_n=s.rec_m[b, :n].copy(),
+            contact_force_n=cf, penetration_mm=pen, youngs_modulus_pa=s.rec_E[b, :n].copy(),
+            lambda_mm=lam_t, tracked_nodes=self.models[b].tracked_nodes, dt_s=dt,
+            sequence=sequence, palate=pal, config=dict(config or {}),
+            stats={**solver_stats(s.stats[b]), **(stats or {})},
+            palate_distance_mm=_palate_distance(s.rec_gap[b, :n]) if pal else None)
 
 
 # -- reading the engine's state and records -----------------------------------------------
@@ -341,8 +613,18 @@ def _full_penetration(sim, b, rec=None):
 
 
 def solver_stats(row) -> dict:
-    """The solver's counts of one simulation (a row of ``BatchState.stats``) by name
-    (``kernels.step.STATS``): the counts as ints, the residual and Φ's rise as floats."""
+    """The solver's counts of one simulation by name (``kernels.step.STATS``).
+
+    Parameters
+    ----------
+    row : array_like
+        A row of ``BatchState.stats``.
+
+    Returns
+    -------
+    dict
+        The counts as ints, the residual and Φ's rise as floats.
+    """
     from .kernels.step import STATS
 
     col = dict(zip(STATS, row))

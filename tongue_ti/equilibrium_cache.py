@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import _params_dict
+from .model import params_dict
 from .muscles import to_kernel_arrays
 
 ENV_SWITCH = "TONGUE_TI_EQUILIBRIUM_CACHE"
@@ -57,7 +57,7 @@ def key(lam, model, palate, settle):
 
     h = hashlib.sha256()
     h.update(source_hash().encode())
-    h.update(json.dumps([np.round(np.asarray(lam, float), 9).tolist(), _params_dict(model.params),
+    h.update(json.dumps([np.round(np.asarray(lam, float), 9).tolist(), params_dict(model.params),
                          bool(palate), *settle]).encode())
     mesh, tract = model.mesh, model.vocal_tract
     arrays = [mesh.nodes, mesh.quads, mesh.fixed_nodes, mesh.floor_nodes, tract.palate]

@@ -288,7 +288,7 @@ class ModelParams:
         return replace(self, **changes)
 
 
-def _params_dict(params):
+def params_dict(params) -> dict:
     """ModelParams as a JSON-able dict (a run's ``config["params"]``, the equilibrium cache key)."""
     d = asdict(params)
     d["F_sat_n"] = list(d["F_sat_n"])

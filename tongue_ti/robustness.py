@@ -1,8 +1,9 @@
 """The time step's robustness grid: strong commands settled with and without the palate.
 
 Each command is settled by :meth:`tongue_ti.engine.Simulator.settle` as
-:func:`tongue_ti.simulate.equilibria` settles (λ ramped over 0.1 s from rest, then held until
-every node is slower than 0.05 mm/s, 3 s at most, dt 1 ms), all commands of a grid in one batch:
+:func:`tongue_ti.simulate.equilibria` settles (:data:`SETTLE`, the engine's
+:class:`~tongue_ti.engine.SettleSettings`: λ ramped over 0.1 s from rest, then held until every
+node is slower than 0.05 mm/s, 3 s at most, dt 1 ms), all commands of a grid in one batch:
 
 * k_back-like commands: STY × GGp at fractions of their rest λ (0.40–0.72 × 0.40–0.90, a 6 × 6
   grid; ``quick``: its four corners), the other muscles silent at 1.1 × rest;
@@ -18,14 +19,14 @@ from __future__ import annotations
 import numpy as np
 
 from . import geometry
+from .engine import SettleSettings
 from .muscles import MUSCLES
 
 STY_AXIS = tuple(np.round(np.linspace(0.40, 0.72, 6), 4))
 GGP_AXIS = tuple(np.round(np.linspace(0.40, 0.90, 6), 4))
 SINGLE_FRACTION = 0.5
 ALL_FRACTION = 0.6
-SETTLE_TOL_MM_S = 0.05
-SETTLE_DT_S = 1e-3
+SETTLE = SettleSettings()  # as equilibria settle
 # Φ is a sum of ~10³ terms: a rise below this (relative) is its evaluation's round-off, which
 # the Armijo test allows (kernels.step)
 POTENTIAL_ROUND_OFF = 1e-12
@@ -67,14 +68,14 @@ def settle_all(model, cmds, palate):
 
     sim = Simulator(model, batch=len(cmds), palate=palate)
     lam = np.array([c for _, c in cmds])
-    t, speed = sim.settle(lam, dt_s=SETTLE_DT_S, tol_mm_s=SETTLE_TOL_MM_S, raise_on_failure=False)
-    failed = sim.failures(SETTLE_DT_S, labels=[label for label, _ in cmds])
+    t, speed = sim.settle(lam, SETTLE, raise_on_failure=False)
+    failed = sim.failures(SETTLE.dt_s, labels=[label for label, _ in cmds])
     rows = []
     for b, (label, _) in enumerate(cmds):
         st = sim.state.stats[b]
         ratio = geometry.worst_jacobian_ratio(sim.state.x[b][None], model.mesh)["ratio"]
         rows.append(dict(command=label, palate=bool(palate), finished=b not in failed,
-                         settled=bool(b not in failed and speed[b] < SETTLE_TOL_MM_S),
+                         settled=bool(b not in failed and speed[b] < SETTLE.tol_mm_s),
                          error=str(failed[b]) if b in failed else "",
                          worst_jacobian_ratio=float(ratio), residual_speed_mm_s=float(speed[b]),
                          settle_time_s=float(t[b]), **_stat_row(solver_stats(st))))

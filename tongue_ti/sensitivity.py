@@ -274,12 +274,12 @@ def _combination(width, alpha, base):
 
 
 def _run_combination(model, combo, quick, sequences, groups, dt_s) -> CombinationResult:
-    from .simulate import simulate_batch
+    from .simulate import RunSpec, simulate_batch
 
     t0 = time.perf_counter()
     opts = paper.run_options(quick, dt_s=dt_s)
     try:
-        out = simulate_batch([dict(sequence=s, model=model, **opts) for s in sequences],
+        out = simulate_batch([RunSpec.from_kwargs(s, model=model, **opts) for s in sequences],
                              on_failure="return")
     except Exception as exc:  # the whole batch failed: every run of it is failed
         msg = f"{type(exc).__name__}: {exc}"

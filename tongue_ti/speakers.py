@@ -162,10 +162,10 @@ def run_model(speaker, model, *, targets=None, sequences=SEQUENCES, quick=False,
     shipped targets, as fractions of rest λ for a speaker) in one batch; a run that diverges
     keeps its place.  Returns {"results": {seq: result or SimulationDiverged}, "rows": [...]}."""
     from .paper import run_options
-    from .simulate import simulate_batch
+    from .simulate import RunSpec, simulate_batch
 
     opts = run_options(quick, **kw)
-    specs = [dict(sequence=s, model=model, targets=targets, **opts) for s in sequences]
+    specs = [RunSpec.from_kwargs(s, model=model, targets=targets, **opts) for s in sequences]
     results = simulate_batch(specs, on_failure="return")
     return {"results": dict(zip(sequences, results)),
             "rows": [sequence_row(speaker, s, r, model) for s, r in zip(sequences, results)]}

@@ -158,10 +158,10 @@ def recruited_muscles(target_lambda_mm, rest_lambda_mm) -> tuple:
 
 
 def _delta_mm(balance, strength, base_lambda_mm, rest_lambda_mm) -> np.ndarray:
-    from .control import _shift_vector  # Figures 12-13's GGp/STY direction (shifted_target)
+    from .control import shift_vector  # Figures 12-13's GGp/STY direction (shifted_target)
 
     rest = np.asarray(rest_lambda_mm, float)
-    d = balance * rest[MUSCLES.index("GGp")] * _shift_vector("backward")
+    d = balance * rest[MUSCLES.index("GGp")] * shift_vector("backward")
     for m in recruited_muscles(base_lambda_mm, rest):
         k = MUSCLES.index(m)
         d[k] -= strength * rest[k]

@@ -289,3 +289,22 @@ class BatchState:
         A, Pinv = np.zeros((n, n)), np.zeros((n, n))
         ok = st.system_matrices(*self.packs(*st.PACK_MEMBERS), float(t_s), float(h_s), A, Pinv)
         return ok, A, Pinv
+
+    def settle_params(self, alpha_per_s=None, extra_alpha_per_s=0.0):
+        """Set, in every row of ``par``, the columns a settle changes, and return what they held
+        (for :meth:`restore_params`): the Rayleigh α to ``alpha_per_s`` (None: each row's own)
+        plus ``extra_alpha_per_s`` (1/s), the start time to 0 and the integrator to backward
+        Euler (a settle needs damping, not accuracy)."""
+        cols = [st.P_ALPHA, st.P_TIME0, st.P_BDF2]
+        saved = (cols, self.par[:, cols].copy())
+        if alpha_per_s is not None:
+            self.par[:, st.P_ALPHA] = alpha_per_s
+        self.par[:, st.P_ALPHA] += extra_alpha_per_s
+        self.par[:, st.P_TIME0] = 0.0
+        self.par[:, st.P_BDF2] = 0.0
+        return saved
+
+    def restore_params(self, saved):
+        """Write back the columns of ``par`` that :meth:`settle_params` returned."""
+        cols, values = saved
+        self.par[:, cols] = values
