@@ -69,7 +69,7 @@ class GeometryParams:
     n_sublingual_rows: int = 4  # column-16 nodes resting on the sublingual floor: rows 1..4
     # of these, the lowest ones are held with the tubercle (fixed): with row 0 alone fixed, the
     # [i] posture slid node (16, 1) 5 mm forward over it and folded the tip's lowest element
-    # (element 180, 1.5 mm across; docs/model_research.md S10)
+    # (element 180, 1.5 mm across; research/model_research.md S10)
     n_anterior_fixed_rows: int = 1
     # --- mesh: dorsal surface (row 12), from the hyoid/root bottom to the tip, control points ---
     dorsum_ctrl_mm: tuple = _pts(
