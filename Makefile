@@ -9,12 +9,12 @@ STAMP_DOCS := $(VENV)/.installed-docs
 # the API reference's modules: the package (its page documents the names of tongue_ti.__all__ and
 # brings the modules simulate and sweep) and the public modules; not the Taichi kernels and the
 # internal runtime, templating and equilibrium_cache
-API_MODULES := tongue_ti tongue_ti.model tongue_ti.results tongue_ti.control tongue_ti.engine \
-	tongue_ti.config tongue_ti.export tongue_ti.errors tongue_ti.measures tongue_ti.postures \
-	tongue_ti.modes tongue_ti.muscles tongue_ti.geometry tongue_ti.fem tongue_ti.paper \
-	tongue_ti.judges tongue_ti.claims tongue_ti.calibration tongue_ti.speakers \
-	tongue_ti.speechart tongue_ti.stability tongue_ti.sensitivity tongue_ti.robustness \
-	tongue_ti.figures tongue_ti.report tongue_ti.cli
+API_MODULES := tongue_ti tongue_ti.model tongue_ti.engine.results tongue_ti.model.control tongue_ti.engine \
+	tongue_ti.engine.config tongue_ti.engine.export tongue_ti.errors tongue_ti.paper.measures tongue_ti.model.postures \
+	tongue_ti.engine.modes tongue_ti.model.muscles tongue_ti.model.geometry tongue_ti.model.fem tongue_ti.paper \
+	tongue_ti.paper.judges tongue_ti.paper.claims tongue_ti.studies.calibration tongue_ti.studies.speakers \
+	tongue_ti.model.speechart tongue_ti.studies.stability tongue_ti.studies.sensitivity tongue_ti.engine.robustness \
+	tongue_ti.reports.figures tongue_ti.reports.report tongue_ti.cli
 
 export ENABLE_TAICHI_HEADER_PRINT := 0
 export TI_SKIP_VERSION_CHECK := on
@@ -42,7 +42,7 @@ test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
 	$(PY) -m pytest -q
 
 report: $(STAMP_NB)
-	$(PY) -m tongue_ti.report
+	$(PY) -m tongue_ti.reports.report
 
 docs: $(STAMP_DOCS)  # the API reference (pdoc) → docs/api/index.html (git-ignored)
 	rm -rf docs/api

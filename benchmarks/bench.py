@@ -86,7 +86,7 @@ def _b_matrices(dN):
 def element_stiffness_batch(nodes_mm, quads, E_pa, nu, thickness_mm):
     """(E, 8, 8) plane-strain selective-reduced Q4 stiffness (N/mm) of every element at once:
     shear part with 2×2 Gauss points, volumetric part at the centre point (the element of
-    :func:`tongue_ti.fem.element_stiffness`, vectorised over elements)."""
+    :func:`tongue_ti.model.fem.element_stiffness`, vectorised over elements)."""
     xy = np.asarray(nodes_mm, float)[np.asarray(quads)]
     E = np.broadcast_to(np.asarray(E_pa, float), (len(xy),)) * PA_TO_N_PER_MM2
     lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
@@ -311,7 +311,7 @@ def passive_model(model=None, *, newton_iterations=1, **changes):
     incremental potential's line search has nothing to add on a linear problem); other keywords
     are further :class:`~tongue_ti.ModelParams` fields (e.g. ``cg_tol``)."""
     model = model or tongue_ti.TongueModel.default()
-    extra = {"time_step": "newton"} if has_param("time_step") else {}
+    extra = {"step_solver": "newton"} if has_param("step_solver") else {}
     if has_param("inertia_width_mm"):
         # the slice's own mass, as before issue 15: a whole tongue's 100 g under gravity
         # crushes the linear (small-strain) passive slice within 40 ms, and the comparison
@@ -329,7 +329,7 @@ def tongue_ti_passive(prob: PassiveProblem, model, n_steps, dt_s, *, record=True
     """The same passive problem in tongue_ti's kernel: ``Simulator(model, palate=False)``, every
     λ at 10 × rest (no muscle fires, so E stays E_passive), the SciPy load in ``state.f_ext``,
     starting at rest.  Returns (trajectory (n_steps + 1, N, 2) mm, info dict)."""
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.engine.simulate import Simulator
 
     n_rec = n_steps + 1 if record else 1
     sim = Simulator(model, batch=1, palate=False, n_records=n_rec)
@@ -406,8 +406,8 @@ def batch_specs(n, sequence="aka", shift_mm=2.0):
     a × b grid (a·b = n).  Raised, not lowered: lowering the STY λ of the default k_back by
     1 mm (or GGp's by 2 mm) already crushes an element near t = 200 ms, and one failed
     simulation stops the whole batch."""
-    from tongue_ti.control import load_targets
-    from tongue_ti.muscles import MUSCLES
+    from tongue_ti.model.control import load_targets
+    from tongue_ti.model.muscles import MUSCLES
 
     base = load_targets()["k_back"]
     na, nb = _grid_shape(n)

@@ -9,7 +9,7 @@ import time
 import taichi as ti
 
 import tongue_ti
-from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
+from tongue_ti.model.control import Timing, parse_sequence, resolve_targets, sequence_schedule
 from tongue_ti.kernels.packs import NDF, NDI
 from tongue_ti.kernels.band import band_factor
 from tongue_ti.kernels.layout import P_ALPHA, P_BETA, P_KFLOOR, W_P, W_Q, W_Z
@@ -17,7 +17,7 @@ from tongue_ti.kernels.packs import Coef
 from tongue_ti.kernels.solver import apply_operator, band_assemble, precondition
 from tongue_ti.kernels.system import total_force, update_state
 
-simulate_module = importlib.import_module("tongue_ti.simulate")
+simulate_module = importlib.import_module("tongue_ti.engine.simulate")
 NAMES = ["apply_operator", "precondition", "update_state", "total_force", "band_assemble+factor",
          "band_factor alone", "Woodbury set-up (first precondition)"]
 

@@ -1,4 +1,4 @@
-"""Robustness grid of the time step (tongue_ti.robustness): strong commands settled with and
+"""Robustness grid of the time step (tongue_ti.engine.robustness): strong commands settled with and
 without the palate, and a [k] reached with 1 ms transitions.
 
     python benchmarks/robustness.py [--quick] [--steps incremental_potential newton] [--json F]
@@ -16,11 +16,11 @@ import json
 import time
 
 import tongue_ti
-from tongue_ti import robustness
+from tongue_ti.engine import robustness
 
-STEPS = {"incremental_potential": dict(time_step="incremental_potential",
+STEPS = {"incremental_potential": dict(step_solver="incremental_potential",
                                        volumetric_energy="log_barrier"),
-         "newton": dict(time_step="newton", volumetric_energy="quadratic")}
+         "newton": dict(step_solver="newton", volumetric_energy="quadratic")}
 
 
 def main(argv=None):
@@ -36,7 +36,7 @@ def main(argv=None):
         rows = robustness.grid(model, a.quick)
         wall = time.perf_counter() - t0
         for r in rows:
-            r["time_step"] = step
+            r["step_solver"] = step
         all_rows += rows
         unfolded = sum(r["finished"] and r["worst_jacobian_ratio"] > 0 for r in rows)
         print(f"\n{step}: {sum(map(robustness.sound, rows))}/{len(rows)} runs sound (finished, "

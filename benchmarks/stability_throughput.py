@@ -1,10 +1,10 @@
-"""Throughput of the stability maps (tongue_ti.stability, issue 17 item 4): the maps of [aka],
+"""Throughput of the stability maps (tongue_ti.studies.stability, issue 17 item 4): the maps of [aka],
 [uku] and [iki] in this process or on a Dask LocalCluster, runs per second.
 
     python benchmarks/stability_throughput.py [--n 21] [--half-range 0.25]
         [--scheduler in-process|local:N|tcp://HOST:PORT] [--batch-size 8] [--csv F] [--json F]
 
-The time counted is :func:`tongue_ti.stability.stability_maps`'s: from the first chunk
+The time counted is :func:`tongue_ti.studies.stability.stability_maps`'s: from the first chunk
 submitted to the last row back, each process's (or worker's) first chunk loading the Taichi
 kernels included; a LocalCluster's start is timed apart.  Points outside the λ range are not
 runs and not counted.  It prints each sequence's ±5 % share and nearest reversals too.
@@ -15,7 +15,7 @@ import argparse
 import json
 import time
 
-from tongue_ti import stability
+from tongue_ti.studies import stability
 
 
 def main(argv=None):

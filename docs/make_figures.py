@@ -2,7 +2,7 @@
 from pathlib import Path
 
 import tongue_ti
-from tongue_ti.figures import figure1_mesh, figure_vcv_trajectories
+from tongue_ti.reports.figures import figure1_mesh, figure_vcv_trajectories
 
 out = Path(__file__).resolve().parent
 figure1_mesh().savefig(out / "fig01_mesh.png", dpi=80)

@@ -20,11 +20,11 @@ def main(argv=None):
     ap.add_argument("--save-dir", default=None, help="also save each equilibrium as DIR/eq_NAME.npy")
     a = ap.parse_args(argv)
 
-    from tongue_ti import geometry as G
-    from tongue_ti.control import resolve_targets
+    from tongue_ti.model import geometry as G
+    from tongue_ti.model.control import resolve_targets
     from tongue_ti.model import TongueModel
-    from tongue_ti.muscles import MUSCLES
-    from tongue_ti.simulate import EQUILIBRIUM_DT_S, Simulator
+    from tongue_ti.model.muscles import MUSCLES
+    from tongue_ti.engine.simulate import EQUILIBRIUM_DT_S, Simulator
 
     model = TongueModel.default()
     mesh, vt = model.mesh, model.vocal_tract

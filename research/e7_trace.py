@@ -22,9 +22,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     layout_path(a.layout)  # fail early on a bad name
 
-    from tongue_ti import geometry as G
-    from tongue_ti.muscles import MUSCLES
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.model import geometry as G
+    from tongue_ti.model.muscles import MUSCLES
+    from tongue_ti.engine.simulate import Simulator
 
     model = make_model(layout=a.layout)
     X = model.mesh.nodes

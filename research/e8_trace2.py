@@ -23,8 +23,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     layout_path(a.layout)
 
-    from tongue_ti import geometry as G
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.model import geometry as G
+    from tongue_ti.engine.simulate import Simulator
 
     model = make_model(layout=a.layout)
     X = model.mesh.nodes

@@ -48,7 +48,7 @@ def add_settle_args(ap, layout=True):
 
 def make_model(layout=None, **params):
     from tongue_ti.model import TongueModel
-    from tongue_ti.muscles import load_layout
+    from tongue_ti.model.muscles import load_layout
 
     base = TongueModel.default()
     path = layout_path(layout)
@@ -58,7 +58,7 @@ def make_model(layout=None, **params):
 
 
 def muscle_index(name):
-    from tongue_ti.muscles import MUSCLES
+    from tongue_ti.model.muscles import MUSCLES
 
     return MUSCLES.index(name)
 
@@ -73,7 +73,7 @@ def lam_of(model, fr, silent=1.1):
 
 def settle_many(model, frs, palate=False, max_time_s=1.5):
     """One batched settle at dt = 1 ms, tol 0.1 mm/s (failures do not raise)."""
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.engine.simulate import Simulator
 
     lams = np.array([lam_of(model, f) if isinstance(f, dict) else f for f in frs])
     sim = Simulator(model, batch=len(lams), palate=palate)
@@ -82,7 +82,7 @@ def settle_many(model, frs, palate=False, max_time_s=1.5):
 
 
 def report(model, sim, frs, cols=(5, 6, 7, 8, 9, 10)):
-    from tongue_ti import geometry as G
+    from tongue_ti.model import geometry as G
 
     mesh, vt = model.mesh, model.vocal_tract
     X = mesh.nodes

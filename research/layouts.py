@@ -55,7 +55,7 @@ VARIANTS = {
 
 def variant(name, out_dir=".", base=None, insertion_elements=True):
     """Write layout_NAME.json into out_dir; return its path."""
-    from tongue_ti.muscles import LAYOUT_PATH
+    from tongue_ti.model.muscles import LAYOUT_PATH
 
     with open(base or LAYOUT_PATH) as fh:
         d = json.load(fh)

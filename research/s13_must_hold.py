@@ -16,7 +16,7 @@ def main(argv=None):
                     help="default: aka uku iki ika")
     a = ap.parse_args(argv)
     import tongue_ti
-    from tongue_ti.geometry import palate_gap_mm, tongue_area_mm2
+    from tongue_ti.model.geometry import palate_gap_mm, tongue_area_mm2
     from tongue_ti.paper import peak_forces_and_moduli
 
     tongue_ti.init("cpu")

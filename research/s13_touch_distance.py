@@ -17,7 +17,7 @@ def main(argv=None):
     ap.add_argument("--sequences", nargs="+", default=None, help="default: the nine of tongue_ti.paper.SEQUENCES")
     a = ap.parse_args(argv)
     import tongue_ti
-    import tongue_ti.results as R
+    import tongue_ti.engine.results as R
     from tongue_ti.paper import SEQUENCES
 
     tongue_ti.init("cpu")

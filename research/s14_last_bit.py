@@ -14,8 +14,9 @@ import dataclasses
 import numpy as np
 
 import tongue_ti
-from tongue_ti import muscles, paper
-from tongue_ti.claims import format_claim
+from tongue_ti import paper
+from tongue_ti.model import muscles
+from tongue_ti.paper.claims import format_claim
 from tongue_ti.model import TongueModel
 
 GROUPS = ["vcv_loops", "ika", "slide_by_v1", "release", "contact", "forces", "mesh"]

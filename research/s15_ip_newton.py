@@ -53,8 +53,8 @@ import scipy.sparse.linalg as spla
 from scipy.special import erfi
 
 import tongue_ti
-from tongue_ti import fem, geometry
-from tongue_ti import muscles as mus
+from tongue_ti.model import fem, geometry
+from tongue_ti.model import muscles as mus
 from tongue_ti.kernels.problem import prepare_mesh
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -1004,7 +1004,7 @@ def single_commands(fraction=0.5):
 
 def target_commands():
     """The shipped targets (these settle today): a cross-check of the prototype's physics."""
-    from tongue_ti.control import resolve_targets
+    from tongue_ti.model.control import resolve_targets
 
     rest = tongue_ti.TongueModel.default().muscles.rest_lambda_mm()
     return [(f"target {k}", v) for k, v in resolve_targets(None, rest).items()]
@@ -1069,7 +1069,7 @@ def run_shipped(args):
     API's own tongue_ti.equilibria (dt 1 ms, 0.1 s ramp, up to 3 s)."""
     os.environ["TONGUE_TI_EQUILIBRIUM_CACHE"] = "0"
     from tongue_ti.kernels.layout import P_BDF2, P_TIME0
-    from tongue_ti.simulate import SETTLED, Simulator
+    from tongue_ti.engine.simulate import SETTLED, Simulator
 
     model = tongue_ti.TongueModel.default()
     rest = model.muscles.rest_lambda_mm()
@@ -1130,7 +1130,7 @@ def run_shipped(args):
             t0 = time.time()
             import importlib
 
-            eqs = importlib.import_module("tongue_ti.simulate").equilibria(
+            eqs = importlib.import_module("tongue_ti.engine.simulate").equilibria(
                 lams, palate=palate, model=model, names=names, raise_on_failure=False)
             for name, eq in zip(names, eqs):
                 if isinstance(eq, BaseException):
@@ -1327,7 +1327,7 @@ def trace_shipped(args):
     before the "a Newton step diverged" stop."""
     os.environ["TONGUE_TI_EQUILIBRIUM_CACHE"] = "0"
     from tongue_ti.kernels.layout import P_BDF2, P_TIME0
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.engine.simulate import Simulator
 
     model = tongue_ti.TongueModel.default()
     rest, mesh = model.muscles.rest_lambda_mm(), model.mesh

@@ -15,7 +15,7 @@ def main(argv=None):
     from tongue_ti.paper import SEQUENCES
 
     tight = dict(cg_tol=1e-10, newton_tol_mm=1e-7, newton_iterations=30)
-    old = dict(time_step="newton", volumetric_energy="quadratic")
+    old = dict(step_solver="newton", volumetric_energy="quadratic")
     seqs = a.sequences or list(SEQUENCES)
     specs = [dict(sequence=s) for s in seqs]
 

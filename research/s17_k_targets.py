@@ -22,10 +22,10 @@ def main(argv=None):
     import numpy as np
 
     from tongue_ti import TongueModel
-    from tongue_ti.postures import contact_regions, highest_point_mm
-    from tongue_ti.geometry import palate_gap_mm, worst_jacobian_ratio
-    from tongue_ti.muscles import MUSCLES
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.model.postures import contact_regions, highest_point_mm
+    from tongue_ti.model.geometry import palate_gap_mm, worst_jacobian_ratio
+    from tongue_ti.model.muscles import MUSCLES
+    from tongue_ti.engine.simulate import Simulator
 
     model = TongueModel.default()
     rest = model.muscles.rest_lambda_mm()

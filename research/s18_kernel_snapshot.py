@@ -14,12 +14,12 @@ def dump(path):
     import numpy as np
 
     import tongue_ti
-    from tongue_ti import fem
+    from tongue_ti.model import fem
     from tongue_ti.engine import Simulator
 
     out = {}
     runs = {"aka": {}, "iki": {}, "uku": {}, "aka_jacobi": dict(preconditioner="jacobi"),
-            "aka_newton": dict(time_step="newton")}
+            "aka_newton": dict(step_solver="newton")}
     for name, kw in runs.items():
         r = tongue_ti.simulate(name[:3], **kw)
         for k in ("nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",

@@ -23,9 +23,9 @@ def main(argv=None):
     import numpy as np
 
     from tongue_ti import TongueModel
-    from tongue_ti.calibration import _lambda_for
+    from tongue_ti.studies.calibration import _lambda_for
     from tongue_ti.engine import Simulator
-    from tongue_ti.geometry import palate_gap_mm, tongue_centroid_mm
+    from tongue_ti.model.geometry import palate_gap_mm, tongue_centroid_mm
 
     model = TongueModel.default()
     rest = model.muscles.rest_lambda_mm()

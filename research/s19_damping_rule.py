@@ -1,8 +1,8 @@
 """S19 (issue 26 item 5): the damping rule's table — for each target posture (the vowels settled
 without the palate, k_front and k_back with it), the lowest damped mode of (M s² + C s + K)φ = 0
-from the model's own linearisation (tongue_ti.modes): ω = |s| and ζ = −Re s/|s|, the lowest
+from the model's own linearisation (tongue_ti.engine.modes): ω = |s| and ζ = −Re s/|s|, the lowest
 oscillatory mode beside it, at each Rayleigh α given; then the smallest α that gives ζ ≥ 0.7 in
-every posture's lowest mode (tongue_ti.modes.smallest_alpha_for_rule).  --kernel adds the same
+every posture's lowest mode (tongue_ti.engine.modes.smallest_alpha_for_rule).  --kernel adds the same
 table from the step's Newton matrix (system_matrices), which drops the corotational rotation
 terms and takes the contact's chord slope.  --kinematics runs the nine VCVs at each α given (a
 check against speech kinematics, not a tuning goal): per VCV the tracked nodes' peak speed while
@@ -29,7 +29,7 @@ def main(argv=None):
     import numpy as np
 
     import tongue_ti
-    from tongue_ti import modes
+    from tongue_ti.engine import modes
 
     model = tongue_ti.TongueModel.default()
     targets = None

@@ -13,8 +13,8 @@ def main(argv=None):
 
     from pathlib import Path
 
-    from tongue_ti.calibration import calibrate_speaker, format_shortfalls
-    from tongue_ti.speakers import speaker_files
+    from tongue_ti.studies.calibration import calibrate_speaker, format_shortfalls
+    from tongue_ti.studies.speakers import speaker_files
 
     out = Path(a.out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -15,8 +15,8 @@ def main(argv=None):
     import numpy as np
 
     import tongue_ti
-    import tongue_ti.results as results
-    from tongue_ti.measures import SEQUENCES
+    import tongue_ti.engine.results as results
+    from tongue_ti.paper.measures import SEQUENCES
 
     if a.touch_mm is not None:
         results.CLOSURE_DISTANCE_MM = a.touch_mm

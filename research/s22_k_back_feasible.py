@@ -9,7 +9,7 @@ def main(argv=None):
 
     import numpy as np
 
-    from tongue_ti import calibration as C
+    from tongue_ti.studies import calibration as C
     from tongue_ti.model import TongueModel
 
     model = TongueModel.default()

@@ -92,7 +92,7 @@ def old_default():
     force parameters of a 1 mm slice and the muscle layout without insertion elements."""
     import tempfile
     from tongue_ti.model import TongueModel
-    from tongue_ti.muscles import LAYOUT_PATH, load_layout
+    from tongue_ti.model.muscles import LAYOUT_PATH, load_layout
     m = TongueModel.default()
     doc = json.load(open(LAYOUT_PATH))
     doc.pop("insertion_elements", None)
@@ -128,7 +128,7 @@ def variant(name):
         elif p.startswith("dt"):  # dt0.000125: the model's time step (s)
             m = m.with_params(dt_s=float(p[2:]))
         elif p.startswith("layout:"):  # layout:sty5 or layout:research/data/layout_sty5.json
-            from tongue_ti.muscles import load_layout
+            from tongue_ti.model.muscles import load_layout
             m = replace(m, muscles=load_layout(m.mesh, layout_file(p[7:])))
         elif p == "nostiff":  # no activation stiffening (E = E_passive everywhere)
             m = m.with_params(E_max_pa=m.params.E_passive_pa * 1.0000001)
@@ -173,8 +173,8 @@ def layout_file(name):
 
 
 def measure(model, runs, label="", seqs=SEQS):
-    from tongue_ti.geometry import quad_signed_areas_mm2, tongue_area_mm2
-    from tongue_ti.muscles import MUSCLES
+    from tongue_ti.model.geometry import quad_signed_areas_mm2, tongue_area_mm2
+    from tongue_ti.model.muscles import MUSCLES
     A0 = tongue_area_mm2(model.mesh.nodes, model.mesh)
     qa0 = quad_signed_areas_mm2(model.mesh.nodes, model.mesh.quads)
     out = {}
@@ -232,8 +232,8 @@ def system_matrices(sim, t_s, h_s):
 def start_vcv(m, seqname, targets=None, palate=True):
     """A one-simulation Simulator at the start of sequence ``seqname`` (its V1 equilibrium) on model
     ``m``: (sim, dt)."""
-    from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
-    from tongue_ti.simulate import Simulator, equilibria
+    from tongue_ti.model.control import Timing, parse_sequence, resolve_targets, sequence_schedule
+    from tongue_ti.engine.simulate import Simulator, equilibria
     seq = parse_sequence(seqname)
     knots, lam = sequence_schedule(seq, resolve_targets(targets, m.muscles.rest_lambda_mm()), Timing())
     eq = equilibria([lam[0]], palate=palate, model=m, names=[seq.v1])[0]

@@ -18,7 +18,7 @@ def main(argv=None):
     ap.add_argument("targets", nargs="?", default=None, help="a targets JSON (path or name of research/data/)")
     a = ap.parse_args(argv)
     import tongue_ti
-    from tongue_ti.geometry import palate_gap_mm
+    from tongue_ti.model.geometry import palate_gap_mm
 
     tongue_ti.init("cpu")
     m = variant(a.variant)

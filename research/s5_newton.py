@@ -22,7 +22,7 @@ def main(argv=None):
     ap.add_argument("--max-iterations", type=int, default=11, help="replay with 1..N iterations (default 11)")
     a = ap.parse_args(argv)
     import tongue_ti
-    from tongue_ti.geometry import quad_signed_areas_mm2
+    from tongue_ti.model.geometry import quad_signed_areas_mm2
     from tongue_ti.kernels.layout import P_NEWTON
 
     tongue_ti.init("cpu")

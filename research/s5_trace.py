@@ -24,7 +24,7 @@ def main(argv=None):
     ap.add_argument("--no-palate", action="store_true", help="run without the palate")
     a = ap.parse_args(argv)
     import tongue_ti
-    from tongue_ti.geometry import quad_signed_areas_mm2
+    from tongue_ti.model.geometry import quad_signed_areas_mm2
 
     tongue_ti.init("cpu")
     m = variant(a.variant)

@@ -21,7 +21,7 @@ def load_targets(path):
 
 def max_area_change_pct(r, mesh):
     """Largest |A/A0 − 1| of the tongue's area over the run's records, in %."""
-    from tongue_ti.geometry import tongue_area_mm2
+    from tongue_ti.model.geometry import tongue_area_mm2
 
     a0 = tongue_area_mm2(mesh.nodes, mesh)
     return 100 * max(abs(tongue_area_mm2(x, mesh) / a0 - 1) for x in r.nodes_mm)

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti.control import Timing, parse_sequence, resolve_targets, sequence_schedule
+from tongue_ti.model.control import Timing, parse_sequence, resolve_targets, sequence_schedule
 from tongue_ti.kernels.band import band_half_width
 from tongue_ti.kernels.state import long_terms
-from tongue_ti.muscles import to_kernel_arrays
+from tongue_ti.model.muscles import to_kernel_arrays
 
-simulate_module = importlib.import_module("tongue_ti.simulate")
+simulate_module = importlib.import_module("tongue_ti.engine.simulate")
 SHORT = dict(hold=40, trans=30, k_hold=40)  # a short [aka]: enough to reach the palate
 
 
@@ -138,8 +138,8 @@ def test_batch_reproduces_single_runs():
 def test_an_equilibrium_does_not_depend_on_its_batch():
     # a settled simulation pauses while the rest of its batch settles, so the (disk-cached)
     # equilibria, hence every run's start, are the same whichever batch computed them
-    from tongue_ti.control import resolve_targets
-    from tongue_ti.simulate import Simulator
+    from tongue_ti.model.control import resolve_targets
+    from tongue_ti.engine.simulate import Simulator
 
     model = tongue_ti.TongueModel.default()
     table = resolve_targets(None, model.muscles.rest_lambda_mm())
@@ -172,7 +172,7 @@ def test_unconverged_newton_steps_are_counted():
     # issue 15's [k] targets its 10 iterations leave some steps of the short [aka]
     # unconverged, how many depends on the last bits: the incremental-potential step is the
     # default)
-    plain = dict(time_step="newton", volumetric_energy="quadratic")
+    plain = dict(step_solver="newton", volumetric_energy="quadratic")
     ok = tongue_ti.simulate("aka", timing_ms=SHORT, **plain)
     assert ok.stats["unconverged_steps"] < ok.stats["steps"]
     # one iteration a step: every step is unconverged, and counted.  Since issue 26's stronger
@@ -180,7 +180,7 @@ def test_unconverged_newton_steps_are_counted():
     # result still counts every step it took
     import warnings
 
-    from tongue_ti.simulate import SimulationDiverged
+    from tongue_ti.engine.simulate import SimulationDiverged
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the fold of the crippled run

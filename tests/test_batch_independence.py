@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti.simulate import simulate_batch
+from tongue_ti.engine.simulate import simulate_batch
 
 ARRAYS = ("time_s", "nodes_mm", "muscle_force_n", "contact_force_n", "penetration_mm",
           "youngs_modulus_pa", "lambda_mm", "palate_distance_mm")
@@ -119,10 +119,10 @@ def test_a_settled_posture_is_the_same_alone_or_in_a_batch(monkeypatch):
     import importlib
     from dataclasses import asdict
 
-    from tongue_ti import equilibrium_cache
-    from tongue_ti.control import load_targets
+    from tongue_ti.engine import equilibrium_cache
+    from tongue_ti.model.control import load_targets
 
-    sim_mod = importlib.import_module("tongue_ti.simulate")  # (tongue_ti.simulate: the function)
+    sim_mod = importlib.import_module("tongue_ti.engine.simulate")  # (tongue_ti.engine.simulate: the function)
 
     monkeypatch.setenv(equilibrium_cache.ENV_SWITCH, "0")
     monkeypatch.setattr(sim_mod, "_equilibrium_cache", {})

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import fem
+from tongue_ti.model import fem
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.py"
 

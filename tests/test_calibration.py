@@ -1,14 +1,14 @@
-"""The posture measures (tongue_ti.postures) and the target calibration's order of criteria."""
+"""The posture measures (tongue_ti.model.postures) and the target calibration's order of criteria."""
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import calibration as C
-from tongue_ti import control
-from tongue_ti import postures as P
-from tongue_ti.muscles import MUSCLES
+from tongue_ti.studies import calibration as C
+from tongue_ti.model import control
+from tongue_ti.model import postures as P
+from tongue_ti.model.muscles import MUSCLES
 
 
 # ------------------------------------------------------------------------------------------

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from tongue_ti import SimulationResult
-from tongue_ti import config as cfgmod
-from tongue_ti.config import tomllib  # tomli on Python 3.10
-from tongue_ti.export import read_csv, read_ema_csv
+from tongue_ti.engine import config as cfgmod
+from tongue_ti.engine.config import tomllib  # tomli on Python 3.10
+from tongue_ti.engine.export import read_csv, read_ema_csv
 
 
 
@@ -131,7 +131,7 @@ INTERRUPT_SECOND_BATCH = """
 import importlib
 import sys
 import tongue_ti.cli as cli
-S = importlib.import_module("tongue_ti.simulate")  # the module (the package exports simulate())
+S = importlib.import_module("tongue_ti.engine.simulate")  # the module (the package exports simulate())
 real, calls = S.simulate_batch, []
 def interrupted(specs, **kw):  # Ctrl-C while the second batch runs
     calls.append(1)

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 
 from tongue_ti import ModelParams, SimulationResult, Timing
-from tongue_ti import config as cfgmod
-from tongue_ti.config import tomllib  # tomli on Python 3.10
-from tongue_ti import export
-from tongue_ti.config import Config, ConfigError
-from tongue_ti.control import load_targets
+from tongue_ti.engine import config as cfgmod
+from tongue_ti.engine import sweep_axes
+from tongue_ti.engine.config import tomllib  # tomli on Python 3.10
+from tongue_ti.engine import export
+from tongue_ti.engine.config import Config, ConfigError
+from tongue_ti.model.control import load_targets
 from tongue_ti.model import TongueModel
-from tongue_ti.muscles import MUSCLES
+from tongue_ti.model.muscles import MUSCLES
 
 
 def synthetic_result(T=41, dt_s=5e-4, seed=1):
@@ -231,13 +232,13 @@ def test_toml_writer_values():
 
 
 def test_sweep_axes():
-    a = cfgmod.parse_sweep_axis("k_back.GGp=-4:4:9")
+    a = sweep_axes.parse_sweep_axis("k_back.GGp=-4:4:9")
     assert a.kind == "lambda_shift" and a.values == tuple(float(v) for v in range(-4, 5))
     assert a.column == "k_back.GGp_shift_mm"
-    e = cfgmod.parse_sweep_axis("E_max_pa=8e4:1.2e5:3")
+    e = sweep_axes.parse_sweep_axis("E_max_pa=8e4:1.2e5:3")
     assert e.values == (8e4, 1e5, 1.2e5) and e.column == "E_max_pa"
-    assert cfgmod.parse_sweep_axis("timing.trans=20,40").values == (20.0, 40.0)
-    assert cfgmod.parse_sweep_axis("max_cg_iterations=100:300:3").values == (100, 200, 300)
+    assert sweep_axes.parse_sweep_axis("timing.trans=20,40").values == (20.0, 40.0)
+    assert sweep_axes.parse_sweep_axis("max_cg_iterations=100:300:3").values == (100, 200, 300)
     runs = cfgmod.sweep_runs(Config(sequence="aka"), ["k_back.GGp=-1:1:2", "k_back.backward=0,2"])
     assert len(runs) == 4
     base = load_targets()["k_back"]
@@ -251,6 +252,6 @@ def test_sweep_axes():
                        ("E_max_pa=1,,2", "no values"), ("E_max_pa=inf", "not finite"),
                        ("F_sat_n=1", "vector parameter")]:
         with pytest.raises(ConfigError, match=match):
-            cfgmod.parse_sweep_axis(bad)
+            sweep_axes.parse_sweep_axis(bad)
     with pytest.raises(ConfigError, match=r"sweep point k_back.GGp_shift_mm=-40.*outside"):
         cfgmod.sweep_runs(Config(sequence="aka"), ["k_back.GGp=-40:0:2"])

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import control
+from tongue_ti.model import control
 from tongue_ti.errors import InputError
-from tongue_ti.results import SimulationResult
+from tongue_ti.engine.results import SimulationResult
 
 
 def test_parse_sequence_picks_front_k_after_i():
@@ -62,7 +62,7 @@ def test_k_targets_recruit_sty_ggp_and_a_little_il():
     for t in ("k_back", "k_front"):
         assert sorted(doc[t]["recruits"]) == ["GGp", "IL", "STY"]
         f = tongue_ti.equilibrium(t, palate=False).muscle_force_n
-        i = {m: k for k, m in enumerate(tongue_ti.muscles.MUSCLES)}
+        i = {m: k for k, m in enumerate(tongue_ti.model.muscles.MUSCLES)}
         assert f[i["STY"]] > 0.5 and f[i["GGp"]] > 0.5
         assert 0.0 < f[i["IL"]] < 0.25 * min(f[i["STY"]], f[i["GGp"]])
         others = [f[i[m]] for m in ("GGa", "HG", "SL", "VERT")]
@@ -70,7 +70,7 @@ def test_k_targets_recruit_sty_ggp_and_a_little_il():
 
 
 def test_vowel_targets_stay_off_the_palate():
-    from tongue_ti.geometry import palate_gap_mm
+    from tongue_ti.model.geometry import palate_gap_mm
 
     model = tongue_ti.TongueModel.default()
     for t, gap in (("i", 1.0), ("a", 1.5), ("u", 1.5)):
@@ -82,7 +82,7 @@ def test_vowel_targets_stay_off_the_palate():
 def test_tongue_centroid_of_a_rectangle():
     # an independent check of geometry.tongue_centroid_mm: the default mesh's node grid mapped
     # onto a 4 x 2 mm rectangle
-    from tongue_ti.geometry import tongue_centroid_mm
+    from tongue_ti.model.geometry import tongue_centroid_mm
 
     mesh = tongue_ti.TongueModel.default().mesh
     nodes = mesh.nodes.copy()
@@ -94,7 +94,7 @@ def test_tongue_centroid_of_a_rectangle():
 
 
 def test_a_folded_element_is_recorded_and_warned_about():
-    from tongue_ti.simulate import _mesh_quality
+    from tongue_ti.engine.simulate import _mesh_quality
 
     mesh = tongue_ti.TongueModel.default().mesh
     q = mesh.quads[100]
@@ -141,7 +141,7 @@ def test_simulate_rejects_bad_arguments_before_running():
 
 
 def test_batch_returns_the_failure_of_one_run_and_finishes_the_others():
-    from tongue_ti.simulate import SimulationDiverged
+    from tongue_ti.engine.simulate import SimulationDiverged
 
     short = dict(dt_s=1e-3, timing_ms={"hold": 60, "k_hold": 60})
     specs = [dict(sequence="aka", max_penetration_mm=1e-6, **short), dict(sequence="aka", **short)]
@@ -212,7 +212,7 @@ def test_closure_bridges_a_bounce_but_not_a_release():
 def test_closure_ends_are_interpolated_between_records():
     # the palate distance (linear between records) crosses the touch distance d0 between
     # records 29 and 30 and again between 59 and 60: onset, release and the slide are read there
-    from tongue_ti.results import CLOSURE_DISTANCE_MM as d0
+    from tongue_ti.engine.results import CLOSURE_DISTANCE_MM as d0
 
     r = synthetic_result(+1)
     t, p = r.time_s, r.tracked_path_mm()
@@ -235,7 +235,7 @@ def test_a_graze_just_before_the_closure_belongs_to_it():
     # records 26-27 come within the touch distance without penetrating, 2 ms before the contact
     # at 30: the closure starts at 26 (it used to start at 30 or 26 depending on whether the
     # graze penetrated by a nanometre)
-    from tongue_ti.results import CLOSURE_DISTANCE_MM as d0
+    from tongue_ti.engine.results import CLOSURE_DISTANCE_MM as d0
 
     r = synthetic_result(+1)
     r.time_s = np.arange(len(r.time_s)) * 1e-3
@@ -263,7 +263,7 @@ def test_closure_counts_a_dorsum_within_the_touch_distance_as_touching(tmp_path)
     # a grazing closure: after first touch the dorsum hovers nanometres below the palate (the
     # contact force is a few mN), and whether it is just inside or just outside flips with the
     # solver tolerance; within CLOSURE_DISTANCE_MM it still closes the tract
-    from tongue_ti.results import CLOSURE_DISTANCE_MM
+    from tongue_ti.engine.results import CLOSURE_DISTANCE_MM
 
     r = synthetic_result(+1)
     r.time_s = np.arange(len(r.time_s)) * 1e-3
@@ -291,7 +291,7 @@ def test_a_diverged_newton_step_is_reported_as_such():
     # (research/model_research.md S11, S14), so no test relies on a real divergence
     import importlib
 
-    S = importlib.import_module("tongue_ti.simulate")
+    S = importlib.import_module("tongue_ti.engine.simulate")
     model = tongue_ti.TongueModel.default()
     sim = S.Simulator(model, 1, palate=False)
     dt = model.params.dt_s
@@ -309,9 +309,9 @@ def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
     # when several elements break in one step the message names the worst, not the first
     import importlib
 
-    from tongue_ti.simulate import SimulationDiverged
+    from tongue_ti.engine.simulate import SimulationDiverged
 
-    simulate_module = importlib.import_module("tongue_ti.simulate")
+    simulate_module = importlib.import_module("tongue_ti.engine.simulate")
     model = tongue_ti.TongueModel.default()
     sim = simulate_module.Simulator(model, 1, palate=False)
     rest = model.mesh.nodes
@@ -334,7 +334,7 @@ def test_a_crushed_mesh_is_reported_at_its_most_crushed_element():
 
 
 def test_quality_on_the_result_and_its_summary_row(tmp_path):
-    from tongue_ti.export import summary_row
+    from tongue_ti.engine.export import summary_row
 
     r = synthetic_result(+1)
     assert r.ok and r.quality_warnings() == [] and r.worst_jacobian_ratio is None  # not recorded
@@ -363,7 +363,7 @@ def test_quality_on_the_result_and_its_summary_row(tmp_path):
 
 def test_a_fold_warns_with_the_package_warning_class():
     from tongue_ti.errors import QualityWarning
-    from tongue_ti.simulate import _mesh_quality
+    from tongue_ti.engine.simulate import _mesh_quality
 
     mesh = tongue_ti.TongueModel.default().mesh
     q = mesh.quads[100]
@@ -375,7 +375,7 @@ def test_a_fold_warns_with_the_package_warning_class():
 
 
 def test_a_failed_run_carries_its_partial_result():
-    from tongue_ti.simulate import SimulationDiverged
+    from tongue_ti.engine.simulate import SimulationDiverged
 
     short = dict(dt_s=1e-3, timing_ms={"hold": 60, "k_hold": 60})
     failed, = tongue_ti.simulate_batch([dict(sequence="aka", max_penetration_mm=1e-6, **short)],

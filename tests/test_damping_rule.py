@@ -1,5 +1,5 @@
 """The damping rule (docs/model.md, Mass and damping; issue 26 item 5): the lowest damped mode of
-every target posture has ζ ≥ 0.7 at the default parameters, and the checks of tongue_ti.modes
+every target posture has ζ ≥ 0.7 at the default parameters, and the checks of tongue_ti.engine.modes
 against what it did not compute itself: the lumped mass, the step's Newton matrix, the Rayleigh
 formula of fem.modal_damping, and a simulated free decay."""
 import re
@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import fem, modes
+from tongue_ti.model import fem
+from tongue_ti.engine import modes
 from tongue_ti.engine import Simulator
-from tongue_ti.simulate import Equilibrium
+from tongue_ti.engine.simulate import Equilibrium
 
 
 @pytest.fixture(scope="module")
@@ -222,10 +223,10 @@ def test_settles_do_not_depend_on_the_models_damping():
     # a static posture is the damping's business only through the settle's speed: settles damp
     # with engine.SETTLE_ALPHA_PER_S whatever the model's α, so the targets are the same posture
     # at α = 15 and 55 1/s, bit for bit
-    from tongue_ti.control import load_targets
+    from tongue_ti.model.control import load_targets
     from tongue_ti.engine import SETTLE_ALPHA_PER_S
     from tongue_ti.kernels.layout import P_ALPHA
-    from tongue_ti.simulate import EQUILIBRIUM_DT_S, EQUILIBRIUM_TOL_MM_S
+    from tongue_ti.engine.simulate import EQUILIBRIUM_DT_S, EQUILIBRIUM_TOL_MM_S
 
     lam = load_targets()["u"][None]
     out = []

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import structured_quads
-from tongue_ti import fem
+from tongue_ti.model import fem
 
 
 def block(nx=8, ny=4):

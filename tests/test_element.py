@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import structured_quads
-from tongue_ti import fem
+from tongue_ti.model import fem
 from tongue_ti.kernels import fe
 from tongue_ti.kernels.problem import prepare_mesh
 

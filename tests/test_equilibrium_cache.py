@@ -5,7 +5,7 @@ import numpy as np
 
 import tongue_ti
 
-sim_module = importlib.import_module("tongue_ti.simulate")
+sim_module = importlib.import_module("tongue_ti.engine.simulate")
 
 
 def test_equilibrium_round_trips_through_the_disk_cache(tmp_path, monkeypatch):

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from tongue_ti import SimulationResult
-from tongue_ti.config import read_config
+from tongue_ti.engine.config import read_config
 from tongue_ti.runtime import cache_dir
 
 pytestmark = pytest.mark.faults
@@ -36,7 +36,7 @@ def send():
     os.kill(os.getpid(), getattr(signal, arg))
 
 if mode == "run":  # the signal 0.5 s into the simulation proper (not a settle)
-    S = importlib.import_module("tongue_ti.simulate")
+    S = importlib.import_module("tongue_ti.engine.simulate")
     class Timed(S.Simulator):
         def __init__(self, *a, n_records=1, **k):
             super().__init__(*a, n_records=n_records, **k)
@@ -47,7 +47,7 @@ if mode == "run":  # the signal 0.5 s into the simulation proper (not a settle)
             return super().run(*a, **k)
     S.Simulator = Timed
 elif mode == "write":  # the signal once the first output is written, before the commit
-    X = importlib.import_module("tongue_ti.export")
+    X = importlib.import_module("tongue_ti.engine.export")
     real = X.write_csv
     def write_csv(*a, **k):
         out = real(*a, **k)
@@ -55,7 +55,7 @@ elif mode == "write":  # the signal once the first output is written, before the
         return out
     X.write_csv = write_csv
 elif mode == "chunk":  # the signal while the second chunk of a sweep runs
-    W = sys.modules["tongue_ti.sweep"]
+    W = sys.modules["tongue_ti.studies.sweep"]
     real, calls = W.run_chunk, []
     def run_chunk(chunk):
         calls.append(1)
@@ -64,7 +64,7 @@ elif mode == "chunk":  # the signal while the second chunk of a sweep runs
         return real(chunk)
     W.run_chunk = run_chunk
 elif mode == "fill":  # the disk fills up once the first rows are on it
-    real = cli._RowJournal.add
+    real = cli.RowJournal.add
     def add(self, rows):
         real(self, rows)
         if self.kept and not os.path.exists("fill"):
@@ -75,10 +75,10 @@ elif mode == "fill":  # the disk fills up once the first rows are on it
                         fh.flush()
                 except OSError:
                     pass
-    cli._RowJournal.add = add
+    cli.RowJournal.add = add
 elif mode == "devfull":  # where no tmpfs can be mounted: the CLI's files go to /dev/full
     import builtins
-    real = cli._RowJournal.add
+    real = cli.RowJournal.add
     def full_open(file, mode="r", *a, **k):
         return builtins.open("/dev/full" if "w" in mode or "a" in mode else file, mode, *a, **k)
     def add(self, rows):
@@ -86,7 +86,7 @@ elif mode == "devfull":  # where no tmpfs can be mounted: the CLI's files go to 
         if self.kept:
             # the sweep command's own open(): the journal and the final table
             sys.modules["tongue_ti.cli.sweep"].open = full_open
-    cli._RowJournal.add = add
+    cli.RowJournal.add = add
 sys.exit(cli.main(sys.argv[1:]))
 """
 

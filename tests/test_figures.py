@@ -2,7 +2,9 @@
 import numpy as np
 from matplotlib.figure import Figure
 
-from tongue_ti import figures, geometry
+from tongue_ti.reports import figures
+
+from tongue_ti.model import geometry
 
 
 def test_figure1_returns_figure_and_saves(tmp_path):

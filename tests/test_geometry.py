@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from tongue_ti import geometry as G
+from tongue_ti.model import geometry as G
 
 
 @pytest.fixture(scope="module")
@@ -279,7 +279,7 @@ def test_equals_tolerance():
 
 def test_provenance(tmp_path):
     prov = G.load_provenance()
-    assert prov["generator"] == "tongue_ti.geometry.generate_mesh / generate_vocal_tract"
+    assert prov["generator"] == "tongue_ti.model.geometry.generate_mesh / generate_vocal_tract"
     assert prov["parameters"] == G.GeometryParams().as_dict()
     assert prov["package_version"]
     doc = json.loads(G.default_geometry_path().read_text())
@@ -303,6 +303,6 @@ def test_model_contract():
 
 
 def test_import_prints_nothing():
-    out = subprocess.run([sys.executable, "-c", "import tongue_ti.geometry"],
+    out = subprocess.run([sys.executable, "-c", "import tongue_ti.model.geometry"],
                          capture_output=True, text=True, check=True)
     assert out.stdout == "" and out.stderr == ""

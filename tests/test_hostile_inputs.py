@@ -16,16 +16,17 @@ import pytest
 
 import tongue_ti
 from tongue_ti import cli
-from tongue_ti import equilibrium_cache as cache
-from tongue_ti.config import Config, ConfigError, parse_sweep_axis
-from tongue_ti.control import Timing
+from tongue_ti.engine import equilibrium_cache as cache
+from tongue_ti.engine.config import Config, ConfigError
+from tongue_ti.engine.sweep_axes import parse_sweep_axis
+from tongue_ti.model.control import Timing
 from tongue_ti import errors
 from tongue_ti.errors import InputError
-from tongue_ti.export import OutputStage
-from tongue_ti.results import SimulationResult
+from tongue_ti.engine.export import OutputStage
+from tongue_ti.engine.results import SimulationResult
 
-sim_module = importlib.import_module("tongue_ti.simulate")
-sweep_module = sys.modules["tongue_ti.sweep"]
+sim_module = importlib.import_module("tongue_ti.engine.simulate")
+sweep_module = sys.modules["tongue_ti.studies.sweep"]
 cli_sweep = importlib.import_module("tongue_ti.cli.sweep")  # the sweep command's module
 
 
@@ -140,14 +141,14 @@ def fake_rows(chunk):
 def test_a_full_disk_at_the_end_of_a_sweep_keeps_the_rows(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sweep_module, "run_chunk", fake_rows)
-    real = cli_sweep._write_sweep
+    real = cli_sweep.write_sweep
 
     def full(out, *args):
         if out.name == "sw.csv":  # the final table: the disk is full by now
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(out))
         return real(out, *args)
 
-    monkeypatch.setattr(cli_sweep, "_write_sweep", full)  # where cmd_sweep looks it up
+    monkeypatch.setattr(cli_sweep, "write_sweep", full)  # where cmd_sweep looks it up
     rc = cli.main(["sweep", "aka", "--param", "k_back.GGp=0:3:4", "--batch-size", "1",
                    "--out", "sw.csv", "--quiet"])
     err = capsys.readouterr().err

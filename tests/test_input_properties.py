@@ -14,11 +14,13 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from tongue_ti import cli  # noqa: E402
-from tongue_ti.config import (MODEL_KEYS, PARAM_DEFAULTS, SECTIONS, SOLVER_KEYS,  # noqa: E402
-                              TIMING_ALIASES, TIMING_KEYS, TOP_LEVEL_KEYS, Config,
-                              parse_sweep_axis, sweep_runs, tomllib, validate_simulate_kwargs)
-from tongue_ti.control import TARGET_NAMES, Timing  # noqa: E402
-from tongue_ti.muscles import MUSCLES  # noqa: E402
+from tongue_ti.engine.config import (MODEL_KEYS, PARAM_DEFAULTS, SECTIONS, SOLVER_KEYS,  # noqa: E402
+                                     TIMING_ALIASES, TIMING_KEYS, TOP_LEVEL_KEYS, Config, tomllib,
+                                     validate_simulate_kwargs)
+from tongue_ti.engine.config import sweep_runs  # noqa: E402
+from tongue_ti.engine.sweep_axes import parse_sweep_axis  # noqa: E402
+from tongue_ti.model.control import TARGET_NAMES, Timing  # noqa: E402
+from tongue_ti.model.muscles import MUSCLES  # noqa: E402
 
 CHECK = settings(max_examples=60, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.too_slow])
@@ -31,7 +33,7 @@ def refused(call):
     try:
         call()
     except USER_ERRORS as exc:
-        text = cli._message(exc)
+        text = cli.error_text(exc)
         assert text and "Traceback" not in text
         return text
     return None
@@ -55,7 +57,7 @@ timing_items = st.lists(st.tuples(st.sampled_from(TIMING_KEYS + TIMING_ALIASES +
 @given(timing_items, st.sampled_from([",", ", ", ";"]))
 def test_timing_option(items, sep):
     text = sep.join(f"{k}={v}" for k, v in items)
-    error = refused(lambda: Config(sequence="aka").merged(timing=cli._timing_option(text)))
+    error = refused(lambda: Config(sequence="aka").merged(timing=cli.timing_option(text)))
     if error is not None:
         assert "--timing" in error or "timing" in error, error
 
@@ -81,7 +83,7 @@ def test_set_option(items):
     texts = [f"{k}={v}" for k, v in items]
 
     def call():
-        Config(sequence="aka").merged(params=cli._set_option(texts))
+        Config(sequence="aka").merged(params=cli.set_option(texts))
 
     error = refused(call)
     if error is not None:

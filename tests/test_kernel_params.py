@@ -37,7 +37,7 @@ def test_set_params_writes_the_encoded_values():
     from tongue_ti.engine import Simulator
 
     model = tongue_ti.TongueModel.default()
-    sim = Simulator(model.with_params(formulation="linear", time_step="newton"), batch=2)
+    sim = Simulator(model.with_params(formulation="linear", step_solver="newton"), batch=2)
     par = sim.state.par
     assert par[0, layout.P_ALPHA] == model.params.rayleigh_alpha_per_s
     assert par[0, layout.P_CORO] == 0.0 and par[0, layout.P_POTENTIAL] == 0.0

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import structured_quads
-from tongue_ti import fem
+from tongue_ti.model import fem
 
 CORNERS = [[0.0, 0.0], [48.0, 44.0], [48.0, 60.0], [0.0, 44.0]]
 

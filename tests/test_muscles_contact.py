@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import muscles as mu
+from tongue_ti.model import muscles as mu
 from tongue_ti.kernels import layout
-from tongue_ti.simulate import Simulator
+from tongue_ti.engine.simulate import Simulator
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_the_tongue_has_a_whole_tongues_mass_and_a_slices_stiffness(model):
     p = model.params
     assert p.inertia_width_mm == 35.0 and p.thickness_mm == 0.5
     assert 95.0 < model.mass_g < 105.0
-    area = tongue_ti.geometry.tongue_area_mm2(model.mesh.nodes, model.mesh)
+    area = tongue_ti.model.geometry.tongue_area_mm2(model.mesh.nodes, model.mesh)
     assert model.mass_g == pytest.approx(area * 35.0 * p.density_kg_m3 * 1e-6, rel=1e-9)
     wide = model.with_params(inertia_width_mm=70.0)
     assert wide.mass_g == pytest.approx(2 * model.mass_g)
@@ -341,7 +341,7 @@ def test_figure3_falls_back_to_a_weaker_command_when_a_settle_fails(model, monke
     # other muscle's settle as it was, and report the fraction it used.
     from tongue_ti import paper
 
-    S = importlib.import_module("tongue_ti.simulate")  # the module, not the function
+    S = importlib.import_module("tongue_ti.engine.simulate")  # the module, not the function
 
     il = mu.MUSCLES.index("IL")
     rest = model.muscles.rest_lambda_mm()
@@ -374,7 +374,7 @@ def test_figure3_falls_back_to_a_weaker_command_when_a_settle_fails(model, monke
 def test_figure3_reports_a_muscle_that_fails_at_every_fraction(model, monkeypatch):
     from tongue_ti import paper
 
-    S = importlib.import_module("tongue_ti.simulate")  # the module, not the function
+    S = importlib.import_module("tongue_ti.engine.simulate")  # the module, not the function
 
     plain = S.single_muscle_equilibria(0.85, model=model)
 
@@ -393,7 +393,7 @@ def test_figure3_il_alone_settles_at_some_command(model):
     # the real IL settle at 0.85 x rest is marginal (it settles or diverges depending on the
     # CPU): whatever this machine gives, the helper returns a posture that has settled
     from tongue_ti import paper
-    from tongue_ti.simulate import EQUILIBRIUM_TOL_MM_S
+    from tongue_ti.engine.simulate import EQUILIBRIUM_TOL_MM_S
 
     safe = paper.single_muscle_equilibria_safe(0.85, model=model)
     assert not isinstance(safe["IL"], BaseException)
@@ -408,7 +408,7 @@ def test_figure3_an_unsettled_run_counts_as_a_failure(model, monkeypatch):
 
     from tongue_ti import paper
 
-    S = importlib.import_module("tongue_ti.simulate")
+    S = importlib.import_module("tongue_ti.engine.simulate")
     real_single = S.single_muscle_equilibria
 
     def single(fraction, *, model=None, palate=False):

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("papermill")
 pytest.importorskip("nbconvert")
 
-from tongue_ti.report import REPORTS, NOTEBOOKS_DIR, build_reports  # noqa: E402
+from tongue_ti.reports.report import REPORTS, NOTEBOOKS_DIR, build_reports  # noqa: E402
 
 
 def test_every_registered_notebook_exists():

@@ -5,11 +5,13 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from tongue_ti import figures, paper
-from tongue_ti.claims import Claim
+from tongue_ti import paper
+
+from tongue_ti.reports import figures
+from tongue_ti.paper.claims import Claim
 from tongue_ti.model import TongueModel
-from tongue_ti.muscles import MUSCLES
-from tongue_ti.results import SimulationResult
+from tongue_ti.model.muscles import MUSCLES
+from tongue_ti.engine.results import SimulationResult
 
 T = 461  # records of a Table I run at 1 ms
 
@@ -274,7 +276,7 @@ def test_moduli_claim_judges_the_muscles_at_speech_forces():
         return r
 
     def moduli_claim(r):
-        return {c.id: c for c in paper._claims_forces({"aka": r}, model)}["moduli_main_muscles"]
+        return {c.id: c for c in paper.claims_forces({"aka": r}, model)}["moduli_main_muscles"]
 
     forces = {"GGa": 0.1, "HG": 0.2, "GGp": 1.0, "STY": 0.7}  # shared elements: the last wins
     ok = run(forces, {"GGp": 57e3, "STY": 56e3, "GGa": 30e3, "HG": 45e3})
@@ -291,17 +293,17 @@ def _margin_value(claim):
 
 def test_margin_rule():
     # holds: the smallest distance; near the edge when any distance is within the band
-    m = paper._margin([("a", 0.5, "mm"), ("b", 0.004, "mm")])
+    m = paper.margin_of([("a", 0.5, "mm"), ("b", 0.004, "mm")])
     assert m["margin"].startswith("+0.004 mm (b)") and m["near_edge"] is True
-    assert paper._margin([("a", 0.5, "mm"), ("b", 0.3, "mm²")])["near_edge"] is False
+    assert paper.margin_of([("a", 0.5, "mm"), ("b", 0.3, "mm²")])["near_edge"] is False
     # fails: the worst broken condition; near the edge only if every broken one is within it
-    m = paper._margin([("a", -0.004, "mm"), ("b", 2.0, "mm")])
+    m = paper.margin_of([("a", -0.004, "mm"), ("b", 2.0, "mm")])
     assert m["margin"].startswith("-0.004 mm (a)") and m["near_edge"] is True
-    m = paper._margin([("a", -0.004, "mm"), ("b", -0.3, "mm")])
+    m = paper.margin_of([("a", -0.004, "mm"), ("b", -0.3, "mm")])
     assert m["margin"].startswith("-0.30 mm (b)") and m["near_edge"] is False
     # the closest condition is chosen relative to its unit's band (0.04 mm² < 0.05, 0.02 mm > 0.01)
-    assert "(area)" in paper._margin([("slide", 0.02, "mm"), ("area", 0.04, "mm²")])["margin"]
-    assert paper._margin([("x", float("nan"), "mm")]) == {}
+    assert "(area)" in paper.margin_of([("slide", 0.02, "mm"), ("area", 0.04, "mm²")])["margin"]
+    assert paper.margin_of([("x", float("nan"), "mm")]) == {}
 
 
 def test_every_judged_claim_has_a_margin_of_its_verdicts_sign():
@@ -329,7 +331,7 @@ def test_every_judged_claim_has_a_margin_of_its_verdicts_sign():
 
 
 def test_claims_page_shows_margin_and_edge(tmp_path):
-    from tongue_ti.claims import claims_from_json, claims_to_json, format_claim, render_claims_html
+    from tongue_ti.paper.claims import claims_from_json, claims_to_json, format_claim, render_claims_html
 
     cl = [Claim("a", "§1", "x", "1 mm", "> 0", True, margin="+1.00 mm (x)"),
           Claim("b", "§2", "y", "0.001 mm", "> 0", True, margin="+0.001 mm (y)", near_edge=True)]
@@ -347,7 +349,7 @@ def test_figure3_vote_over_commands():
     # not measured
     from types import SimpleNamespace
 
-    from tongue_ti.simulate import SimulationDiverged
+    from tongue_ti.engine.simulate import SimulationDiverged
 
     model = TongueModel.default()
     rest_lam = model.muscles.rest_lambda_mm()

@@ -1,4 +1,4 @@
-"""The incremental-potential time step (ModelParams.time_step = "incremental_potential") and the
+"""The incremental-potential time step (ModelParams.step_solver = "incremental_potential") and the
 barrier volumetric law: its potential's gradient and Hessian against finite differences, the
 barrier's tangent at rest against the linear law's, and strong commands that the plain Newton
 step cannot carry settling without a folded element."""
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import robustness
-from tongue_ti.calibration import SILENT_FRACTION
-from tongue_ti.muscles import MUSCLES
+from tongue_ti.engine import robustness
+from tongue_ti.studies.calibration import SILENT_FRACTION
+from tongue_ti.model.muscles import MUSCLES
 
-S = importlib.import_module("tongue_ti.simulate")
-POTENTIAL = dict(time_step="incremental_potential", volumetric_energy="log_barrier")
+S = importlib.import_module("tongue_ti.engine.simulate")
+POTENTIAL = dict(step_solver="incremental_potential", volumetric_energy="log_barrier")
 
 
 def strong_command(model, sty=0.5, ggp=0.6):
@@ -90,7 +90,7 @@ def test_barrier_law_has_the_linear_tangent_at_rest():
     mats = {}
     for law in ("quadratic", "log_barrier"):
         model = tongue_ti.TongueModel.default().with_params(
-            time_step="incremental_potential", volumetric_energy=law)
+            step_solver="incremental_potential", volumetric_energy=law)
         sim = S.Simulator(model, batch=1, palate=False)
         rest = model.muscles.rest_lambda_mm()
         sim.set_schedule(0, np.array([0.0, 1.0]), np.array([rest, rest]))
@@ -106,7 +106,7 @@ def test_barrier_law_has_the_linear_tangent_at_rest():
 def test_quick_robustness_grid_settles_every_command_soundly():
     # the corners of the STY x GGp grid (0.40-0.72 x 0.40-0.90 x rest), GGp and HG alone at 0.5,
     # all seven at 0.6, each with and without the palate, and an [aka] with 1 ms transitions
-    # (tongue_ti.robustness; the full grid: benchmarks/robustness.py): every run finishes,
+    # (tongue_ti.engine.robustness; the full grid: benchmarks/robustness.py): every run finishes,
     # settles, folds no element, accepts no unconverged step, and no accepted Newton iterate
     # raised its step's incremental potential beyond round-off (1e-12 relative).  The plain
     # Newton step finished 3 of these 15 unfolded.

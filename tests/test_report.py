@@ -10,9 +10,9 @@ pytest.importorskip("papermill")
 pytest.importorskip("nbconvert")
 
 import tongue_ti  # noqa: E402
-from tongue_ti.claims import (Claim, claims_from_json, claims_to_json, collect_claims,  # noqa: E402
+from tongue_ti.paper.claims import (Claim, claims_from_json, claims_to_json, collect_claims,  # noqa: E402
                               render_claims_html)
-from tongue_ti.report import REPORTS, ReportSpec, build_reports, main, run_reports  # noqa: E402
+from tongue_ti.reports.report import REPORTS, ReportSpec, build_reports, main, run_reports  # noqa: E402
 
 KERNELSPEC = {"name": "python3", "display_name": "Python 3", "language": "python"}
 
@@ -62,7 +62,7 @@ def test_broken_notebook_does_not_stop_others(tmp_path):
         nbs / "good.ipynb",
         "import os\nfrom matplotlib.figure import Figure\n%matplotlib inline\n"
         "fig = Figure(figsize=(2, 2)); fig.add_subplot().plot([0, 1], [0, int(scale)]); fig",
-        "from tongue_ti.claims import Claim, claims_to_json\n"
+        "from tongue_ti.paper.claims import Claim, claims_to_json\n"
         "claims_to_json([Claim('c1', '§2.2.4', 'penetration < 0.1 mm', '0.05 mm', '0.1 mm', True),"
         " Claim('c2', 'Fig 3', 'each muscle alone', holds=None)],"
         " os.path.join(claims_dir, report_name + '.claims.json'))")
@@ -99,7 +99,7 @@ def test_main_exit_status(tmp_path, monkeypatch):
     nbs = tmp_path / "nbs"
     nbs.mkdir()
     _notebook(nbs / "broken.ipynb", "1/0")
-    import tongue_ti.report as rep
+    import tongue_ti.reports.report as rep
 
     monkeypatch.setattr(rep, "REPORTS", [ReportSpec("broken", "broken.ipynb", {}, "B")])
     monkeypatch.setattr(rep, "NOTEBOOKS_DIR", nbs)
@@ -107,7 +107,7 @@ def test_main_exit_status(tmp_path, monkeypatch):
 
 
 def test_only_prefix_selection():
-    from tongue_ti.report import select_reports
+    from tongue_ti.reports.report import select_reports
 
     specs = [ReportSpec("fig06_aka", "v.ipynb", {"sequence": "aka"}),
              ReportSpec("fig06_uku", "v.ipynb", {"sequence": "uku"}),
@@ -149,7 +149,7 @@ def test_the_kernel_is_not_interrupted_when_it_is_shut_down():
     # last message then printed "KeyboardInterrupt caught in kernel" after a run of ok pages
     import asyncio
 
-    from tongue_ti.report import quiet_shutdown_kernel_manager
+    from tongue_ti.reports.report import quiet_shutdown_kernel_manager
 
     Manager = quiet_shutdown_kernel_manager()
     km = Manager(kernel_name="python3")
@@ -169,7 +169,7 @@ def test_the_kernel_is_not_interrupted_when_it_is_shut_down():
 
 def test_index_page_escapes_what_it_shows(tmp_path):
     # the page comes from templates/reports_index.html.j2 (autoescaped)
-    from tongue_ti.report import ReportResult, write_index
+    from tongue_ti.reports.report import ReportResult, write_index
 
     cards = [ReportResult(name="fig01", title="Figure <1>", notebook="fig01.ipynb",
                           parameters={"sequence": "<aka>"}, quick=True, status="ok", seconds=1.34,

@@ -13,7 +13,7 @@ import tongue_ti
 from tongue_ti import cli
 from tongue_ti.errors import InputError
 from tongue_ti.model import PARAM_RANGES, ModelParams
-from tongue_ti.results import LOOP_MIN_AREA_MM2, LOOP_MIN_EXTENT_MM, SimulationResult
+from tongue_ti.engine.results import LOOP_MIN_AREA_MM2, LOOP_MIN_EXTENT_MM, SimulationResult
 
 N_NODES, N_ELEMENTS, T = 221, 192, 50
 TRACKED = (125, 112, 99, 86)
@@ -66,7 +66,7 @@ def test_a_loop_too_small_to_orient_has_no_orientation():
 def test_the_stability_map_counts_an_unoriented_loop_as_uncertain_not_unmeasured():
     # a "none" loop keeps its area's sign in the stability grid, where neighbourhood_share
     # bounds it as uncertain (the edge band), as it did before "none" existed
-    from tongue_ti.stability import StabilityGrid, StabilityMap
+    from tongue_ti.studies.stability import StabilityGrid, StabilityMap
 
     grid = StabilityGrid.centred(3, 0.05)
     rows = []

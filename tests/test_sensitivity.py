@@ -1,4 +1,4 @@
-"""The mass/damping sensitivity sweep (tongue_ti.sensitivity): structure, the default's mark, the
+"""The mass/damping sensitivity sweep (tongue_ti.studies.sensitivity): structure, the default's mark, the
 verdict table's robustness, and failures recorded instead of raised.  Slide values are not
 asserted (the targets are recalibrated elsewhere)."""
 import importlib
@@ -7,10 +7,12 @@ import re
 import numpy as np
 import pytest
 
-from tongue_ti import figures, sensitivity
-from tongue_ti.claims import Claim
+from tongue_ti.reports import figures
+
+from tongue_ti.studies import sensitivity
+from tongue_ti.paper.claims import Claim
 from tongue_ti.model import ModelParams, TongueModel
-from tongue_ti.simulate import RunSpec, SimulationDiverged
+from tongue_ti.engine.simulate import RunSpec, SimulationDiverged
 
 
 def test_sweep_structure_and_default_mark():
@@ -73,8 +75,8 @@ def _fake_batch(calls):
 
 def test_failed_runs_are_recorded_not_raised(monkeypatch):
     calls = []
-    # the module (``tongue_ti.simulate`` as an attribute is the function)
-    monkeypatch.setattr(importlib.import_module("tongue_ti.simulate"), "simulate_batch",
+    # the module whose simulate_batch sensitivity calls
+    monkeypatch.setattr(importlib.import_module("tongue_ti.engine.simulate"), "simulate_batch",
                         _fake_batch(calls))
     sens = sensitivity.mass_damping_sensitivity((25.0, 0.0), (15.0, 40.0),
                                                 sequences=("aka", "iki"))
@@ -125,7 +127,7 @@ def test_robust_column():
 
 
 def test_unknown_claim_group_raises_before_running(monkeypatch):
-    monkeypatch.setattr(importlib.import_module("tongue_ti.simulate"), "simulate_batch",
+    monkeypatch.setattr(importlib.import_module("tongue_ti.engine.simulate"), "simulate_batch",
                         _fake_batch([]))
     with pytest.raises(ValueError, match="unknown claim group"):
         sensitivity.mass_damping_sensitivity(groups=["fig99"])

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from tongue_ti import TongueModel, cli, simulate
-from tongue_ti import config as cfgmod
-from tongue_ti.control import (TARGET_NAMES, load_targets, resolve_targets, target_document,
+from tongue_ti.engine import config as cfgmod
+from tongue_ti.model.control import (TARGET_NAMES, load_targets, resolve_targets, target_document,
                                target_fractions)
 from tongue_ti.errors import InputError
-from tongue_ti.muscles import MUSCLES
+from tongue_ti.model.muscles import MUSCLES
 
 SPEAKER_DIR = Path(__file__).resolve().parents[2] / "shared" / "speechart"
 SPEAKER = SPEAKER_DIR / "cs_model.xml"
@@ -57,7 +57,7 @@ def test_targets_carry_over_as_fractions_of_rest(speaker):
 def _cheap_grids():
     """Two grid points per recruited muscle: a cheap calibration that goes through the whole
     procedure."""
-    from tongue_ti.calibration import DEFAULT_GRIDS, Grid
+    from tongue_ti.studies.calibration import DEFAULT_GRIDS, Grid
 
     return {k: Grid(g.recruits, tuple((ax[len(ax) // 3], ax[2 * len(ax) // 3]) for ax in g.axes),
                     g.fixed) for k, g in DEFAULT_GRIDS.items()}
@@ -65,7 +65,7 @@ def _cheap_grids():
 
 @needs_speakers
 def test_speaker_targets_file_round_trip(speaker, tmp_path):
-    from tongue_ti.calibration import calibrate_speaker, velopalatal_junction_mm
+    from tongue_ti.studies.calibration import calibrate_speaker, velopalatal_junction_mm
 
     out = tmp_path / "cs_targets.json"
     doc = calibrate_speaker(SPEAKER, out, verbose=False, grids=_cheap_grids())
@@ -95,7 +95,7 @@ def test_speaker_targets_file_round_trip(speaker, tmp_path):
 
 @needs_speakers
 def test_one_speaker_aka_runs_without_fold_or_divergence(speaker):
-    from tongue_ti.speakers import sequence_row
+    from tongue_ti.studies.speakers import sequence_row
 
     res = simulate("aka", model=speaker, dt_s=1e-3)
     assert res.ok, res.quality_warnings()
@@ -175,7 +175,7 @@ def test_bad_speaker_or_targets_path_is_one_clear_line(tmp_path, capsys):
 
 
 def test_report_without_speaker_files_says_so(tmp_path, monkeypatch):
-    from tongue_ti import speakers
+    from tongue_ti.studies import speakers
 
     monkeypatch.setenv(speakers.SPEAKER_DIR_ENV, str(tmp_path / "absent"))
     assert speakers.speaker_files() == {}
@@ -190,8 +190,8 @@ def test_report_without_speaker_files_says_so(tmp_path, monkeypatch):
 def test_a_target_on_the_range_edge_stays_inside_it():
     """A grid point at 0.40 × rest λ (the [k] grid's end) is written and carried over inside
     the allowed range, not 5e-5 mm outside it by rounding."""
-    from tongue_ti.calibration import _stored_mm
-    from tongue_ti.control import LAMBDA_RANGE_OF_REST, check_lambda
+    from tongue_ti.studies.calibration import _stored_mm
+    from tongue_ti.model.control import LAMBDA_RANGE_OF_REST, check_lambda
 
     rest = np.array([50.16347, 48.75121, 52.48093, 79.51234, 79.53311, 68.37456, 18.51299])
     lo, hi = LAMBDA_RANGE_OF_REST

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tongue_ti import geometry
+from tongue_ti.model import geometry
 from tongue_ti.errors import InputError
-from tongue_ti.muscles import MUSCLES
-from tongue_ti.speechart import SpeechartError, load_speechart, read_speechart, speaker_facts
+from tongue_ti.model.muscles import MUSCLES
+from tongue_ti.model.speechart import SpeechartError, load_speechart, read_speechart, speaker_facts
 
 SPEAKER_DIR = Path(__file__).resolve().parents[2] / "shared" / "speechart"
 SPEAKERS = ("av", "cs", "f1", "m1", "ypm")
@@ -123,7 +123,7 @@ def test_palate_front_to_back_with_the_junction(name):
 @pytest.mark.parametrize("name", SPEAKERS)
 def test_muscle_layout_on_the_speaker(name):
     from tongue_ti import TongueModel
-    from tongue_ti.muscles import load_layout
+    from tongue_ti.model.muscles import load_layout
 
     path = speaker_file(name)
     model = TongueModel.from_speechart(path)
@@ -259,7 +259,7 @@ def test_speaker_settles_vowel_a():
     with the palate: no fold, no error (about 8 s, most of it the Taichi start)."""
     import tongue_ti
     from tongue_ti import TongueModel
-    from tongue_ti.control import load_targets
+    from tongue_ti.model.control import load_targets
 
     model = TongueModel.from_speechart(speaker_file("m1"))
     default = TongueModel.default()

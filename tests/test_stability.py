@@ -1,4 +1,4 @@
-"""tongue_ti.stability: the grid's axes, the shipped target's cell, the neighbourhood share and
+"""tongue_ti.studies.stability: the grid's axes, the shipped target's cell, the neighbourhood share and
 the nearest reversals, the claims, the maps' figure and bad input (issue 17 items 2–3).
 
 One simulation (the shipped [aka] at a 1 ms step, and the same run through the map); the rest
@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from tongue_ti import stability
-from tongue_ti.control import load_targets, shifted_target
+from tongue_ti.studies import stability
+from tongue_ti.model.control import load_targets, shifted_target
 from tongue_ti.errors import InputError
 from tongue_ti.model import TongueModel
-from tongue_ti.muscles import MUSCLES
-from tongue_ti.stability import OUTSIDE, StabilityGrid, StabilityMap
+from tongue_ti.model.muscles import MUSCLES
+from tongue_ti.studies.stability import OUTSIDE, StabilityGrid, StabilityMap
 
 G, T, IL = (MUSCLES.index(m) for m in ("GGp", "STY", "IL"))
 
@@ -193,7 +193,7 @@ def test_claims_from_synthetic_maps_judge_the_share_with_its_margin():
 
 
 def test_figure_draws_failed_and_outside_points(tmp_path):
-    from tongue_ti import figures
+    from tongue_ti.reports import figures
 
     grid = StabilityGrid.centred(5, 0.10)
     o = np.ones(grid.shape, int)

@@ -1,4 +1,4 @@
-"""tongue_ti.sweep: the runs of a sweep, in this process and on a Dask LocalCluster of two worker
+"""tongue_ti.studies.sweep: the runs of a sweep, in this process and on a Dask LocalCluster of two worker
 processes (the same table, bit for bit, even when a worker dies mid-sweep), and
 `tongue-ti sweep --scheduler`."""
 import importlib.util
@@ -10,8 +10,8 @@ import threading
 import pytest
 
 import tongue_ti
-from tongue_ti.config import Config, ConfigError
-from tongue_ti.sweep import chunks, expand, table_columns, write_csv
+from tongue_ti.engine.config import Config, ConfigError
+from tongue_ti.studies.sweep import chunks, expand, table_columns, write_csv
 
 HAS_DASK = importlib.util.find_spec("distributed") is not None
 needs_dask = pytest.mark.skipif(not HAS_DASK, reason="dask.distributed is not installed "
@@ -37,7 +37,7 @@ def assert_same_table(got, expected):
 
 
 def test_the_forms_of_params_give_the_same_runs():
-    assert callable(tongue_ti.sweep)  # the function, though tongue_ti.sweep is also a module
+    assert callable(tongue_ti.sweep)  # the function; the module is tongue_ti.studies.sweep
     cfg = Config.from_dict(BASE)
     axes = expand(cfg, ["k_back.GGp=-1:1:3", "newton_iterations=4,10"])
     assert expand(BASE, {"k_back.GGp": [-1, 0, 1.0], "newton_iterations": [4, 10]}) == axes
@@ -102,7 +102,7 @@ def _die_in_second_chunk_plugin(flag):
         name = "die-in-second-chunk"
 
         def setup(self, worker):
-            sim = importlib.import_module("tongue_ti.simulate")  # the module, not simulate()
+            sim = importlib.import_module("tongue_ti.engine.simulate")  # the module, not simulate()
             real, calls = sim.simulate_batch, []
 
             def simulate_batch(specs, **kw):

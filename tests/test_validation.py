@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti import control
+from tongue_ti.model import control
 from tongue_ti.errors import InputError, InputTypeError, check_bool, check_real, distinct_format
 from tongue_ti.model import ModelParams
 
@@ -19,7 +19,7 @@ def k_back():
     (dict(palate=1), InputTypeError, ["palate=1"]),
     (dict(targets={"kk": [40.0] * 7}), InputError, ["targets=['kk']", "'k_back'"]),
     (dict(targets=[[40.0] * 7]), InputTypeError, ["targets=", "dict"]),
-    (dict(targets={"k_back": {**dict(zip(tongue_ti.muscles.MUSCLES, [40.0] * 7)), "GGp": "abc"}}),
+    (dict(targets={"k_back": {**dict(zip(tongue_ti.model.muscles.MUSCLES, [40.0] * 7)), "GGp": "abc"}}),
      InputTypeError, ["target 'k_back': λ_GGp='abc'", "a number in mm"]),
     (dict(targets={"k_back": ["30"] * 7}), InputTypeError, ["λ_GGp='30'", "is a str"]),
     (dict(targets={"k_back": "30"}), InputTypeError, ["target 'k_back'", "not a λ vector"]),
@@ -92,7 +92,7 @@ def test_check_helpers():
 def test_a_batch_whose_records_do_not_fit_is_refused_before_it_runs(monkeypatch):
     import importlib
 
-    S = importlib.import_module("tongue_ti.simulate")  # the module, not the function
+    S = importlib.import_module("tongue_ti.engine.simulate")  # the module, not the function
     monkeypatch.setattr(S, "equilibria", lambda *a, **k: pytest.fail("settled before the check"))
     specs = [dict(sequence="aka", timing_ms={"hold": 29_000})] * 64
     with pytest.raises(InputError, match=r"would record \d+\.\d GiB"):
@@ -120,7 +120,7 @@ def test_model_params_defaults_pass_their_own_checks():
 def test_bad_api_arguments_are_refused_before_anything_runs(call, kind, words, monkeypatch):
     import importlib
 
-    S = importlib.import_module("tongue_ti.simulate")
+    S = importlib.import_module("tongue_ti.engine.simulate")
     monkeypatch.setattr(S, "equilibria", lambda *a, **k: pytest.fail("settled before the check"))
     with pytest.raises(kind) as err:
         call()
@@ -196,7 +196,7 @@ def test_a_truncated_member_is_reported_not_raised_raw(tmp_path):
 
 
 def test_config_file_not_utf8_names_the_file(tmp_path):
-    from tongue_ti.config import ConfigError, load_config
+    from tongue_ti.engine.config import ConfigError, load_config
 
     path = tmp_path / "study.toml"
     path.write_bytes("# Zunge: Lösung\nsequence = 'aka'\n".encode("latin-1"))

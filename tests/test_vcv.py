@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import tongue_ti
-from tongue_ti.geometry import tongue_area_mm2
-from tongue_ti.muscles import MUSCLES
+from tongue_ti.model.geometry import tongue_area_mm2
+from tongue_ti.model.muscles import MUSCLES
 
 SEQUENCES = ("aka", "uku", "iki", "ika")
 NODE3 = 2  # index of tracked node 3 ("the second node from the back")
@@ -168,7 +168,7 @@ def test_without_palate_the_virtual_target_is_reached(model, aka_no_palate):
 def test_without_palate_the_tongue_goes_beyond_the_palate(model, aka_no_palate):
     # with no palate to stop it the dorsum crosses the palatal contour on its way to the virtual
     # target, which lies beyond it; nothing penetrates (there is no palate)
-    from tongue_ti.geometry import palate_gap_mm
+    from tongue_ti.model.geometry import palate_gap_mm
 
     r = aka_no_palate
     assert r.max_penetration_mm() == 0.0
@@ -176,7 +176,7 @@ def test_without_palate_the_tongue_goes_beyond_the_palate(model, aka_no_palate):
     assert min(gaps) < -1.0
     # k_back is virtual by at least the calibration's level-1 millimetre (its 3 mm of level 4
     # give way on this geometry: 2.2 mm, pinned in tests/test_calibration.py)
-    from tongue_ti.calibration import K_VIRTUAL_MM
+    from tongue_ti.studies.calibration import K_VIRTUAL_MM
 
     eq = tongue_ti.equilibrium("k_back", palate=False)
     assert np.nanmin(palate_gap_mm(eq.nodes_mm, model.mesh, model.vocal_tract)) <= -K_VIRTUAL_MM
@@ -187,7 +187,7 @@ def test_no_element_folds(runs, model):
     # front of the floor (column 15, rows 2-4) and under STY's insertion (element 142), which
     # the [k] targets of issue 15 compress (0.18 with the weaker targets before); with only
     # row 0 fixed at the tubercle, element 180 folded (−1.2) in every i-context run
-    from tongue_ti.geometry import worst_jacobian_ratio
+    from tongue_ti.model.geometry import worst_jacobian_ratio
 
     for s, r in runs.items():
         w = worst_jacobian_ratio(r.nodes_mm, model.mesh)
@@ -255,7 +255,7 @@ def test_i_context_slides_backward(runs):
                    "(issue 26's [k] targets: level 5 of the calibration gives way); GGa 0.33-0.40 N, "
                    "HG 0.09-1.0 N")
 def test_main_muscle_forces_in_paper_band(runs):
-    from tongue_ti.muscles import MUSCLES
+    from tongue_ti.model.muscles import MUSCLES
 
     main = [MUSCLES.index(m) for m in ("GGp", "GGa", "STY", "HG")]
     peak = np.max([r.muscle_force_n.max(axis=0) for r in runs.values()], axis=0)

@@ -9,18 +9,18 @@ The names below are the API: :func:`simulate` and :func:`simulate_batch` return
 parameter sweep's rows; :class:`TongueModel` and :class:`ModelParams` are the model,
 :class:`Timing` and :func:`parse_sequence` the control.  The modules:
 
-* :mod:`tongue_ti.model`, :mod:`tongue_ti.results`, :mod:`tongue_ti.control`,
-  :mod:`tongue_ti.config` (study files), :mod:`tongue_ti.export` (CSV, EMA, VTK);
-* :mod:`tongue_ti.simulate`, :mod:`tongue_ti.engine` (the :class:`Simulator` behind them),
-  :mod:`tongue_ti.sweep`;
-* :mod:`tongue_ti.measures`, :mod:`tongue_ti.postures`, :mod:`tongue_ti.modes` (damped modes
-  and the damping rule), :mod:`tongue_ti.muscles`, :mod:`tongue_ti.geometry`,
-  :mod:`tongue_ti.fem` (finite-element entry points on any quad mesh);
-* the paper's experiments and claims: :mod:`tongue_ti.paper`, :mod:`tongue_ti.judges`,
-  :mod:`tongue_ti.claims`, :mod:`tongue_ti.calibration`, :mod:`tongue_ti.speakers` and
-  :mod:`tongue_ti.speechart` (SPEECHart anatomies), :mod:`tongue_ti.stability`,
-  :mod:`tongue_ti.sensitivity`;
-* :mod:`tongue_ti.figures`, :mod:`tongue_ti.report` (the executed-notebook reports),
+* :mod:`tongue_ti.model`, :mod:`tongue_ti.engine.results`, :mod:`tongue_ti.model.control`,
+  :mod:`tongue_ti.engine.config` (study files), :mod:`tongue_ti.engine.export` (CSV, EMA, VTK);
+* :mod:`tongue_ti.engine.simulate`, :mod:`tongue_ti.engine` (the :class:`Simulator` behind them),
+  :mod:`tongue_ti.studies.sweep`;
+* :mod:`tongue_ti.paper.measures`, :mod:`tongue_ti.model.postures`, :mod:`tongue_ti.engine.modes` (damped modes
+  and the damping rule), :mod:`tongue_ti.model.muscles`, :mod:`tongue_ti.model.geometry`,
+  :mod:`tongue_ti.model.fem` (finite-element entry points on any quad mesh);
+* the paper's experiments and claims: :mod:`tongue_ti.paper`, :mod:`tongue_ti.paper.judges`,
+  :mod:`tongue_ti.paper.claims`, :mod:`tongue_ti.studies.calibration`, :mod:`tongue_ti.studies.speakers` and
+  :mod:`tongue_ti.model.speechart` (SPEECHart anatomies), :mod:`tongue_ti.studies.stability`,
+  :mod:`tongue_ti.studies.sensitivity`;
+* :mod:`tongue_ti.reports.figures`, :mod:`tongue_ti.reports.report` (the executed-notebook reports),
   :mod:`tongue_ti.cli` (the ``tongue-ti`` command);
 * :mod:`tongue_ti.errors`: the input errors every entry point raises.
 
@@ -54,13 +54,16 @@ def _cli_early_signals():
 
 
 _cli_early_signals()
-from .control import Timing, parse_sequence
-from .model import ModelParams, TongueModel
-from .results import SimulationResult
+from . import _moved
+
+_moved.install()
+from .model.control import Timing, parse_sequence
+from .model.params import ModelParams, TongueModel
+from .engine.results import SimulationResult
 from .runtime import init, reset
-from .simulate import (Equilibrium, RunSpec, SimulationDiverged, SimulationInterrupted,
-                       Simulator, equilibrium, simulate, simulate_batch)
-from .sweep import sweep  # the function; the module is sys.modules["tongue_ti.sweep"]
+from .engine.simulate import (Equilibrium, RunSpec, SimulationDiverged, SimulationInterrupted,
+                              Simulator, equilibrium, simulate, simulate_batch)
+from .studies.sweep import sweep  # the function; the module is tongue_ti.studies.sweep
 
 __version__ = "0.1.0"
 
@@ -69,12 +72,12 @@ __all__ = ["ModelParams", "TongueModel", "SimulationResult", "Simulator", "Simul
            "parse_sequence", "reset", "simulate", "simulate_batch", "sweep", "__version__"]
 
 
-def __getattr__(name):  # lazy submodules, so `import tongue_ti` stays light
+_SUBPACKAGES = ("kernels", "model", "engine", "paper", "studies", "reports", "cli")
+
+
+def __getattr__(name):  # lazy sub-packages, so `import tongue_ti` stays light
     import importlib
 
-    if name in ("fem", "geometry", "figures", "kernels", "muscles", "control", "calibration",
-                "report", "claims", "config", "export", "cli", "sensitivity", "speechart", "engine",
-                "equilibrium_cache", "paper", "measures", "judges", "stability", "mesh",
-                "vocal_tract", "geometry_params"):
-        return importlib.import_module(f".{name}", __name__)
+    if name in _SUBPACKAGES or name in _moved.MOVED or name in ("errors", "runtime", "templating"):
+        return importlib.import_module(f".{name}", __name__)  # (an old path warns)
     raise AttributeError(f"module 'tongue_ti' has no attribute {name!r}")

@@ -19,6 +19,10 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "on")
 
 
+PACKAGE_DIR = Path(__file__).resolve().parent  # tongue_ti/: its data/ and templates/
+DATA_DIR = PACKAGE_DIR / "data"
+
+
 def cache_dir() -> Path:
     """The folder of Taichi's offline kernel cache: ``$XDG_CACHE_HOME/tongue_ti/taichi``, else
     ``~/.cache/tongue_ti/taichi``.

@@ -25,25 +25,25 @@ import sys
 import warnings
 
 from ..errors import CacheWarning
-from ..simulate import SimulationDiverged
+from ..engine.simulate import SimulationDiverged
 # the command's parts, re-exported so that tongue_ti.cli.<name> keeps working
-from .display import (Progress, _fmt, _num, _progress_enabled, _warn,  # noqa: F401
+from .display import (Progress, format_value, format_number, progress_enabled, print_warning,  # noqa: F401
                       format_summary, run_name)
-from .exits import (USER_ERRORS, RunFailed, _message, _on_signal, _os_text,  # noqa: F401
-                    _SIGNAL, _stop_code, _stop_note, _stop_word)
-from .options import (_parse_pairs, _set_option, _target_options,  # noqa: F401
-                      _timing_option, build_config)
+from .exits import (USER_ERRORS, RunFailed, error_text, on_signal, os_text,  # noqa: F401
+                    SIGNAL_STATE, stop_code, stop_note, stop_word)
+from .options import (parse_pairs, set_option, target_options,  # noqa: F401
+                      timing_option, build_config)
 from .outputs import (ANIMATION_SUFFIXES, EMA_ROW_BYTES, MAX_OUTPUT_BYTES,  # noqa: F401
-                      PLOT_SUFFIXES, _check_collisions, _check_dir_output, _check_file_output,
-                      _check_folder, _config_header, _config_path, _effective_config,
-                      _partial_path)
-from .parser import (SCHEDULER_HELP, _add_model_options, _finite_float, _Parser,  # noqa: F401
-                     _positive_int, _scheduler_option, build_parser)
+                      PLOT_SUFFIXES, check_collisions, check_dir_output, check_file_output,
+                      check_folder, config_header, config_path, effective_config,
+                      partial_path)
+from .parser import (SCHEDULER_HELP, add_model_options, finite_float, Parser,  # noqa: F401
+                     positive_int, scheduler_option, build_parser)
 from .report import cmd_report  # noqa: F401
-from .simulate import (_check_ema_size, _check_simulate_collisions,  # noqa: F401
-                       _write_simulate_outputs, cmd_simulate)
-from .sweep import (_Cluster, _require_distributed, _RowJournal, _sweep_out,  # noqa: F401
-                    _write_sweep, cmd_sweep)
+from .simulate import (check_ema_size, check_simulate_collisions,  # noqa: F401
+                       write_simulate_outputs, cmd_simulate)
+from .sweep import (Cluster, require_distributed, RowJournal, sweep_out,  # noqa: F401
+                    write_sweep, cmd_sweep)
 from .targets import cmd_targets  # noqa: F401
 
 
@@ -51,17 +51,17 @@ def main(argv=None) -> int:
     import threading
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    _SIGNAL["number"] = None
+    SIGNAL_STATE["number"] = None
     if threading.current_thread() is not threading.main_thread():
         return _main(argv)
     # a signal the parent made us ignore (nohup, a shell's background job) stays ignored
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)
            if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         return _main(argv)
     except KeyboardInterrupt:  # a signal before the command started (or after it ended)
-        print(f"tongue-ti: {_stop_word()}; no result written", file=sys.stderr)
-        return _stop_code()
+        print(f"tongue-ti: {stop_word()}; no result written", file=sys.stderr)
+        return stop_code()
     finally:
         for s, handler in old.items():
             signal.signal(s, signal.SIG_DFL if handler is None else handler)
@@ -79,7 +79,7 @@ def _main(argv) -> int:
     def one_line(message, category, filename, lineno, file=None, line=None):
         # a damaged cache entry: one line that names it, not the warning's source line
         if issubclass(category, CacheWarning):
-            print(f"tongue-ti {args.command}: warning: {_message(message)}", file=sys.stderr)
+            print(f"tongue-ti {args.command}: warning: {error_text(message)}", file=sys.stderr)
         else:
             shown(message, category, filename, lineno, file, line)
 
@@ -93,17 +93,17 @@ def _main(argv) -> int:
         if debug:
             raise
         text = exc.reason if isinstance(exc, SimulationDiverged) else str(exc)
-        print(f"tongue-ti {args.command}: error: {_message(text)}", file=sys.stderr)
+        print(f"tongue-ti {args.command}: error: {error_text(text)}", file=sys.stderr)
         return 3
     except USER_ERRORS as exc:
         if debug:
             raise
-        print(f"tongue-ti {args.command}: error: {_message(exc)}", file=sys.stderr)
+        print(f"tongue-ti {args.command}: error: {error_text(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:  # an output that cannot be written: read-only, full disk, …
         if debug:
             raise
-        print(f"tongue-ti {args.command}: error: {_os_text(exc)}", file=sys.stderr)
+        print(f"tongue-ti {args.command}: error: {os_text(exc)}", file=sys.stderr)
         return 2
     except MemoryError:
         if debug:
@@ -112,5 +112,5 @@ def _main(argv) -> int:
               "--batch-size", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"tongue-ti {args.command}: {_stop_word()}; no result written", file=sys.stderr)
-        return _stop_code()
+        print(f"tongue-ti {args.command}: {stop_word()}; no result written", file=sys.stderr)
+        return stop_code()

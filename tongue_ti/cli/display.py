@@ -43,17 +43,17 @@ class Progress:
         self._bar.close()
 
 
-def _progress_enabled(args) -> bool:
+def progress_enabled(args) -> bool:
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
 
 
-def _fmt(x, spec="+.2f", unit=""):
+def format_value(x, spec="+.2f", unit=""):
     return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) \
         else f"{x:{spec}}{unit}"
 
 
 def format_summary(result, wall_s=None) -> str:
-    from ..muscles import MUSCLES
+    from ..model.muscles import MUSCLES
 
     row = result.summary_row()
     sim_ms = 1e3 * float(result.time_s[-1])
@@ -73,9 +73,9 @@ def format_summary(result, wall_s=None) -> str:
     for j, node in enumerate(result.tracked_nodes):
         k = j + 1
         lines.append(f"  node {k} (mesh node {int(node):3d})"
-                     f"{'':17}{_fmt(row[f'node{k}_slide_x_mm']):>7} mm "
-                     f"{_fmt(row[f'node{k}_slide_y_mm']):>7} mm "
-                     f"{_fmt(row[f'node{k}_forward_slide_mm']):>7} mm  {row[f'node{k}_loop']}")
+                     f"{'':17}{format_value(row[f'node{k}_slide_x_mm']):>7} mm "
+                     f"{format_value(row[f'node{k}_slide_y_mm']):>7} mm "
+                     f"{format_value(row[f'node{k}_forward_slide_mm']):>7} mm  {row[f'node{k}_loop']}")
     lines.append("peak muscle force  " + "  ".join(
         f"{m} {row[f'{m}_peak_force_n']:.2f}" for m in MUSCLES) + " N")
     lines.append(f"max penetration    {row['max_penetration_mm']:.3f} mm "
@@ -89,7 +89,7 @@ def format_summary(result, wall_s=None) -> str:
     return "\n".join(lines)
 
 
-def _num(v) -> str:
+def format_number(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
@@ -98,10 +98,10 @@ def run_name(cfg, values=None) -> str:
     ``[aka] (no palate, trans=0 ms, k_back.STY=70 mm)``, or the swept ``values`` of a sweep run."""
     from dataclasses import asdict
 
-    from ..control import Timing
+    from ..model.control import Timing
 
     if values is not None:
-        parts = [f"{c}={_num(v)}" for c, v in values.items()]
+        parts = [f"{c}={format_number(v)}" for c, v in values.items()]
     else:
         parts = [f"speaker {Path(cfg.speaker).stem.removesuffix('_model')}"] if cfg.speaker else []
         parts += [] if cfg.palate else ["no palate"]
@@ -115,11 +115,11 @@ def run_name(cfg, values=None) -> str:
             parts += [f"{name}.{m}={v:g} mm" for m, v in table.items() if v != shipped[name][m]]
         for k, v in cfg.params.items():
             parts.append(f"dt {1e3 * v:g} ms" if k == "dt_s" else
-                         f"{k}={','.join(map(_num, v)) if isinstance(v, tuple) else _num(v)}")
+                         f"{k}={','.join(map(format_number, v)) if isinstance(v, tuple) else format_number(v)}")
     return f"[{cfg.sequence}]" + (f" ({', '.join(parts)})" if parts else "")
 
 
-def _warn(command, text, bar=None):
+def print_warning(command, text, bar=None):
     line = f"tongue-ti {command}: warning: {text}"
     if bar is not None:
         bar.write(line, stream=sys.stderr)

@@ -9,32 +9,32 @@ from __future__ import annotations
 
 import signal
 
-from ..config import ConfigError
-from ..export import MissingDependency
+from ..engine.config import ConfigError
+from ..engine.export import MissingDependency
 
 USER_ERRORS = (ConfigError, ValueError, KeyError, FileNotFoundError, MissingDependency)
 
 
 # the signal that stopped the command: SIGTERM is handled like Ctrl-C, with its own exit code
-_SIGNAL = {"number": None}
+SIGNAL_STATE = {"number": None}
 
 
-def _on_signal(signum, frame):
-    _SIGNAL["number"] = signum
+def on_signal(signum, frame):
+    SIGNAL_STATE["number"] = signum
     raise KeyboardInterrupt
 
 
-def _stop_code() -> int:
-    return 128 + (_SIGNAL["number"] or signal.SIGINT)  # 130 Ctrl-C, 143 SIGTERM
+def stop_code() -> int:
+    return 128 + (SIGNAL_STATE["number"] or signal.SIGINT)  # 130 Ctrl-C, 143 SIGTERM
 
 
-def _stop_word() -> str:
-    return "terminated (SIGTERM)" if _SIGNAL["number"] == signal.SIGTERM else "interrupted"
+def stop_word() -> str:
+    return "terminated (SIGTERM)" if SIGNAL_STATE["number"] == signal.SIGTERM else "interrupted"
 
 
-def _stop_note(text) -> str:
+def stop_note(text) -> str:
     """A partial result's note, 'interrupted (Ctrl-C) at …', for the signal that came."""
-    if _SIGNAL["number"] == signal.SIGTERM:
+    if SIGNAL_STATE["number"] == signal.SIGTERM:
         return text.replace("interrupted (Ctrl-C)", "terminated (SIGTERM)")
     return text
 
@@ -43,11 +43,11 @@ class RunFailed(Exception):
     """A simulation failed (exit code 3); the message names the run, the time, node and cause."""
 
 
-def _message(exc) -> str:
+def error_text(exc) -> str:
     text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
     return " ".join(str(text).split())
 
 
-def _os_text(exc) -> str:
+def os_text(exc) -> str:
     where = f" {exc.filename!r}" if exc.filename else ""
-    return f"cannot write{where}: {exc.strerror or _message(exc)}"
+    return f"cannot write{where}: {exc.strerror or error_text(exc)}"

@@ -6,11 +6,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..config import TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, _check_param, read_target_file
-from ..simulate import DT_RANGE_S
+from ..engine.config import TIMING_ALIASES, TIMING_KEYS, Config, ConfigError, check_param, read_target_file
+from ..engine.simulate import DT_RANGE_S
 
 
-def _parse_pairs(text, option, example):
+def parse_pairs(text, option, example):
     pairs = {}
     for item in text.split(","):
         key, sep, value = item.partition("=")
@@ -23,12 +23,12 @@ def _parse_pairs(text, option, example):
     return pairs
 
 
-def _timing_option(text):
+def timing_option(text):
     if not text:
         return {}
     out = {}
     valid = TIMING_ALIASES + TIMING_KEYS
-    for key, value in _parse_pairs(text, "--timing", "hold=150,trans=30").items():
+    for key, value in parse_pairs(text, "--timing", "hold=150,trans=30").items():
         if key not in valid:
             raise ConfigError(f"--timing: unknown key {key!r}; valid: {', '.join(valid)}")
         try:
@@ -38,7 +38,7 @@ def _timing_option(text):
         if not math.isfinite(number) or number < 0:
             raise ConfigError(f"--timing {key}={value}: give a finite duration >= 0 ms")
         out[key] = number
-    from ..control import TIMING_ALIASES as SETS
+    from ..model.control import TIMING_ALIASES as SETS
 
     for short, names in SETS.items():  # e.g. hold=100 with v1_hold_ms=200: which one is meant?
         for name in names:
@@ -48,8 +48,8 @@ def _timing_option(text):
     return out
 
 
-def _set_option(items):
-    from ..config import PARAM_DEFAULTS
+def set_option(items):
+    from ..engine.config import PARAM_DEFAULTS
 
     params = {}
     for item in items:
@@ -70,11 +70,11 @@ def _set_option(items):
                     else float(value)
             except ValueError:
                 raise ConfigError(f"--set {name}={value!r}: not a number") from None
-        params[name] = _check_param(name, parsed, "--set")
+        params[name] = check_param(name, parsed, "--set")
     return params
 
 
-def _target_options(items, base=None):
+def target_options(items, base=None):
     targets, seen = {}, {}
     for item in items:
         name, sep, path = item.partition("=")
@@ -94,7 +94,7 @@ def build_config(args) -> Config:
     base = Config.from_file(args.config) if args.config else Config()
     speaker, targets_file = getattr(args, "speaker", None), getattr(args, "targets", None)
     if speaker is not None:
-        from ..config import speaker_model
+        from ..engine.config import speaker_model
 
         if Path(speaker).is_dir():
             models = sorted(p.name for p in Path(speaker).glob("*_model.xml"))
@@ -107,12 +107,12 @@ def build_config(args) -> Config:
                               "file (*_model.xml, e.g. av_model.xml of the SPEECHart demo speakers)")
         speaker_model(speaker)  # a file that is not a speaker model fails here, naming the field
     if targets_file is not None:
-        from ..control import target_document
+        from ..model.control import target_document
 
         target_document(targets_file)  # names the file and what is wrong with it
     if speaker or targets_file:
         base = base.merged(speaker=speaker, targets_file=targets_file)
-    params = _set_option(args.set)
+    params = set_option(args.set)
     if args.dt_ms is not None:
         lo, hi = (1e3 * x for x in DT_RANGE_S)
         if not lo <= args.dt_ms <= hi:
@@ -123,6 +123,6 @@ def build_config(args) -> Config:
                               "two time steps; give one of them")
         params["dt_s"] = args.dt_ms * 1e-3
     return base.merged(sequence=getattr(args, "sequence", None), palate=args.palate,
-                       k_target=args.k_target, timing=_timing_option(args.timing),
-                       targets=_target_options(args.target, base.base_targets()),
+                       k_target=args.k_target, timing=timing_option(args.timing),
+                       targets=target_options(args.target, base.base_targets()),
                        params=params)

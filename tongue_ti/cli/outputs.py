@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..config import Config, ConfigError, config_from_result
+from ..engine.config import Config, ConfigError, config_from_result
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 ANIMATION_SUFFIXES = (".gif", ".html", ".htm")
@@ -15,18 +15,18 @@ MAX_OUTPUT_BYTES = 100 * 2 ** 20
 EMA_ROW_BYTES = 9 * 19  # time + 4 sensors x (x, y) as exact float text
 
 
-def _check_file_output(path, suffixes, option):
+def check_file_output(path, suffixes, option):
     path = Path(path)
     if path.suffix.lower() not in suffixes:
         raise ConfigError(f"{option} {str(path)!r}: the file name must end in "
                           f"{' or '.join(suffixes)}")
-    _check_folder(path.parent, option, path)
+    check_folder(path.parent, option, path)
     if path.is_dir():
         raise ConfigError(f"{option} {str(path)!r} is a directory; give a file name")
     return path
 
 
-def _check_folder(folder, option, path):
+def check_folder(folder, option, path):
     folder = Path(folder) if str(folder) else Path(".")
     if not folder.is_dir():
         raise ConfigError(f"{option} {str(path)!r}: directory {str(folder)!r} does not exist; "
@@ -35,7 +35,7 @@ def _check_folder(folder, option, path):
         raise ConfigError(f"{option} {str(path)!r}: directory {str(folder)!r} is not writable")
 
 
-def _check_dir_output(path, option):
+def check_dir_output(path, option):
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{option} {str(path)!r} exists and is not a directory")
@@ -47,7 +47,7 @@ def _check_dir_output(path, option):
     return path
 
 
-def _check_collisions(files, folders=()):
+def check_collisions(files, folders=()):
     """Refuse, before the run, outputs that would collide: ``files`` [(option, path, shared)]
     (``shared``: a configuration file several outputs may write, with the same text),
     ``folders`` [(option, path)] the command creates or fills.  Two outputs on one path, a
@@ -75,7 +75,7 @@ def _check_collisions(files, folders=()):
     return seen
 
 
-def _config_header(argv, sequence, command="simulate"):
+def config_header(argv, sequence, command="simulate"):
     from .. import __version__
 
     cmd = "tongue-ti " + " ".join(argv) if argv is not None else "tongue-ti"
@@ -84,10 +84,10 @@ def _config_header(argv, sequence, command="simulate"):
             f"Run it again: tongue-ti {command} --config THIS_FILE")
 
 
-def _effective_config(result) -> Config:
+def effective_config(result) -> Config:
     from dataclasses import replace
 
-    from ..control import parse_sequence
+    from ..model.control import parse_sequence
 
     cfg = config_from_result(result.config)
     if cfg.k_target == parse_sequence(cfg.sequence).consonant_target:
@@ -95,10 +95,10 @@ def _effective_config(result) -> Config:
     return cfg
 
 
-def _config_path(path: Path) -> Path:
+def config_path(path: Path) -> Path:
     return path.with_name(path.stem + ".config.toml")
 
 
-def _partial_path(path: Path) -> Path:
+def partial_path(path: Path) -> Path:
     """r.npz -> r.partial.npz: the mark of a file that holds the records before a failure."""
     return path.with_name(f"{path.stem}.partial{path.suffix}")

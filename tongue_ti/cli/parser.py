@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..config import SWEEP_HELP, TIMING_ALIASES, TIMING_KEYS
-from ..simulate import DT_RANGE_S
-from ..sweep import DEFAULT_BATCH_SIZE
+from ..engine.config import TIMING_ALIASES, TIMING_KEYS
+from ..engine.sweep_axes import SWEEP_HELP
+from ..engine.simulate import DT_RANGE_S
+from ..studies.sweep import DEFAULT_BATCH_SIZE
 from .outputs import MAX_OUTPUT_BYTES
 from .report import cmd_report
 from .simulate import cmd_simulate
@@ -15,14 +16,14 @@ from .sweep import cmd_sweep
 from .targets import cmd_targets
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """argparse with a one-line error (argparse prints the usage first by default)."""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def _finite_float(text):
+def finite_float(text):
     try:
         value = float(text)
     except ValueError:
@@ -32,7 +33,7 @@ def _finite_float(text):
     return value
 
 
-def _positive_int(text):
+def positive_int(text):
     try:
         value = int(text)
     except ValueError:
@@ -42,16 +43,16 @@ def _positive_int(text):
     return value
 
 
-def _add_model_options(p, *, sequence=True):
+def add_model_options(p, *, sequence=True):
     if sequence:
         p.add_argument("sequence", nargs="?",
                        help="V1-k-V2 sequence, e.g. aka, iki, uka (default: the configuration's)")
     p.add_argument("--config", metavar="STUDY.toml",
                    help="study file: [timing], [targets.NAME], [model], [solver] (see "
-                        "tongue_ti.config); command-line options override it")
+                        "tongue_ti.engine.config); command-line options override it")
     p.add_argument("--palate", action=argparse.BooleanOptionalAction, default=None,
                    help="with or without the palate (default: with; --no-palate is Figure 14)")
-    p.add_argument("--dt-ms", type=_finite_float, metavar="MS",
+    p.add_argument("--dt-ms", type=finite_float, metavar="MS",
                    help=f"time step in ms ({1e3 * DT_RANGE_S[0]:g}–{1e3 * DT_RANGE_S[1]:g}; "
                         "default 0.5)")
     p.add_argument("--timing", metavar="KEY=MS,...",
@@ -62,7 +63,7 @@ def _add_model_options(p, *, sequence=True):
                         "(default: the shipped tongue); without --targets its targets are the "
                         "shipped ones as fractions of each muscle's rest λ")
     p.add_argument("--targets", metavar="TARGETS.json",
-                   help="the five targets from a file of 'python -m tongue_ti.calibration "
+                   help="the five targets from a file of 'python -m tongue_ti.studies.calibration "
                         "--speaker FILE --out TARGETS.json' (or data/targets.json's layout)")
     p.add_argument("--target", action="append", default=[], metavar="NAME=FILE.toml",
                    help="replace target NAME's λ (mm) by a TOML file of 'GGp = 30.5' lines "
@@ -79,7 +80,7 @@ SCHEDULER_HELP = ("tcp://HOST:PORT (a running 'dask scheduler') or local:N (a lo
                   "of N worker processes)")
 
 
-def _scheduler_option(text):
+def scheduler_option(text):
     import re
 
     m = re.fullmatch(r"local:(\d+)", text)
@@ -98,23 +99,23 @@ def _scheduler_option(text):
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    ap = _Parser(prog="tongue-ti", description="2D finite-element tongue model (Perrier et al.): "
+    ap = Parser(prog="tongue-ti", description="2D finite-element tongue model (Perrier et al.): "
                  "simulate V1-[k]-V2 sequences, sweep parameters, render the reports.")
     ap.add_argument("--version", action="version", version=f"tongue_ti {__version__}")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
 
     p = sub.add_parser("simulate", help="simulate one sequence and print its measures",
                        description="Simulate one V1-[k]-V2 sequence from the settled V1 posture; "
                        "print closure, slides, loop orientation, peak forces and penetration.")
-    _add_model_options(p)
+    add_model_options(p)
     p.add_argument("--out", metavar="RESULT.npz", help="save the whole result (exact arrays)")
     p.add_argument("--csv", metavar="DIR", help="write DIR/<seq>.csv (time series: tracked nodes, "
                    "muscle forces and λ, contact) and DIR/<seq>_ema.csv (virtual EMA sensors T1–T4)")
-    p.add_argument("--ema-rate", type=_finite_float, metavar="HZ",
+    p.add_argument("--ema-rate", type=finite_float, metavar="HZ",
                    help="resample the EMA file to HZ (default: the 1000 Hz record rate)")
     p.add_argument("--vtk", metavar="DIR|FILE.xdmf", help="ParaView export: DIR/<seq>.pvd + .vtu "
                    "frames, or one .xdmf file (needs meshio: pip install 'tongue_ti[export]')")
-    p.add_argument("--vtk-every", type=_positive_int, default=1, metavar="N",
+    p.add_argument("--vtk-every", type=positive_int, default=1, metavar="N",
                    help="write every N-th 1 ms record to VTK/XDMF (default 1)")
     p.add_argument("--plot", metavar="FILE.png", help="Figures 6–9 style trajectory plot "
                    "(.png, .pdf, .svg)")
@@ -131,14 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run a grid of simulations (the Cartesian product of the "
                        "--param axes) in batches; write one CSV row per run with the simulate "
                        "summary measures. " + "--param: " + SWEEP_HELP + ".")
-    _add_model_options(p)
+    add_model_options(p)
     p.add_argument("--param", action="append", default=[], metavar="NAME=START:STOP:COUNT",
                    help="a swept quantity (repeatable; see above), e.g. k_back.GGp=-4:4:9")
     p.add_argument("--out", metavar="SWEEP.csv", help="output CSV (default <seq>_sweep.csv)")
-    p.add_argument("--batch-size", type=_positive_int, default=DEFAULT_BATCH_SIZE, metavar="N",
+    p.add_argument("--batch-size", type=positive_int, default=DEFAULT_BATCH_SIZE, metavar="N",
                    help=f"simulations per batched launch (default {DEFAULT_BATCH_SIZE}; larger on "
                         "a GPU); on a Dask cluster, one task each")
-    p.add_argument("--scheduler", type=_scheduler_option, metavar="tcp://HOST:PORT|local:N",
+    p.add_argument("--scheduler", type=scheduler_option, metavar="tcp://HOST:PORT|local:N",
                    help="run the batches on a Dask cluster: " + SCHEDULER_HELP + "; needs pip "
                         "install 'tongue_ti[distributed]'")
     p.add_argument("--fail-on-warning", action="store_true",
@@ -148,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="execute the report notebooks (what 'make report' runs)",
                        description="Execute the report notebooks into HTML pages "
-                       "(tongue_ti.report).")
+                       "(tongue_ti.reports.report).")
     p.add_argument("--out", default="reports", metavar="DIR", help="output folder (default reports)")
     p.add_argument("--only", action="append", metavar="NAME",
                    help="only this report (name or prefix, e.g. fig06); repeatable")
@@ -161,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="List every target's λ per muscle and, unless "
                        "--no-equilibrium, the settled posture's landmarks (dorsum top, tracked "
                        "nodes, penetration, main muscle forces).")
-    _add_model_options(p, sequence=False)
+    add_model_options(p, sequence=False)
     p.add_argument("--no-equilibrium", action="store_true",
                    help="only the λ table (no simulation)")
     p.set_defaults(func=cmd_targets)

@@ -2,18 +2,18 @@
 runs)."""
 from __future__ import annotations
 
-from ..export import MissingDependency
-from .display import Progress, _progress_enabled
-from .outputs import _check_dir_output
+from ..engine.export import MissingDependency
+from .display import Progress, progress_enabled
+from .outputs import check_dir_output
 
 
 def cmd_report(args) -> int:
-    from .. import report
+    from ..reports import report
 
     if args.list:
         return report.main(["--list"])
     report.select_reports(report.REPORTS, args.only)  # a bad --only fails here, before running
-    _check_dir_output(args.out, "--out")
+    check_dir_output(args.out, "--out")
     try:
         import nbformat  # noqa: F401
         import papermill  # noqa: F401
@@ -21,7 +21,7 @@ def cmd_report(args) -> int:
         raise MissingDependency("the reports need the notebook tools: "
                                 "pip install 'tongue_ti[notebooks]'") from None
     chosen = report.select_reports(report.REPORTS, args.only)
-    bar = Progress(len(chosen), "reports", _progress_enabled(args), unit="report")
+    bar = Progress(len(chosen), "reports", progress_enabled(args), unit="report")
     count = {"done": 0}
 
     def on_start(spec):

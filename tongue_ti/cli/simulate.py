@@ -7,19 +7,19 @@ import sys
 import time
 import warnings
 
-from ..config import ConfigError, validate_simulate_kwargs
+from ..engine.config import ConfigError, validate_simulate_kwargs
 from ..errors import QualityWarning
-from ..export import OutputStage
-from ..simulate import SimulationDiverged, SimulationInterrupted
-from .display import Progress, _progress_enabled, _warn, format_summary, run_name
-from .exits import RunFailed, _stop_code, _stop_note
+from ..engine.export import OutputStage
+from ..engine.simulate import SimulationDiverged, SimulationInterrupted
+from .display import Progress, progress_enabled, print_warning, format_summary, run_name
+from .exits import RunFailed, stop_code, stop_note
 from .options import build_config
 from .outputs import (ANIMATION_SUFFIXES, EMA_ROW_BYTES, MAX_OUTPUT_BYTES, PLOT_SUFFIXES,
-                      _check_collisions, _check_dir_output, _check_file_output, _config_header,
-                      _config_path, _effective_config, _partial_path)
+                      check_collisions, check_dir_output, check_file_output, config_header,
+                      config_path, effective_config, partial_path)
 
 
-def _check_ema_size(args, cfg):
+def check_ema_size(args, cfg):
     """--ema-rate needs --csv, and its file must stay under MAX_OUTPUT_BYTES unless
     --allow-large-output (checked before the run)."""
     if args.ema_rate is None:
@@ -40,29 +40,29 @@ def _check_ema_size(args, cfg):
 
 
 def cmd_simulate(args) -> int:
-    from ..export import require_meshio
-    from ..simulate import simulate_batch
+    from ..engine.export import require_meshio
+    from ..engine.simulate import simulate_batch
 
     cfg = build_config(args)
     kwargs = cfg.simulate_kwargs()
     validate_simulate_kwargs(kwargs)
     # outputs are checked before the run, so a bad path costs no simulation
-    out = _check_file_output(args.out, (".npz",), "--out") if args.out else None
-    plot = _check_file_output(args.plot, PLOT_SUFFIXES, "--plot") if args.plot else None
-    anim = _check_file_output(args.animate, ANIMATION_SUFFIXES, "--animate") if args.animate else None
-    csv_dir = _check_dir_output(args.csv, "--csv") if args.csv else None
+    out = check_file_output(args.out, (".npz",), "--out") if args.out else None
+    plot = check_file_output(args.plot, PLOT_SUFFIXES, "--plot") if args.plot else None
+    anim = check_file_output(args.animate, ANIMATION_SUFFIXES, "--animate") if args.animate else None
+    csv_dir = check_dir_output(args.csv, "--csv") if args.csv else None
     vtk = None
     if args.vtk:
         require_meshio()
-        vtk = (_check_file_output(args.vtk, (".xdmf",), "--vtk") if args.vtk.lower().endswith(".xdmf")
-               else _check_dir_output(args.vtk, "--vtk"))
-    _check_ema_size(args, cfg)
+        vtk = (check_file_output(args.vtk, (".xdmf",), "--vtk") if args.vtk.lower().endswith(".xdmf")
+               else check_dir_output(args.vtk, "--vtk"))
+    check_ema_size(args, cfg)
     if args.vtk_every < 1:
         raise ConfigError("--vtk-every must be >= 1")
-    _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk)
+    check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk)
     name = run_name(cfg)
 
-    status = Progress(None, f"simulating [{cfg.sequence}]", _progress_enabled(args))
+    status = Progress(None, f"simulating [{cfg.sequence}]", progress_enabled(args))
     status.update(0)
     t0 = time.perf_counter()
     interrupted = False
@@ -75,10 +75,10 @@ def cmd_simulate(args) -> int:
         if not args.keep_partial or stop.partial[0] is None:
             raise KeyboardInterrupt from None
         result, interrupted = stop.partial[0], True
-        result.stats["failure"] = _stop_note(str(result.stats.get("failure", "")))
-        out, plot, anim = (_partial_path(p) if p else None for p in (out, plot, anim))
+        result.stats["failure"] = stop_note(str(result.stats.get("failure", "")))
+        out, plot, anim = (partial_path(p) if p else None for p in (out, plot, anim))
         if vtk is not None and vtk.suffix.lower() == ".xdmf":
-            vtk = _partial_path(vtk)
+            vtk = partial_path(vtk)
     finally:
         status.clear()
     wall = time.perf_counter() - t0
@@ -91,21 +91,21 @@ def cmd_simulate(args) -> int:
             raise RunFailed(f"{name} failed: {failure.reason}; nothing written: it failed before "
                             "its first record")
         result = failure.partial
-        out, plot, anim = (_partial_path(p) if p else None for p in (out, plot, anim))
+        out, plot, anim = (partial_path(p) if p else None for p in (out, plot, anim))
         if vtk is not None and vtk.suffix.lower() == ".xdmf":
-            vtk = _partial_path(vtk)
+            vtk = partial_path(vtk)
 
-    header = _config_header(args.argv, result.sequence)
+    header = config_header(args.argv, result.sequence)
     if failure is not None:
         header += (f"\nPartial result: the run failed at t = {result.failed_at_ms:.2f} ms "
                    f"({failure.reason})")
     elif interrupted:
         header += f"\nPartial result: {result.stats['failure']}"
-    config_text = _effective_config(result).to_toml(header)
+    config_text = effective_config(result).to_toml(header)
     made = [d for d in (csv_dir, vtk if vtk is not None and vtk.suffix.lower() != ".xdmf" else None)
             if d is not None and not d.exists()]
     try:
-        written, n_vtu = _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk,
+        written, n_vtu = write_simulate_outputs(args, result, config_text, out, csv_dir, vtk,
                                                  plot, anim)
     except BaseException:
         for d in reversed(made):  # folders this run created stay only when filled
@@ -117,7 +117,7 @@ def cmd_simulate(args) -> int:
         print(f"tongue-ti simulate: {name} {result.stats['failure']}; kept the "
               f"{len(result.time_s)} records before it in {files or 'no file (give --out or --csv)'}",
               file=sys.stderr)
-        return _stop_code()
+        return stop_code()
     if failure is not None:
         raise RunFailed(f"{name} failed: {failure.reason}; kept the {len(result.time_s)} records "
                         f"up to the failure in {files or 'no file (give --out or --csv)'}")
@@ -126,15 +126,15 @@ def cmd_simulate(args) -> int:
         if written:
             print("wrote " + files)
     if not result.ok:
-        _warn("simulate", f"{name}: " + "; ".join(result.quality_warnings())
+        print_warning("simulate", f"{name}: " + "; ".join(result.quality_warnings())
               + "; treat the result with care")
     return 0
 
 
-def _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk):
+def check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk):
     """Every file simulate may write (the partial names too, with --keep-partial), checked for
     collisions before the run."""
-    from ..control import parse_sequence
+    from ..model.control import parse_sequence
 
     seq = parse_sequence(cfg.sequence, cfg.k_target).text
     files, folders = [], []
@@ -142,9 +142,9 @@ def _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk):
         def file(option, path, config=True):
             files.append((option, path, False))
             if config:
-                files.append((option, _config_path(path), True))
+                files.append((option, config_path(path), True))
 
-        part = (lambda p: _partial_path(p)) if tag else (lambda p: p)
+        part = (lambda p: partial_path(p)) if tag else (lambda p: p)
         for option, path in (("--out", out), ("--plot", plot), ("--animate", anim)):
             if path is not None:
                 file(option, part(path))
@@ -158,18 +158,18 @@ def _check_simulate_collisions(args, cfg, out, plot, anim, csv_dir, vtk):
     folders += [("--csv", csv_dir)] if csv_dir is not None else []
     if vtk is not None and vtk.suffix.lower() != ".xdmf":
         folders.append(("--vtk", vtk))
-    _check_collisions(files, folders)
+    check_collisions(files, folders)
 
 
-def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, anim):
-    from ..export import write_csv, write_ema_csv, write_vtk, write_xdmf
+def write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, anim):
+    from ..engine.export import write_csv, write_ema_csv, write_vtk, write_xdmf
 
     tag = ".partial" if result.partial else ""
     with OutputStage() as stage:
         configs = []
 
         def beside(path):
-            cpath = _config_path(path)
+            cpath = config_path(path)
             if cpath not in configs:
                 configs.append(cpath)
                 stage.path(cpath).write_text(config_text, encoding="utf-8")
@@ -194,12 +194,12 @@ def _write_simulate_outputs(args, result, config_text, out, csv_dir, vtk, plot, 
                                 stage=stage)
                 beside(pvd)
         if plot:
-            from ..figures import figure_vcv_trajectories
+            from ..reports.figures import figure_vcv_trajectories
 
             figure_vcv_trajectories(result).savefig(stage.path(plot), dpi=120)
             beside(plot)
         if anim:
-            from ..figures import animate_sequence
+            from ..reports.figures import animate_sequence
 
             animate_sequence(result, stage.path(anim))
             beside(anim)

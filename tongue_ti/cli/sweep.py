@@ -8,15 +8,15 @@ import sys
 import time
 from pathlib import Path
 
-from ..config import ConfigError, sweep_runs
-from ..export import MissingDependency, OutputStage, signals_deferred
-from .display import Progress, _progress_enabled, _warn, run_name
-from .exits import RunFailed, _message, _os_text, _stop_code, _stop_word
+from ..engine.config import ConfigError, sweep_runs
+from ..engine.export import MissingDependency, OutputStage, signals_deferred
+from .display import Progress, progress_enabled, print_warning, run_name
+from .exits import RunFailed, error_text, os_text, stop_code, stop_word
 from .options import build_config
-from .outputs import _check_collisions, _check_file_output, _config_header, _config_path, _partial_path
+from .outputs import check_collisions, check_file_output, config_header, config_path, partial_path
 
 
-def _sweep_out(args, cfg) -> Path:
+def sweep_out(args, cfg) -> Path:
     """--out, else the [sweep] out of the --config file (a rerun from a sweep's own config
     writes to the same file), else <seq>_sweep.csv."""
     if args.out:
@@ -26,18 +26,18 @@ def _sweep_out(args, cfg) -> Path:
     return Path(f"{cfg.sequence}_sweep.csv")
 
 
-def _write_sweep(out, rows, sweep_cfg, header):
+def write_sweep(out, rows, sweep_cfg, header):
     """The sweep CSV (run, swept values, status and quality, the summary measures, warning,
     error) and its configuration beside it, moved into place together."""
-    from ..sweep import write_rows
+    from ..studies.sweep import write_rows
 
     with OutputStage() as stage:
         with open(stage.path(out), "w", newline="", encoding="utf-8") as fh:
             write_rows(fh, rows)
-        stage.path(_config_path(out)).write_text(sweep_cfg.to_toml(header), encoding="utf-8")
+        stage.path(config_path(out)).write_text(sweep_cfg.to_toml(header), encoding="utf-8")
 
 
-def _require_distributed():
+def require_distributed():
     try:
         import distributed  # noqa: F401
     except ImportError:
@@ -45,7 +45,7 @@ def _require_distributed():
                                 "pip install 'tongue_ti[distributed]'") from None
 
 
-class _Cluster:
+class Cluster:
     """The Dask client of --scheduler (None without it), closed (and a local cluster shut
     down) on leaving."""
 
@@ -66,7 +66,7 @@ class _Cluster:
                 self.client = Client(self.scheduler)
             except (OSError, TimeoutError) as exc:
                 raise ConfigError(f"cannot reach a Dask scheduler at {self.scheduler} ("
-                                  f"{_message(exc)}); start one with 'dask scheduler', or use "
+                                  f"{error_text(exc)}); start one with 'dask scheduler', or use "
                                   "--scheduler local:N") from None
         return self.client
 
@@ -84,7 +84,7 @@ class _Cluster:
         return f" on the Dask cluster at {self.scheduler}"
 
 
-class _RowJournal:
+class RowJournal:
     """A sweep's finished rows on disk as they come, in ``path`` (NAME.partial.csv) with its
     configuration beside it: a disk that fills up, or a kill, before the end keeps them.  A row
     that brings a new column rewrites the file (atomically); the others are appended.  A write
@@ -96,7 +96,7 @@ class _RowJournal:
         self.rows, self.columns, self.kept, self.error = [], None, 0, None
 
     def add(self, rows):
-        from ..sweep import table_columns, write_rows
+        from ..studies.sweep import table_columns, write_rows
 
         self.rows += rows
         columns = table_columns(self.rows)
@@ -105,7 +105,7 @@ class _RowJournal:
                 with OutputStage() as stage:
                     with open(stage.path(self.path), "w", newline="", encoding="utf-8") as fh:
                         write_rows(fh, self.rows, columns)
-                    stage.path(_config_path(self.path)).write_text(self.config_text,
+                    stage.path(config_path(self.path)).write_text(self.config_text,
                                                                     encoding="utf-8")
                 self.columns = columns
             else:
@@ -125,7 +125,7 @@ class _RowJournal:
         """Delete the journal (the sweep's table is written); one that cannot be deleted only
         stays behind."""
         with signals_deferred():
-            for p in (self.path, _config_path(self.path)):
+            for p in (self.path, config_path(self.path)):
                 try:
                     p.unlink(missing_ok=True)
                 except OSError:
@@ -136,35 +136,35 @@ class _RowJournal:
         if self.kept:
             rows = "row is" if self.kept == 1 else "rows are"
             return (f"the {self.kept} finished {rows} in {self.path} (with "
-                    f"{_config_path(self.path)})")
+                    f"{config_path(self.path)})")
         return "no finished row could be kept"
 
 
 def cmd_sweep(args) -> int:
-    from ..sweep import chunks, iter_chunk_rows, not_run_row
+    from ..studies.sweep import chunks, iter_chunk_rows, not_run_row
 
     cfg = build_config(args)
     if cfg.sequence is None:
         raise ConfigError("no sequence given: e.g. 'tongue-ti sweep aka --param k_back.GGp=-4:4:9'")
     runs = sweep_runs(cfg, list(cfg.sweep) + list(args.param))  # checks every point first
-    out = _sweep_out(args, cfg)
-    _check_file_output(out, (".csv",), "--out")
-    part = _partial_path(out)
-    _check_collisions([("--out", out, False), ("--out", _config_path(out), False),
+    out = sweep_out(args, cfg)
+    check_file_output(out, (".csv",), "--out")
+    part = partial_path(out)
+    check_collisions([("--out", out, False), ("--out", config_path(out), False),
                        ("--out (partial)", part, False),
-                       ("--out (partial)", _config_path(part), False)])
+                       ("--out (partial)", config_path(part), False)])
     if args.scheduler:
-        _require_distributed()
+        require_distributed()
 
     sweep_cfg = cfg.merged(sweep=tuple(args.param), sweep_out=out.name)
-    header = (_config_header(args.argv, cfg.sequence, "sweep")
+    header = (config_header(args.argv, cfg.sequence, "sweep")
               + f"\nThe sweep's base configuration; rows of {out.name} add the swept values.")
-    journal = _RowJournal(part, sweep_cfg.to_toml(
+    journal = RowJournal(part, sweep_cfg.to_toml(
         header + f"\nPartial: the rows of the runs finished so far (of {len(runs)})."))
-    bar = Progress(len(runs), f"sweep [{cfg.sequence}]", _progress_enabled(args), unit="run")
+    bar = Progress(len(runs), f"sweep [{cfg.sequence}]", progress_enabled(args), unit="run")
     done, counts = {}, {"ok": 0, "warning": 0, "failed": 0}
     interrupted = False
-    cluster = _Cluster(args.scheduler)
+    cluster = Cluster(args.scheduler)
     try:
         with cluster as client:
             bar.update(0)
@@ -175,15 +175,15 @@ def cmd_sweep(args) -> int:
                     n = row["run"]
                     who = f"run {n} " + run_name(cfg, runs[n][0])
                     if row["status"] == "failed":
-                        _warn("sweep", f"{who} failed: {row['error']}", bar)
+                        print_warning("sweep", f"{who} failed: {row['error']}", bar)
                     elif row["warning"]:
-                        _warn("sweep", f"{who}: {row['warning']}", bar)
+                        print_warning("sweep", f"{who}: {row['warning']}", bar)
                     counts[row["status"]] += 1
                     done[n] = row
                 had_error = journal.error is not None
                 journal.add(rows)
                 if journal.error is not None and not had_error:
-                    _warn("sweep", f"{_os_text(journal.error)}; the sweep goes on, keeping its "
+                    print_warning("sweep", f"{os_text(journal.error)}; the sweep goes on, keeping its "
                           "rows in memory", bar)
                 bar.update(len(done))
             wall = time.perf_counter() - t0
@@ -193,32 +193,32 @@ def cmd_sweep(args) -> int:
 
     rows = [done.get(n) or not_run_row(n, values, kw) for n, (values, kw) in enumerate(runs)]
     if interrupted:
-        word = _stop_word()
+        word = stop_word()
         if not done:
             print(f"tongue-ti sweep: {word} before the first run finished; no result written",
                   file=sys.stderr)
-            return _stop_code()
+            return stop_code()
         try:
-            _write_sweep(part, rows, sweep_cfg,
+            write_sweep(part, rows, sweep_cfg,
                          header + f"\nPartial: {word} after {len(done)} of {len(runs)} runs.")
         except OSError as exc:
             print(f"tongue-ti sweep: {word} after {len(done)} of {len(runs)} runs; "
-                  f"{_os_text(exc)}; {journal.where()}; {out} is untouched", file=sys.stderr)
-            return _stop_code()
+                  f"{os_text(exc)}; {journal.where()}; {out} is untouched", file=sys.stderr)
+            return stop_code()
         print(f"tongue-ti sweep: {word} after {len(done)} of {len(runs)} runs; wrote the "
-              f"finished rows to {part} (the others marked 'not run') and {_config_path(part)}; "
+              f"finished rows to {part} (the others marked 'not run') and {config_path(part)}; "
               f"{out} is untouched", file=sys.stderr)
-        return _stop_code()
+        return stop_code()
     try:
-        _write_sweep(out, rows, sweep_cfg, header)
+        write_sweep(out, rows, sweep_cfg, header)
     except OSError as exc:  # e.g. the disk filled up: the rows written so far are kept
-        print(f"tongue-ti sweep: error: {_os_text(exc)}; {journal.where()}", file=sys.stderr)
+        print(f"tongue-ti sweep: error: {os_text(exc)}; {journal.where()}", file=sys.stderr)
         return 2
     journal.remove()
     if not args.quiet:
         print(f"{len(rows)} runs ({counts['ok']} ok, {counts['warning']} with warnings, "
               f"{counts['failed']} failed) in {wall:.1f} s{cluster.where()}; wrote {out} and "
-              f"{_config_path(out)}")
+              f"{config_path(out)}")
     bad = counts["warning"] + counts["failed"]
     if args.fail_on_warning and bad:
         raise RunFailed(f"{bad} of {len(rows)} runs failed or gave warnings (--fail-on-warning); "

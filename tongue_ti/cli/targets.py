@@ -2,16 +2,16 @@
 landmarks of its settled posture."""
 from __future__ import annotations
 
-from .display import Progress, _progress_enabled
+from .display import Progress, progress_enabled
 from .options import build_config
 
 
 def cmd_targets(args) -> int:
     import numpy as np
 
-    from ..control import TARGET_NAMES, resolve_targets, target_document
-    from ..model import TongueModel
-    from ..muscles import MUSCLES
+    from ..model.control import TARGET_NAMES, resolve_targets, target_document
+    from ..model.params import TongueModel
+    from ..model.muscles import MUSCLES
 
     cfg = build_config(args)
     model = (cfg.model() or TongueModel.default()).with_params(**cfg.params)
@@ -24,7 +24,7 @@ def cmd_targets(args) -> int:
         print(f"speaker {cfg.speaker}; targets "
               + (f"from {cfg.targets_file}" if cfg.targets_file else
                  "carried over from the shipped ones as fractions of rest λ (a first guess: "
-                 "python -m tongue_ti.calibration --speaker FILE calibrates them)"))
+                 "python -m tongue_ti.studies.calibration --speaker FILE calibrates them)"))
     print("λ (mm) per muscle; * = below the rest λ (recruited)")
     print(f"{'target':<9}" + "".join(f"{m:>9}" for m in MUSCLES) + "   description")
     print(f"{'rest':<9}" + "".join(f"{v:9.2f}" for v in rest))
@@ -42,9 +42,9 @@ def cmd_targets(args) -> int:
     if args.no_equilibrium:
         return 0
 
-    from ..simulate import EQUILIBRIUM_TOL_MM_S, equilibria
+    from ..engine.simulate import EQUILIBRIUM_TOL_MM_S, equilibria
 
-    status = Progress(None, "settling the targets", _progress_enabled(args))
+    status = Progress(None, "settling the targets", progress_enabled(args))
     status.update(0)
     try:
         eqs = equilibria([table[n] for n in names], palate=cfg.palate, model=model, names=names,

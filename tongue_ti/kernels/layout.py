@@ -36,7 +36,7 @@ the kernel bodies name them pack.member, e.g. state.x, mesh.free):
            columns SV_*
 """
 
-N_MUSCLES = 7  # GGp, GGa, HG, STY, SL, IL, VERT (tongue_ti.muscles.MUSCLES); unrolled over
+N_MUSCLES = 7  # GGp, GGa, HG, STY, SL, IL, VERT (tongue_ti.model.muscles.MUSCLES); unrolled over
 
 # scratch slots of w (B, 6, N, 2): CG residual, preconditioned residual, direction, operator
 # times direction, the operator's diagonal (Jacobi), the force

@@ -53,7 +53,7 @@ PARAM_COLUMNS = (
     ("newton_tol_dt_s", layout.P_NEWTON_DT, float),
     ("max_speed_mm_s", layout.P_VMAX, float),
     ("stiffening_exponent", layout.P_EEXP, float),
-    ("time_step", layout.P_POTENTIAL, lambda v: float(v == "incremental_potential")),
+    ("step_solver", layout.P_POTENTIAL, lambda v: float(v == "incremental_potential")),
     ("volumetric_energy", layout.P_VOLUME, lambda v: float(v == "log_barrier")),
 )
 

@@ -1,4 +1,4 @@
-"""Static solve on any quad mesh (used by tongue_ti.fem.static_solve): passive equilibrium by
+"""Static solve on any quad mesh (used by tongue_ti.model.fem.static_solve): passive equilibrium by
 Newton–CG with the time step's operator and preconditioner."""
 
 import numpy as np

@@ -1,0 +1,240 @@
+"""The paper's claims next to the model's measured values (docs/model.md, Measured outcomes).
+
+Notebooks measure claims and write them with :func:`claims_to_json` to
+``<claims_dir>/<report name>.claims.json``; :func:`collect_claims` merges those files into one
+HTML table. A claim is shown as holding only when ``holds is True``; ``None`` means the run did
+not measure it.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+__all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", "collect_claims",
+           "format_claim"]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper and what this run measured.
+
+    Attributes
+    ----------
+    id : str
+        A short unique name ("fig8_iki_backward").
+    section : str
+        Where the paper makes it ("§3.2.1, Fig 8"); a section starting with "beyond the
+        paper" marks a row the paper does not make (:attr:`beyond_paper`).
+    paper_statement : str
+        What the paper says.
+    measured : str
+        What the model gave, with units.
+    tolerance : str
+        How the verdict was judged.
+    holds : bool or None
+        True (measured, holds), False (measured, does not hold), None (not measured).
+    report : str
+        The report that measured it (filled in by :func:`collect_claims` when empty).
+    margin : str
+        How far the deciding measured value lies from its threshold (text with unit; positive
+        on the side of the verdict's "holds").
+    near_edge : bool
+        True when that distance is so small that the verdict could flip with last-bit
+        differences between machines or a tighter solver (:data:`tongue_ti.paper.judges.EDGE_BAND`).
+    """
+
+    id: str
+    section: str
+    paper_statement: str
+    measured: str = ""
+    tolerance: str = ""
+    holds: bool | None = None
+    report: str = ""
+    margin: str = ""
+    near_edge: bool = False
+
+    @property
+    def beyond_paper(self) -> bool:
+        """A row the paper does not make (its ``section`` starts with "beyond the paper", e.g.
+        the SPEECHart speakers): listed apart from the paper's claims."""
+        return self.section.lower().startswith("beyond the paper")
+
+    @property
+    def status(self) -> str:
+        """"holds", "fails" or "not-measured" (only a literal True counts as holding)."""
+        if self.holds is True:
+            return "holds"
+        if self.holds is False:
+            return "fails"
+        return "not-measured"
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Claim":
+        """A Claim from a dict (one entry of a claims file).
+
+        Parameters
+        ----------
+        d : dict
+            The fields; unknown keys are dropped, non-string texts converted, and a ``holds`` that
+            is not a JSON true/false is "not measured".
+
+        Returns
+        -------
+        Claim
+        """
+        names = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in d.items() if k in names}
+        holds = kw.get("holds")
+        # anything but a JSON true/false (a string, a number) is "not measured"
+        kw["holds"] = holds if isinstance(holds, bool) else None
+        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report", "margin"):
+            if k in kw and kw[k] is not None and not isinstance(kw[k], str):
+                kw[k] = str(kw[k])
+        kw["near_edge"] = kw.get("near_edge") is True
+        return cls(**kw)
+
+
+def format_claim(c: "Claim") -> str:
+    """One line for a notebook or a terminal.
+
+    Parameters
+    ----------
+    c : Claim
+        The claim.
+
+    Returns
+    -------
+    str
+        Its status, id, measured value and margin (marked when near the edge).
+    """
+    line = f"{c.status:>12}  {c.id}: {c.measured}"
+    if c.margin:
+        line += f"  [margin {c.margin}" + ("; NEAR THE EDGE" if c.near_edge else "") + "]"
+    return line
+
+
+_LABEL = {"holds": "holds", "fails": "does not hold", "not-measured": "not measured"}
+
+
+def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
+                       subtitle: str = "", back_link: str | None = "index.html") -> Path:
+    """Write a self-contained HTML table of claims.
+
+    Rows are green (holds), red (does not hold) or grey (not measured); the page is the
+    template ``tongue_ti/templates/claims.html.j2``.  Rows beyond the paper
+    (:attr:`Claim.beyond_paper`) come in a table of their own after the paper's, with their
+    own counts.
+
+    Parameters
+    ----------
+    claims : iterable of Claim or dict
+        The rows.
+    path : str or pathlib.Path
+        The page (its folder is created).
+    title, subtitle : str
+        The page's headings.
+    back_link : str or None
+        The link back to the index ("index.html"; None for none).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    from ..templating import render
+
+    claims = [c if isinstance(c, Claim) else Claim.from_dict(c) for c in claims]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    paper_claims = [c for c in claims if not c.beyond_paper]
+    beyond = [c for c in claims if c.beyond_paper]
+    doc = render("claims.html.j2", claims=paper_claims, beyond=beyond, title=title,
+                 subtitle=subtitle, back_link=back_link, labels=_LABEL,
+                 counts={k: sum(c.status == k for c in paper_claims) for k in _LABEL},
+                 beyond_counts={k: sum(c.status == k for c in beyond) for k in _LABEL},
+                 n_edge=sum(c.near_edge for c in paper_claims),
+                 now=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
+    path.write_text(doc, encoding="utf-8")
+    return path
+
+
+def claims_to_json(claims, path) -> Path:
+    """Write claims as JSON, ``{"claims": [...]}``.
+
+    Parameters
+    ----------
+    claims : iterable of Claim or dict
+        The claims.
+    path : str or pathlib.Path
+        The file (its folder is created); a notebook writes
+        ``<claims_dir>/<report name>.claims.json``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    items = [asdict(c if isinstance(c, Claim) else Claim.from_dict(c)) for c in claims]
+    path.write_text(json.dumps({"claims": items}, indent=1, ensure_ascii=False), encoding="utf-8")
+    return path
+
+
+def claims_from_json(path) -> list[Claim]:
+    """Read a file written by :func:`claims_to_json` (a bare JSON list is accepted too).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    list of Claim
+    """
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(data, dict):
+        data = data.get("claims", [])
+    return [Claim.from_dict(d) for d in data]
+
+
+def collect_claims(json_dir, out_path=None, title: str = "Paper claims vs. model",
+                   subtitle: str = "") -> Path | None:
+    """Merge the claims files of a folder into one HTML page.
+
+    Parameters
+    ----------
+    json_dir : str or pathlib.Path
+        The folder of ``*.claims.json`` files (read sorted by name; a file that cannot be read
+        becomes a row saying so).
+    out_path : str or pathlib.Path, optional
+        The page (default ``json_dir/../claims.html``).
+    title, subtitle : str
+        The page's headings.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The page, or None when there is no claims file (then no page is written).
+    """
+    json_dir = Path(json_dir)
+    files = sorted(json_dir.glob("*.claims.json")) if json_dir.is_dir() else []
+    if not files:
+        return None
+    claims: list[Claim] = []
+    for f in files:
+        source = f.name[: -len(".claims.json")]
+        try:
+            found = claims_from_json(f)
+        except (ValueError, TypeError, OSError) as exc:  # a broken file is shown, not fatal
+            found = [Claim(id=f"{source}: unreadable", section="", report=source,
+                           paper_statement=f"{f.name} could not be read: {exc}")]
+        for c in found:
+            if not c.report:
+                c = Claim(**{**asdict(c), "report": source})
+            claims.append(c)
+    out_path = Path(out_path) if out_path is not None else json_dir.parent / "claims.html"
+    return render_claims_html(claims, out_path, title=title, subtitle=subtitle)

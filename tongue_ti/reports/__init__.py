@@ -1,0 +1,2 @@
+"""Figures (matplotlib) and the report pages (parameterized notebooks rendered to HTML).
+"""

@@ -1,0 +1,3 @@
+"""Studies over many runs: sweeps (Dask), stability maps, sensitivity, speakers and the
+calibration of the targets.
+"""
