@@ -6,7 +6,6 @@ equilibrium lies beyond it.  A sequence ``"aka"`` is V1, [k], V2; λ moves at co
 between targets, all muscles synchronously, with Table I's timing.
 """
 from __future__ import annotations
-from ..runtime import DATA_DIR
 
 import json
 from collections.abc import Mapping
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, InputTypeError, UnknownNameError, check_real, distinct_format
+from ..runtime import DATA_DIR
 from .muscles import MUSCLES
 
 TARGETS_PATH = DATA_DIR / "targets.json"

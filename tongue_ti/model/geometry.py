@@ -17,12 +17,12 @@ here, so ``tongue_ti.model.geometry.Mesh`` and the rest keep working:
 * :mod:`tongue_ti.model.curves`: the splines and polyline helpers both generators use.
 """
 from __future__ import annotations
-from ..runtime import DATA_DIR
 
 import json
 from dataclasses import fields
 from pathlib import Path
 
+from ..runtime import DATA_DIR
 from .curves import curve_y_above, signed_area, polygon_area_mm2  # noqa: F401  (re-exported)
 from .geometry_params import LANDMARKS_MM, N_COLUMNS, N_ROWS, GeometryParams  # noqa: F401
 from .mesh import (GAUSS_POINTS_2X2, Mesh, dorsal_contour, element_aspect_ratios,  # noqa: F401

@@ -16,7 +16,6 @@ Units: lengths mm, forces N, time s.  This module is NumPy only; ``to_kernel_arr
 layout to the Taichi step.
 """
 from __future__ import annotations
-from ..runtime import DATA_DIR
 
 import json
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kernels.layout import SEG_EPS_MM
+from ..runtime import DATA_DIR
 
 MUSCLES = ("GGp", "GGa", "HG", "STY", "SL", "IL", "VERT")
 MUSCLE_NAMES = {

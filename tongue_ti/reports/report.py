@@ -14,7 +14,6 @@ there with :func:`tongue_ti.paper.claims.claims_to_json`), ``report_name`` and, 
 ``quick=True`` plus the spec's ``quick_parameters``.
 """
 from __future__ import annotations
-from ..runtime import PACKAGE_DIR
 
 import argparse
 import base64
@@ -28,6 +27,8 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
+
+from ..runtime import PACKAGE_DIR
 
 __all__ = ["ReportSpec", "ReportResult", "RunSummary", "REPORTS", "NOTEBOOKS_DIR",
            "select_reports", "build_reports", "run_reports", "main"]

@@ -19,7 +19,6 @@ Calibrated targets are cached (``$XDG_CACHE_HOME/tongue_ti/speaker_targets``), k
 speaker file's bytes and the calibration's sources, so a report rerun reuses them.
 """
 from __future__ import annotations
-from ..runtime import PACKAGE_DIR
 
 import hashlib
 import json
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.muscles import MUSCLES
+from ..runtime import PACKAGE_DIR
 
 __all__ = ["SPEAKER_DIR_ENV", "SEQUENCES", "MAIN_FORCES", "speaker_dir", "speaker_files",
            "speaker_targets", "closure_place", "sequence_row", "run_model", "spread",
