@@ -8,7 +8,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "tongue_ti"
 # the layers from the bottom up; a module may import its own layer and those below it
 LAYERS = ("base", "kernels", "model", "engine", "paper", "studies", "reports", "cli")
-BASE_MODULES = {"errors", "runtime", "templating", "_moved"}
+BASE_MODULES = {"errors", "runtime", "templating", "version", "_moved"}
 MAX_MODULE_LINES = 700
 MAX_FUNCTION_LINES = 200
 
@@ -78,9 +78,7 @@ def test_imports_go_down_the_layers(path, module, is_package):
         return
     bad = []
     for line, target, _ in imports(path, module, is_package):
-        if target == "tongue_ti":  # `from tongue_ti import __version__` and the like
-            continue
-        t = layer_of(target)
+        t = layer_of(target)  # the face too: `from tongue_ti import x` runs back up
         if t == "face" or LAYERS.index(t) > LAYERS.index(own):
             bad.append(f"line {line}: {target} ({t})")
     assert not bad, f"{module} ({own}) imports a higher layer: {bad}"

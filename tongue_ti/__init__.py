@@ -65,7 +65,7 @@ from .engine.simulate import (Equilibrium, RunSpec, SimulationDiverged, Simulati
                               Simulator, equilibrium, simulate, simulate_batch)
 from .studies.sweep import sweep  # the function; the module is tongue_ti.studies.sweep
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402
 
 __all__ = ["ModelParams", "TongueModel", "SimulationResult", "Simulator", "SimulationDiverged",
            "SimulationInterrupted", "Equilibrium", "RunSpec", "Timing", "equilibrium", "init",

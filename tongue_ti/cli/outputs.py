@@ -76,7 +76,7 @@ def check_collisions(files, folders=()):
 
 
 def config_header(argv, sequence, command="simulate"):
-    from .. import __version__
+    from ..version import __version__
 
     cmd = "tongue-ti " + " ".join(argv) if argv is not None else "tongue-ti"
     return (f"Effective configuration of a tongue_ti {__version__} run of [{sequence}].\n"

@@ -97,7 +97,7 @@ def scheduler_option(text):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
+    from ..version import __version__
 
     ap = Parser(prog="tongue-ti", description="2D finite-element tongue model (Perrier et al.): "
                  "simulate V1-[k]-V2 sequences, sweep parameters, render the reports.")

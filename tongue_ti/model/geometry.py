@@ -64,7 +64,7 @@ def default_geometry_path() -> Path:
 
 def _package_version() -> str:
     try:
-        from .. import __version__  # noqa: PLC0415 (import at call time: no import cycle)
+        from ..version import __version__  # noqa: PLC0415 (import at call time: no import cycle)
 
         return str(__version__)
     except Exception:  # pragma: no cover

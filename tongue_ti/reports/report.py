@@ -415,7 +415,7 @@ def write_index(out_dir: Path, cards: Sequence[ReportResult], quick: bool,
     pathlib.Path
         The page.
     """
-    from .. import __version__
+    from ..version import __version__
     from ..templating import render
 
     out_dir = Path(out_dir)
@@ -437,7 +437,7 @@ def _load_manifest(out_dir: Path) -> list[ReportResult]:
 
 
 def _write_manifest(out_dir: Path, cards: Sequence[ReportResult], quick: bool) -> None:
-    from .. import __version__
+    from ..version import __version__
 
     data = {"version": __version__, "quick": quick,
             "generated": _dt.datetime.now().isoformat(timespec="seconds"),
@@ -562,7 +562,7 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
     cards.sort(key=lambda r: order.index(r.name) if r.name in order else len(order))
 
     from ..paper.claims import collect_claims
-    from .. import __version__
+    from ..version import __version__
 
     claims_path = out_dir / "claims.html"
     try:
