@@ -6,6 +6,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from tongue_ti import paper
+from tongue_ti.paper import judges_mechanics, judges_verdicts
 
 from tongue_ti.reports import figures
 from tongue_ti.paper.claims import Claim
@@ -276,7 +277,7 @@ def test_moduli_claim_judges_the_muscles_at_speech_forces():
         return r
 
     def moduli_claim(r):
-        return {c.id: c for c in paper.claims_forces({"aka": r}, model)}["moduli_main_muscles"]
+        return {c.id: c for c in judges_mechanics.claims_forces({"aka": r}, model)}["moduli_main_muscles"]
 
     forces = {"GGa": 0.1, "HG": 0.2, "GGp": 1.0, "STY": 0.7}  # shared elements: the last wins
     ok = run(forces, {"GGp": 57e3, "STY": 56e3, "GGa": 30e3, "HG": 45e3})
@@ -293,17 +294,17 @@ def _margin_value(claim):
 
 def test_margin_rule():
     # holds: the smallest distance; near the edge when any distance is within the band
-    m = paper.margin_of([("a", 0.5, "mm"), ("b", 0.004, "mm")])
+    m = judges_verdicts.margin_of([("a", 0.5, "mm"), ("b", 0.004, "mm")])
     assert m["margin"].startswith("+0.004 mm (b)") and m["near_edge"] is True
-    assert paper.margin_of([("a", 0.5, "mm"), ("b", 0.3, "mm²")])["near_edge"] is False
+    assert judges_verdicts.margin_of([("a", 0.5, "mm"), ("b", 0.3, "mm²")])["near_edge"] is False
     # fails: the worst broken condition; near the edge only if every broken one is within it
-    m = paper.margin_of([("a", -0.004, "mm"), ("b", 2.0, "mm")])
+    m = judges_verdicts.margin_of([("a", -0.004, "mm"), ("b", 2.0, "mm")])
     assert m["margin"].startswith("-0.004 mm (a)") and m["near_edge"] is True
-    m = paper.margin_of([("a", -0.004, "mm"), ("b", -0.3, "mm")])
+    m = judges_verdicts.margin_of([("a", -0.004, "mm"), ("b", -0.3, "mm")])
     assert m["margin"].startswith("-0.30 mm (b)") and m["near_edge"] is False
     # the closest condition is chosen relative to its unit's band (0.04 mm² < 0.05, 0.02 mm > 0.01)
-    assert "(area)" in paper.margin_of([("slide", 0.02, "mm"), ("area", 0.04, "mm²")])["margin"]
-    assert paper.margin_of([("x", float("nan"), "mm")]) == {}
+    assert "(area)" in judges_verdicts.margin_of([("slide", 0.02, "mm"), ("area", 0.04, "mm²")])["margin"]
+    assert judges_verdicts.margin_of([("x", float("nan"), "mm")]) == {}
 
 
 def test_every_judged_claim_has_a_margin_of_its_verdicts_sign():

@@ -71,9 +71,19 @@ class Cluster:
         return self.client
 
     def __exit__(self, *exc):
-        for thing in (self.client, self.cluster):
-            if thing is not None:
-                thing.close()
+        import logging
+
+        # the sweep is written by now: on a loaded machine a local worker may take longer than
+        # the nanny's few seconds to exit, and its "still alive ..., killing" is no news
+        nanny = logging.getLogger("distributed.nanny")
+        level = nanny.level
+        nanny.setLevel(logging.ERROR)
+        try:
+            for thing in (self.client, self.cluster):
+                if thing is not None:
+                    thing.close()
+        finally:
+            nanny.setLevel(level)
         return False
 
     def where(self) -> str:
