@@ -51,6 +51,9 @@ geometry puts IL's origin at the front of the hyoid (88, 54), 1 mm behind its fr
 and HG's at (97, 55), a little behind the middle of its 18 mm upper surface; the three SPEECHart
 hyoid points run front (A) to back (C), 9.8 mm apart, so A is the front one and B the middle.
 
+Utterance plans and result files (:class:`UtterancePlan`, :func:`read_utterance`) are in
+:mod:`tongue_ti.model.speechart_utterance`, re-exported here.
+
 NumPy and the standard library only: no Taichi.
 """
 from __future__ import annotations
@@ -63,9 +66,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+# SPEECHart's utterance plans and result files (issue 29), kept in their own module
+from .speechart_utterance import (PROJECT_MUSCLE, SPEECHART_MUSCLES, Utterance,  # noqa: F401
+                                  UtterancePlan, read_utterance)
 
 __all__ = ["SpeechartError", "SpeechartSpeaker", "load_speechart", "read_speechart",
-           "speaker_facts", "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS"]
+           "speaker_facts", "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS",
+           "UtterancePlan", "Utterance", "read_utterance", "SPEECHART_MUSCLES", "PROJECT_MUSCLE"]
 
 N_FIBRES = 17
 N_SAMPLES = 13
