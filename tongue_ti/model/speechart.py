@@ -71,7 +71,7 @@ from .speechart_utterance import (PROJECT_MUSCLE, SPEECHART_MUSCLES, Utterance, 
                                   UtterancePlan, read_utterance)
 
 __all__ = ["SpeechartError", "SpeechartSpeaker", "load_speechart", "read_speechart",
-           "speaker_facts", "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS",
+           "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS",
            "UtterancePlan", "Utterance", "read_utterance", "SPEECHART_MUSCLES", "PROJECT_MUSCLE"]
 
 N_FIBRES = 17
@@ -360,40 +360,8 @@ def read_speechart(path) -> SpeechartSpeaker:
                             vocal_tract=vocal_tract, bony_points=bony)
 
 
-def _length(poly) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1)))
-
-
 def load_speechart(path):
     """(Mesh, VocalTract, bony points) of a SPEECHart speaker file; see the module docstring
     for how each is made and :func:`read_speechart` for the checks."""
     sp = read_speechart(path)
     return sp.mesh, sp.vocal_tract, sp.bony_points
-
-
-def speaker_facts(path, inertia_width_mm: float = 35.0, density_kg_m3: float = 1040.0) -> dict:
-    """Measures of one speaker's rest geometry: midsagittal area (mm²), mass (g) at the given
-    inertia width, the worst element quality at rest (the smallest det J over the largest
-    within an element, 2×2 Gauss points; 1 for a parallelogram) and where, the smallest det J
-    (mm²), the palate's length (mm) and the junction ``hard_palate[-1]`` with its distance to
-    ``xyPNS``."""
-    from .geometry import gauss_point_jacobians, tongue_area_mm2
-
-    sp = read_speechart(path)
-    mesh, vt = sp.mesh, sp.vocal_tract
-    area = tongue_area_mm2(mesh.nodes, mesh)
-    det = gauss_point_jacobians(mesh.nodes, mesh.quads)
-    q = det.min(axis=1) / det.max(axis=1)
-    e = int(np.argmin(q))
-    junction = np.asarray(vt.hard_palate[-1], float)
-    return {
-        "speaker": sp.name, "area_mm2": area,
-        "mass_g": area * inertia_width_mm * density_kg_m3 * 1e-6,
-        "worst_jacobian_ratio": float(q[e]),
-        "worst_element": divmod(e, mesh.n_rows - 1),
-        "min_det_j_mm2": float(det.min()),
-        "palate_length_mm": _length(vt.palate),
-        "hard_palate_length_mm": _length(vt.hard_palate),
-        "junction_mm": tuple(float(v) for v in junction),
-        "junction_to_pns_mm": float(np.linalg.norm(junction - sp.landmarks["xyPNS"])),
-    }

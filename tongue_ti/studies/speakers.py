@@ -33,7 +33,8 @@ from ..runtime import PACKAGE_DIR
 
 __all__ = ["SPEAKER_DIR_ENV", "SEQUENCES", "MAIN_FORCES", "speaker_dir", "speaker_files",
            "speaker_targets", "closure_place", "sequence_row", "run_model", "spread",
-           "speaker_claims", "table_columns", "write_rows", "read_rows", "table_html"]
+           "speaker_claims", "table_columns", "write_rows", "read_rows", "table_html",
+           "speaker_facts"]
 
 SPEAKER_DIR_ENV = "TONGUE_TI_SPEECHART"
 SEQUENCES = ("aka", "uku", "iki", "ika")  # Figures 6-9
@@ -654,3 +655,53 @@ def table_text(rows, sequences=SEQUENCES) -> str:
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _polyline_length_mm(poly) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(np.asarray(poly, float), axis=0), axis=1)))
+
+
+def speaker_facts(path, params=None) -> dict:
+    """Measures of one speaker's rest geometry.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A SPEECHart ``*_model.xml`` file.
+    params : ModelParams, optional
+        The tissue's density and inertia width for the mass (default the model's).
+
+    Returns
+    -------
+    dict
+        ``area_mm2`` (midsagittal), ``mass_g`` (the simulator's lumped mass, the area ×
+        inertia width × density), ``worst_jacobian_ratio`` (the smallest det J over the largest
+        within an element, 2×2 Gauss points; 1 for a parallelogram) and ``worst_element``
+        (column, row), ``min_det_j_mm2``, ``palate_length_mm``, ``hard_palate_length_mm``, the
+        ``junction_mm`` ``hard_palate[-1]`` and its distance to ``xyPNS``.
+    """
+    from ..kernels.problem import prepare_mesh
+    from ..model.geometry import gauss_point_jacobians, tongue_area_mm2
+    from ..model.params import ModelParams
+    from ..model.speechart import read_speechart
+
+    p = params if params is not None else ModelParams()
+    sp = read_speechart(path)
+    mesh, vt = sp.mesh, sp.vocal_tract
+    det = gauss_point_jacobians(mesh.nodes, mesh.quads)
+    q = det.min(axis=1) / det.max(axis=1)
+    e = int(np.argmin(q))
+    mass = prepare_mesh(mesh.nodes, mesh.quads, p.nu, p.thickness_mm,
+                        density_kg_m3=p.density_kg_m3, inertia_width_mm=p.inertia_width_mm).mass
+    junction = np.asarray(vt.hard_palate[-1], float)
+    return {
+        "speaker": sp.name, "area_mm2": tongue_area_mm2(mesh.nodes, mesh),
+        "mass_g": float(mass.sum()) * 1e6,  # N·s²/mm → g
+        "worst_jacobian_ratio": float(q[e]),
+        "worst_element": divmod(e, mesh.n_rows - 1),
+        "min_det_j_mm2": float(det.min()),
+        "palate_length_mm": _polyline_length_mm(vt.palate),
+        "hard_palate_length_mm": _polyline_length_mm(vt.hard_palate),
+        "junction_mm": tuple(float(v) for v in junction),
+        "junction_to_pns_mm": float(np.linalg.norm(junction - sp.landmarks["xyPNS"])),
+    }
