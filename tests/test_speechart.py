@@ -16,7 +16,7 @@ from tongue_ti.model import geometry
 from tongue_ti.errors import InputError
 from tongue_ti.model.muscles import MUSCLES
 from tongue_ti.model.speechart import SpeechartError, load_speechart, read_speechart
-from tongue_ti.studies.speakers import speaker_facts
+from tongue_ti.studies.speaker_files import speaker_facts
 
 SPEAKER_DIR = Path(__file__).resolve().parents[2] / "shared" / "speechart"
 SPEAKERS = ("av", "cs", "f1", "m1", "ypm")
