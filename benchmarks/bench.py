@@ -443,6 +443,27 @@ def first_call(arch, cache_home):
     return res
 
 
+def first_calls(arch, n_cold, n_warm):
+    """(d): ``n_cold`` fresh processes each with an empty cache folder, then ``n_warm`` more in
+    the last one's folder (its kernels and [a] equilibrium cached).  Returns (cold, warm): each
+    the median of its runs' times (``total_s``: import + the first simulate, inside the
+    process; ``import_s``; ``process_wall_s``: the whole process from outside) and ``runs``,
+    every run's own."""
+    def median_of(runs):
+        out = {k: statistics.median(r[k] for r in runs)
+               for k in ("total_s", "import_s", "process_wall_s")}
+        out.update(steps=runs[-1]["steps"], runs=runs)
+        return out
+
+    colds, warms = [], []
+    for i in range(n_cold):
+        with tempfile.TemporaryDirectory(prefix="tongue_ti_bench_cache_") as tmp:
+            colds.append(first_call(arch, tmp))
+            if i == n_cold - 1:
+                warms = [first_call(arch, tmp) for _ in range(n_warm)]
+    return median_of(colds), median_of(warms)
+
+
 def passive_case(prob, model, n_steps, dt, repeats, log, label):
     """(c) for one load: every tongue_ti and SciPy variant, warm-up + ``repeats`` timed runs,
     trajectories compared with SciPy's splu-once."""
@@ -569,12 +590,11 @@ def run_benchmark(args):
     # ---- (d) first call ---------------------------------------------------------------------
     if not args.no_first_call:
         log("(d) first call in a fresh process: empty, then warm Taichi offline cache ...", flush=True)
-        with tempfile.TemporaryDirectory(prefix="tongue_ti_bench_cache_") as tmp:
-            cold = first_call(args.arch, tmp)
-            warm_c = first_call(args.arch, tmp)
+        cold, warm_c = first_calls(args.arch, 1 if quick else 3, 1 if quick else 5)
         results["first_call"] = dict(cold=cold, warm=warm_c,
                                      note="cold: compiles the kernels and settles the [a] "
-                                          "equilibrium; warm: loads both from the caches")
+                                          "equilibrium; warm: loads both from the caches; "
+                                          "medians of fresh processes")
     return results
 
 
@@ -631,8 +651,10 @@ def format_table(res):
                 run["max_node_diff_vs_splu_once_mm"], stepping_s=run["solve_s"])
     if "first_call" in res:
         fc = res["first_call"]
-        row("(d) fresh process, empty Taichi cache: import+simulate", fc["cold"]["total_s"], None, None)
-        row("    fresh process, warm Taichi cache: import+simulate", fc["warm"]["total_s"], None, None)
+        row(f"(d) fresh process, empty cache: import+simulate, {len(fc['cold'].get('runs', [1]))} runs",
+            fc["cold"]["total_s"], None, None)
+        row(f"    fresh process, warm cache: import+simulate, {len(fc['warm'].get('runs', [1]))} runs",
+            fc["warm"]["total_s"], None, None)
     lines.append("")
     lines.append(f"{n_steps} steps of dt = {1e3 * res['passive']['gravity']['dt_s']:g} ms = {1e3 * sim_s:.0f} ms simulated; "
                  "wall s = median of the timed runs after a warm-up.")

@@ -7,6 +7,7 @@ different settings it raises, because restarting Taichi invalidates every live f
 """
 from __future__ import annotations
 
+import ast
 import contextlib
 import io
 import os
@@ -64,6 +65,108 @@ def clear_stale_cache_lock(path, max_age_s=STALE_CACHE_LOCK_S) -> bool:
     return False
 
 
+# Taichi's own functions that init() replaced with faster ones of the same result (tests).
+TAICHI_ORIGINALS: dict = {}
+
+
+def _line_pairs(code, hint):
+    """The source line and its marker line as Taichi 1.7 prints them in an error message, without
+    its wrapping at 80 columns (textwrap: the formatting's whole cost)."""
+    code = code.rstrip()
+    if not code.strip():
+        return "\n\n"
+    hint = hint.rstrip()
+    return code + "\n" + hint + "\n" if hint else ""
+
+
+def _source_position(ctx, node):
+    """Taichi 1.7's ``ASTTransformerContext.get_pos_info``: the node's file, line and function,
+    then its source lines with ``^`` under the node."""
+    msg = f'File "{ctx.file}", line {node.lineno + ctx.lineno_offset}, in {ctx.func.func.__name__}:\n'
+    col_offset = ctx.indent + node.col_offset
+    end_col_offset = ctx.indent + node.end_col_offset
+    src = ctx.src
+    if node.lineno == node.end_lineno:
+        return msg + _line_pairs(src[node.lineno - 1],
+                                 " " * col_offset + "^" * (end_col_offset - col_offset))
+    if isinstance(node, (ast.For, ast.While, ast.FunctionDef, ast.If)):
+        end_lineno = max(node.body[0].lineno - 1, node.lineno)
+    else:
+        end_lineno = node.end_lineno
+    for i in range(node.lineno - 1, end_lineno):
+        line = src[i]
+        last = len(line)
+        while last > 0 and (line[last - 1].isspace() or not line[last - 1].isprintable()):
+            last -= 1
+        first = 0
+        while first < len(line) and (line[first].isspace() or not line[first].isprintable()):
+            first += 1
+        if i == node.lineno - 1:
+            hint = " " * col_offset + "^" * (last - col_offset)
+        elif i == node.end_lineno - 1:
+            hint = " " * first + "^" * (end_col_offset - first)
+        elif first < last:
+            hint = " " * first + "^" * (last - first)
+        else:
+            hint = ""
+        msg += _line_pairs(line, hint)
+    return msg
+
+
+def _cheap_source_positions():
+    """Make Taichi's front end format source positions cheaply.
+
+    Taichi 1.7's AST transformer formats the position of every node it visits (file, line, and
+    the source line with a ``^^^`` marker under the node, both wrapped at 80 columns by
+    ``textwrap``) for its error messages, eagerly: 40,000 times for the fused step kernel —
+    about half of the front end's time in a warm start.  :func:`_source_position` gives the
+    same text without the wrapping (a long line stays one line).  The text is no part of the
+    offline cache's key (only of error messages), so the compiled kernels are the same.  A
+    Taichi without that method is left as it is."""
+    try:
+        from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+    except ImportError:  # pragma: no cover - another Taichi
+        return
+    current = getattr(ASTTransformerContext, "get_pos_info", None)
+    if current is None or current is _source_position:
+        return
+    TAICHI_ORIGINALS["get_pos_info"] = current
+    ASTTransformerContext.get_pos_info = _source_position
+
+
+def _memoized_source_lines():
+    """Make Taichi read each Taichi function's source once a process.
+
+    Taichi 1.7 reads a ``@ti.func``'s source again (``inspect.getsourcelines``: the module's
+    lines searched for the block) at every call site it inlines, 188 times for the fused step
+    kernel.  The source of a loaded function does not change, so the first answer serves."""
+    try:
+        from taichi.lang import kernel_impl
+    except ImportError:  # pragma: no cover - another Taichi
+        return
+    original = getattr(kernel_impl, "getsourcelines", None)
+    if original is None or getattr(original, "_tongue_ti_memo", False):
+        return
+    TAICHI_ORIGINALS["getsourcelines"] = original
+    import weakref
+
+    memo = weakref.WeakKeyDictionary()
+
+    def getsourcelines(obj):
+        try:
+            lines, start = memo[obj]
+        except (KeyError, TypeError):
+            lines, start = original(obj)
+            try:
+                memo[obj] = (list(lines), start)
+            except TypeError:  # pragma: no cover - not weakly referable
+                pass
+        return list(lines), start
+
+    getsourcelines._tongue_ti_memo = True
+    kernel_impl.getsourcelines = getsourcelines
+
+
 def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, **kwargs):
     """Start Taichi for tongue_ti, in float64, its banners silenced.
 
@@ -119,6 +222,8 @@ def init(arch: str = "cpu", *, debug: bool = False, offline_cache: bool = True, 
     # the ≈ 39 s that compiling the fused step kernel costs, and LLVM -O3 does the same work
     # afterwards: without it the kernel compiles in ≈ 4 s and runs as fast (benchmarks (a), (b)).
     extra.setdefault("advanced_optimization", False)
+    _cheap_source_positions()
+    _memoized_source_lines()
     with contextlib.redirect_stdout(io.StringIO()):
         ti.init(arch=ti_arch, default_fp=ti.f64, default_ip=ti.i32, debug=debug,
                 offline_cache=offline_cache, offline_cache_file_path=str(path), **extra)
