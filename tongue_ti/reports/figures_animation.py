@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figures_draw import TRACKED_COLOURS, model_or_default, draw_contour, draw_vocal_tract, set_sagittal_axes
+from matplotlib.lines import Line2D
+
+from .figures_draw import TRACKED_COLOURS, model_or_default, draw_vocal_tract, set_sagittal_axes
+from .figures_paths import (FIG_DPI, TONGUE_EDGE, TONGUE_FILL, draw_tongue, legend_below,
+                            palate_handles)
 from ..model.mesh import outline
 
 __all__ = ["sequence_animation", "sequence_animation_html", "offline_player_html",
@@ -18,31 +22,40 @@ def sequence_animation(result, model=None, *, max_frames=60, interval_ms=80, vie
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from matplotlib.patches import Polygon
+
     model = model_or_default(model)
     T = len(result.time_s)
     frames = np.unique(np.linspace(0, T - 1, max(2, min(max_frames, T))).round().astype(int))
-    fig = Figure(figsize=(5.0, 4.2), dpi=72)
+    # the size and resolution of the static trajectory figures (>= 900 px wide)
+    fig = Figure(figsize=(6.4, 5.6), dpi=FIG_DPI, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     draw_vocal_tract(ax, model.vocal_tract, palate=result.palate)
-    draw_contour(ax, result.nodes_mm[0], model.mesh, color="0.6", ls=":", lw=1.0)
-    (contour,) = ax.plot([], [], color="#c0392b", lw=1.8)
+    draw_tongue(ax, result.nodes_mm[0], model.mesh, fill=False, colour="0.55", ls=":", lw=1.0)
+    xy0 = outline(result.nodes_mm[0], model.mesh)
+    body = Polygon(xy0, closed=True, fc=TONGUE_FILL, ec=TONGUE_EDGE, lw=1.8, alpha=0.8, zorder=2)
+    ax.add_patch(body)
     p = result.tracked_path_mm()
-    trails = [ax.plot([], [], "-", color=TRACKED_COLOURS[j], lw=1.2)[0] for j in range(p.shape[1])]
-    heads = [ax.plot([], [], "o", color=TRACKED_COLOURS[j], ms=4)[0] for j in range(p.shape[1])]
-    label = ax.text(0.98, 0.97, "", transform=ax.transAxes, ha="right", va="top", fontsize=9)
+    trails = [ax.plot([], [], "-", color=TRACKED_COLOURS[j], lw=1.6, zorder=4)[0]
+              for j in range(p.shape[1])]
+    heads = [ax.plot([], [], "o", color=TRACKED_COLOURS[j], mec="k", mew=0.6, ms=6, zorder=5)[0]
+             for j in range(p.shape[1])]
+    label = ax.text(0.98, 0.97, "", transform=ax.transAxes, ha="right", va="top", fontsize=10,
+                    bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="0.7", lw=0.6))
     set_sagittal_axes(ax, **(view or dict(xlim=(40, 135), ylim=(50, 130))))
+    legend_below(fig, [Line2D([], [], color=c, lw=2, label=f"node {j + 1}")
+                       for j, c in enumerate(TRACKED_COLOURS)] + palate_handles(), ncol=3)
     contact = result.in_contact
 
     def update(i):
-        xy = outline(result.nodes_mm[i], model.mesh)
-        contour.set_data(xy[:, 0], xy[:, 1])
+        body.set_xy(outline(result.nodes_mm[i], model.mesh))
         for j in range(p.shape[1]):
             trails[j].set_data(p[: i + 1, j, 0], p[: i + 1, j, 1])
             heads[j].set_data([p[i, j, 0]], [p[i, j, 1]])
         label.set_text(f"[{result.sequence}] t = {1e3 * result.time_s[i]:.0f} ms"
                        + ("  contact" if contact[i] else ""))
-        return [contour, label, *trails, *heads]
+        return [body, label, *trails, *heads]
 
     anim = FuncAnimation(fig, update, frames=list(frames), interval=interval_ms, blit=False)
     return anim, fig
@@ -55,8 +68,20 @@ def sequence_animation_html(result, model=None, *, max_frames=60, interval_ms=80
 
     anim, _ = sequence_animation(result, model, max_frames=max_frames, interval_ms=interval_ms,
                                  view=view)
-    with matplotlib.rc_context({"animation.frame_format": "jpeg"}):  # ~5x smaller than PNG
-        return offline_player_html(anim.to_jshtml(default_mode="once"))
+    import tempfile
+    from pathlib import Path
+
+    from matplotlib.animation import HTMLWriter
+
+    # JPEG frames (~5x smaller than PNG) at quality 60: the frames are as large as the static
+    # figures, and the page stays a few MB
+    with matplotlib.rc_context({"animation.frame_format": "jpeg"}), \
+            tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp, "animation.html")
+        anim.save(str(path), writer=HTMLWriter(fps=1000 / interval_ms, embed_frames=True,
+                                               default_mode="once"),
+                  savefig_kwargs={"pil_kwargs": {"quality": 60}})
+        return offline_player_html(path.read_text(encoding="utf-8"))
 
 
 # matplotlib's player draws its buttons with an icon font loaded from a CDN: without internet

@@ -16,10 +16,11 @@ __all__ = ["VOCAL_TRACT_STYLE", "set_sagittal_axes", "draw_vocal_tract", "draw_m
            "draw_contour", "MUSCLE_COLOURS", "TRACKED_COLOURS", "PALATAL_VIEW", "SAGITTAL_VIEW",
            "palatal_view", "vcv_view"]
 
-# colour / line style per vocal-tract part
+# colour / line style per vocal-tract part; the palate and the velum, what the tongue closes
+# against, in colours of their own (the tongue is drawn in red, the anatomy in greys)
 VOCAL_TRACT_STYLE: dict[str, dict] = {
-    "hard_palate": dict(color="0.15", lw=2.0),
-    "velum": dict(color="0.15", lw=2.0),
+    "hard_palate": dict(color="#1f4e9c", lw=3.0),
+    "velum": dict(color="#8e44ad", lw=3.0),
     "velum_nasal": dict(color="0.45", lw=1.0),
     "pharynx": dict(color="0.15", lw=1.6),
     "larynx": dict(color="0.35", lw=1.2),
