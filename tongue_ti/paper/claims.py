@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 __all__ = ["Claim", "render_claims_html", "claims_to_json", "claims_from_json", "collect_claims",
-           "format_claim"]
+           "read_claims_dir", "format_claim", "verdicts_html"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,13 @@ class Claim:
     near_edge : bool
         True when that distance is so small that the verdict could flip with last-bit
         differences between machines or a tighter solver (:data:`tongue_ti.paper.judges.EDGE_BAND`).
+    aspect : str
+        "direction" or "size" when the row judges one aspect of a claim that has both (the
+        slide's direction and its size are separate verdicts), else "".
+    claim : str
+        The claim the row belongs to when several rows judge one claim's aspects ("slide_v1_a");
+        "" groups the row by its section and statement
+        (:func:`tongue_ti.paper.claims_table.group_claims`).
     """
 
     id: str
@@ -54,6 +61,8 @@ class Claim:
     report: str = ""
     margin: str = ""
     near_edge: bool = False
+    aspect: str = ""
+    claim: str = ""
 
     @property
     def beyond_paper(self) -> bool:
@@ -89,7 +98,8 @@ class Claim:
         holds = kw.get("holds")
         # anything but a JSON true/false (a string, a number) is "not measured"
         kw["holds"] = holds if isinstance(holds, bool) else None
-        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report", "margin"):
+        for k in ("id", "section", "paper_statement", "measured", "tolerance", "report", "margin",
+                  "aspect", "claim"):
             if k in kw and kw[k] is not None and not isinstance(kw[k], str):
                 kw[k] = str(kw[k])
         kw["near_edge"] = kw.get("near_edge") is True
@@ -115,17 +125,37 @@ def format_claim(c: "Claim") -> str:
     return line
 
 
+def verdicts_html(claims, *, title: str = "") -> str:
+    """The verdicts of a report's claims as an HTML table (for a notebook, under its figure):
+    per row the paper's statement, what the model gave, the tolerance, the margin and the
+    verdict, coloured (``templating.html_table``'s "claims" style)."""
+    from ..templating import html_table
+
+    claims = [c if isinstance(c, Claim) else Claim.from_dict(c) for c in claims]
+    rows = [[c.section, c.paper_statement + (f" ({c.aspect})" if c.aspect else ""),
+             c.measured or "—", c.tolerance or "—", c.margin or "—",
+             _LABEL[c.status] + (" (near the edge)" if c.near_edge else "")] for c in claims]
+    table = html_table(["section", "the paper says", "the model gives", "tolerance", "margin",
+                        "verdict"], rows, row_classes=[c.status for c in claims],
+                       css_class="claims")
+    from html import escape
+
+    return (f"<p><b>{escape(title)}</b></p>" if title else "") + table
+
+
 _LABEL = {"holds": "holds", "fails": "does not hold", "not-measured": "not measured"}
 
 
 def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
-                       subtitle: str = "", back_link: str | None = "index.html") -> Path:
-    """Write a self-contained HTML table of claims.
+                       subtitle: str = "", back_link: str | None = "index.html",
+                       measures: dict | None = None, studies: list | None = None) -> Path:
+    """Write a self-contained HTML page of the claims, each of the paper's claims counted once.
 
-    Rows are green (holds), red (does not hold) or grey (not measured); the page is the
-    template ``tongue_ti/templates/claims.html.j2``.  Rows beyond the paper
-    (:attr:`Claim.beyond_paper`) come in a table of their own after the paper's, with their
-    own counts.
+    The rows are grouped (:func:`tongue_ti.paper.claims_table.group_claims`): one row per claim
+    of the paper, green (holds), red (does not hold) or grey (not measured), with its direction
+    and size verdicts apart and the checks (runs, reports) inside; the model checks and the
+    rows beyond the paper (:attr:`Claim.beyond_paper`) in tables of their own.  The page is the
+    template ``tongue_ti/templates/claims.html.j2``.
 
     Parameters
     ----------
@@ -137,6 +167,12 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
         The page's headings.
     back_link : str or None
         The link back to the index ("index.html"; None for none).
+    measures : dict, optional
+        Node 3's measures per sequence (:func:`tongue_ti.paper.claims_table.load_measures`)
+        for the slide table at the top.
+    studies : list, optional
+        Re-judged verdicts (:func:`tongue_ti.paper.claims_table.load_robustness`): the fragile
+        marks.
 
     Returns
     -------
@@ -144,17 +180,22 @@ def render_claims_html(claims, path, title: str = "Paper claims vs. model", *,
         ``path``.
     """
     from ..templating import render
+    from .claims_table import (MEASURES, claims_headline, group_claims, headline_text,
+                               mark_fragile, slide_table)
 
     claims = [c if isinstance(c, Claim) else Claim.from_dict(c) for c in claims]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    paper_claims = [c for c in claims if not c.beyond_paper]
-    beyond = [c for c in claims if c.beyond_paper]
-    doc = render("claims.html.j2", claims=paper_claims, beyond=beyond, title=title,
-                 subtitle=subtitle, back_link=back_link, labels=_LABEL,
-                 counts={k: sum(c.status == k for c in paper_claims) for k in _LABEL},
-                 beyond_counts={k: sum(c.status == k for c in beyond) for k in _LABEL},
-                 n_edge=sum(c.near_edge for c in paper_claims),
+    groups = mark_fragile(group_claims(claims), studies or [])
+    counts = claims_headline(groups)
+    doc = render("claims.html.j2", title=title, subtitle=subtitle, back_link=back_link,
+                 labels=_LABEL, headline=headline_text(counts), counts=counts["paper"],
+                 claims=[g for g in groups if g.kind == "paper"],
+                 checks=[g for g in groups if g.kind == "model check"],
+                 beyond=[g for g in groups if g.kind == "beyond the paper"],
+                 beyond_counts=counts["beyond the paper"], n_edge=counts["paper"]["near_edge"],
+                 slides=slide_table(measures) if measures else None, measures=MEASURES,
+                 studies=[s.get("source", "") for s in (studies or [])],
                  now=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
     path.write_text(doc, encoding="utf-8")
     return path
@@ -221,9 +262,21 @@ def collect_claims(json_dir, out_path=None, title: str = "Paper claims vs. model
         The page, or None when there is no claims file (then no page is written).
     """
     json_dir = Path(json_dir)
-    files = sorted(json_dir.glob("*.claims.json")) if json_dir.is_dir() else []
-    if not files:
+    claims = read_claims_dir(json_dir)
+    if not claims:
         return None
+    from .claims_table import load_measures, load_robustness
+
+    out_path = Path(out_path) if out_path is not None else json_dir.parent / "claims.html"
+    return render_claims_html(claims, out_path, title=title, subtitle=subtitle,
+                              measures=load_measures(json_dir), studies=load_robustness(json_dir))
+
+
+def read_claims_dir(json_dir) -> list:
+    """Every row of a folder's ``*.claims.json`` files, each with its ``report`` (the file's
+    stem); a file that cannot be read becomes a row saying so."""
+    json_dir = Path(json_dir)
+    files = sorted(json_dir.glob("*.claims.json")) if json_dir.is_dir() else []
     claims: list[Claim] = []
     for f in files:
         source = f.name[: -len(".claims.json")]
@@ -233,8 +286,5 @@ def collect_claims(json_dir, out_path=None, title: str = "Paper claims vs. model
             found = [Claim(id=f"{source}: unreadable", section="", report=source,
                            paper_statement=f"{f.name} could not be read: {exc}")]
         for c in found:
-            if not c.report:
-                c = Claim(**{**asdict(c), "report": source})
-            claims.append(c)
-    out_path = Path(out_path) if out_path is not None else json_dir.parent / "claims.html"
-    return render_claims_html(claims, out_path, title=title, subtitle=subtitle)
+            claims.append(c if c.report else Claim(**{**asdict(c), "report": source}))
+    return claims
