@@ -35,14 +35,15 @@ from ..model.control import max_shift_mm, shifted_target  # noqa: F401  (re-expo
 from .judges import CLAIM_GROUPS, claims  # noqa: F401  (re-exported)
 from .judges_k_target import LARGE_SHIFT, SMALL_SHIFT  # noqa: F401
 from .judges_mechanics import claims_forces, target_checks  # noqa: F401
-from .judges_vcv import closure_target_distances_mm  # noqa: F401
+from .judges_vcv import closure_target_distances_mm, sequence_comparison  # noqa: F401
 from .judges_verdicts import EDGE_BAND, margin_of  # noqa: F401
 from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES,  # noqa: F401
                        V1_ORDER, model_or_default, closing_kinematics, closing_phase_index,
                        constriction_x_mm, detect_reversal, figure14_instants,
                        horizontal_direction_mm, knots_s, muscle_actions,
                        palate_crossings, palate_gap_series_mm, peak_forces_and_moduli,
-                       recruited_fraction, forward_slide_by_v1_mm, forward_slides_mm)
+                       recruited_fraction, forward_slide_by_v1_mm, forward_slides_mm,
+                       node_measures, run_measures_table, solver_stats_table)
 from ..model.muscles import MUSCLES
 
 __all__ = [
@@ -51,10 +52,11 @@ __all__ = [
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "shifted_target", "max_shift_mm",
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
-    "palate_comparison", "forward_slides_mm", "forward_slide_by_v1_mm",
+    "palate_comparison", "forward_slides_mm", "forward_slide_by_v1_mm", "node_measures",
+    "run_measures_table", "solver_stats_table",
     "single_muscle_equilibria_safe", "single_muscle_votes", "FIG3_VOTE_FRACTIONS",
     "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
-    "closure_target_distances_mm", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
+    "closure_target_distances_mm", "sequence_comparison", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
 ]
 
 QUICK_DT_S = 1e-3  # quick mode (notebook tests): twice the default step

@@ -18,7 +18,8 @@ __all__ = [
     "NODE3", "SEQUENCES", "V1_ORDER", "MAIN_MUSCLES", "knots_s", "closing_phase_index",
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "constriction_x_mm",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "forward_slides_mm",
-    "forward_slide_by_v1_mm", "peak_forces_and_moduli", "MUSCLE_ACTION_CLAIMS",
+    "forward_slide_by_v1_mm", "node_measures", "run_measures_table", "solver_stats_table",
+    "peak_forces_and_moduli", "MUSCLE_ACTION_CLAIMS",
     "recruited_fraction", "muscle_actions",
 ]
 
@@ -320,6 +321,94 @@ def forward_slide_by_v1_mm(results: dict, node=NODE3) -> dict:
         if any(s[0] == v1 for s in amp):
             out[v1] = float(np.mean(vals)) if vals else float("nan")
     return out
+
+
+def node_measures(results: dict, node=NODE3) -> dict:
+    """One tracked node's measures in several runs, as the claims page's slide table reads them.
+
+    Parameters
+    ----------
+    results : dict
+        {sequence: SimulationResult}.
+    node : int
+        Index in ``tracked_nodes`` (default node 3).
+
+    Returns
+    -------
+    dict
+        {sequence: {"forward_slide_mm", "slide_path_length_mm", "signed_loop_area_mm2",
+        "loop_orientation"}} (the claims page's *slide*, *path length* and *loop area*).
+    """
+    out = {}
+    for s, r in results.items():
+        if r is None:
+            continue
+        out[s] = {"forward_slide_mm": float(r.forward_slide_mm()[node]),
+                  "slide_path_length_mm": float(r.slide_path_length_mm()[node]),
+                  "signed_loop_area_mm2": float(r.signed_loop_area_mm2()[node]),
+                  "loop_orientation": r.loop_orientation()[node]}
+    return out
+
+
+def _mm(v, signed=True, nd=2):
+    return "—" if not np.isfinite(v) else (f"{v:+.{nd}f}" if signed else f"{v:.{nd}f}")
+
+
+def run_measures_table(result):
+    """A run's measures per tracked node, for a table (``templating.html_table``).
+
+    Parameters
+    ----------
+    result : SimulationResult
+
+    Returns
+    -------
+    header : list of str
+    rows : list of list of str
+        Node 1–4: the slide (mm, + forward), the slide's (dx, dy) (mm, x + backward), the path
+        length (mm), the loop area (mm², + counter-clockwise) and orientation, the first move
+        after release (dx, dy mm).
+    """
+    fw, d, path = result.forward_slide_mm(), result.slide_mm(), result.slide_path_length_mm()
+    area, orient = result.signed_loop_area_mm2(), result.loop_orientation()
+    first = result.first_move_after_release_mm()
+    header = ["node", "slide (mm, + forward)", "slide dx, dy (mm; x + backward)",
+              "path length (mm)", "loop area (mm², + ccw)", "loop", "first move after release "
+              "dx, dy (mm)"]
+    rows = []
+    for j in range(len(fw)):
+        rows.append([f"node {j + 1}", _mm(fw[j]), f"{_mm(d[j, 0])}, {_mm(d[j, 1])}",
+                     _mm(path[j], signed=False), _mm(area[j], nd=1), orient[j],
+                     f"{_mm(first[j, 0])}, {_mm(first[j, 1])}"])
+    return header, rows
+
+
+_STATS = (("steps", "time steps", "{:d}"), ("newton_iterations", "Newton iterations", "{:d}"),
+          ("cg_iterations", "CG iterations", "{:d}"), ("factorizations", "factorizations", "{:d}"),
+          ("line_search_backtracks", "line-search backtracks", "{:d}"),
+          ("split_steps", "split steps", "{:d}"), ("unconverged_steps", "unconverged steps", "{:d}"),
+          ("worst_cg_residual", "worst CG residual", "{:.1e}"),
+          ("worst_jacobian_ratio", "smallest det J / rest", "{:.3f}"))
+
+
+def solver_stats_table(result):
+    """The run's solver statistics as (header, rows) for a table: what each count is and its
+    value (``result.stats``); a count the run did not record is left out."""
+    rows = []
+    for key, label, fmt in _STATS:
+        v = (result.stats or {}).get(key)
+        if v is None:
+            continue
+        try:
+            text = fmt.format(int(v) if "d" in fmt else float(v))
+        except (TypeError, ValueError):
+            text = str(v)
+        rows.append([label, text])
+    t = (result.stats or {}).get("worst_jacobian_time_s")
+    if t is not None and (result.stats or {}).get("worst_jacobian_element") is not None \
+            and rows and rows[-1][0] == "smallest det J / rest":
+        rows[-1][1] += f" (element {result.stats['worst_jacobian_element']}, {1e3 * float(t):.0f} ms)"
+    return ["solver", "value"], rows
 
 
 def peak_forces_and_moduli(result, model=None) -> dict:

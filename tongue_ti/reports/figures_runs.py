@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .figures_draw import (MUSCLE_COLOURS, PALATAL_VIEW, TRACKED_COLOURS, mark_contact,
-                           model_or_default, draw_contour, draw_vocal_tract, set_sagittal_axes,
+                           model_or_default, draw_vocal_tract, set_sagittal_axes,
                            vcv_view)
 from .figures_paths import (TARGET_COLOUR, TONGUE_EDGE, draw_timed_path, draw_tongue,
                             event_handles, legend_below, new_figure, palate_handles, path_view,

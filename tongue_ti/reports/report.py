@@ -11,12 +11,14 @@ different parameters (and names), e.g.
 
 Every notebook receives ``claims_dir`` (absolute path; write ``<claims_dir>/<name>.claims.json``
 there with :func:`tongue_ti.paper.claims.claims_to_json`), ``report_name`` and, in quick mode,
-``quick=True`` plus the spec's ``quick_parameters``.
+``quick=True`` plus the spec's ``quick_parameters``.  The pages show no local path
+(:func:`tongue_ti.reports.pages.scrub_paths`).  A full run into the repository's ``reports/``
+also writes the claims page's headline into the README (between its
+``<!-- claims-headline -->`` markers).
 """
 from __future__ import annotations
 
 import argparse
-import base64
 import contextlib
 import datetime as _dt
 import json
@@ -327,105 +329,9 @@ def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
 
 
 # ---------------------------------------------------------------------------------------------
-# HTML of one executed notebook
+# the pages: tongue_ti.reports.pages (HTML of a notebook, thumbnail, index)
 
-def _html_exporter():
-    from jinja2 import DictLoader
-    from nbconvert import HTMLExporter
-
-    from ..templating import template_source
-
-    # extends nbconvert's lab template; only this one template is handed to nbconvert
-    page = template_source("notebook_page.html.j2")
-    return HTMLExporter(
-        template_name="lab", extra_loaders=[DictLoader({"tt_report.html.j2": page})],
-        template_file="tt_report.html.j2", exclude_input_prompt=True,
-        exclude_output_prompt=True, embed_images=True,
-    )
-
-
-def _has_math(nb) -> bool:
-    return any(c.cell_type == "markdown" and ("$" in c.source or "\\(" in c.source)
-               for c in nb.cells)
-
-
-def _write_html(nb, path: Path, title: str, banner: str, failed: bool) -> None:
-    nb.metadata["title"] = title
-    resources = {"tt_math": _has_math(nb), "tt_banner": banner,
-                 "tt_banner_class": "failed" if failed else ""}
-    body, _ = _html_exporter().from_notebook_node(nb, resources=resources)
-    path.write_text(body, encoding="utf-8")
-
-
-def _first_png(nb) -> bytes | None:
-    for cell in nb.cells:
-        for out in cell.get("outputs", []) if cell.cell_type == "code" else []:
-            data = out.get("data", {}) if isinstance(out, dict) else {}
-            png = data.get("image/png")
-            if png:
-                if isinstance(png, list):
-                    png = "".join(png)
-                return base64.b64decode(png)
-    return None
-
-
-def _write_thumbnail(png: bytes, path: Path, width: int = 360) -> None:
-    """Scale the PNG down to ``width`` pixels (matplotlib), or copy it when that fails."""
-    try:
-        import io
-
-        import matplotlib.image as mpimg
-        from matplotlib.figure import Figure
-
-        img = mpimg.imread(io.BytesIO(png), format="png")
-        h, w = img.shape[:2]
-        if w > width:
-            dpi = 100
-            fig = Figure(figsize=(width / dpi, width * h / w / dpi), dpi=dpi)
-            ax = fig.add_axes((0, 0, 1, 1))
-            ax.imshow(img, interpolation="antialiased")
-            ax.set_axis_off()
-            fig.savefig(path, dpi=dpi)
-            return
-    except Exception:  # noqa: BLE001 - a thumbnail is never worth a failure
-        pass
-    path.write_bytes(png)
-
-
-# ---------------------------------------------------------------------------------------------
-# index page
-
-def write_index(out_dir: Path, cards: Sequence[ReportResult], quick: bool,
-                claims: Path | None) -> Path:
-    """Write ``out_dir/index.html`` (the template ``templates/reports_index.html.j2``).
-
-    Parameters
-    ----------
-    out_dir : pathlib.Path
-        The output folder.
-    cards : sequence of ReportResult
-        The reports shown.
-    quick : bool
-        Quick mode.
-    claims : pathlib.Path or None
-        ``claims.html``, linked when it exists.
-
-    Returns
-    -------
-    pathlib.Path
-        The page.
-    """
-    from ..version import __version__
-    from ..templating import render
-
-    out_dir = Path(out_dir)
-    doc = render("reports_index.html.j2", cards=list(cards), quick=quick, version=__version__,
-                 now=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
-                 n_failed=sum(r.status != "ok" for r in cards),
-                 claims_link=claims.name if claims is not None and claims.exists() else None)
-    path = out_dir / "index.html"
-    path.write_text(doc, encoding="utf-8")
-    return path
+from .pages import first_png, write_html, write_index, write_thumbnail  # noqa: E402,F401
 
 
 def _load_manifest(out_dir: Path) -> list[ReportResult]:
@@ -534,11 +440,11 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
                 banner = render("report_banner.html.j2", title=res.title,
                                 notebook=spec.notebook, params=params, seconds=seconds,
                                 quick=quick, error=error).rstrip("\n")
-                _write_html(nb, html_path, res.title, banner, bool(error))
+                write_html(nb, html_path, res.title, banner, bool(error), out_dir=out_dir)
                 res.html = html_path.name
-                png = _first_png(nb)
+                png = first_png(nb)
                 if png:
-                    _write_thumbnail(png, thumb)
+                    write_thumbnail(png, thumb)
                     res.thumbnail = thumb.relative_to(out_dir).as_posix()
             except Exception as exc:  # noqa: BLE001
                 if not error:
@@ -574,10 +480,25 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
         claims = None
     if claims is None:
         claims_path.unlink(missing_ok=True)
+    elif not quick and out_dir == (PACKAGE_DIR.parent / "reports").resolve():
+        _update_readme(claims_dir)
     _write_manifest(out_dir, cards, quick)
     index = write_index(out_dir, cards, quick, claims)
     return RunSummary(out_dir=out_dir, quick=quick, results=results, index=index, claims=claims,
                       seconds=time.perf_counter() - t_run, cards=cards)
+
+
+def _update_readme(claims_dir: Path) -> None:
+    """The README's claims headline from the repository's claims (the claims page's counts)."""
+    from ..paper.claims import read_claims_dir
+    from ..paper.claims_table import (claims_headline, group_claims, headline_text,
+                                      load_robustness, mark_fragile, update_readme)
+
+    groups = mark_fragile(group_claims(read_claims_dir(claims_dir)), load_robustness(claims_dir))
+    try:
+        update_readme(PACKAGE_DIR.parent / "README.md", headline_text(claims_headline(groups)))
+    except OSError:
+        traceback.print_exc(file=sys.stderr)
 
 
 def run_reports(out_dir="reports", only=None, quick: bool = False, progress: bool | None = None,
