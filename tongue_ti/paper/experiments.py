@@ -265,6 +265,51 @@ class ReversalSearch:
         """
         return float(np.nanmax(np.abs(self.lambda_shift_mm) / np.asarray(rest_lambda_mm)))
 
+    def outcome_text(self, rest_lambda_mm) -> str:
+        """The search's outcome in one plain paragraph: the boundary it found, or that no shift
+        in the λ range reverses node 3 (then there is no boundary target, and no boundary
+        number is given).
+
+        Parameters
+        ----------
+        rest_lambda_mm : array_like
+            (7,) rest λ (mm), for the relative change.
+
+        Returns
+        -------
+        str
+        """
+        rest = np.asarray(rest_lambda_mm, float)
+        f0 = float(self.forward_mm[0])
+        ran = [k for k, r in enumerate(self.results) if r is not None]
+        n_failed = len(self.results) - len(ran)
+        cx0 = (f"the original target's constriction lies at x = {self.constriction_x_mm:.1f} mm"
+               if np.isfinite(self.constriction_x_mm) else
+               "the original target's constriction could not be located")
+        pns = f"the PNS (end of the hard palate) at x = {self.pns_x_mm:.1f} mm"
+        failed = f" {n_failed} shifted run(s) failed." if n_failed else ""
+        if self.found:
+            k = self.boundary_index
+            cxb = self.boundary_constriction_x_mm
+            where = (f"its constriction at x = {cxb:.1f} mm, "
+                     f"{'behind' if cxb > self.pns_x_mm else 'in front of'} {pns} ({cx0})"
+                     if np.isfinite(cxb) else f"its constriction could not be located ({cx0})")
+            return (f"[{self.sequence}]: a {self.direction} shift of λ by "
+                    f"{self.boundary_shift_mm:.2f} mm per muscle (GGp "
+                    f"{self.lambda_shift_mm[MUSCLES.index('GGp')]:+.2f}, STY "
+                    f"{self.lambda_shift_mm[MUSCLES.index('STY')]:+.2f} mm; "
+                    f"{100 * self.relative_lambda_change(rest):.0f} % of rest λ) reverses node 3's "
+                    f"slide, {f0:+.2f} → {float(self.forward_mm[k]):+.2f} mm: the boundary target, "
+                    f"{where}.{failed}")
+        top = float(max(self.shifts_mm[k] for k in ran))
+        j = max(ran, key=lambda k: self.shifts_mm[k])
+        # the largest relative λ change of that shift (GGp and STY move by it)
+        rel = 100 * top / min(rest[MUSCLES.index("GGp")], rest[MUSCLES.index("STY")])
+        return (f"[{self.sequence}]: no {self.direction} shift within the λ range (up to {top:.2f} "
+                f"mm per muscle, {rel:.0f} % of rest λ) reverses node 3's slide "
+                f"({f0:+.2f} mm unshifted, {float(self.forward_mm[j]):+.2f} mm at the largest "
+                f"shift that ran): there is no boundary target; {cx0}, {pns}.{failed}")
+
     def table(self) -> list:
         """The runs for display.
 
