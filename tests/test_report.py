@@ -83,8 +83,10 @@ def test_broken_notebook_does_not_stop_others(tmp_path):
     assert 'class="card failed"' in index and "deliberately broken" in index
     assert 'href="claims.html"' in index
     claims = (out / "claims.html").read_text(encoding="utf-8")
-    assert claims.count('data-status="holds"') == 2  # one per good report
-    assert claims.count('data-status="not-measured"') == 2
+    # each claim once, however many reports checked it; the checks inside
+    assert claims.count('data-status="holds"') == 1
+    assert claims.count('data-status="not-measured"') == 1
+    assert claims.count('data-check="holds"') == 2 and claims.count('data-check="not-measured"') == 2
 
     # the same through run_reports / main: non-zero failures, exit status 1
     assert run_reports(out, only=["broken"], progress=False, specs=specs,

@@ -37,6 +37,22 @@ def cache_dir() -> Path:
 STALE_CACHE_LOCK_S = 600.0
 
 
+def display_path(path) -> str:
+    """A path as a page may show it, without the machine's folders: relative to the repository
+    ("notebooks/x"), or beside it ("../shared/speechart/x.xml"), or in the user's cache
+    ("<cache>/speaker_targets/x.json", the package's cache folder), or in the home folder ("~/x"); else its name only."""
+    p = Path(path).expanduser().absolute()
+    repo = PACKAGE_DIR.parent
+    for base, shown in ((cache_dir().parent, "<cache>"), (repo, "."), (repo.parent, ".."),
+                        (Path.home(), "~")):
+        try:
+            rel = p.relative_to(Path(base).absolute())
+        except ValueError:
+            continue
+        return os.path.join(shown, str(rel)) if str(rel) != "." else shown
+    return p.name
+
+
 def clear_stale_cache_lock(path, max_age_s=STALE_CACHE_LOCK_S) -> bool:
     """Remove a lock file that a killed process left in Taichi's kernel cache.
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from .claims import Claim
 
 __all__ = ["MEASURES", "PAPER_SLIDES_MM", "PaperClaim", "group_claims", "claims_headline",
-           "headline_text", "robustness_to_json", "load_robustness", "mark_fragile",
+           "headline_text", "groups_table", "summarise_dir", "robustness_to_json", "load_robustness", "mark_fragile",
            "measures_to_json", "load_measures", "slide_table", "update_readme",
            "README_MARKERS"]
 
@@ -111,10 +111,14 @@ class PaperClaim:
 
     @property
     def split(self) -> str:
-        """"k of n runs hold" when the measured rows disagree, else ""."""
+        """"k of n checks hold" when checks of the same aspect (runs, reports) disagree, else
+        "" (a direction that holds beside a size that fails is not a split: the aspects say
+        it)."""
         measured = [c for c in self.rows if c.holds is not None]
+        disagree = any(len({bool(c.holds) for c in measured if c.aspect == a}) > 1
+                       for a in {c.aspect for c in measured})
         k = sum(bool(c.holds) for c in measured)
-        return f"{k} of {len(measured)} checks hold" if 0 < k < len(measured) else ""
+        return f"{k} of {len(measured)} checks hold" if disagree else ""
 
     @property
     def reports(self) -> list:
@@ -228,6 +232,33 @@ def headline_text(counts: dict) -> str:
     if m["total"]:
         text += f" Model checks, not the paper's claims: {m['holds']} of {m['total']} hold."
     return text
+
+
+def groups_table(groups):
+    """The claims as (header, rows, row classes) for ``templating.html_table``: one row per
+    claim, its direction and size verdicts, its verdict with the near-the-edge, fragile and
+    split marks, and the reports that checked it."""
+    label = {"holds": "holds", "fails": "does not hold", "not-measured": "not measured",
+             None: "—"}
+    rows = []
+    for k, g in enumerate(groups):
+        marks = [m for m, on in (("near the edge", g.near_edge), ("fragile", bool(g.fragile)),
+                                 (g.split, bool(g.split))) if on]
+        rows.append([str(k + 1), g.section, g.paper_statement, label[g.aspect("direction")],
+                     label[g.aspect("size")],
+                     label[g.status] + (f" ({'; '.join(marks)})" if marks else ""),
+                     ", ".join(g.reports)])
+    header = ["#", "section", "the paper says", "direction", "size", "verdict", "checked in"]
+    return header, rows, [g.status for g in groups]
+
+
+def summarise_dir(json_dir):
+    """The claims of a folder counted once: (groups, counts) with the fragile marks set, as
+    the claims page and the README count them."""
+    from .claims import read_claims_dir
+
+    groups = mark_fragile(group_claims(read_claims_dir(json_dir)), load_robustness(json_dir))
+    return groups, claims_headline(groups)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -414,7 +414,8 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
         html_path = out_dir / f"{spec.name}.html"
         thumb = thumbs_dir / f"{spec.name}.png"
         # stale outputs of an earlier run must not survive a failure
-        for stale in (executed, thumb, claims_dir / f"{spec.name}.claims.json"):
+        for stale in (executed, thumb, *(claims_dir / f"{spec.name}.{kind}.json"
+                                          for kind in ("claims", "measures", "robustness"))):
             stale.unlink(missing_ok=True)
         t0 = time.perf_counter()
         error = ""
@@ -490,13 +491,10 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
 
 def _update_readme(claims_dir: Path) -> None:
     """The README's claims headline from the repository's claims (the claims page's counts)."""
-    from ..paper.claims import read_claims_dir
-    from ..paper.claims_table import (claims_headline, group_claims, headline_text,
-                                      load_robustness, mark_fragile, update_readme)
+    from ..paper.claims_table import headline_text, summarise_dir, update_readme
 
-    groups = mark_fragile(group_claims(read_claims_dir(claims_dir)), load_robustness(claims_dir))
     try:
-        update_readme(PACKAGE_DIR.parent / "README.md", headline_text(claims_headline(groups)))
+        update_readme(PACKAGE_DIR.parent / "README.md", headline_text(summarise_dir(claims_dir)[1]))
     except OSError:
         traceback.print_exc(file=sys.stderr)
 

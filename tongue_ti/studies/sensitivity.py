@@ -354,6 +354,28 @@ class SensitivityResult:
                 "not robust": sum(r["robust"] is False for r in rows),
                 "never measured": sum(r["robust"] is None for r in rows)}
 
+    def write_robustness(self, path):
+        """Write the verdicts over the grid for the claims page's *fragile* marks
+        (:func:`tongue_ti.paper.claims_table.robustness_to_json`,
+        ``<claims_dir>/sensitivity.robustness.json``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        from ..paper.claims_table import robustness_to_json
+
+        rows = [{"id": r["id"], "section": r["section"], "paper_statement": r["statement"],
+                 "verdicts": r["verdicts"]} for r in self.verdict_table()]
+        label = "mass and damping" + (" (quick mode)" if self.quick else "")
+        return robustness_to_json("sensitivity", label,
+                                  [c.combination.label for c in self.combinations], rows, path)
+
     # -- HTML (templates/sensitivity_tables.html.j2) ---------------------------------------
     def verdict_html(self) -> str:
         """The verdict table as an HTML fragment (a style block and a table)."""

@@ -31,8 +31,11 @@ import numpy as np
 from ..model.muscles import MUSCLES
 from ..runtime import PACKAGE_DIR
 
+from .speaker_flags import SHORT_CLOSURE_MS, TIP_COLUMN, calibration_summary, row_flags  # noqa: F401
+
 __all__ = ["SPEAKER_DIR_ENV", "SEQUENCES", "MAIN_FORCES", "speaker_dir", "speaker_files",
            "speaker_targets", "closure_place", "sequence_row", "run_model", "spread",
+           "row_flags", "calibration_summary", "SHORT_CLOSURE_MS", "TIP_COLUMN",
            "speaker_claims", "table_columns", "write_rows", "read_rows", "table_html"]
 
 SPEAKER_DIR_ENV = "TONGUE_TI_SPEECHART"
@@ -321,12 +324,12 @@ def table_columns():
             ("closure_behind_junction_mm", "closure behind junction (mm)"),
             ("closure_columns", "dorsal columns in contact (16 = tip)"),
             ("closure_duration_ms", "closure (ms)"),
-            ("node3_forward_slide_mm", "node 3 forward slide (mm)"),
+            ("node3_forward_slide_mm", "node 3 slide (mm, + forward)"),
             ("node3_loop", "node 3 loop"),
             ("GGp_peak_force_n", "GGp peak (N)"), ("STY_peak_force_n", "STY peak (N)"),
             ("HG_peak_force_n", "HG peak (N)"), ("GGa_peak_force_n", "GGa peak (N)"),
             ("strongest_peak_force_n", "strongest peak (N)"),
-            ("problem", "problem")]
+            ("flags", "flags"), ("problem", "problem")]
 
 
 def speaker_claims(rows, calibrations: dict, speakers_found: bool = True) -> list:
@@ -479,10 +482,7 @@ def write_rows(path, speaker, rows, calibration_doc=None, quick=False) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    doc = calibration_doc or {}
-    calib = {"criteria": doc.get("criteria", {}),
-             "not_calibrated": {n: e.get("failure", "") for n, e in doc.get("targets", {}).items()
-                                if isinstance(e, dict) and e.get("calibrated") is False}}
+    calib = calibration_summary(calibration_doc)
     path.write_text(json.dumps({"speaker": speaker, "quick": bool(quick), "rows": rows,
                                 "calibration": calib}, indent=1), encoding="utf-8")
     return path
@@ -563,9 +563,13 @@ def table_html(rows, sequences=SEQUENCES, speakers_found=True, calibrations=None
     for s in sequences:
         sel = [r for r in rows if r["sequence"] == s]
         sel.sort(key=lambda r: (r["speaker"] != "default", r["speaker"]))
-        block = {"sequence": s, "rows": [{"speaker": r["speaker"], "status": r["status"],
-                                          "cells": {k: _cell(r.get(k), k) for k, _ in columns}}
-                                         for r in sel], "spread": None}
+        block = {"sequence": s, "rows": [], "spread": None}
+        for r in sel:
+            flags = row_flags(r, (calibrations or {}).get(r["speaker"]))
+            cells = {k: _cell(r.get(k), k) for k, _ in columns}
+            cells["flags"] = "; ".join(flags)
+            block["rows"].append({"speaker": r["speaker"], "status": r["status"], "cells": cells,
+                                  "flagged": bool(flags)})
         e = sp.get(s)
         if names and e and e["n_speakers"]:
             cells = {}
@@ -623,7 +627,7 @@ def table_text(rows, sequences=SEQUENCES) -> str:
     cols = [("speaker", "speaker"), ("status", "run"),
             ("closure_behind_junction_mm", "closure − junction x (mm)"),
             ("closure_columns", "columns"), ("closure_duration_ms", "closure (ms)"),
-            ("node3_forward_slide_mm", "node 3 fwd slide (mm)"), ("node3_loop", "node 3 loop"),
+            ("node3_forward_slide_mm", "node 3 slide (mm, + fwd)"), ("node3_loop", "node 3 loop"),
             ("GGp_peak_force_n", "GGp"), ("GGa_peak_force_n", "GGa"), ("HG_peak_force_n", "HG"),
             ("STY_peak_force_n", "STY (N)")]
     sp = {e["sequence"]: e for e in spread(rows, sequences)}

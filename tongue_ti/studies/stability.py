@@ -45,7 +45,7 @@ from .stability_grid import (FULL_HALF_RANGE, FULL_N, NEIGHBOURHOOD, OUTSIDE,  #
                              nearest_reversals, neighbourhood_share, quick_grid,
                              recruited_muscles, target_lambda_mm)
 
-__all__ = ["SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANGE",
+__all__ = ["failure_fields", "SEQUENCES", "FULL_N", "FULL_HALF_RANGE", "QUICK_N", "QUICK_HALF_RANGE",
            "NEIGHBOURHOOD", "STABLE_SHARE", "SENSITIVE_SHARE", "OUTSIDE", "StabilityGrid",
            "full_grid", "quick_grid", "recruited_muscles", "target_lambda_mm", "StabilityMap",
            "stability_map", "stability_maps", "neighbourhood_share", "nearest_reversals",
@@ -192,6 +192,15 @@ class StabilityMap:
         return [(r["balance"], r["strength"], r["error"]) for r in self.rows
                 if r["status"] == "failed"]
 
+    def failure_rows(self) -> list:
+        """The failed runs for a short table: [point, time, node or element, cause], the
+        cause in a few words (:func:`failure_fields`)."""
+        rows = []
+        for b, st, err in self.failures():
+            t, where, cause = failure_fields(err)
+            rows.append([f"b = {100 * b:+.1f} %, s = {100 * st:+.1f} %", t, where, cause])
+        return rows
+
     def share(self, half=NEIGHBOURHOOD, edge_mm2=None) -> dict:
         """:func:`neighbourhood_share` of this map.
 
@@ -261,6 +270,39 @@ def _plan(sequence, grid, dt_s, model):
                         rows=rows, base_lambda_mm=base, rest_lambda_mm=rest, dt_s=float(dt_s),
                         recruited=recruited)
     return smap, [(k, v, kw) for k, (v, kw) in zip(where, runs)]
+
+
+_CAUSES = (("posture did not settle", "the starting posture did not settle"),
+           ("non-finite", "non-finite state (diverged)"),
+           ("a Newton step diverged", "a Newton step diverged"),
+           ("find no step that lowers", "no descent step (Newton)"),
+           ("crushed or inverted", "an element crushed or inverted"),
+           ("penetration ran away", "palate penetration ran away"))
+
+
+def failure_fields(message: str) -> tuple:
+    """(time, node or element, cause) of a run's failure message, for a table.
+
+    Parameters
+    ----------
+    message : str
+        The run's error (``SimulationDiverged.reason``, as the sweep rows keep it).
+
+    Returns
+    -------
+    tuple of str
+        "183.50 ms" (or "—"), "node 129" / "element 181" (or "—"), the cause in a few words
+        (the message's start when none of the engine's known causes matches).
+    """
+    import re
+
+    m = re.search(r"t = ([0-9.]+) ms", message or "")
+    t = f"{m.group(1)} ms" if m else "—"
+    w = re.search(r"\b(node \d+|element \d+)", message or "")
+    cause = next((c for key, c in _CAUSES if key in (message or "")), None)
+    if cause is None:
+        cause = " ".join((message or "unknown").split())[:80]
+    return t, w.group(1) if w else "—", cause
 
 
 def _merge(row, swept):
