@@ -69,13 +69,14 @@ def format_summary(result, wall_s=None) -> str:
                      f"{row['closure_release_ms']:.1f} ms ({row['closure_duration_ms']:.1f} ms)")
     else:
         lines.append("closure            none (no dorsal node touched the palate)")
-    lines.append("slide during closure (x: + is backward)   slide x    slide y    forward   loop")
+    # the slide (+ forward) as every page names it, then its x (+ backward) and y (+ up) parts
+    lines.append(f"{'during closure':<26}{'slide (+ fwd)':>15}{'dx (+ back)':>14}{'dy (+ up)':>12}   loop")
     for j, node in enumerate(result.tracked_nodes):
         k = j + 1
-        lines.append(f"  node {k} (mesh node {int(node):3d})"
-                     f"{'':17}{format_value(row[f'node{k}_slide_x_mm']):>7} mm "
-                     f"{format_value(row[f'node{k}_slide_y_mm']):>7} mm "
-                     f"{format_value(row[f'node{k}_forward_slide_mm']):>7} mm  {row[f'node{k}_loop']}")
+        lines.append(f"{f'  node {k} (mesh node {int(node):3d})':<26}"
+                     f"{format_value(row[f'node{k}_forward_slide_mm']) + ' mm':>15}"
+                     f"{format_value(row[f'node{k}_slide_x_mm']) + ' mm':>14}"
+                     f"{format_value(row[f'node{k}_slide_y_mm']) + ' mm':>12}   {row[f'node{k}_loop']}")
     lines.append("peak muscle force  " + "  ".join(
         f"{m} {row[f'{m}_peak_force_n']:.2f}" for m in MUSCLES) + " N")
     lines.append(f"max penetration    {row['max_penetration_mm']:.3f} mm "

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from .figures_draw import (MUSCLE_COLOURS, SAGITTAL_VIEW, mark_contact, model_or_default, draw_contour,
                            draw_mesh, draw_vocal_tract, palatal_view, set_sagittal_axes, vcv_view)
+from .figures_paths import FIG_DPI, legend_below, new_figure, palate_handles
 
 __all__ = ["figure1_mesh", "figure2_muscles", "figure_shapes", "figure3_muscle_actions",
            "figure4_vowel_targets", "figure5_consonant_targets", "figure_speaker_rest"]
@@ -27,7 +29,7 @@ def figure1_mesh(model=None) -> Figure:
     mesh, vt = model.mesh, model.vocal_tract
     nodes = mesh.nodes
 
-    fig = Figure(figsize=(7.2, 7.6), dpi=110)
+    fig = Figure(figsize=(7.2, 7.6), dpi=FIG_DPI)
     ax = fig.add_subplot(1, 1, 1)
     draw_vocal_tract(ax, vt, palate=True, labels=True)
     draw_mesh(ax, nodes, mesh.quads, edgecolors="tab:red", linewidths=0.6)
@@ -65,7 +67,7 @@ def figure2_muscles(model=None) -> Figure:
 
     model = model_or_default(model)
     mesh, X = model.mesh, model.mesh.nodes
-    fig = Figure(figsize=(14, 7.5))
+    fig = Figure(figsize=(14, 7.5), dpi=FIG_DPI)
     for k, m in enumerate(MUSCLES):
         ax = fig.add_subplot(2, 4, k + 1)
         for e in model.muscles.elements[m]:
@@ -95,14 +97,14 @@ def figure2_muscles(model=None) -> Figure:
 
 
 def figure_shapes(shapes, model=None, *, title="", rest=True, palate_view=False, ncols=None,
-                  labels=None) -> Figure:
+                  labels=None, shape_label="settled tongue") -> Figure:
     """One panel per tongue shape (list of (N, 2) node arrays) over the vocal tract, the rest
-    contour dotted (Figures 3–5)."""
+    contour dotted, one legend under the panels (Figures 3–5)."""
     model = model_or_default(model)
     n = len(shapes)
     ncols = ncols or min(n, 4)
     nrows = int(np.ceil(n / ncols))
-    fig = Figure(figsize=(3.8 * ncols, 3.5 * nrows))
+    fig = new_figure(max(6.4, 3.8 * ncols), 3.5 * nrows + 0.8)
     view = palatal_view(model) if palate_view else vcv_view(model)
     for k, nodes in enumerate(shapes):
         ax = fig.add_subplot(nrows, ncols, k + 1)
@@ -115,7 +117,10 @@ def figure_shapes(shapes, model=None, *, title="", rest=True, palate_view=False,
         set_sagittal_axes(ax, **view, anterior_marker=(k == 0))
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    handles = [Line2D([], [], color="#c0392b", lw=1.8, label=shape_label)]
+    if rest:
+        handles.insert(0, Line2D([], [], color="k", ls=":", lw=1.0, label="rest shape"))
+    legend_below(fig, handles + palate_handles(), ncol=4)
     return fig
 
 
@@ -128,7 +133,7 @@ def figure3_muscle_actions(equilibria, model=None, *, actions=None) -> Figure:
     from ..paper.measures import recruited_fraction
 
     model = model_or_default(model)
-    fig = Figure(figsize=(15, 7.2))
+    fig = Figure(figsize=(15, 7.2), dpi=FIG_DPI)
     for k, m in enumerate(MUSCLES):
         ax = fig.add_subplot(2, 4, k + 1)
         draw_vocal_tract(ax, model.vocal_tract, palate=True)
@@ -164,7 +169,8 @@ def figure4_vowel_targets(vowel_equilibria, model=None) -> Figure:
     names = [n for n in ("i", "a", "u") if n in vowel_equilibria] or list(vowel_equilibria)
     fig = figure_shapes([vowel_equilibria[n].nodes_mm for n in names], model,
                         labels=[f"[{n}] target" for n in names], ncols=len(names),
-                        title="Figure 4 — vowel targets (with palate)")
+                        title="Figure 4 — vowel targets (with palate)",
+                        shape_label="vowel target (with palate)")
     return fig
 
 
@@ -175,37 +181,41 @@ def figure5_consonant_targets(k_back_nodes, k_front_nodes, model=None, *,
     ``palate_postures`` {"k_back": Equilibrium, "k_front": Equilibrium} settled with the palate:
     the close-up then also draws their dorsum and marks the dorsal nodes in contact."""
     model = model_or_default(model)
-    fig = Figure(figsize=(6, 11))
-    for k, (nodes, name) in enumerate(((k_back_nodes, "posterior (back) [k] target"),
-                                       (k_front_nodes, "anterior (front) [k] target"))):
+    fig = new_figure(7.0, 13.0)
+    colours = {"k_back": "#2471a3", "k_front": "#c0392b"}
+    for k, (nodes, name, key) in enumerate(((k_back_nodes, "posterior (back) [k] target", "k_back"),
+                                            (k_front_nodes, "anterior (front) [k] target", "k_front"))):
         ax = fig.add_subplot(3, 1, k + 1)
         draw_vocal_tract(ax, model.vocal_tract)
         draw_contour(ax, model.mesh.nodes, model.mesh, color="k", ls=":", lw=1.0)
-        draw_contour(ax, nodes, model.mesh, color="#c0392b", lw=1.8)
-        ax.set_title(name)
+        draw_contour(ax, nodes, model.mesh, color=colours[key], lw=1.8)
+        ax.set_title(name + " (no palate)", fontsize=10)
         set_sagittal_axes(ax, **vcv_view(model), anterior_marker=(k == 0))
     ax = fig.add_subplot(3, 1, 3)
     draw_vocal_tract(ax, model.vocal_tract)
     d = model.mesh.dorsal_nodes
-    ax.plot(k_back_nodes[d, 0], k_back_nodes[d, 1], "k:", lw=1.6, label="posterior target")
-    ax.plot(k_front_nodes[d, 0], k_front_nodes[d, 1], "k-", lw=2.4, label="anterior target")
+    ax.plot(k_back_nodes[d, 0], k_back_nodes[d, 1], "--", color=colours["k_back"], lw=1.8,
+            label="posterior target (no palate)")
+    ax.plot(k_front_nodes[d, 0], k_front_nodes[d, 1], "--", color=colours["k_front"], lw=1.8,
+            label="anterior target (no palate)")
     pns = model.vocal_tract.hard_palate[-1]
     ax.plot(*pns, marker="|", ms=14, color="#555555", ls="none", label="hard palate | velum")
     # k_back's contact nodes as large open squares, k_front's as small filled ones, so that a
     # node both touch shows both
-    for name, colour, marks in (("k_back", "#2471a3", dict(ms=10, mfc="none", mew=1.6)),
-                                ("k_front", "#c0392b", dict(ms=5))):
+    for name, marks in (("k_back", dict(ms=10, mfc="none", mew=1.6)), ("k_front", dict(ms=5))):
         eq = (palate_postures or {}).get(name)
         if eq is None:
             continue
-        ax.plot(eq.nodes_mm[d, 0], eq.nodes_mm[d, 1], color=colour, lw=1.0,
+        colour = colours[name]
+        ax.plot(eq.nodes_mm[d, 0], eq.nodes_mm[d, 1], color=colour, lw=1.2,
                 label=f"{name} with the palate")
         mark_contact(ax, eq.nodes_mm, eq.penetration_mm, model, **{"mfc": colour, **marks},
-                      mec=colour, label=f"{name}: nodes in contact")
-    ax.legend(fontsize=7)
-    ax.set_title("palatal region")
+                     mec=colour, label=f"{name}: nodes in contact")
+    ax.set_title("palatal region", fontsize=10)
     set_sagittal_axes(ax, **palatal_view(model), anterior_marker=False)
-    fig.tight_layout()
+    handles = ([Line2D([], [], color="k", ls=":", lw=1.0, label="rest shape")]
+               + ax.get_legend_handles_labels()[0] + palate_handles())
+    legend_below(fig, handles, ncol=2)
     return fig
 
 

@@ -39,11 +39,11 @@ def figure_sensitivity(sensitivity, sequences=None) -> Figure:
         ax.set_xticklabels([f"{w:g}\n{masses.get(w, float('nan')):.0f} g" for w in widths],
                            fontsize=8)
         ax.set_xlabel("inertia width (mm) / tongue mass", fontsize=8)
-        ax.set_ylabel("node 3 forward slide (mm)", fontsize=8)
+        ax.set_ylabel("node 3 slide (mm, + forward)", fontsize=8)
         ax.set_title(f"[{s}]", fontsize=10)
         if k == 0:
             ax.legend(fontsize=7)
-    fig.suptitle("Node 3's forward slide during closure over mass and damping"
+    fig.suptitle("Node 3's slide during closure (+ forward) over mass and damping"
                  + (" (quick)" if sens.quick else ""), fontsize=10)
     fig.tight_layout()
     return fig
@@ -85,7 +85,7 @@ def figure_speakers_slides(rows, sequences=("aka", "uku", "iki", "ika")) -> Figu
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_xticks(range(len(sequences)), [f"[{s}]" for s in sequences])
     ax.set_xlim(-0.5, len(sequences) - 0.5)
-    ax.set_ylabel("node 3 forward slide during closure (mm)")
+    ax.set_ylabel("node 3 slide during closure (mm, + forward)")
     ax.legend(fontsize=7.5, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, axis="y", lw=0.3, alpha=0.6)
     if missing:
@@ -189,7 +189,7 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
             ax.contour(B, S, np.ma.masked_invalid(slide), levels=[0.0], colors="k",
                        linewidths=1.6)
         cb = fig.colorbar(pm, ax=ax, shrink=0.9)
-        cb.set_label("node 3 forward slide (mm)", fontsize=8)
+        cb.set_label("node 3 slide (mm, + forward)", fontsize=8)
         _mark_unmeasured(ax, smap, B, S)
         _mark_references(ax, smap, B, S)
         ax.set_title(f"[{seq}] ({smap.target_name}): node 3 slide during closure "
