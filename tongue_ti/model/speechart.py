@@ -51,6 +51,9 @@ geometry puts IL's origin at the front of the hyoid (88, 54), 1 mm behind its fr
 and HG's at (97, 55), a little behind the middle of its 18 mm upper surface; the three SPEECHart
 hyoid points run front (A) to back (C), 9.8 mm apart, so A is the front one and B the middle.
 
+Utterance plans and result files (:class:`UtterancePlan`, :func:`read_utterance`) are in
+:mod:`tongue_ti.model.speechart_utterance`, re-exported here.
+
 NumPy and the standard library only: no Taichi.
 """
 from __future__ import annotations
@@ -63,9 +66,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+# SPEECHart's utterance plans and result files (issue 29), kept in their own module
+from .speechart_utterance import (PROJECT_MUSCLE, SPEECHART_MUSCLES, Utterance,  # noqa: F401
+                                  UtterancePlan, read_utterance)
 
 __all__ = ["SpeechartError", "SpeechartSpeaker", "load_speechart", "read_speechart",
-           "speaker_facts", "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS"]
+           "REQUIRED_LANDMARKS", "REQUIRED_STRUCTURES", "BONY_POINT_LANDMARKS",
+           "UtterancePlan", "Utterance", "read_utterance", "SPEECHART_MUSCLES", "PROJECT_MUSCLE"]
 
 N_FIBRES = 17
 N_SAMPLES = 13
@@ -353,40 +360,8 @@ def read_speechart(path) -> SpeechartSpeaker:
                             vocal_tract=vocal_tract, bony_points=bony)
 
 
-def _length(poly) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1)))
-
-
 def load_speechart(path):
     """(Mesh, VocalTract, bony points) of a SPEECHart speaker file; see the module docstring
     for how each is made and :func:`read_speechart` for the checks."""
     sp = read_speechart(path)
     return sp.mesh, sp.vocal_tract, sp.bony_points
-
-
-def speaker_facts(path, inertia_width_mm: float = 35.0, density_kg_m3: float = 1040.0) -> dict:
-    """Measures of one speaker's rest geometry: midsagittal area (mm²), mass (g) at the given
-    inertia width, the worst element quality at rest (the smallest det J over the largest
-    within an element, 2×2 Gauss points; 1 for a parallelogram) and where, the smallest det J
-    (mm²), the palate's length (mm) and the junction ``hard_palate[-1]`` with its distance to
-    ``xyPNS``."""
-    from .geometry import gauss_point_jacobians, tongue_area_mm2
-
-    sp = read_speechart(path)
-    mesh, vt = sp.mesh, sp.vocal_tract
-    area = tongue_area_mm2(mesh.nodes, mesh)
-    det = gauss_point_jacobians(mesh.nodes, mesh.quads)
-    q = det.min(axis=1) / det.max(axis=1)
-    e = int(np.argmin(q))
-    junction = np.asarray(vt.hard_palate[-1], float)
-    return {
-        "speaker": sp.name, "area_mm2": area,
-        "mass_g": area * inertia_width_mm * density_kg_m3 * 1e-6,
-        "worst_jacobian_ratio": float(q[e]),
-        "worst_element": divmod(e, mesh.n_rows - 1),
-        "min_det_j_mm2": float(det.min()),
-        "palate_length_mm": _length(vt.palate),
-        "hard_palate_length_mm": _length(vt.hard_palate),
-        "junction_mm": tuple(float(v) for v in junction),
-        "junction_to_pns_mm": float(np.linalg.norm(junction - sp.landmarks["xyPNS"])),
-    }

@@ -30,54 +30,19 @@ import numpy as np
 
 from ..model.muscles import MUSCLES
 from ..runtime import PACKAGE_DIR
-
+from .speaker_files import (SPEAKER_DIR_ENV, speaker_dir, speaker_facts,  # noqa: F401
+                            speaker_files)
 from .speaker_flags import SHORT_CLOSURE_MS, TIP_COLUMN, calibration_summary, row_flags  # noqa: F401
 
 __all__ = ["SPEAKER_DIR_ENV", "SEQUENCES", "MAIN_FORCES", "speaker_dir", "speaker_files",
            "speaker_targets", "closure_place", "sequence_row", "run_model", "spread",
            "row_flags", "calibration_summary", "SHORT_CLOSURE_MS", "TIP_COLUMN",
-           "speaker_claims", "table_columns", "write_rows", "read_rows", "table_html"]
+           "speaker_claims", "table_columns", "write_rows", "read_rows", "table_html",
+           "speaker_facts"]
 
-SPEAKER_DIR_ENV = "TONGUE_TI_SPEECHART"
 SEQUENCES = ("aka", "uku", "iki", "ika")  # Figures 6-9
 NODE3 = 2  # index of tracked node 3
 MAIN_FORCES = ("GGp", "GGa", "HG", "STY")  # the muscles the targets recruit
-
-
-def speaker_dir() -> Path:
-    """The folder of the SPEECHart speaker files.
-
-    Returns
-    -------
-    pathlib.Path
-        ``$TONGUE_TI_SPEECHART`` when set; else ``shared/speechart`` in the folder that holds
-        the repository checkout (for a checkout at ``~/src/tongue_ti``:
-        ``~/src/shared/speechart``).  The folder need not exist.
-    """
-    env = os.environ.get(SPEAKER_DIR_ENV)
-    if env:
-        return Path(env)
-    return PACKAGE_DIR.parents[1] / "shared" / "speechart"
-
-
-def speaker_files(folder=None) -> dict:
-    """The SPEECHart speaker files of a folder.
-
-    Parameters
-    ----------
-    folder : str or pathlib.Path, optional
-        The folder (default :func:`speaker_dir`).
-
-    Returns
-    -------
-    dict
-        {speaker name: path} of the ``*_model.xml`` files (``av_model.xml`` is speaker
-        "av"), sorted by name; empty when the folder is absent.
-    """
-    folder = Path(folder) if folder is not None else speaker_dir()
-    if not folder.is_dir():
-        return {}
-    return {p.name[: -len("_model.xml")]: p for p in sorted(folder.glob("*_model.xml"))}
 
 
 # --------------------------------------------------------------------------------------------
