@@ -36,7 +36,14 @@ def test_all_notebooks_run_quick(tmp_path):
     # the pages work offline and print plain numbers
     import re
 
+    from pathlib import Path
+
+    from tongue_ti.runtime import PACKAGE_DIR
+
+    local = [str(tmp_path), str(PACKAGE_DIR.parent), str(Path.home())]
     for page in [*tmp_path.glob("*.html")]:
         text = page.read_text(encoding="utf-8")
         assert not re.search(r"(href|src)=[\"']?https?://", text), page.name
         assert not re.search(r"np\.(float|int)\d*\(", text), page.name
+        # no local path on a page (issue 31): the output folder, the repository, the home
+        assert not [p for p in local if p in text], page.name

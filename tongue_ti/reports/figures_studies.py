@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from .figures_paths import FIG_DPI
+
 __all__ = ["figure_sensitivity", "figure_speakers_slides", "figure_stability_maps"]
 
 
@@ -20,7 +22,7 @@ def figure_sensitivity(sensitivity, sequences=None) -> Figure:
     n = len(sequences)
     ncols = min(n, 2)
     nrows = -(-n // ncols)
-    fig = Figure(figsize=(4.2 * ncols, 3.4 * nrows))
+    fig = Figure(figsize=(max(6.4, 4.2 * ncols), 3.4 * nrows), dpi=FIG_DPI)
     cmap = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
     d = sens.default_index
     for k, s in enumerate(sequences):
@@ -53,7 +55,7 @@ def figure_speakers_slides(rows, sequences=("aka", "uku", "iki", "ika")) -> Figu
     """Node 3's forward slide during the closure per sequence, one marker per speaker (the
     default model a black star); filled: counter-clockwise (forward) loop, open: clockwise;
     a run without closure or that diverged is listed under the axis instead."""
-    fig = Figure(figsize=(8.2, 4.6))
+    fig = Figure(figsize=(8.2, 4.6), dpi=FIG_DPI)
     ax = fig.add_subplot(1, 1, 1)
     speakers = sorted({r["speaker"] for r in rows if r["speaker"] != "default"})
     markers = dict(zip(speakers, ("o", "s", "^", "D", "v", "P", "X", "h")))
@@ -169,7 +171,7 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
 
     sequences = list(maps) if sequences is None else list(sequences)
     n = len(sequences)
-    fig = Figure(figsize=(11.5, 4.1 * n + 0.6))
+    fig = Figure(figsize=(11.5, 4.1 * n + 0.6), dpi=FIG_DPI)
     for r, seq in enumerate(sequences):
         smap = maps[seq]
         B = 100 * np.asarray(smap.grid.balance)
