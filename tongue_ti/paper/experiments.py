@@ -48,7 +48,7 @@ from ..model.muscles import MUSCLES
 
 __all__ = [
     "QUICK_DT_S", "NODE3", "SEQUENCES", "V1_ORDER", "MAIN_MUSCLES",
-    "run_options", "vcv", "nine_sequences", "knots_s", "closing_phase_index",
+    "run_options", "options_text", "vcv", "nine_sequences", "knots_s", "closing_phase_index",
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "shifted_target", "max_shift_mm",
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
@@ -84,6 +84,19 @@ def run_options(quick=False, **kw) -> dict:
 # ============================================================================================
 # VCV runs
 # ============================================================================================
+def options_text(opts: dict) -> str:
+    """:func:`run_options`' result as a page shows it: "defaults" or "dt 1 ms, …"."""
+    if not opts:
+        return "defaults"
+    parts = []
+    for k, v in opts.items():
+        if k == "dt_s":
+            parts.append(f"dt {1e3 * float(v):g} ms" + (" (quick mode)" if v == QUICK_DT_S else ""))
+        else:
+            parts.append(f"{k} = {v}")
+    return ", ".join(parts)
+
+
 def vcv(sequence, *, quick=False, **kw):
     """One V1-[k]-V2 simulation (Figures 6–9).
 
