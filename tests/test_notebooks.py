@@ -40,10 +40,12 @@ def test_all_notebooks_run_quick(tmp_path):
 
     from tongue_ti.runtime import PACKAGE_DIR
 
-    local = [str(tmp_path), str(PACKAGE_DIR.parent), str(Path.home())]
+    # a local path, not the same letters inside an embedded image's base64
+    local = [re.compile(r"(?<![A-Za-z0-9+/])" + re.escape(str(p)))
+             for p in (tmp_path, PACKAGE_DIR.parent, Path.home())]
     for page in [*tmp_path.glob("*.html")]:
         text = page.read_text(encoding="utf-8")
         assert not re.search(r"(href|src)=[\"']?https?://", text), page.name
         assert not re.search(r"np\.(float|int)\d*\(", text), page.name
         # no local path on a page (issue 31): the output folder, the repository, the home
-        assert not [p for p in local if p in text], page.name
+        assert not [p.pattern for p in local if p.search(text)], page.name

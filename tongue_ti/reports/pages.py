@@ -68,11 +68,12 @@ def scrub_paths(nb, out_dir: Path):
     """Rewrite the local absolute paths in ``nb``'s code sources and text outputs: the output
     folder becomes ".", the repository "<repository>", the home folder "~"; the injected
     ``claims_dir`` parameter reads ``"claims"`` (the folder beside the page).  Returns ``nb``."""
-    subs = _path_subs(out_dir)
+    # a path starts after a character no base64 run has, so embedded images stay intact
+    subs = [(re.compile(r"(?<![A-Za-z0-9+/])" + re.escape(k)), v) for k, v in _path_subs(out_dir)]
 
     def fix(text):
-        for k, v in subs:
-            text = text.replace(k, v)
+        for pat, v in subs:
+            text = pat.sub(lambda _m, v=v: v, text)
         return text
 
     for cell in nb.cells:
