@@ -35,26 +35,28 @@ from ..model.control import max_shift_mm, shifted_target  # noqa: F401  (re-expo
 from .judges import CLAIM_GROUPS, claims  # noqa: F401  (re-exported)
 from .judges_k_target import LARGE_SHIFT, SMALL_SHIFT  # noqa: F401
 from .judges_mechanics import claims_forces, target_checks  # noqa: F401
-from .judges_vcv import closure_target_distances_mm  # noqa: F401
+from .judges_vcv import closure_target_distances_mm, sequence_comparison  # noqa: F401
 from .judges_verdicts import EDGE_BAND, margin_of  # noqa: F401
 from .measures import (MAIN_MUSCLES, MUSCLE_ACTION_CLAIMS, NODE3, SEQUENCES,  # noqa: F401
                        V1_ORDER, model_or_default, closing_kinematics, closing_phase_index,
                        constriction_x_mm, detect_reversal, figure14_instants,
                        horizontal_direction_mm, knots_s, muscle_actions,
                        palate_crossings, palate_gap_series_mm, peak_forces_and_moduli,
-                       recruited_fraction, forward_slide_by_v1_mm, forward_slides_mm)
+                       recruited_fraction, forward_slide_by_v1_mm, forward_slides_mm,
+                       node_measures, run_measures_table, solver_stats_table)
 from ..model.muscles import MUSCLES
 
 __all__ = [
     "QUICK_DT_S", "NODE3", "SEQUENCES", "V1_ORDER", "MAIN_MUSCLES",
-    "run_options", "vcv", "nine_sequences", "knots_s", "closing_phase_index",
+    "run_options", "options_text", "vcv", "nine_sequences", "knots_s", "closing_phase_index",
     "closing_kinematics", "horizontal_direction_mm", "detect_reversal", "shifted_target", "max_shift_mm",
     "constriction_x_mm", "ReversalSearch", "loop_reversal_search",
     "palate_gap_series_mm", "palate_crossings", "figure14_instants", "PalateComparison",
-    "palate_comparison", "forward_slides_mm", "forward_slide_by_v1_mm",
+    "palate_comparison", "forward_slides_mm", "forward_slide_by_v1_mm", "node_measures",
+    "run_measures_table", "solver_stats_table",
     "single_muscle_equilibria_safe", "single_muscle_votes", "FIG3_VOTE_FRACTIONS",
     "recruited_fraction", "muscle_actions", "peak_forces_and_moduli",
-    "closure_target_distances_mm", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
+    "closure_target_distances_mm", "sequence_comparison", "target_checks", "virtual_targets", "CLAIM_GROUPS", "claims",
 ]
 
 QUICK_DT_S = 1e-3  # quick mode (notebook tests): twice the default step
@@ -82,6 +84,19 @@ def run_options(quick=False, **kw) -> dict:
 # ============================================================================================
 # VCV runs
 # ============================================================================================
+def options_text(opts: dict) -> str:
+    """:func:`run_options`' result as a page shows it: "defaults" or "dt 1 ms, …"."""
+    if not opts:
+        return "defaults"
+    parts = []
+    for k, v in opts.items():
+        if k == "dt_s":
+            parts.append(f"dt {1e3 * float(v):g} ms" + (" (quick mode)" if v == QUICK_DT_S else ""))
+        else:
+            parts.append(f"{k} = {v}")
+    return ", ".join(parts)
+
+
 def vcv(sequence, *, quick=False, **kw):
     """One V1-[k]-V2 simulation (Figures 6–9).
 
@@ -262,6 +277,51 @@ class ReversalSearch:
             The largest absolute Δλ / rest λ over the muscles (NaN without a boundary).
         """
         return float(np.nanmax(np.abs(self.lambda_shift_mm) / np.asarray(rest_lambda_mm)))
+
+    def outcome_text(self, rest_lambda_mm) -> str:
+        """The search's outcome in one plain paragraph: the boundary it found, or that no shift
+        in the λ range reverses node 3 (then there is no boundary target, and no boundary
+        number is given).
+
+        Parameters
+        ----------
+        rest_lambda_mm : array_like
+            (7,) rest λ (mm), for the relative change.
+
+        Returns
+        -------
+        str
+        """
+        rest = np.asarray(rest_lambda_mm, float)
+        f0 = float(self.forward_mm[0])
+        ran = [k for k, r in enumerate(self.results) if r is not None]
+        n_failed = len(self.results) - len(ran)
+        cx0 = (f"the original target's constriction lies at x = {self.constriction_x_mm:.1f} mm"
+               if np.isfinite(self.constriction_x_mm) else
+               "the original target's constriction could not be located")
+        pns = f"the PNS (end of the hard palate) at x = {self.pns_x_mm:.1f} mm"
+        failed = f" {n_failed} shifted run(s) failed." if n_failed else ""
+        if self.found:
+            k = self.boundary_index
+            cxb = self.boundary_constriction_x_mm
+            where = (f"its constriction at x = {cxb:.1f} mm, "
+                     f"{'behind' if cxb > self.pns_x_mm else 'in front of'} {pns} ({cx0})"
+                     if np.isfinite(cxb) else f"its constriction could not be located ({cx0})")
+            return (f"[{self.sequence}]: a {self.direction} shift of λ by "
+                    f"{self.boundary_shift_mm:.2f} mm per muscle (GGp "
+                    f"{self.lambda_shift_mm[MUSCLES.index('GGp')]:+.2f}, STY "
+                    f"{self.lambda_shift_mm[MUSCLES.index('STY')]:+.2f} mm; "
+                    f"{100 * self.relative_lambda_change(rest):.0f} % of rest λ) reverses node 3's "
+                    f"slide, {f0:+.2f} → {float(self.forward_mm[k]):+.2f} mm: the boundary target, "
+                    f"{where}.{failed}")
+        top = float(max(self.shifts_mm[k] for k in ran))
+        j = max(ran, key=lambda k: self.shifts_mm[k])
+        # the largest relative λ change of that shift (GGp and STY move by it)
+        rel = 100 * top / min(rest[MUSCLES.index("GGp")], rest[MUSCLES.index("STY")])
+        return (f"[{self.sequence}]: no {self.direction} shift within the λ range (up to {top:.2f} "
+                f"mm per muscle, {rel:.0f} % of rest λ) reverses node 3's slide "
+                f"({f0:+.2f} mm unshifted, {float(self.forward_mm[j]):+.2f} mm at the largest "
+                f"shift that ran): there is no boundary target; {cx0}, {pns}.{failed}")
 
     def table(self) -> list:
         """The runs for display.

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from .figures_paths import FIG_DPI
+
 __all__ = ["figure_sensitivity", "figure_speakers_slides", "figure_stability_maps"]
 
 
@@ -20,7 +22,7 @@ def figure_sensitivity(sensitivity, sequences=None) -> Figure:
     n = len(sequences)
     ncols = min(n, 2)
     nrows = -(-n // ncols)
-    fig = Figure(figsize=(4.2 * ncols, 3.4 * nrows))
+    fig = Figure(figsize=(max(6.4, 4.2 * ncols), 3.4 * nrows), dpi=FIG_DPI)
     cmap = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
     d = sens.default_index
     for k, s in enumerate(sequences):
@@ -39,11 +41,11 @@ def figure_sensitivity(sensitivity, sequences=None) -> Figure:
         ax.set_xticklabels([f"{w:g}\n{masses.get(w, float('nan')):.0f} g" for w in widths],
                            fontsize=8)
         ax.set_xlabel("inertia width (mm) / tongue mass", fontsize=8)
-        ax.set_ylabel("node 3 forward slide (mm)", fontsize=8)
+        ax.set_ylabel("node 3 slide (mm, + forward)", fontsize=8)
         ax.set_title(f"[{s}]", fontsize=10)
         if k == 0:
             ax.legend(fontsize=7)
-    fig.suptitle("Node 3's forward slide during closure over mass and damping"
+    fig.suptitle("Node 3's slide during closure (+ forward) over mass and damping"
                  + (" (quick)" if sens.quick else ""), fontsize=10)
     fig.tight_layout()
     return fig
@@ -53,7 +55,7 @@ def figure_speakers_slides(rows, sequences=("aka", "uku", "iki", "ika")) -> Figu
     """Node 3's forward slide during the closure per sequence, one marker per speaker (the
     default model a black star); filled: counter-clockwise (forward) loop, open: clockwise;
     a run without closure or that diverged is listed under the axis instead."""
-    fig = Figure(figsize=(8.2, 4.6))
+    fig = Figure(figsize=(8.2, 4.6), dpi=FIG_DPI)
     ax = fig.add_subplot(1, 1, 1)
     speakers = sorted({r["speaker"] for r in rows if r["speaker"] != "default"})
     markers = dict(zip(speakers, ("o", "s", "^", "D", "v", "P", "X", "h")))
@@ -85,7 +87,7 @@ def figure_speakers_slides(rows, sequences=("aka", "uku", "iki", "ika")) -> Figu
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_xticks(range(len(sequences)), [f"[{s}]" for s in sequences])
     ax.set_xlim(-0.5, len(sequences) - 0.5)
-    ax.set_ylabel("node 3 forward slide during closure (mm)")
+    ax.set_ylabel("node 3 slide during closure (mm, + forward)")
     ax.legend(fontsize=7.5, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, axis="y", lw=0.3, alpha=0.6)
     if missing:
@@ -169,7 +171,7 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
 
     sequences = list(maps) if sequences is None else list(sequences)
     n = len(sequences)
-    fig = Figure(figsize=(11.5, 4.1 * n + 0.6))
+    fig = Figure(figsize=(11.5, 4.1 * n + 0.6), dpi=FIG_DPI)
     for r, seq in enumerate(sequences):
         smap = maps[seq]
         B = 100 * np.asarray(smap.grid.balance)
@@ -189,7 +191,7 @@ def figure_stability_maps(maps, *, sequences=None) -> Figure:
             ax.contour(B, S, np.ma.masked_invalid(slide), levels=[0.0], colors="k",
                        linewidths=1.6)
         cb = fig.colorbar(pm, ax=ax, shrink=0.9)
-        cb.set_label("node 3 forward slide (mm)", fontsize=8)
+        cb.set_label("node 3 slide (mm, + forward)", fontsize=8)
         _mark_unmeasured(ax, smap, B, S)
         _mark_references(ax, smap, B, S)
         ax.set_title(f"[{seq}] ({smap.target_name}): node 3 slide during closure "
