@@ -15,8 +15,9 @@ def test_every_kernel_column_comes_from_one_model_parameter():
     names = [n for n, _, _ in ks.PARAM_COLUMNS]
     cols = [c for _, c, _ in ks.PARAM_COLUMNS]
     assert len(set(names)) == len(names) and len(set(cols)) == len(cols)
-    # every column of par but the run's start time, and nothing beyond it
-    assert sorted(cols + [layout.P_TIME0]) == list(range(layout.N_PAR))
+    # every column of par but those the engine sets (the run's start time, the jaw and hyoid
+    # motion), and nothing beyond it
+    assert sorted(cols + list(layout.ENGINE_COLUMNS)) == list(range(layout.N_PAR))
     assert set(names) <= {f.name for f in fields(ModelParams)}
 
 

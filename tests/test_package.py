@@ -228,11 +228,13 @@ def test_run_specs_convert_at_the_door():
                            overrides={"E_max_pa": 1.2e5})
     assert RunSpec.from_any(spec) is spec and RunSpec.from_any("aka") == RunSpec("aka")
     assert RunSpec.from_any(spec.as_kwargs()) == spec
+    motion = dict(jaw_deg=None, hyoid_mm=None, lip_protrusion_mm=None, lip_rotation_deg=None,
+                  motion_knots=None)
     assert spec.as_kwargs() == dict(sequence="iki", dt_s=None, palate=False, targets=None,
                                     timing_ms={"hold": 60}, model=None, k_target=None,
-                                    E_max_pa=1.2e5)
+                                    **motion, E_max_pa=1.2e5)
     assert set(RunSpec.keywords()) == {"dt_s", "palate", "targets", "timing_ms", "model",
-                                       "k_target"}
+                                       "k_target", *motion}
     # a dict key that is no simulate() keyword is a model parameter, as in simulate(**kw)
     assert RunSpec.from_any({"sequence": "aka", "overrides": 1}).overrides == {"overrides": 1}
     with pytest.raises(UnknownNameError, match="has no 'sequence' key"):

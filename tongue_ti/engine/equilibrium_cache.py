@@ -34,7 +34,8 @@ _SOURCE_HASH = None
 
 
 def source_hash():
-    """A hash of the source files a settled posture depends on (kernels, engine, API, muscles)."""
+    """A hash of the source files a settled posture depends on (kernels, engine, API, muscles,
+    jaw and hyoid)."""
     global _SOURCE_HASH
     if _SOURCE_HASH is None:
         import hashlib
@@ -45,22 +46,27 @@ def source_hash():
         here = PACKAGE_DIR
         h = hashlib.sha256()
         for f in sorted([*here.glob("kernels/*.py"), here / "engine" / "simulator.py",
-                         here / "engine" / "simulate.py", here / "model" / "muscles.py"]):
+                         here / "engine" / "simulate.py", here / "model" / "muscles.py",
+                         here / "engine" / "motion.py", here / "model" / "jaw.py"]):
             h.update(f.read_bytes())
         _SOURCE_HASH = h.hexdigest()
     return _SOURCE_HASH
 
 
-def key(lam, model, palate, settle):
-    """The entry's name: a hash of λ, the model, the palate switch and ``settle`` (the settle's
-    time step s and speed tolerance mm/s)."""
+def key(lam, model, palate, settle, motion=None):
+    """The entry's name: a hash of λ, the model, the palate switch, ``settle`` (the settle's
+    time step s and speed tolerance mm/s) and the jaw and hyoid it settled with (``motion``,
+    :func:`tongue_ti.engine.motion.motion_key`; None at rest)."""
     import hashlib
     import json
 
     h = hashlib.sha256()
     h.update(source_hash().encode())
-    h.update(json.dumps([np.round(np.asarray(lam, float), 9).tolist(), params_dict(model.params),
-                         bool(palate), *settle]).encode())
+    doc = [np.round(np.asarray(lam, float), 9).tolist(), params_dict(model.params), bool(palate),
+           *settle]
+    if motion is not None:
+        doc.append(["motion", *motion])
+    h.update(json.dumps(doc).encode())
     mesh, tract = model.mesh, model.vocal_tract
     arrays = [mesh.nodes, mesh.quads, mesh.fixed_nodes, mesh.floor_nodes, tract.palate]
     arrays += [np.asarray(a) for a in vars(to_kernel_arrays(model.muscles, mesh.n_elements)).values()]
@@ -75,14 +81,14 @@ FIELDS = ("lambda_mm", "nodes_mm", "muscle_force_n", "youngs_modulus_pa", "penet
           "settle_time_s", "residual_speed_mm_s", "palate")
 
 
-def load(lam, model, palate, settle):
+def load(lam, model, palate, settle, motion=None):
     """The cached entry as {Equilibrium field: value} (all but ``target``), or None when there is
     none.  A damaged entry (truncated, empty, wrong shapes) is deleted, with one CacheWarning,
     and None returned: the posture is settled again and the entry rewritten."""
     where = folder()
     if where is None:
         return None
-    path = where / f"{key(lam, model, palate, settle)}.npz"
+    path = where / f"{key(lam, model, palate, settle, motion)}.npz"
     if not path.exists():
         return None
     try:
@@ -117,7 +123,7 @@ def load(lam, model, palate, settle):
     return out
 
 
-def save(eq, model, palate, settle):
+def save(eq, model, palate, settle, motion=None):
     """Write the Equilibrium ``eq`` (atomically; a read-only or full folder is skipped, leaving
     no temporary file)."""
     import os
@@ -129,7 +135,7 @@ def save(eq, model, palate, settle):
     tmp = None
     try:
         where.mkdir(parents=True, exist_ok=True)
-        path = where / f"{key(eq.lambda_mm, model, palate, settle)}.npz"
+        path = where / f"{key(eq.lambda_mm, model, palate, settle, motion)}.npz"
         fd, tmp = tempfile.mkstemp(dir=where, prefix=".tmp", suffix=".npz")
         with os.fdopen(fd, "wb") as f:
             np.savez(f, lambda_mm=eq.lambda_mm, nodes_mm=eq.nodes_mm,

@@ -86,7 +86,7 @@ def check_dt(dt_s) -> float:
 
 
 def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
-               raise_on_failure=True):
+               raise_on_failure=True, motions=None):
     """Settled postures of several λ vectors at once, in one batch.
 
     Each posture is settled from rest with :data:`SETTLE` (:class:`SettleSettings`) and kept
@@ -106,6 +106,9 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
         One model per posture (same mesh; default ``model`` for all).
     raise_on_failure : bool
         False: a failed settle gives its :class:`SimulationDiverged` in its place.
+    motions : list, optional
+        Per posture, the jaw and hyoid it settles with: (jaw_deg, hyoid_dx_mm, hyoid_dy_mm)
+        held (ramped from rest with the command), or None (at rest: the default).
 
     Returns
     -------
@@ -118,33 +121,53 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
     SimulationDiverged
         When a settle fails and ``raise_on_failure`` is True.
     """
+    from ..model.jaw import jaw_rig
     from ..model.params import TongueModel
+    from .motion import motion_key
 
     model = model or TongueModel.default()
     lambdas_mm = np.atleast_2d(np.asarray(lambdas_mm, float))
     models = models or [model] * len(lambdas_mm)
     names = names or [""] * len(lambdas_mm)
+    motions = list(motions) if motions is not None else [None] * len(lambdas_mm)
     out = [None] * len(lambdas_mm)
     todo = []
     settle = SETTLE.cache_key()  # (dt, tol): what the disk cache's key holds of the settle
     for i, (lam, m) in enumerate(zip(lambdas_mm, models)):
+        moved = motion_key(motions[i], jaw_rig(m)) if motions[i] is not None else None
         key = (tuple(np.round(lam, 9)), m.params, bool(palate), id(m.mesh), id(m.muscles))
+        key += (moved,) if moved else ()  # (the keys of the postures at rest as they were)
         if key not in _equilibrium_cache:
-            disk = disk_cache.load(lam, m, palate, settle)
+            disk = disk_cache.load(lam, m, palate, settle, motion=moved)
             if disk is not None:
                 _equilibrium_cache[key] = Equilibrium(target="", **disk)
         if key in _equilibrium_cache:
             out[i] = replace(_equilibrium_cache[key], target=names[i])
         else:
-            todo.append((i, key))
+            todo.append((i, key, moved))
+    # the postures with the jaw or hyoid moved settle apart (the kernel instance with moving
+    # bony points), so that a posture does not depend on the others of its batch
+    for group in ([t for t in todo if not t[2]], [t for t in todo if t[2]]):
+        if group:
+            _settle(group, lambdas_mm, model, models, names, motions, palate, settle,
+                    raise_on_failure, out)
+    return out
+
+
+def _settle(todo, lambdas_mm, model, models, names, motions, palate, settle, raise_on_failure,
+            out):
+    """Settle the postures ``todo`` [(index, memory key, motion key)] in one batch into
+    ``out`` and the caches (:func:`equilibria`)."""
     if todo:
-        sim = Simulator(model, batch=len(todo), palate=palate, models=[models[i] for i, _ in todo])
-        lam = np.array([lambdas_mm[i] for i, _ in todo])
-        t, speed = sim.settle(lam, SETTLE, raise_on_failure=raise_on_failure)
+        sim = Simulator(model, batch=len(todo), palate=palate, models=[models[i] for i, *_ in todo])
+        lam = np.array([lambdas_mm[i] for i, *_ in todo])
+        moving = [motions[i] for i, *_ in todo]
+        t, speed = sim.settle(lam, SETTLE, raise_on_failure=raise_on_failure,
+                              motions=moving if any(m is not None for m in moving) else None)
         # a failure is named by its place in the caller's list, not in this batch
         failed = sim.failures(SETTLE.dt_s, labels=[
-            f"settle {i}" + (f" [{names[i]}]" if names[i] else "") for i, _ in todo])
-        for j, (i, key) in enumerate(todo):
+            f"settle {i}" + (f" [{names[i]}]" if names[i] else "") for i, *_ in todo])
+        for j, (i, key, moved) in enumerate(todo):
             if j in failed:
                 out[i] = failed[j]
                 continue
@@ -155,14 +178,14 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
                              settle_time_s=float(t[j]), residual_speed_mm_s=float(speed[j]),
                              palate=bool(palate))
             _equilibrium_cache[key] = eq
-            disk_cache.save(eq, models[i], palate, settle)
+            disk_cache.save(eq, models[i], palate, settle, motion=moved)
             out[i] = eq
-    return out
 
 
 
 
-def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -> Equilibrium:
+def equilibrium(target, palate=True, *, model=None, targets=None, jaw_deg=None, hyoid_mm=None,
+                **overrides) -> Equilibrium:
     """The settled posture of a target.
 
     Parameters
@@ -175,6 +198,10 @@ def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -
         The tongue (default :meth:`TongueModel.default`).
     targets : dict, optional
         {name: λ} over the shipped targets (a λ vector or {muscle: λ}).
+    jaw_deg : float, optional
+        The jaw held open by this angle (degrees about the condyle; positive = opening).
+    hyoid_mm : float or (float, float), optional
+        The hyoid held moved by (dx, dy) mm (a number: dy, positive up).
     **overrides
         :class:`ModelParams` fields.
 
@@ -207,7 +234,13 @@ def equilibrium(target, palate=True, *, model=None, targets=None, **overrides) -
         lam, name = table[target], target
     else:
         lam, name = check_lambda(as_lambda_vector(target), rest), "custom"
-    return equilibria([lam], palate=palate, model=model, names=[name])[0]
+    held = None
+    if jaw_deg is not None or hyoid_mm is not None:
+        from .motion import held_values
+
+        held = held_values(jaw_deg, hyoid_mm)
+    return equilibria([lam], palate=palate, model=model, names=[name],
+                      motions=[held] if held else None)[0]
 
 
 
@@ -236,6 +269,16 @@ class RunSpec:
         The tongue; default the batch's ``model`` (:func:`simulate_batch`), else the default.
     k_target : str, optional
         ``"k_front"`` or ``"k_back"``: the consonant target whatever the vowels.
+    jaw_deg, hyoid_mm, lip_protrusion_mm, lip_rotation_deg : optional
+        The jaw's rotation about the condyle (degrees, positive = opening), the hyoid's
+        offset (dx, dy) mm (a number: dy, positive up), and for drawing only the lips'
+        protrusion (mm, forward) and the lower lip's rotation (degrees): each a number, held
+        from the start (the start posture settles with it), or {target: value} by target name
+        (``"a"``, ``"k_back"``, ``"k"``) or place (``"V1"``, ``"C"``, ``"V2"``), ramped with λ
+        between its knots; a target not named is at rest (:mod:`tongue_ti.engine.motion`).
+    motion_knots : array_like, optional
+        Instead of those: rows (time_s, jaw_deg, hyoid_dx_mm, hyoid_dy_mm[, lip_protrusion_mm,
+        lip_rotation_deg]), piecewise linear between them (SPEECHart plans).
     overrides : dict
         :class:`ModelParams` fields over the model's parameters ({name: value}).
 
@@ -254,6 +297,11 @@ class RunSpec:
     timing_ms: Any = None
     model: Any = None
     k_target: str | None = None
+    jaw_deg: Any = None
+    hyoid_mm: Any = None
+    lip_protrusion_mm: Any = None
+    lip_rotation_deg: Any = None
+    motion_knots: Any = None
     overrides: dict = field(default_factory=dict)
 
     @classmethod
@@ -330,7 +378,8 @@ class RunSpec:
 
 
 def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, model=None,
-             k_target=None, **overrides):
+             k_target=None, jaw_deg=None, hyoid_mm=None, lip_protrusion_mm=None,
+             lip_rotation_deg=None, motion_knots=None, **overrides):
     """Simulate one V1-[k]-V2 sequence from the settled V1 posture.
 
     The run is :func:`simulate_batch` of one :class:`RunSpec`.
@@ -351,6 +400,9 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
         The tongue (default :meth:`TongueModel.default`).
     k_target : str, optional
         Forces ``"k_front"`` or ``"k_back"``.
+    jaw_deg, hyoid_mm, lip_protrusion_mm, lip_rotation_deg, motion_knots : optional
+        The jaw and hyoid motion (and the lips, drawn only): see :class:`RunSpec`; e.g.
+        ``jaw_deg=10`` (held open 10°) or ``jaw_deg={"a": 10, "k": 4}``.
     **overrides
         :class:`ModelParams` fields.
 
@@ -372,6 +424,9 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
     """
     return simulate_batch([RunSpec(sequence, dt_s=dt_s, palate=palate, targets=targets,
                                    timing_ms=timing_ms, model=model, k_target=k_target,
+                                   jaw_deg=jaw_deg, hyoid_mm=hyoid_mm,
+                                   lip_protrusion_mm=lip_protrusion_mm,
+                                   lip_rotation_deg=lip_rotation_deg, motion_knots=motion_knots,
                                    overrides=overrides)])[0]
 
 
@@ -404,6 +459,7 @@ class _Run:
     lam: np.ndarray
     timing: Any
     targets: dict
+    motion: Any = None  # a motion.Motion, or None: the bones at rest
 
 
 def _prepared(spec, model):
@@ -420,7 +476,25 @@ def _prepared(spec, model):
     table = resolve_targets(spec.targets, m.muscles.rest_lambda_mm())
     knots, lam = sequence_schedule(seq, table, timing)
     return _Run(model=m, dt=dt, palate=pal, seq=seq, knots=knots, lam=lam, timing=timing,
-                targets=table)
+                targets=table, motion=_motion(spec, seq, knots))
+
+
+def _motion(spec, seq, knots):
+    """The run's Motion (or None) from its motion fields (motion.sequence_motion, or
+    motion.knots_motion of ``motion_knots``)."""
+    from .motion import MOTION_KEYS, knots_motion, sequence_motion
+
+    specs = {k: getattr(spec, k) for k in MOTION_KEYS}
+    if spec.motion_knots is None:
+        return sequence_motion(seq, knots, **specs)
+    given = [k for k, v in specs.items() if v is not None]
+    if given:
+        from ..errors import InputError
+
+        raise InputError("motion_knots", "…", f"either motion_knots or {', '.join(given)}",
+                         "is given with them")
+    m = knots_motion(spec.motion_knots)
+    return None if m.is_rest else m
 
 
 def simulate_batch(specs, *, model=None, on_failure="raise"):
@@ -482,10 +556,11 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         par = p.model.params
         # (the preconditioner too: a batch with a Jacobi run compiles the kernel instance in
         # which a failed band factor switches its run to Jacobi, which would couple the runs)
-        key = (p.dt, p.palate, *mesh_key(par), id(p.model.mesh), par.preconditioner == "jacobi")
+        key = (p.dt, p.palate, *mesh_key(par), id(p.model.mesh), par.preconditioner == "jacobi",
+               p.motion is not None and p.motion.moves_tongue)  # (the kernel instance)
         groups.setdefault(key, []).append(i)
     for key, idx in groups.items():  # every group's records fit before anything runs
-        t_end = max(prepared[i].knots[-1] for i in idx)
+        t_end = max(_end_s(prepared[i]) for i in idx)
         n_rec = int(round(t_end / key[0])) // max(1, int(round(RECORD_INTERVAL_S / key[0]))) + 1
         _check_record_size(len(idx), n_rec, prepared[idx[0]].model, t_end)
     for key, idx in groups.items():
@@ -493,7 +568,9 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         models = [prepared[i].model for i in idx]
         starts = equilibria([prepared[i].lam[0] for i in idx], palate=pal, model=models[0],
                             names=[prepared[i].seq.v1 for i in idx], models=models,
-                            raise_on_failure=on_failure == "raise")
+                            raise_on_failure=on_failure == "raise",
+                            motions=[prepared[i].motion.start() if prepared[i].motion else None
+                                     for i in idx])
         for i, eq in zip(idx, starts):
             if isinstance(eq, SimulationDiverged):  # the V1 posture itself did not settle
                 v1 = prepared[i].seq.v1
@@ -506,13 +583,14 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         idx, starts, models = [idx[k] for k in keep], [starts[k] for k in keep], [models[k] for k in keep]
         # each run stops at its own end (and keeps its own records): a shorter run of the
         # batch is not stepped on to the longest one's end
-        ends = np.array([int(round(prepared[i].knots[-1] / dt)) for i in idx])
+        ends = np.array([int(round(_end_s(prepared[i]) / dt)) for i in idx])
         n_steps = int(ends.max())
         rec_every = max(1, int(round(RECORD_INTERVAL_S / dt)))
         n_rec = n_steps // rec_every + 1
         sim = Simulator(models[0], batch=len(idx), palate=pal, n_records=n_rec, models=models)
         for b, i in enumerate(idx):
             sim.set_schedule(b, prepared[i].knots, prepared[i].lam)
+            sim.set_motion(b, prepared[i].motion)
             sim.set_positions(b, starts[b].nodes_mm)
         chunk_s = max(CHUNK_S / len(idx), MIN_CHUNK_S)
         interrupted = None  # steps done when Ctrl-C came: keep what they computed
@@ -549,6 +627,12 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
                                          for r in results])
     return results
 
+
+
+def _end_s(run) -> float:
+    """A run's duration (s): its λ knots' end (Table I), or its motion's when that ends later."""
+    end = float(run.knots[-1])
+    return max(end, float(run.motion.times_s[-1])) if run.motion is not None else end
 
 
 def _mesh_quality(nodes_series, mesh, time_s, label):

@@ -169,6 +169,9 @@ class Simulator:
         One model per simulation: same mesh and muscle layout, any parameters, but the same
         :func:`mesh_key` (ν, thickness, density and inertia width fix the element matrices
         and the lumped mass).
+    rig : tongue_ti.model.jaw.JawRig, optional
+        How the jaw and the hyoid carry the tongue (default :func:`~tongue_ti.model.jaw.jaw_rig`
+        of ``model``); they move only where :meth:`set_motion` says.
 
     Raises
     ------
@@ -183,9 +186,11 @@ class Simulator:
     the records of the last :meth:`run`.
     """
 
-    def __init__(self, model, batch=1, *, palate=True, n_records=1, models=None):
+    def __init__(self, model, batch=1, *, palate=True, n_records=1, models=None, rig=None):
         ensure_init()
         from ..kernels.state import BatchState, ContactArrays
+        from ..model.jaw import jaw_rig
+        from .motion import set_rig
 
         self.model = model
         self.models = list(models) if models is not None else [model] * batch
@@ -213,10 +218,14 @@ class Simulator:
             self.state.mpar[b, :, 1] = m.force_cap_n()
             self.state.mpar[b, :, 2] = m.params.F_sat_n
         self.state.E[:] = p.E_passive_pa
+        self.rig = rig if rig is not None else jaw_rig(model)
+        set_rig(self.state, self.rig)
         self.batch = batch
         self.step_index = 0
-        # each simulation's λ schedule as set (times s, λ mm), for result()'s command
+        # each simulation's λ schedule as set (times s, λ mm), for result()'s command, and its
+        # jaw and hyoid motion (a motion.Motion, or None: at rest)
         self.schedules = [None] * batch
+        self.motions = [None] * batch
         self._last_run = None  # (dt s, rec_every, start step, end steps) of the last run()
 
     # -- set-up -------------------------------------------------------------------------------
@@ -235,16 +244,30 @@ class Simulator:
         times_s = np.asarray(times_s, float)
         lambdas_mm = np.asarray(lambdas_mm, float).reshape(len(times_s), N_MUSCLES)
         self.schedules[b] = (times_s.copy(), lambdas_mm.copy())
-        K = len(times_s)
-        s = self.state
-        if s.lam_t.shape[1] < K:
-            s.lam_t = np.zeros((self.batch, K))
-            s.lam_v = np.zeros((self.batch, K, N_MUSCLES))
-        Kmax = s.lam_t.shape[1]
-        s.lam_t[b, :K] = times_s
-        s.lam_v[b, :K] = lambdas_mm
-        s.lam_t[b, K:] = times_s[-1] + np.arange(1, Kmax - K + 1) * 1e-9
-        s.lam_v[b, K:] = lambdas_mm[-1]
+        self._write_schedule(b)
+
+    def set_motion(self, b, motion):
+        """Prescribe the jaw and hyoid motion of simulation ``b`` (with its λ schedule).
+
+        Parameters
+        ----------
+        b : int
+            The simulation.
+        motion : tongue_ti.engine.motion.Motion or None
+            The jaw angle (deg, positive = opening) and hyoid offset (mm) over time (times on
+            the schedule's clock); None or a motion at rest: the bones stay at rest.
+        """
+        from ..kernels.layout import P_MOTION
+
+        self.motions[b] = None if motion is None or motion.is_rest else motion
+        self.state.par[b, P_MOTION] = float(motion is not None and motion.moves_tongue)
+        if self.schedules[b] is not None:
+            self._write_schedule(b)
+
+    def _write_schedule(self, b):
+        from .motion import kernel_schedule, write_schedule
+
+        write_schedule(self.state, b, *kernel_schedule(*self.schedules[b], self.motions[b]))
 
     def set_positions(self, b, nodes_mm, velocities_mm_s=None):
         """Set the state of simulation ``b``.
@@ -431,7 +454,7 @@ class Simulator:
             raise failed[min(failed)]
 
     def settle(self, lambdas_mm, settings=SettleSettings(), *, extra_alpha=0.0,
-               raise_on_failure=True, start_lambdas_mm=None, **changes):
+               raise_on_failure=True, start_lambdas_mm=None, motions=None, **changes):
         """Hold constant λ from the current state until every node is slower than the tolerance.
 
         A node's speed is its mean over the last check interval (the distance it moved over
@@ -457,6 +480,9 @@ class Simulator:
             False: a failed simulation stops (``state.code[b] > 0``) while the others go on.
         start_lambdas_mm : array_like, shape (B, 7), optional
             Where the ramp starts (default the larger of rest λ and the target, per muscle).
+        motions : list, optional
+            Per simulation, the (jaw_deg, hyoid_dx_mm, hyoid_dy_mm) it settles with (or None:
+            at rest), ramped with the command from rest (:meth:`set_motion`).
         **changes
             :class:`SettleSettings` fields over ``settings`` (``dt_s=1e-3, tol_mm_s=0.1``).
 
@@ -491,6 +517,11 @@ class Simulator:
         else:
             for b in range(self.batch):
                 self.set_schedule(b, [0.0], lambdas_mm[b][None])
+        if motions is not None:
+            from .motion import ramped
+
+            for b, held in enumerate(motions):
+                self.set_motion(b, ramped(held, ramp_s))
         n_chunk = max(1, int(round(settings.check_every_s / dt_s)))
         t = 0.0
         step = 0
@@ -583,6 +614,10 @@ class Simulator:
         t_b = np.arange(n) * rec_every * dt
         knots, lam = self.schedules[b]
         lam_t = np.array([np.interp(t_b, knots, lam[:, k]) for k in range(N_MUSCLES)]).T
+        if self.motions[b] is not None:
+            from .motion import config_entry
+
+            config = {**(config or {}), "motion": config_entry(self.motions[b], self.rig)}
         nodes = self.model.mesh.n_nodes
         pal = self.palate
         cf = _full_penetration(self, b, s.rec_cf[b, :n]) if pal else np.zeros((n, nodes))

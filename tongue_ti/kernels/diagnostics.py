@@ -2,6 +2,7 @@
 matrices, and one incremental potential with its gradient."""
 import taichi as ti
 
+from .motion import motion_at
 from .layout import LIN_BASE, LIN_COLUMNS, P_KFLOOR, P_POTENTIAL, W_P, W_Q, W_R, W_Z
 from .packs import NDF, Contact, Control, Mesh, Muscles, Precond, Records, State
 from .solver import apply_operator, band_assemble, precondition
@@ -26,13 +27,13 @@ def system_matrices(mesh: Mesh, muscles: Muscles, contact: Contact, control: Con
         h_rate = 0.0
         if use_potential != 0:
             h_rate = dt
-        update_state(muscles, contact, control, state, b, t, 1 - use_potential, h_rate)
+        update_state(muscles, contact, control, state, b, t, 1 - use_potential, h_rate, False)
         total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0, state.E,
-                    state.lin, mesh.mass, mesh.floor_y, state.f_ext, muscles.fib_start,
+                    state.lin, mesh.mass, state.support, state.f_ext, muscles.fib_start,
                     muscles.pt_node, state.seg, state.fstate, contact.con_node, contact.n_contact,
                     state.cstate, control.par, b, True, use_potential, dt)
         ok = band_assemble(precond.chol, state.x, mesh.quads, mesh.khat, state.E, state.lin,
-                           mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start, muscles.pt_node,
+                           mesh.mass, mesh.free, state.support, muscles.fib_start, muscles.pt_node,
                            state.seg, state.fstate, contact.con_node, contact.n_contact,
                            state.cstate, control.par[b, P_KFLOOR], b, a, precond.fib_long,
                            precond.seg_long, precond.slot_fib, precond.slot_seg, precond.ut,
@@ -46,7 +47,7 @@ def system_matrices(mesh: Mesh, muscles: Muscles, contact: Contact, control: Con
             state.w[b, W_P, j // 2, j % 2] = 1.0
             state.w[b, W_R, j // 2, j % 2] = mesh.free[j // 2, j % 2]
             apply_operator(state.w, W_Q, W_P, state.x, mesh.quads, mesh.khat, state.E, state.lin,
-                           mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start, muscles.pt_node,
+                           mesh.mass, mesh.free, state.support, muscles.fib_start, muscles.pt_node,
                            state.seg, state.fstate, contact.con_node, contact.n_contact,
                            state.cstate, control.par[b, P_KFLOOR], b, a)
             setup = 0
@@ -74,15 +75,16 @@ def step_potential(mesh: Mesh, muscles: Muscles, contact: Contact, control: Cont
             for e in range(mesh.quads.shape[0]):
                 for k in ti.static(range(LIN_COLUMNS)):
                     state.lin[b, e, LIN_BASE + k] = state.lin[b, e, k]
+            mv = motion_at(control.lam_t, control.lam_v, control.par, b, t - h)
             set_step_base(state.xo, state.xo, 0.0, muscles.fib_start, muscles.pt_node,
                           muscles.pt_xy, state.fstate, contact.con_node, contact.palate,
-                          contact.n_contact, state.cstate, b)
+                          contact.n_contact, state.cstate, b, mv, mv, False)
         for n in range(state.x.shape[1]):
             for k in ti.static(range(2)):
                 state.x[b, n, k] = state.xo[b, n, k] + h * state.v[b, n, k]
-        update_state(muscles, contact, control, state, b, t, 0, h)
+        update_state(muscles, contact, control, state, b, t, 0, h, False)
         tf = total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0,
-                         state.E, state.lin, mesh.mass, mesh.floor_y, state.f_ext,
+                         state.E, state.lin, mesh.mass, state.support, state.f_ext,
                          muscles.fib_start, muscles.pt_node, state.seg, state.fstate,
                          contact.con_node, contact.n_contact, state.cstate, control.par, b, True, 1,
                          h)

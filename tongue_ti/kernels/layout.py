@@ -7,22 +7,27 @@ constant to Taichi).
 Array arguments (internal units N, mm, s), passed as one argpack per group (PACK_MEMBERS;
 the kernel bodies name them pack.member, e.g. state.x, mesh.free):
   mesh     X (N,2), quads (E,4) i32, khat (E,8,8), grad0 (E,5,2), mass (N,), free (N,2),
-           floor_y (N,)
+           floor_y (N,) the rest level of a node's one-sided floor (NO_FLOOR_MM: none)
   muscles  fib_start (F+1,) i32 first point of each fibre; pt_node (P,) i32 mesh node of each
-           fibre point or −1 for a bony point at pt_xy (P,2); fib_muscle (F,) i32;
+           fibre point, or < 0 for a bony point at pt_xy (P,2) (PT_SKULL, PT_MANDIBLE,
+           PT_HYOID: the bone that carries it); fib_muscle (F,) i32;
            fib_scale (F,) λ scale (rest length / longest rest fibre of the muscle);
            fib_share (F,) share of the muscle's capacity; elem_muscle (E,7) membership 0/1
   contact  con_node (D,) i32 dorsal nodes tested; palate (S+1,2) polyline front→back;
            n_contact the number of them tested (0 without a palate)
-  control  lam_t (B,K) knot times s, lam_v (B,K,7) λ at the knots in mm (piecewise linear);
+  control  lam_t (B,K) knot times s, lam_v (B,K,LAM_WIDTH) at the knots (piecewise linear):
+           λ of the 7 muscles in mm, then the jaw angle (rad) and the hyoid offset (mm),
+           columns LV_*;
            par (B, N_PAR) see P_*; mpar (B,7,3) per muscle: ρ (N), force cap (N), F_sat (N)
   state    x, v, dv (B,N,2), xo, vo (B,N,2) the step's base state (start of step, or the BDF2
            combination); xp, vp (B,N,2) the start of the previous step (BDF2 history);
            E (B,E) Pa; lin (B,E,LIN_WIDTH) each element's linearisation (corotation, volumetric
            gradient, Gauss barriers: fe.add_internal_force); w (B,6,N,2) CG scratch, slots W_*;
-           f_ext (B,N,2); seg (B,P,3) unit tangent and 1/length of the segment from point j to
-           j+1 (SEG_*); fstate (B,F,5) per fibre (FS_*); mforce (B,7); cstate (B,D,C_WIDTH)
-           per contact node (C_*); pen (B,D) penetration mm
+           f_ext (B,N,2); support (B,N,SUP_WIDTH) each node's floor level now and the
+           weights with which the mandible and the hyoid carry it (SUP_*); seg (B,P,3) unit
+           tangent and 1/length of the segment from point j to j+1 (SEG_*); fstate (B,F,5)
+           per fibre (FS_*); mforce (B,7); cstate (B,D,C_WIDTH) per contact node (C_*);
+           pen (B,D) penetration mm
   records  rec (B,R,W) one row per record (system.record, kernels.state.record_layout): node
            positions, muscle forces, contact forces, penetrations, moduli and the smallest
            signed palate distance of a contact node (mm); status (B,ST_WIDTH), columns ST_*,
@@ -53,8 +58,26 @@ P_VMAX = 23
 P_EEXP = 24  # activation-stiffening exponent p: E = E_p + (E_max − E_p)·min(1, F/F_sat)^p
 P_POTENTIAL = 25  # 1: each implicit step minimises its incremental potential (line search)
 P_VOLUME = 26  # volumetric energy: 0 ½(J − 1)², 1 the barrier J − 1 − ln J (fe.volumetric_energy)
-N_PAR = 27
+# prescribed jaw and hyoid motion (kernels.motion), set by the engine, not by ModelParams: 1 when
+# the run moves them, the condyle (mm) and its glide per radian of jaw rotation (mm/rad)
+P_MOTION, P_CONDYLE_X, P_CONDYLE_Y, P_GLIDE_X, P_GLIDE_Y = 27, 28, 29, 30, 31
+N_PAR = 32
+ENGINE_COLUMNS = (P_TIME0, P_MOTION, P_CONDYLE_X, P_CONDYLE_Y, P_GLIDE_X, P_GLIDE_Y)
 PRECOND_JACOBI, PRECOND_BAND = 0, 1  # values of par[P_PRECOND]
+
+# lam_v (B, K, LAM_WIDTH): at each knot the 7 λ (mm), then the jaw angle about the condyle
+# (rad, positive = opening: counter-clockwise in the model frame, x posterior, y up) and the
+# hyoid's offset from rest (mm)
+LV_JAW, LV_HYOID_X, LV_HYOID_Y = N_MUSCLES, N_MUSCLES + 1, N_MUSCLES + 2
+LAM_WIDTH = N_MUSCLES + 3
+# support (B, N, SUP_WIDTH): per node its one-sided floor level now (mm, NO_FLOOR_MM: none) and
+# the weights (0..1) with which the mandible and the hyoid carry it: a fixed node's prescribed
+# position, a floor node's level (kernels.motion)
+SUP_FLOOR, SUP_MANDIBLE, SUP_HYOID = 0, 1, 2
+SUP_WIDTH = 3
+NO_FLOOR_MM = -1.0e30  # floor level of a node without the one-sided support
+# pt_node of a bony fibre point: which bone carries it (a mesh node is >= 0)
+PT_SKULL, PT_MANDIBLE, PT_HYOID = -1, -2, -3
 
 # cstate (B, D, C_WIDTH), per contact node: 0–1 k (the gradient of the signed palate distance,
 # into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the penetration p0 of the contact chord,
@@ -123,15 +146,16 @@ LIN_WIDTH = LIN_GAUSS + 4 * 9
 # The kernels' arguments, grouped as in the module docstring: one argpack per group, whose
 # member names are the names the kernel bodies use (kernels.state.pack fills them from
 # MeshArrays, MuscleArrays, ContactArrays and BatchState).  Taichi counts each pack and each
-# member as one of the 64 argument slots of the x64 backend: run_steps uses 63.
+# member as one of the 64 argument slots of the x64 backend (templates do not count): run_steps
+# uses 61 (7 packs, 50 members, 4 scalars).
 PACK_MEMBERS = {
     "mesh": ("X", "quads", "khat", "grad0", "mass", "free", "floor_y"),
     "muscles": ("fib_start", "pt_node", "pt_xy", "fib_muscle", "fib_scale", "fib_share",
                 "elem_muscle"),
     "contact": ("con_node", "palate", "n_contact"),
     "control": ("lam_t", "lam_v", "par", "mpar"),
-    "state": ("x", "v", "dv", "xo", "vo", "xp", "vp", "E", "lin", "w", "f_ext", "seg", "fstate",
-              "mforce", "cstate", "pen"),
+    "state": ("x", "v", "dv", "xo", "vo", "xp", "vp", "E", "lin", "w", "f_ext", "support", "seg",
+              "fstate", "mforce", "cstate", "pen"),
     "records": ("rec", "status", "stats"),
     "precond": ("chol", "fib_long", "seg_long", "slot_fib", "slot_seg", "ut", "wb", "sfac",
                 "solver"),

@@ -2,24 +2,33 @@
 potential), activation stiffening of the muscle elements, the fibres' force and operator terms
 and their part of the banded preconditioner.
 
-A fibre is a polyline of points (``pt_node``: a mesh node, or −1 for a bony point at ``pt_xy``);
+A fibre is a polyline of points (``pt_node``: a mesh node, or < 0 for a bony point at ``pt_xy``,
+carried by the jaw or the hyoid when they move: kernels.motion);
 ``seg`` holds each segment's unit tangent and inverse length, ``fstate`` each fibre's tension and
 derivatives (layout.FS_*).  Every function sees only its arguments and works on simulation ``b``.
 """
 import taichi as ti
 
 from .band import band_add_block
+from .motion import Carry, bony_point, lambda_at, motion_at
 from .layout import (FS_DT_DL, FS_DT_DV, FS_L_BASE, FS_PSI, FS_T, N_MUSCLES, P_C, P_EEXP, P_EMAX,
                      P_EPASS, P_MU, P_ONSET, SEG_EPS_MM, SEG_INV_LENGTH,
                      SEG_TX, SEG_TY, W_DIAG)
 
 
 @ti.func
-def point_xy(x: ti.template(), pt_node: ti.template(), pt_xy: ti.template(), b, j):
+def point_xy(x: ti.template(), pt_node: ti.template(), pt_xy: ti.template(), mv, b, j,
+             moving: ti.template()):
+    """Fibre point j: its mesh node's position, or its bony point's, where the motion ``mv``
+    (a motion.Carry) carries it in the kernel instance with jaw and hyoid motion (``moving``;
+    the instance without has the bony points where they are)."""
     n = pt_node[j]
     out = ti.Vector([pt_xy[j, 0], pt_xy[j, 1]])
     if n >= 0:
         out = ti.Vector([x[b, n, 0], x[b, n, 1]])
+    if ti.static(moving):
+        if n < 0:
+            out = bony_point(pt_node, pt_xy, mv, j)
     return out
 
 
@@ -54,30 +63,12 @@ def fibre_gradient(seg: ti.template(), b, j, first, last):
 
 
 @ti.func
-def lambda_at(lam_t: ti.template(), lam_v: ti.template(), b, m, t):
-    """Piecewise-linear λ of muscle m at time t (held constant outside the knots)."""
-    K = lam_t.shape[1]
-    val = lam_v[b, 0, m]
-    if t >= lam_t[b, K - 1]:
-        val = lam_v[b, K - 1, m]
-    elif t > lam_t[b, 0]:
-        for k in range(K - 1):
-            t0 = lam_t[b, k]
-            t1 = lam_t[b, k + 1]
-            if t0 <= t and t < t1:
-                s = 0.0
-                if t1 > t0:
-                    s = (t - t0) / (t1 - t0)
-                val = (1.0 - s) * lam_v[b, k, m] + s * lam_v[b, k + 1, m]
-    return val
-
-
-@ti.func
 def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
                   pt_node: ti.template(), pt_xy: ti.template(), fib_muscle: ti.template(),
                   fib_scale: ti.template(), fib_share: ti.template(), lam_t: ti.template(),
                   lam_v: ti.template(), par: ti.template(), mpar: ti.template(),
-                  seg: ti.template(), fstate: ti.template(), mforce: ti.template(), b, t, h_rate):
+                  seg: ti.template(), fstate: ti.template(), mforce: ti.template(), b, t, h_rate,
+                  moving: ti.template()):
     """Fibre lengths, rates and tensions T = ρ_f (exp(c·s(A)) − 1), A = l − λ_f + μ l̇,
     s the C¹ recruitment ramp of width δ = par[P_ONSET] (s = 0 for A ≤ 0), capped.
 
@@ -87,6 +78,9 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
     l̇ = ∂l/∂x · v and no potential."""
     c = par[b, P_C]
     mu = par[b, P_MU]
+    mv = Carry(0.0)
+    if ti.static(moving):
+        mv = motion_at(lam_t, lam_v, par, b, t)
     for m in ti.static(range(N_MUSCLES)):
         mforce[b, m] = 0.0
     for f in range(fib_start.shape[0] - 1):
@@ -95,7 +89,8 @@ def muscle_update(x: ti.template(), v: ti.template(), fib_start: ti.template(),
         length = 0.0
         rate = 0.0
         for j in range(first, last):
-            d = point_xy(x, pt_node, pt_xy, b, j + 1) - point_xy(x, pt_node, pt_xy, b, j)
+            d = (point_xy(x, pt_node, pt_xy, mv, b, j + 1, moving)
+                 - point_xy(x, pt_node, pt_xy, mv, b, j, moving))
             # smoothed length √(|d|² + ε²) − ε: a segment whose two nodes meet (a crushed
             # element edge) has no kink; ε²/2L ≈ 5e-7 mm for the shortest rest segment
             rho_d = ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM)
@@ -263,12 +258,14 @@ def add_muscle_operator(w: ti.template(), yslot, pslot, fib_start: ti.template()
 
 
 @ti.func
-def fibre_length(xa: ti.template(), pt_node: ti.template(), pt_xy: ti.template(), b, f,
-                 fib_start: ti.template()):
-    """Length (mm) of fibre f at the positions xa[b], its segments smoothed as in muscle_update."""
+def fibre_length(xa: ti.template(), pt_node: ti.template(), pt_xy: ti.template(), mv, b, f,
+                 fib_start: ti.template(), moving: ti.template()):
+    """Length (mm) of fibre f at the positions xa[b] and the motion mv (its bony points),
+    its segments smoothed as in muscle_update."""
     length = 0.0
     for j in range(fib_start[f], fib_start[f + 1] - 1):
-        d = point_xy(xa, pt_node, pt_xy, b, j + 1) - point_xy(xa, pt_node, pt_xy, b, j)
+        d = (point_xy(xa, pt_node, pt_xy, mv, b, j + 1, moving)
+             - point_xy(xa, pt_node, pt_xy, mv, b, j, moving))
         length += ti.sqrt(d.dot(d) + SEG_EPS_MM * SEG_EPS_MM) - SEG_EPS_MM
     return length
 

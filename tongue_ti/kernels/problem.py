@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import N_MUSCLES
+from .layout import N_MUSCLES, NO_FLOOR_MM
 
-NO_FLOOR = -1.0e30  # floor_y of nodes without the one-sided support
+NO_FLOOR = NO_FLOOR_MM  # floor_y of nodes without the one-sided support
 
 
 @dataclass

@@ -27,7 +27,7 @@ def slot_dot(w: ti.template(), b, s1, s2):
 @ti.func
 def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
                   khat: ti.template(), E: ti.template(), lin: ti.template(),
-                  mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+                  mass: ti.template(), free: ti.template(), support: ti.template(),
                   fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
                   fstate: ti.template(), con_node: ti.template(), n_contact,
                   cstate: ti.template(), k_floor, b, a, fib_long: ti.template(),
@@ -41,7 +41,7 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
     for n in range(x.shape[1]):
         for k in ti.static(range(2)):
             chol[b, 2 * n + k, 0] = a[A_MASS] * mass[n] * free[n, k]
-        if floor_active(x, floor_y, b, n):
+        if floor_active(x, support, b, n):
             chol[b, 2 * n + 1, 0] = chol[b, 2 * n + 1, 0] + a[A_FLOOR] * k_floor * free[n, 1]
     band_add_tissue(chol, quads, khat, E, lin, free, b, a[A_TISSUE])
     band_add_muscles(chol, fib_start, pt_node, fib_long, seg_long, seg, fstate, free, b,
@@ -92,7 +92,7 @@ def band_assemble(chol: ti.template(), x: ti.template(), quads: ti.template(),
 @ti.func
 def apply_operator(w: ti.template(), yslot, pslot, x: ti.template(), quads: ti.template(),
                    khat: ti.template(), E: ti.template(), lin: ti.template(),
-                   mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+                   mass: ti.template(), free: ti.template(), support: ti.template(),
                    fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
                    fstate: ti.template(), con_node: ti.template(), n_contact,
                    cstate: ti.template(), k_floor, b, a):
@@ -101,7 +101,7 @@ def apply_operator(w: ti.template(), yslot, pslot, x: ti.template(), quads: ti.t
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             w[b, yslot, n, k] = a[A_MASS] * mass[n] * w[b, pslot, n, k]
-        if floor_active(x, floor_y, b, n):
+        if floor_active(x, support, b, n):
             w[b, yslot, n, 1] = w[b, yslot, n, 1] + a[A_FLOOR] * k_floor * w[b, pslot, n, 1]
     add_stiffness_action(w, yslot, w, pslot, quads, khat, E, lin, b, a[A_TISSUE])
     add_muscle_operator(w, yslot, pslot, fib_start, pt_node, seg, fstate, b, a[A_MUSCLE_K],
@@ -116,14 +116,14 @@ def apply_operator(w: ti.template(), yslot, pslot, x: ti.template(), quads: ti.t
 @ti.func
 def operator_diagonal(w: ti.template(), x: ti.template(), quads: ti.template(),
                       khat: ti.template(), E: ti.template(), lin: ti.template(),
-                      mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+                      mass: ti.template(), free: ti.template(), support: ti.template(),
                       fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
                       fstate: ti.template(), con_node: ti.template(), n_contact,
                       cstate: ti.template(), k_floor, b, a):
     for n in range(w.shape[2]):
         for k in ti.static(range(2)):
             w[b, W_DIAG, n, k] = a[A_MASS] * mass[n]
-        if floor_active(x, floor_y, b, n):
+        if floor_active(x, support, b, n):
             w[b, W_DIAG, n, 1] = w[b, W_DIAG, n, 1] + a[A_FLOOR] * k_floor
     add_stiffness_diagonal(w, W_DIAG, quads, khat, E, lin, b, a[A_TISSUE])
     add_muscle_operator(w, W_DIAG, W_DIAG, fib_start, pt_node, seg, fstate, b, a[A_MUSCLE_K],
@@ -139,7 +139,7 @@ def operator_diagonal(w: ti.template(), x: ti.template(), quads: ti.template(),
 @ti.func
 def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template(),
         quads: ti.template(), khat: ti.template(), E: ti.template(), lin: ti.template(),
-        mass: ti.template(), free: ti.template(), floor_y: ti.template(),
+        mass: ti.template(), free: ti.template(), support: ti.template(),
         fib_start: ti.template(), pt_node: ti.template(), seg: ti.template(),
         fstate: ti.template(), con_node: ti.template(), n_contact, cstate: ti.template(),
         k_floor, b, a, tol, max_iter, chol: ti.template(), ut: ti.template(),
@@ -154,7 +154,7 @@ def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template()
     Returns (iterations, ‖r‖/‖rhs‖, chorded, setup still pending)."""
     if ti.static(jacobi):  # the Jacobi path is compiled only into the kernels that use it
         if use_band == 0:
-            operator_diagonal(w, x, quads, khat, E, lin, mass, free, floor_y, fib_start,
+            operator_diagonal(w, x, quads, khat, E, lin, mass, free, support, fib_start,
                               pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
     # one operator call site (keeps the kernel small) serves two passes, by mode:
     # 3 the residual r = f − A·sol of a warm start, 2 the CG iterations; mode 1 sets up the
@@ -209,7 +209,7 @@ def pcg(w: ti.template(), sol: ti.template(), v: ti.template(), x: ti.template()
             for n in range(w.shape[2]):
                 for k in ti.static(range(2)):
                     w[b, W_P, n, k] = w[b, W_Z, n, k] + beta * w[b, W_P, n, k]
-        apply_operator(w, W_Q, W_P, x, quads, khat, E, lin, mass, free, floor_y, fib_start,
+        apply_operator(w, W_Q, W_P, x, quads, khat, E, lin, mass, free, support, fib_start,
                        pt_node, seg, fstate, con_node, n_contact, cstate, k_floor, b, a)
         if mode == 3:
             rr = 0.0

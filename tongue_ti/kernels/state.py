@@ -198,8 +198,12 @@ class BatchState:
         self.lin[..., layout.LIN_COS] = 1.0
         self.w = np.zeros((B, 6, N, 2))
         self.f_ext = np.zeros((B, N, 2))
+        # each node's floor level now and how the jaw and the hyoid carry it (layout.SUP_*):
+        # at rest, carried by nothing until the engine says (Simulator.set_motion)
+        self.support = np.zeros((B, N, layout.SUP_WIDTH))
+        self.support[:, :, layout.SUP_FLOOR] = self.mesh.floor_y
         self.lam_t = np.zeros((B, 1))
-        self.lam_v = np.zeros((B, 1, N_MUSCLES))
+        self.lam_v = np.zeros((B, 1, layout.LAM_WIDTH))  # λ, then the jaw and hyoid (LV_*)
         self.par = np.zeros((B, layout.N_PAR))
         self.mpar = np.ones((B, N_MUSCLES, 3))
         self.seg = np.zeros((B, P, 3))
@@ -267,8 +271,10 @@ class BatchState:
     def run(self, step0, n_steps, dt_s, *, rec_every=1, implicit=True):
         # the Jacobi path is a separate kernel instance, compiled only when a row asks for it
         jacobi = int(bool((self.par[:, layout.P_PRECOND] == layout.PRECOND_JACOBI).any()))
+        # so is the one whose bony points move with the jaw and the hyoid
+        motion = int(bool((self.par[:, layout.P_MOTION] != 0.0).any()))
         run_steps(*self.packs(*layout.PACK_MEMBERS), int(step0), int(n_steps), int(rec_every),
-                     float(dt_s), int(bool(implicit)), jacobi)
+                  float(dt_s), int(bool(implicit)), jacobi, motion)
 
     def step_potential(self, v, xo, vo, t_s, h_s, *, set_base=True):
         """Diagnostic (tests): (Φ, smallest centre det F, smallest Gauss det ∂x/∂ξ, ∇Φ (N, 2))

@@ -6,7 +6,7 @@ import taichi as ti
 
 from .fe import add_internal_force
 from .layout import (C_WIDTH, FS_PSI, LIN_COLUMNS, LIN_COS, S_CG, S_STEPS, S_WORST_CG,
-                     SEG_INV_LENGTH, W_F)
+                     SEG_INV_LENGTH, SUP_FLOOR, SUP_WIDTH, W_F)
 from .packs import NDF, NDI, Coef, Mesh
 from .problem import prepare_mesh
 from .solver import pcg
@@ -15,8 +15,8 @@ from .system import floor_active
 
 
 @ti.kernel
-def static_newton(mesh: Mesh, x: NDF, E: NDF, lin: NDF, f_ext: NDF, w: NDF, du: NDF,
-                  fib_start: NDI, pt_node: NDI, seg: NDF, fstate: NDF, con_node: NDI,
+def static_newton(mesh: Mesh, x: NDF, E: NDF, lin: NDF, f_ext: NDF, support: NDF, w: NDF,
+                  du: NDF, fib_start: NDI, pt_node: NDI, seg: NDF, fstate: NDF, con_node: NDI,
                   cstate: NDF, stats: NDF, chol: NDF, ut: NDF, wb: NDF, sfac: NDF,
                   corotational: ti.i32, k_floor: ti.f64,
                   tol: ti.f64, cg_tol: ti.f64, max_newton: ti.i32, max_cg: ti.i32):
@@ -35,8 +35,9 @@ def static_newton(mesh: Mesh, x: NDF, E: NDF, lin: NDF, f_ext: NDF, w: NDF, du: 
             for n in range(x.shape[1]):
                 for k in ti.static(range(2)):
                     w[b, W_F, n, k] = f_ext[b, n, k]
-                if floor_active(x, mesh.floor_y, b, n):
-                    w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (mesh.floor_y[n] - x[b, n, 1])
+                if floor_active(x, support, b, n):
+                    w[b, W_F, n, 1] = (w[b, W_F, n, 1]
+                                       + k_floor * (support[b, n, SUP_FLOOR] - x[b, n, 1]))
             add_internal_force(w, W_F, x, mesh.X, mesh.quads, mesh.khat, mesh.grad0, E, lin, b,
                                corotational, -1.0, x, 0.0, False, 0, 0)
             r2 = 0.0
@@ -50,7 +51,7 @@ def static_newton(mesh: Mesh, x: NDF, E: NDF, lin: NDF, f_ext: NDF, w: NDF, du: 
                 du[b, n, 0] = 0.0
                 du[b, n, 1] = 0.0
             it, rel, _, _ = pcg(w, du, x, x, mesh.quads, mesh.khat, E, lin, mesh.mass, mesh.free,
-                                mesh.floor_y, fib_start, pt_node, seg, fstate, con_node, 0, cstate,
+                                support, fib_start, pt_node, seg, fstate, con_node, 0, cstate,
                                 k_floor, b, Coef(0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0), cg_tol, max_cg,
                                 chol, ut, wb, sfac, 0, 0, 0.0, True, 0)
             total_cg += it
@@ -85,7 +86,9 @@ def solve_static(nodes_mm, quads, E_pa, nu, thickness_mm, fixed_nodes, forces_n,
     seg = np.zeros((1, 1, SEG_INV_LENGTH + 1))
     fstate = np.zeros((1, 1, FS_PSI + 1))
     cstate = np.zeros((1, 1, C_WIDTH))
-    static_newton(pack("mesh", mesh), x, E, lin, f, work, du, mus.fib_start, mus.pt_node, seg,
+    support = np.zeros((1, n, SUP_WIDTH))  # the floors at rest (layout.SUP_*)
+    support[0, :, SUP_FLOOR] = mesh.floor_y
+    static_newton(pack("mesh", mesh), x, E, lin, f, support, work, du, mus.fib_start, mus.pt_node, seg,
                   fstate, con.con_node, cstate, stats, np.zeros((1, 1, 2)),
                   np.zeros((1, 1, 2 * n)), np.zeros((1, 2, 2 * n)), np.zeros((1, 1, 5)), corot,
                   float(k_floor), float(tol) if corot else 0.0, float(tol),

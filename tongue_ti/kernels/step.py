@@ -24,7 +24,7 @@ import taichi as ti
 
 from .fe import deformation_gradient
 from .layout import (ARMIJO_C, CRUSHED_AREA_RATIO, C_P_BASE, C_P_CHORD, MAX_BACKTRACKS, MIN_SUBSTEP,
-                     P_ALPHA, P_BDF2, P_BETA, P_CGTOL, P_CHORD, P_KFLOOR,
+                     P_ALPHA, P_BDF2, P_BETA, P_CGTOL, P_CHORD, P_KFLOOR, P_MOTION,
                      P_MAXCG, P_NEWTON, P_NEWTON_DT, P_NEWTON_TOL, P_PENMAX,
                      P_POTENTIAL, P_PRECOND, P_REFACTOR, P_TIME0, P_VMAX,
                      STATUS_CRUSHED, STATUS_NEWTON_DIVERGED, STATUS_NON_FINITE,
@@ -33,6 +33,7 @@ from .layout import (ARMIJO_C, CRUSHED_AREA_RATIO, C_P_BASE, C_P_CHORD, MAX_BACK
                      SV_FACTOR_AGE, SV_FACTOR_SET, SV_H, SV_WOODBURY_PENDING,
                      S_BACKTRACK, S_CG, S_CHORD, S_FACTOR, S_MAX_CG, S_NEWTON,
                      S_RISE, S_SPLIT, S_STEPS, S_UNCONV, S_WORST_CG, W_F)
+from .motion import motion_at, prescribe
 from .packs import Coef, Contact, Control, Mesh, Muscles, Precond, Records, State
 from .solver import band_assemble, pcg
 from .system import (active_set, add_step_inertia, gauss_fold, record, set_step_base,
@@ -56,8 +57,9 @@ StepLoop = ti.types.struct(
     # the preconditioner (solver): solves since the factorisation (−1: none), the h it was
     # built for, its pending Woodbury part, the active_set() it was built with
     factor_age=ti.i32, h_prev=ti.f64, wb_pending=ti.i32, factor_sig=ti.f64,
-    # the step
+    # the step: its index in the launch, phase, size and operator, its start time and the run's dt
     s=ti.i32, phase=ti.i32, h=ti.f64, a_sys=Coef, n_solves=ti.i32, step_done=ti.i32,
+    t_step=ti.f64, dt=ti.f64,
     # the line search and the sub-steps of the incremental potential (use_potential != 0)
     ls_alpha=ti.f64,  # the fraction of the Newton step dv taken by the current trial
     phi_acc=ti.f64,  # Φ at the last accepted iterate
@@ -99,6 +101,7 @@ def start_loop(loop: ti.template(), control: ti.template(), precond: ti.template
     loop.h_prev = precond.solver[b, SV_H]
     loop.ls_alpha = 1.0
     loop.h = dt
+    loop.dt = dt
     loop.wb_pending = ti.cast(precond.solver[b, SV_WOODBURY_PENDING], ti.i32)
     loop.factor_sig = precond.solver[b, SV_FACTOR_SET]
 
@@ -112,6 +115,17 @@ def set_status(records: ti.template(), b, code, step, where, value):
         records.status[b, ST_STEP] = step
         records.status[b, ST_WHERE] = where
         records.status[b, ST_VALUE] = value
+
+
+@ti.func
+def prescribe_step(loop: ti.template(), mesh: ti.template(), control: ti.template(),
+                   state: ti.template(), b):
+    """The jaw and hyoid motion of the current (sub-)step from xo (kernels.motion.prescribe):
+    its end is t_step + dt, or t_step + sub_t + h for a sub-step."""
+    t_end = loop.t_step + loop.dt
+    if loop.in_split != 0:
+        t_end = loop.t_step + loop.sub_t + loop.h
+    prescribe(mesh, control, state, b, loop.h, t_end)
 
 
 @ti.func
@@ -136,12 +150,15 @@ def record_step_start(loop: ti.template(), contact: ti.template(), control: ti.t
 
 
 @ti.func
-def prepare_implicit_step(loop: ti.template(), muscles: ti.template(), contact: ti.template(),
-                          control: ti.template(), state: ti.template(), b, g, dt):
+def prepare_implicit_step(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
+                          contact: ti.template(), control: ti.template(), state: ti.template(),
+                          b, g, dt, moving: ti.template()):
     """The base of implicit step g.  Backward Euler: x = xo + h·v, M (v − vo) = h·f with xo,
     vo the step's start and h = dt; BDF2 (from the second step of a run on):
-    xo = (4 x_n − x_n−1)/3, vo = (4 v_n − v_n−1)/3 and h = 2 dt/3 — the same Newton system."""
+    xo = (4 x_n − x_n−1)/3, vo = (4 v_n − v_n−1)/3 and h = 2 dt/3 — the same Newton system.
+    The fixed nodes' velocity then carries them with the jaw and the hyoid (prescribe_step)."""
     use_bdf2 = loop.bdf2 != 0 and g > 0
+    loop.t_step = loop.t0 + g * dt
     loop.h = dt
     if use_bdf2:
         loop.h = dt * 2.0 / 3.0
@@ -152,7 +169,10 @@ def prepare_implicit_step(loop: ti.template(), muscles: ti.template(), contact: 
             cq = 1.0 / 3.0
         set_step_base(state.x, state.xp, cq, muscles.fib_start, muscles.pt_node, muscles.pt_xy,
                       state.fstate, contact.con_node, contact.palate, contact.n_contact,
-                      state.cstate, b)
+                      state.cstate, b,
+                      motion_at(control.lam_t, control.lam_v, control.par, b, loop.t_step),
+                      motion_at(control.lam_t, control.lam_v, control.par, b, loop.t_step - dt),
+                      moving)
     for n in range(state.x.shape[1]):
         for k in ti.static(range(2)):
             xn = state.x[b, n, k]
@@ -178,14 +198,23 @@ def prepare_implicit_step(loop: ti.template(), muscles: ti.template(), contact: 
         loop.sub_t = 0.0
         loop.ls_alpha = 1.0
         loop.from_base = 0
+    prescribe_step(loop, mesh, control, state, b)
 
 
 @ti.func
-def explicit_step(mesh: ti.template(), muscles: ti.template(), contact: ti.template(),
-                  control: ti.template(), state: ti.template(), b, dt):
-    """Symplectic Euler (tests only: the implicit=False instance)."""
+def explicit_step(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
+                  contact: ti.template(), control: ti.template(), state: ti.template(), b, g,
+                  dt):
+    """Symplectic Euler (tests only: the implicit=False instance); the fixed nodes move with
+    the jaw and the hyoid to the end of the step."""
+    loop.t_step = loop.t0 + g * dt
+    loop.h = dt
+    if control.par[b, P_MOTION] != 0.0:
+        for n in range(state.x.shape[1]):
+            for k in ti.static(range(2)):
+                state.xo[b, n, k] = state.x[b, n, k]
     total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0, state.E,
-                state.lin, mesh.mass, mesh.floor_y, state.f_ext, muscles.fib_start,
+                state.lin, mesh.mass, state.support, state.f_ext, muscles.fib_start,
                 muscles.pt_node, state.seg, state.fstate, contact.con_node, contact.n_contact,
                 state.cstate, control.par, b, True, 0, 0.0)
     for n in range(state.x.shape[1]):
@@ -193,6 +222,11 @@ def explicit_step(mesh: ti.template(), muscles: ti.template(), contact: ti.templ
             state.v[b, n, k] = ((state.v[b, n, k] + dt * state.w[b, W_F, n, k] / mesh.mass[n])
                                 * mesh.free[n, k])
             state.x[b, n, k] = state.x[b, n, k] + dt * state.v[b, n, k]
+    if control.par[b, P_MOTION] != 0.0:
+        prescribe_step(loop, mesh, control, state, b)
+        for n in range(state.x.shape[1]):
+            for k in ti.static(range(2)):
+                state.x[b, n, k] = state.xo[b, n, k] + dt * state.v[b, n, k]
 
 
 @ti.func
@@ -205,7 +239,8 @@ def take_back(loop: ti.template(), mesh: ti.template(), state: ti.template(), b)
 
 
 @ti.func
-def accept_iterate(loop: ti.template(), mesh: ti.template(), state: ti.template(), b, tf, phi):
+def accept_iterate(loop: ti.template(), mesh: ti.template(), control: ti.template(),
+                   state: ti.template(), b, tf, phi):
     """The incremental potential's test of a Newton iterate: accepted when feasible (no folded
     element) and, after the first solve, of sufficient decrease (Armijo); otherwise the first
     guess restarts from the step's base, a later trial backtracks, or the step must be split.
@@ -245,6 +280,7 @@ def accept_iterate(loop: ti.template(), mesh: ti.template(), state: ti.template(
                     if loop.in_split == 0:
                         state.v[b, n, k] = ((state.xp[b, n, k] - state.xo[b, n, k])
                                             / loop.h * mesh.free[n, k])
+            prescribe_step(loop, mesh, control, state, b)
         elif loop.n_solves > 0 and loop.n_bt_step < MAX_BACKTRACKS:
             loop.ls_alpha *= 0.5
             loop.n_bt += 1
@@ -257,19 +293,20 @@ def accept_iterate(loop: ti.template(), mesh: ti.template(), state: ti.template(
 
 @ti.func
 def restart_substep(loop: ti.template(), muscles: ti.template(), contact: ti.template(),
-                    control: ti.template(), state: ti.template(), b):
+                    control: ti.template(), state: ti.template(), b, moving: ti.template()):
     """A (sub-)step of size loop.h from (xo, vo): its operator and its base (fibre lengths and
     penetrations at xo)."""
     loop.a_sys = step_operator(control.par, b, loop.h)
+    mv = motion_at(control.lam_t, control.lam_v, control.par, b, loop.t_step + loop.sub_t)
     set_step_base(state.xo, state.xo, 0.0, muscles.fib_start, muscles.pt_node, muscles.pt_xy,
                   state.fstate, contact.con_node, contact.palate, contact.n_contact,
-                  state.cstate, b)
+                  state.cstate, b, mv, mv, moving)
 
 
 @ti.func
 def split_step(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
                contact: ti.template(), control: ti.template(), state: ti.template(),
-               records: ti.template(), b, g, dt):
+               records: ti.template(), b, g, dt, moving: ti.template()):
     """Split the step: backward Euler from x_n in halves, or the current sub-step in halves;
     below dt·MIN_SUBSTEP the run fails (STATUS_NO_DESCENT)."""
     h_new = 0.5 * loop.h
@@ -290,7 +327,8 @@ def split_step(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
     for n in range(state.x.shape[1]):
         for k in ti.static(range(2)):
             state.v[b, n, k] = state.vo[b, n, k] * mesh.free[n, k]  # the first guess v = vo
-    restart_substep(loop, muscles, contact, control, state, b)
+    prescribe_step(loop, mesh, control, state, b)
+    restart_substep(loop, muscles, contact, control, state, b, moving)
     loop.n_solves = 0
     loop.n_bt_step = 0
     loop.ls_alpha = 1.0
@@ -312,12 +350,12 @@ def newton_solve(loop: ti.template(), mesh: ti.template(), muscles: ti.template(
     tol_k = loop.cg_tol
     if loop.n_solves == loop.max_newton - 1:
         tol_k = ti.min(loop.cg_tol, 1.0e-6)
-    sig = active_set(state.x, mesh.floor_y, state.cstate, contact.n_contact, b)
+    sig = active_set(state.x, state.support, state.cstate, contact.n_contact, b)
     while True:
         if loop.use_band != 0 and loop.factor_age < 0:
             loop.factor_sig = sig
             ok = band_assemble(precond.chol, state.x, mesh.quads, mesh.khat, state.E, state.lin,
-                               mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start,
+                               mesh.mass, mesh.free, state.support, muscles.fib_start,
                                muscles.pt_node, state.seg, state.fstate, contact.con_node,
                                contact.n_contact, state.cstate, loop.k_floor, b, loop.a_sys,
                                precond.fib_long, precond.seg_long, precond.slot_fib,
@@ -342,7 +380,7 @@ def newton_solve(loop: ti.template(), mesh: ti.template(), muscles: ti.template(
                 early = 0.1 * loop.newton_tol / loop.h
         it_k, rel_k, chorded, pending = pcg(
             state.w, state.dv, state.v, state.x, mesh.quads, mesh.khat, state.E, state.lin,
-            mesh.mass, mesh.free, mesh.floor_y, muscles.fib_start, muscles.pt_node, state.seg,
+            mesh.mass, mesh.free, state.support, muscles.fib_start, muscles.pt_node, state.seg,
             state.fstate, contact.con_node, contact.n_contact, state.cstate, loop.k_floor, b,
             loop.a_sys, tol_k, limit, precond.chol, precond.ut, precond.wb, precond.sfac,
             loop.use_band, warm, early, jacobi, loop.wb_pending)
@@ -363,7 +401,7 @@ def newton_solve(loop: ti.template(), mesh: ti.template(), muscles: ti.template(
 
 @ti.func
 def apply_correction(loop: ti.template(), mesh: ti.template(), contact: ti.template(),
-                     state: ti.template(), b):
+                     control: ti.template(), state: ti.template(), b):
     """v ← v + dv; the step is done when the correction h·|dv| is below the Newton tolerance.
     With the incremental potential that last, small correction is taken without a new
     evaluation: it must still fold no element (halved until it does not).  A step slow to
@@ -376,6 +414,7 @@ def apply_correction(loop: ti.template(), mesh: ti.template(), contact: ti.templ
             loop.gd -= state.w[b, W_F, n, k] * state.dv[b, n, k] * mesh.free[n, k]
             state.v[b, n, k] = (state.v[b, n, k] + state.dv[b, n, k]) * mesh.free[n, k]
             corr = ti.max(corr, ti.abs(state.dv[b, n, k]))
+    prescribe_step(loop, mesh, control, state, b)  # (the fixed DOFs' velocity, again)
     loop.n_solves += 1
     loop.ls_alpha = 1.0
     loop.n_bt_step = 0
@@ -399,7 +438,7 @@ def apply_correction(loop: ti.template(), mesh: ti.template(), contact: ti.templ
 @ti.func
 def finish_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
                    contact: ti.template(), control: ti.template(), state: ti.template(),
-                   records: ti.template(), b, dt):
+                   records: ti.template(), b, dt, moving: ti.template()):
     """x = xo + h·v at the end of a (sub-)step; a split step goes on with its next sub-step
     from the end of this one."""
     for n in range(state.x.shape[1]):
@@ -418,7 +457,8 @@ def finish_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.templat
                 loop.factor_age = -1
             loop.h = h_new
             loop.h_prev = loop.h
-            restart_substep(loop, muscles, contact, control, state, b)
+            prescribe_step(loop, mesh, control, state, b)
+            restart_substep(loop, muscles, contact, control, state, b, moving)
             for d in range(contact.n_contact):
                 state.cstate[b, d, C_P_CHORD] = state.cstate[b, d, C_P_BASE]
             loop.n_solves = 0
@@ -431,14 +471,14 @@ def finish_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.templat
 def newton_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.template(),
                    contact: ti.template(), control: ti.template(), state: ti.template(),
                    records: ti.template(), precond: ti.template(), b, g, dt,
-                   jacobi: ti.template()):
+                   jacobi: ti.template(), moving: ti.template()):
     """Phase 1: one Newton iterate of step g at its end time (the state is updated there)."""
     # the step's damping matrix is K_t at its first iterate (lag 2), then kept
     lag = loop.use_potential
     if loop.use_potential != 0 and loop.n_solves == 0:
         lag = 2
     tf = total_force(state.w, state.x, state.v, mesh.X, mesh.quads, mesh.khat, mesh.grad0,
-                     state.E, state.lin, mesh.mass, mesh.floor_y, state.f_ext, muscles.fib_start,
+                     state.E, state.lin, mesh.mass, state.support, state.f_ext, muscles.fib_start,
                      muscles.pt_node, state.seg, state.fstate, contact.con_node,
                      contact.n_contact, state.cstate, control.par, b, True, lag, loop.h)
     # −G(v) = h·f − M (v − vo) = −∇Φ(v), with the incremental potential
@@ -447,14 +487,14 @@ def newton_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.templat
     solve_now = 1
     do_split = 0
     if loop.use_potential != 0:
-        solve_now, do_split = accept_iterate(loop, mesh, state, b, tf, phi)
+        solve_now, do_split = accept_iterate(loop, mesh, control, state, b, tf, phi)
     if (loop.use_potential != 0 and solve_now != 0 and loop.n_solves >= loop.max_newton
             and loop.max_newton > 1):
         # the iterations did not converge: the step is split too (never accepted unconverged)
         do_split = 1
         solve_now = 0
     if do_split != 0:
-        split_step(loop, mesh, muscles, contact, control, state, records, b, g, dt)
+        split_step(loop, mesh, muscles, contact, control, state, records, b, g, dt, moving)
     if solve_now == 0:
         pass
     elif loop.n_solves >= loop.max_newton:
@@ -462,9 +502,9 @@ def newton_iterate(loop: ti.template(), mesh: ti.template(), muscles: ti.templat
         loop.step_done = 1
     else:
         newton_solve(loop, mesh, muscles, contact, state, precond, b, jacobi)
-        apply_correction(loop, mesh, contact, state, b)
+        apply_correction(loop, mesh, contact, control, state, b)
     if loop.step_done != 0:
-        finish_iterate(loop, mesh, muscles, contact, control, state, records, b, dt)
+        finish_iterate(loop, mesh, muscles, contact, control, state, records, b, dt, moving)
 
 
 @ti.func
@@ -527,7 +567,7 @@ def store_loop(loop: ti.template(), records: ti.template(), precond: ti.template
 def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, state: State,
               records: Records, precond: Precond, step0: ti.i32, n_steps: ti.i32,
               rec_every: ti.i32, dt: ti.f64,
-              implicit: ti.template(), jacobi: ti.template()):
+              implicit: ti.template(), jacobi: ti.template(), motion: ti.template()):
     """Advance every simulation b by n_steps (global step index step0 …) and record the state
     at every global step divisible by rec_every (index step / rec_every).
 
@@ -546,7 +586,9 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
     row asks for it, and then a factorisation that finds a non-positive pivot switches its row
     to Jacobi.  The default instance (0) has the band path only (a smaller kernel to load); a
     failed factor (non-positive pivots replaced by 1, so L Lᵀ stays SPD) then stays the
-    preconditioner until the next refresh.
+    preconditioner until the next refresh.  ``motion`` (static) compiles the bony points that
+    move with the jaw and the hyoid (kernels.motion) into the instance: needed when a row's
+    par[P_MOTION] is set (the fixed nodes and floors follow P_MOTION in both instances).
     """
     for b in range(state.x.shape[0]):
         loop = StepLoop(0)
@@ -575,20 +617,22 @@ def run_steps(mesh: Mesh, muscles: Muscles, contact: Contact, control: Control, 
                     if loop.n_solves > 0:
                         with_moduli = 0
                     h_rate = loop.h
-            update_state(muscles, contact, control, state, b, t_state, with_moduli, h_rate)
+            update_state(muscles, contact, control, state, b, t_state, with_moduli, h_rate,
+                         motion)
             loop.step_done = 0
             if loop.phase == 0:
                 if record_step_start(loop, contact, control, state, records, b, g, n_steps,
                                      rec_every) != 0:
                     break
                 if ti.static(implicit):
-                    prepare_implicit_step(loop, muscles, contact, control, state, b, g, dt)
+                    prepare_implicit_step(loop, mesh, muscles, contact, control, state, b, g, dt,
+                                          motion)
                 else:
-                    explicit_step(mesh, muscles, contact, control, state, b, dt)
+                    explicit_step(loop, mesh, muscles, contact, control, state, b, g, dt)
                     loop.step_done = 1
             else:
                 newton_iterate(loop, mesh, muscles, contact, control, state, records, precond,
-                               b, g, dt, jacobi)
+                               b, g, dt, jacobi, motion)
             if loop.step_done != 0:
                 check_step(loop, mesh, control, state, records, b, g)
                 loop.s += 1

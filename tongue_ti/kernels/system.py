@@ -9,23 +9,24 @@ from .fe import add_internal_force
 from .layout import (C_DFDP, C_F, C_GAP, C_KX, C_KY, C_PSI, C_P_BASE, FS_L_BASE, FS_PSI,
                      GAP_NONE_MM, GAUSS_SIGN_ETA, GAUSS_SIGN_XI, GAUSS_XI,
                      N_MUSCLES, P_ALPHA, P_BETA, P_CORO, P_KFLOOR, P_VOLUME,
-                     W_F)
+                     SUP_FLOOR, W_F)
 from .muscles import add_muscle_force, fibre_length, muscle_update, update_moduli
 
 
 @ti.func
-def floor_active(x: ti.template(), floor_y: ti.template(), b, n):
-    return x[b, n, 1] < floor_y[n]
+def floor_active(x: ti.template(), support: ti.template(), b, n):
+    """Node n of simulation b below its one-sided floor (``support``: (B, N, SUP_WIDTH))."""
+    return x[b, n, 1] < support[b, n, SUP_FLOOR]
 
 
 @ti.func
-def active_set(x: ti.template(), floor_y: ti.template(), cstate: ti.template(), n_contact, b):
+def active_set(x: ti.template(), support: ti.template(), cstate: ti.template(), n_contact, b):
     """A signature of which nodes lean on the floor and which touch the palate: a factor
     built with another active set lacks (or has) a stiff one-sided term, so its P⁻¹r can be
     off by the floor-to-tissue stiffness ratio (and a chord check then stops too early)."""
     sig = 0.0
     for n in range(x.shape[1]):
-        if floor_active(x, floor_y, b, n):
+        if floor_active(x, support, b, n):
             sig += n + 1.0
     for d in range(n_contact):
         if cstate[b, d, C_DFDP] > 0.0:
@@ -37,16 +38,19 @@ def active_set(x: ti.template(), floor_y: ti.template(), cstate: ti.template(), 
 def set_step_base(xa: ti.template(), xq: ti.template(), cq, fib_start: ti.template(),
                   pt_node: ti.template(), pt_xy: ti.template(), fstate: ti.template(),
                   con_node: ti.template(), palate: ti.template(), n_contact,
-                  cstate: ti.template(), b):
+                  cstate: ti.template(), b, mv_a, mv_q, moving: ti.template()):
     """The fibre lengths l_s and penetrations p_s at the step's base, from which the
     incremental potential measures the reflex and contact damping: (1 + cq)·l(xa) − cq·l(xq),
     i.e. l at xa (cq = 0, backward Euler from xa), or BDF2's (4 l_n − l_n−1)/3 (xa = x_n,
     xq = x_n−1, cq = 1/3): its rate (l − l_s)/h is then BDF2's second-order derivative of l,
-    which the length at the combined positions (4 x_n − x_n−1)/3 is not (l is not linear)."""
+    which the length at the combined positions (4 x_n − x_n−1)/3 is not (l is not linear).
+    ``mv_a``, ``mv_q``: the motion (motion.Carry) at the times of xa and xq (where the bony
+    points lie in the instance with motion, ``moving``)."""
     for f in range(fib_start.shape[0] - 1):
-        length = fibre_length(xa, pt_node, pt_xy, b, f, fib_start)
+        length = fibre_length(xa, pt_node, pt_xy, mv_a, b, f, fib_start, moving)
         if cq != 0.0:
-            length = (1.0 + cq) * length - cq * fibre_length(xq, pt_node, pt_xy, b, f, fib_start)
+            length = ((1.0 + cq) * length
+                      - cq * fibre_length(xq, pt_node, pt_xy, mv_q, b, f, fib_start, moving))
         fstate[b, f, FS_L_BASE] = length
     for d in range(n_contact):
         n = con_node[d]
@@ -80,7 +84,7 @@ def gauss_fold(x: ti.template(), quads: ti.template(), b):
 def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.template(),
                 quads: ti.template(), khat: ti.template(), grad0: ti.template(),
                 E: ti.template(), lin: ti.template(), mass: ti.template(),
-                floor_y: ti.template(), f_ext: ti.template(), fib_start: ti.template(),
+                support: ti.template(), f_ext: ti.template(), fib_start: ti.template(),
                 pt_node: ti.template(), seg: ti.template(), fstate: ti.template(),
                 con_node: ti.template(), n_contact, cstate: ti.template(), par: ti.template(),
                 b, damping: ti.template(), lag_damping, h_damp):
@@ -97,9 +101,10 @@ def total_force(w: ti.template(), x: ti.template(), v: ti.template(), X: ti.temp
         for k in ti.static(range(2)):
             w[b, W_F, n, k] = f_ext[b, n, k] - alpha_r * mass[n] * v[b, n, k]
             psi -= f_ext[b, n, k] * x[b, n, k]
-        if floor_active(x, floor_y, b, n):
-            w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor_y[n] - x[b, n, 1])
-            psi += 0.5 * k_floor * (floor_y[n] - x[b, n, 1]) ** 2
+        if floor_active(x, support, b, n):
+            floor = support[b, n, SUP_FLOOR]
+            w[b, W_F, n, 1] = w[b, W_F, n, 1] + k_floor * (floor - x[b, n, 1])
+            psi += 0.5 * k_floor * (floor - x[b, n, 1]) ** 2
     tissue = add_internal_force(w, W_F, x, X, quads, khat, grad0, E, lin, b,
                                 ti.cast(par[b, P_CORO], ti.i32), -1.0, v, par[b, P_BETA], damping,
                                 ti.cast(par[b, P_VOLUME], ti.i32), lag_damping)
@@ -161,15 +166,16 @@ def record(x: ti.template(), E: ti.template(), mforce: ti.template(), cstate: ti
 
 @ti.func
 def update_state(muscles: ti.template(), contact: ti.template(), control: ti.template(),
-                 state: ti.template(), b, t, with_moduli, h_rate):
+                 state: ti.template(), b, t, with_moduli, h_rate, moving: ti.template()):
     """Muscle tensions, the activation-stiffened moduli (unless ``with_moduli`` is 0: the
     incremental potential keeps them at the step's start), contact state of simulation ``b``
     at time ``t`` (argpacks as in layout.PACK_MEMBERS); ``h_rate`` > 0 measures the reflex
-    and contact rates by the step's difference over h_rate (muscle_update)."""
+    and contact rates by the step's difference over h_rate (muscle_update); ``moving``: the
+    kernel instance whose bony points move with the jaw and the hyoid."""
     muscle_update(state.x, state.v, muscles.fib_start, muscles.pt_node, muscles.pt_xy,
                   muscles.fib_muscle, muscles.fib_scale, muscles.fib_share, control.lam_t,
                   control.lam_v, control.par, control.mpar, state.seg, state.fstate,
-                  state.mforce, b, t, h_rate)
+                  state.mforce, b, t, h_rate, moving)
     if with_moduli != 0:
         update_moduli(state.E, muscles.elem_muscle, state.mforce, control.par, control.mpar, b)
     contact_update(state.x, state.v, contact.con_node, contact.palate, contact.n_contact,
