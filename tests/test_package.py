@@ -229,7 +229,7 @@ def test_run_specs_convert_at_the_door():
     assert RunSpec.from_any(spec) is spec and RunSpec.from_any("aka") == RunSpec("aka")
     assert RunSpec.from_any(spec.as_kwargs()) == spec
     motion = dict(jaw_deg=None, hyoid_mm=None, lip_protrusion_mm=None, lip_rotation_deg=None,
-                  motion_knots=None)
+                  motion_knots=None, motion_ramp="linear")
     assert spec.as_kwargs() == dict(sequence="iki", dt_s=None, palate=False, targets=None,
                                     timing_ms={"hold": 60}, model=None, k_target=None,
                                     **motion, E_max_pa=1.2e5)

@@ -25,6 +25,12 @@ A study file (every section and key optional; unknown keys are errors that list 
     dt_s = 5e-4
     cg_tol = 1e-3
 
+    [motion]                  # jaw and hyoid as inputs (tongue_ti.engine.motion); each a number
+    jaw_deg = { a = 6, k = 3 }  # held from the start, or a table per target (name, or V1 C V2);
+    hyoid_mm = [0.0, -1.0]    # degrees about the condyle (+ opens), hyoid (dx, dy) mm; also
+    ramp = "linear"           # lip_protrusion_mm, lip_rotation_deg (drawn); or "cosine"; or
+                              # knots = [[t_s, jaw_deg, dx_mm, dy_mm], ...] instead
+
     [sweep]                   # only used by `tongue-ti sweep` (see parse_sweep_axis)
     params = ["k_back.GGp=-4:4:9"]
     out = "aka_sweep.csv"     # the CSV, beside this file (what `tongue-ti sweep` writes here)
@@ -52,7 +58,7 @@ from .config_targets import (check_target_table, default_target_lambdas,  # noqa
                              read_target_file, speaker_model)
 
 TOP_LEVEL_KEYS = ("sequence", "palate", "k_target", "speaker", "targets_file")
-SECTIONS = ("timing", "targets", "model", "solver", "sweep")
+SECTIONS = ("timing", "targets", "model", "solver", "motion", "sweep")
 # the numerical block of ModelParams: every field from dt_s on (time step, CG, Newton, limits)
 SOLVER_KEYS = tuple(list(PARAM_DEFAULTS)[list(PARAM_DEFAULTS).index("dt_s"):])
 MODEL_KEYS = tuple(k for k in PARAM_DEFAULTS if k not in SOLVER_KEYS)
@@ -90,6 +96,8 @@ class Config:
         The sweep axes (:func:`parse_sweep_axis`).
     sweep_out : str or None
         The sweep CSV's name, relative to the configuration file's folder.
+    motion : dict
+        The ``[motion]`` table: jaw and hyoid inputs (:func:`tongue_ti.engine.motion.check_config_table`).
     """
 
     sequence: str | None = None
@@ -103,6 +111,7 @@ class Config:
     params: dict = field(default_factory=dict)
     sweep: tuple = ()
     sweep_out: str | None = None
+    motion: dict = field(default_factory=dict)
 
     # -- reading --------------------------------------------------------------------------
     @staticmethod
@@ -173,6 +182,10 @@ class Config:
             check_keys(table, valid, f"[{section}] of {source}")
             params.update({k: check_param(k, v, section) for k, v in table.items()})
         out["params"] = check_params(params)
+        if "motion" in doc:
+            from .motion import check_config_table
+
+            out["motion"] = check_config_table(doc["motion"], f"[motion] of {source}")
         sweep = doc.get("sweep", {})
         check_keys(sweep, ("params", "out"), f"[sweep] of {source}")
         if "out" in sweep:
@@ -214,7 +227,8 @@ class Config:
 
     # -- combining ------------------------------------------------------------------------
     def merged(self, *, sequence=None, palate=None, k_target=None, timing=None, targets=None,
-               params=None, sweep=(), sweep_out=None, speaker=None, targets_file=None) -> "Config":
+               params=None, sweep=(), sweep_out=None, speaker=None, targets_file=None,
+               motion=None) -> "Config":
         """A copy with later settings (e.g. command-line options) on top.
 
         Parameters
@@ -233,6 +247,9 @@ class Config:
             The sweep CSV's name.
         speaker, targets_file : str or pathlib.Path, optional
             Paths.
+        motion : dict, optional
+            ``[motion]`` keys over this Config's (``knots`` replaces the per-target values and
+            they replace ``knots``).
 
         Returns
         -------
@@ -248,7 +265,15 @@ class Config:
             base.update(table)
             new_targets[name] = check_target_table(name, base, base=shipped)
         new_params = check_params({**self.params, **(params or {})})
-        return replace(self, sequence=sequence if sequence is not None else self.sequence,
+        new_motion = dict(self.motion)
+        if motion:
+            from .motion import MOTION_KEYS, check_config_table
+
+            drop = (MOTION_KEYS if "knots" in motion
+                    else ("knots",) if set(motion) & set(MOTION_KEYS) else ())
+            kept = {k: v for k, v in new_motion.items() if k not in drop}
+            new_motion = check_config_table({**kept, **motion})
+        return replace(self, motion=new_motion, sequence=sequence if sequence is not None else self.sequence,
                        palate=self.palate if palate is None else bool(palate),
                        k_target=k_target or self.k_target, timing=t, targets=new_targets,
                        params=new_params, sweep=tuple(self.sweep) + tuple(sweep),
@@ -299,6 +324,10 @@ class Config:
             kw["targets"] = {**self.base_targets(), **{n: dict(t) for n, t in self.targets.items()}}
         elif self.targets:
             kw["targets"] = {n: dict(t) for n, t in self.targets.items()}
+        if self.motion:
+            from .motion import config_kwargs
+
+            kw.update(config_kwargs(self.motion))
         kw.update(self.params)
         return kw
 
@@ -329,6 +358,8 @@ class Config:
             doc["solver"] = solver
         if self.targets:
             doc["targets"] = {n: dict(t) for n, t in self.targets.items()}
+        if self.motion:
+            doc["motion"] = {k: dict(v) if isinstance(v, dict) else v for k, v in self.motion.items()}
         if self.sweep or self.sweep_out:
             doc["sweep"] = {"params": list(self.sweep)}
             if self.sweep_out:
@@ -479,6 +510,16 @@ def validate_simulate_kwargs(kwargs: dict) -> None:
     parse_sequence(seq, kw.pop("k_target", None))
     Timing.from_any(kw.pop("timing_ms", None))
     kw.pop("palate", None)
+    from .motion import MOTION_KEYS
+    from .simulate import RunSpec, motion_of
+
+    motion = {k: kw.pop(k) for k in (*MOTION_KEYS, "motion_knots", "motion_ramp") if k in kw}
+    if motion:
+        try:
+            motion_of(RunSpec(seq, **motion), parse_sequence(seq, kwargs.get("k_target")),
+                      Timing.from_any(kwargs.get("timing_ms")).knots_s())
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
     targets = kw.pop("targets", None)
     dt = kw.pop("dt_s", None)
     model = kw.pop("model", None) or TongueModel.default()
@@ -508,10 +549,15 @@ def config_from_result(config: dict) -> Config:
               if k in PARAM_DEFAULTS}
     targets = {n: dict(zip(MUSCLES, map(float, lam))) if not isinstance(lam, dict) else dict(lam)
                for n, lam in config.get("targets", {}).items()}
+    motion = {}
+    if config.get("motion"):
+        from .motion import config_table_of_result
+
+        motion = config_table_of_result(config["motion"])
     return Config(sequence=config.get("sequence"), palate=bool(config.get("palate", True)),
                   k_target=config.get("k_target"), speaker=config.get("speaker"),
                   timing=Timing(**config["timing_ms"]) if "timing_ms" in config else Timing(),
-                  targets=targets, params=params)
+                  targets=targets, params=params, motion=motion)
 
 
 def sweep_runs(base: Config, axes) -> list:

@@ -6,8 +6,12 @@ into the kernels' schedule (``lam_v`` columns ``LV_*``, ``par`` columns ``P_MOTI
 What moves and the sign conventions: :mod:`tongue_ti.model.jaw` (positive jaw angle = opening,
 counter-clockwise about the condyle in the model frame; hyoid offset (dx, dy) mm, x posterior,
 y up).  A value per target of the V1-[k]-V2 sequence is held while its target is held and
-ramps linearly while λ ramps, between the same knots; a single value is held from the start
-(the start posture settles with it).  The lips do not touch the tongue: they are drawn.
+ramps while λ ramps, between the same knots; a single value is held from the start (the start
+posture settles with it).  ``motion_knots`` give the knots themselves.  Between two knots the
+values move linearly (``ramp="linear"``, the default, as λ does) or along a half cosine
+(``"cosine"``: SPEECHart's ramp of the jaw, ``jaw_trans.m``, with no jump of velocity at either
+end, which the kernels follow by :data:`RAMP_PIECES` linear pieces).  The lips do not touch the
+tongue: they are drawn.
 """
 from __future__ import annotations
 
@@ -24,19 +28,23 @@ MOTION_KEYS = ("jaw_deg", "hyoid_mm", "lip_protrusion_mm", "lip_rotation_deg")
 MOTION_LIMITS = {"jaw_deg": (-20.0, 40.0), "hyoid_mm": (-20.0, 20.0),
                  "lip_protrusion_mm": (-20.0, 20.0), "lip_rotation_deg": (-45.0, 45.0)}
 SLOTS = ("V1", "C", "V2")  # the targets of a sequence, by place (keys of a per-target dict)
+RAMPS = ("cosine", "linear")
+RAMP_PIECES = 12  # linear pieces of a half-cosine ramp in the kernels' schedule
 
 
 @dataclass(frozen=True, eq=False)
 class Motion:
     """A schedule of the bones: knot times (K,) s, and at each knot the jaw angle (deg,
     positive = opening), the hyoid offset (K, 2) mm, the lip protrusion (mm, forward) and the
-    lower lip's rotation (deg); piecewise linear between the knots, held outside them."""
+    lower lip's rotation (deg); between the knots along a half cosine (``ramp="cosine"``) or
+    linear (``"linear"``), held outside them."""
 
     times_s: np.ndarray
     jaw_deg: np.ndarray
     hyoid_mm: np.ndarray
     lip_protrusion_mm: np.ndarray
     lip_rotation_deg: np.ndarray
+    ramp: str = "linear"
 
     @staticmethod
     def held(jaw_deg=0.0, hyoid_mm=(0.0, 0.0), lip_protrusion_mm=0.0, lip_rotation_deg=0.0):
@@ -60,11 +68,26 @@ class Motion:
         """{field: value at times ``t_s``}: ``jaw_deg`` (T,), ``hyoid_mm`` (T, 2),
         ``lip_protrusion_mm``, ``lip_rotation_deg`` (T,), as the kernels interpolate them."""
         t = np.atleast_1d(np.asarray(t_s, float))
-        return {"jaw_deg": interp_right(self.times_s, self.jaw_deg, t),
-                "hyoid_mm": np.stack([interp_right(self.times_s, self.hyoid_mm[:, k], t)
+        c = self.ramp == "cosine"
+        return {"jaw_deg": interp_right(self.times_s, self.jaw_deg, t, c),
+                "hyoid_mm": np.stack([interp_right(self.times_s, self.hyoid_mm[:, k], t, c)
                                       for k in range(2)], -1),
-                "lip_protrusion_mm": interp_right(self.times_s, self.lip_protrusion_mm, t),
-                "lip_rotation_deg": interp_right(self.times_s, self.lip_rotation_deg, t)}
+                "lip_protrusion_mm": interp_right(self.times_s, self.lip_protrusion_mm, t, c),
+                "lip_rotation_deg": interp_right(self.times_s, self.lip_rotation_deg, t, c)}
+
+    def kernel_times(self) -> np.ndarray:
+        """The knot times the kernels' schedule needs to follow this motion: its knots, and
+        :data:`RAMP_PIECES` − 1 more inside each half-cosine ramp."""
+        t = self.times_s
+        if self.ramp != "cosine" or len(t) < 2:
+            return t.copy()
+        v = np.column_stack([self.jaw_deg, self.hyoid_mm])
+        out = [t[:1]]
+        for i in range(len(t) - 1):
+            if t[i + 1] > t[i] and np.any(v[i + 1] != v[i]):
+                out.append(t[i] + (t[i + 1] - t[i]) * np.arange(1, RAMP_PIECES) / RAMP_PIECES)
+            out.append(t[i + 1:i + 2])
+        return np.concatenate(out)
 
     def start(self) -> tuple:
         """(jaw_deg, dx, dy) at t = 0: what the start posture settles with."""
@@ -76,7 +99,7 @@ class Motion:
         return {"times_s": self.times_s.tolist(), "jaw_deg": self.jaw_deg.tolist(),
                 "hyoid_mm": self.hyoid_mm.tolist(),
                 "lip_protrusion_mm": self.lip_protrusion_mm.tolist(),
-                "lip_rotation_deg": self.lip_rotation_deg.tolist()}
+                "lip_rotation_deg": self.lip_rotation_deg.tolist(), "ramp": self.ramp}
 
     @staticmethod
     def from_dict(d) -> "Motion":
@@ -86,18 +109,22 @@ class Motion:
         return Motion(t, np.asarray(d.get("jaw_deg", zeros), float),
                       np.asarray(d.get("hyoid_mm", np.zeros((len(t), 2))), float).reshape(-1, 2),
                       np.asarray(d.get("lip_protrusion_mm", zeros), float),
-                      np.asarray(d.get("lip_rotation_deg", zeros), float))
+                      np.asarray(d.get("lip_rotation_deg", zeros), float),
+                      str(d.get("ramp", "linear")))
 
 
-def interp_right(times, values, t):
-    """Piecewise-linear values at t as the kernels' schedule gives them (``lambda_at``): held
-    before the first and after the last knot; at a repeated knot time the later value."""
+def interp_right(times, values, t, cosine=False):
+    """Values at t between the knots, linear as the kernels' schedule gives them
+    (``lambda_at``), or along a half cosine (``cosine``): held before the first and after the
+    last knot; at a repeated knot time the later value."""
     times, values = np.asarray(times, float), np.asarray(values, float)
     t = np.asarray(t, float)
     i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1)
     j = np.minimum(i + 1, len(times) - 1)
     span = times[j] - times[i]
     s = np.where(span > 0, (t - times[i]) / np.where(span > 0, span, 1.0), 0.0)
+    if cosine:
+        s = 0.5 * (1.0 - np.cos(np.pi * s))
     out = (1.0 - s) * values[i] + s * values[j]
     return np.where(t >= times[-1], values[-1], np.where(t <= times[0], values[0], out))
 
@@ -164,10 +191,19 @@ def per_target(key, spec, seq) -> list:
     return out
 
 
-def sequence_motion(seq, knots_s, **specs):
+def check_ramp(ramp) -> str:
+    """``ramp`` checked: one of :data:`RAMPS`."""
+    if ramp not in RAMPS:
+        from ..errors import InputError
+
+        raise InputError("motion_ramp", ramp, " or ".join(repr(r) for r in RAMPS))
+    return ramp
+
+
+def sequence_motion(seq, knots_s, ramp="linear", **specs):
     """The Motion of a V1-[k]-V2 run from :data:`MOTION_KEYS` specs (:func:`per_target`) on the
-    λ knots of :func:`tongue_ti.model.control.sequence_schedule` (V1, V1, C, C, V2, V2), or
-    None when nothing moves."""
+    λ knots of :func:`tongue_ti.model.control.sequence_schedule` (V1, V1, C, C, V2, V2), ramped
+    as ``ramp`` says, or None when nothing moves."""
     from ..errors import UnknownNameError
 
     unknown = sorted(set(specs) - set(MOTION_KEYS))
@@ -178,14 +214,15 @@ def sequence_motion(seq, knots_s, **specs):
     vals = {k: per_target(k, specs.get(k), seq) for k in MOTION_KEYS}
     place = [0, 0, 1, 1, 2, 2]  # the target each λ knot belongs to
     m = Motion(np.asarray(knots_s, float).copy(),
-               *(np.array([vals[k][i] for i in place], float) for k in MOTION_KEYS))
+               *(np.array([vals[k][i] for i in place], float) for k in MOTION_KEYS),
+               ramp=check_ramp(ramp))
     return None if m.is_rest else m
 
 
-def knots_motion(knots) -> Motion:
+def knots_motion(knots, ramp="linear") -> Motion:
     """A Motion from rows (time_s, jaw_deg, hyoid_dx_mm, hyoid_dy_mm[, lip_protrusion_mm,
     lip_rotation_deg]): times non-decreasing from 0 on, each value within
-    :data:`MOTION_LIMITS`."""
+    :data:`MOTION_LIMITS`; between them as ``ramp`` says."""
     from ..errors import InputError
 
     if isinstance(knots, Motion):
@@ -213,7 +250,7 @@ def knots_motion(knots) -> Motion:
     zeros = np.zeros(len(t))
     return Motion(t.copy(), cols["jaw_deg"].copy(), cols["hyoid_mm"].copy(),
                   cols.get("lip_protrusion_mm", zeros).copy(),
-                  cols.get("lip_rotation_deg", zeros).copy())
+                  cols.get("lip_rotation_deg", zeros).copy(), ramp=check_ramp(ramp))
 
 
 def kernel_schedule(times_s, lambdas_mm, motion=None):
@@ -225,8 +262,8 @@ def kernel_schedule(times_s, lambdas_mm, motion=None):
 
     t = np.asarray(times_s, float)
     lam = np.asarray(lambdas_mm, float).reshape(len(t), N_MUSCLES)
-    if motion is not None and motion.moves_tongue and not np.array_equal(motion.times_s, t):
-        extra = np.setdiff1d(motion.times_s, t)
+    if motion is not None and motion.moves_tongue and not np.array_equal(motion.kernel_times(), t):
+        extra = np.setdiff1d(motion.kernel_times(), t)
         merged = np.sort(np.concatenate([t, extra]), kind="stable")
         own = np.isin(merged, t)
         lam_m = np.empty((len(merged), N_MUSCLES))
@@ -291,7 +328,8 @@ def set_rig(state, rig, rows=slice(None)):
 
     state.support[rows, :, layout.SUP_MANDIBLE] = rig.node_weights[:, 0]
     state.support[rows, :, layout.SUP_HYOID] = rig.node_weights[:, 1]
-    codes = {"skull": layout.PT_SKULL, "mandible": layout.PT_MANDIBLE, "hyoid": layout.PT_HYOID}
+    codes = {"skull": layout.PT_SKULL, "mandible": layout.PT_MANDIBLE, "hyoid": layout.PT_HYOID,
+             "hyoid+mandible": layout.PT_HYOID_JAW}
     pts = state.muscles.pt_node
     for j, carrier in enumerate(rig.point_carriers[:len(pts)]):
         if carrier is not None and pts[j] < 0:
@@ -304,21 +342,22 @@ def set_rig(state, rig, rows=slice(None)):
 
 
 def config_entry(motion, rig) -> dict:
-    """A result's ``config["motion"]``: the schedule, the condyle and its glide."""
+    """A result's ``config["motion"]``: the schedule, the condyle, its glide and what the jaw
+    carries."""
     return {**motion.to_dict(), "condyle_mm": rig.condyle_mm.tolist(),
-            "glide_mm_per_deg": rig.glide_mm_per_deg.tolist()}
+            "glide_mm_per_deg": rig.glide_mm_per_deg.tolist(), "jaw_carries": rig.jaw_carries}
 
 
 def ramped(held, ramp_s):
-    """The Motion of a settle: from rest to ``held`` (jaw_deg, dx, dy) over ``ramp_s`` (held
-    from the start when 0), or None when ``held`` is None or at rest."""
+    """The Motion of a settle: from rest to ``held`` (jaw_deg, dx, dy) over ``ramp_s`` along a
+    half cosine (held from the start when 0), or None when ``held`` is None or at rest."""
     if held is None or not any(held):
         return None
     jaw, dx, dy = (float(v) for v in held)
     if ramp_s <= 0:
         return Motion.held(jaw, (dx, dy))
     return Motion(np.array([0.0, ramp_s]), np.array([0.0, jaw]), np.array([[0.0, 0.0], [dx, dy]]),
-                  np.zeros(2), np.zeros(2))
+                  np.zeros(2), np.zeros(2), ramp="cosine")
 
 
 def held_values(jaw_deg=None, hyoid_mm=None):
@@ -327,3 +366,61 @@ def held_values(jaw_deg=None, hyoid_mm=None):
     jaw = 0.0 if jaw_deg is None else _value("jaw_deg", jaw_deg, "jaw_deg")
     dx, dy = (0.0, 0.0) if hyoid_mm is None else _value("hyoid_mm", hyoid_mm, "hyoid_mm")
     return (jaw, dx, dy) if (jaw, dx, dy) != (0.0, 0.0, 0.0) else None
+
+
+# -- the [motion] table of a study file -------------------------------------------------------
+CONFIG_KEYS = MOTION_KEYS + ("ramp", "knots")
+
+
+def check_config_table(table, where="[motion]") -> dict:
+    """A study file's ``[motion]`` table checked (its keys, each value's kind and range; the
+    target names are checked against the sequence when the run is prepared): {key: value}.
+
+    ``jaw_deg``, ``hyoid_mm``, ``lip_protrusion_mm``, ``lip_rotation_deg``: a number (for the
+    hyoid a pair [dx, dy] or a number dy), held from the start, or a table {target: value};
+    ``ramp``: "linear" or "cosine"; ``knots``: instead of those, rows [time_s, jaw_deg,
+    hyoid_dx_mm, hyoid_dy_mm(, lip_protrusion_mm, lip_rotation_deg)]."""
+    from .config_base import ConfigError, check_keys
+
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} must be a table (keys {', '.join(CONFIG_KEYS)})")
+    check_keys(table, CONFIG_KEYS, where)
+    try:
+        if "ramp" in table:
+            check_ramp(table["ramp"])
+        if "knots" in table:
+            given = [k for k in MOTION_KEYS if k in table]
+            if given:
+                raise ConfigError(f"{where}: knots and {', '.join(given)} both given; give "
+                                  "either the knots or the per-target values")
+            knots_motion(table["knots"])
+        for key in MOTION_KEYS:
+            if key not in table:
+                continue
+            spec = table[key]
+            for name, v in spec.items() if isinstance(spec, dict) else [(None, spec)]:
+                _value(key, v, f"{where} {key}" + (f".{name}" if name is not None else ""))
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(exc.args[0] if exc.args else str(exc)) from None
+    return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
+
+
+def config_kwargs(table) -> dict:
+    """The :func:`tongue_ti.engine.simulate` keywords of a ``[motion]`` table."""
+    kw = {k: table[k] for k in MOTION_KEYS if k in table}
+    if "ramp" in table:
+        kw["motion_ramp"] = table["ramp"]
+    if "knots" in table:
+        kw["motion_knots"] = [list(map(float, row)) for row in table["knots"]]
+    return kw
+
+
+def config_table_of_result(entry) -> dict:
+    """The ``[motion]`` table that reruns a result's motion (its ``config["motion"]``): its
+    knots and ramp."""
+    m = Motion.from_dict(entry)
+    rows = np.column_stack([m.times_s, m.jaw_deg, m.hyoid_mm, m.lip_protrusion_mm,
+                            m.lip_rotation_deg])
+    return {"knots": rows.tolist(), "ramp": m.ramp}

@@ -146,11 +146,13 @@ def equilibria(lambdas_mm, *, palate=True, model=None, names=None, models=None,
         else:
             todo.append((i, key, moved))
     # the postures with the jaw or hyoid moved settle apart (the kernel instance with moving
-    # bony points), so that a posture does not depend on the others of its batch
-    for group in ([t for t in todo if not t[2]], [t for t in todo if t[2]]):
-        if group:
-            _settle(group, lambdas_mm, model, models, names, motions, palate, settle,
-                    raise_on_failure, out)
+    # bony points; one rig a batch), so that a posture does not depend on the others of its batch
+    groups: dict = {}
+    for t in todo:
+        groups.setdefault((bool(t[2]), models[t[0]].params.jaw_carries), []).append(t)
+    for group in groups.values():
+        _settle(group, lambdas_mm, models[group[0][0]], models, names, motions, palate, settle,
+                raise_on_failure, out)
     return out
 
 
@@ -159,7 +161,8 @@ def _settle(todo, lambdas_mm, model, models, names, motions, palate, settle, rai
     """Settle the postures ``todo`` [(index, memory key, motion key)] in one batch into
     ``out`` and the caches (:func:`equilibria`)."""
     if todo:
-        sim = Simulator(model, batch=len(todo), palate=palate, models=[models[i] for i, *_ in todo])
+        sim = Simulator(model, batch=len(todo), palate=palate,
+                        models=[models[i] for i, *_ in todo])
         lam = np.array([lambdas_mm[i] for i, *_ in todo])
         moving = [motions[i] for i, *_ in todo]
         t, speed = sim.settle(lam, SETTLE, raise_on_failure=raise_on_failure,
@@ -278,7 +281,10 @@ class RunSpec:
         between its knots; a target not named is at rest (:mod:`tongue_ti.engine.motion`).
     motion_knots : array_like, optional
         Instead of those: rows (time_s, jaw_deg, hyoid_dx_mm, hyoid_dy_mm[, lip_protrusion_mm,
-        lip_rotation_deg]), piecewise linear between them (SPEECHart plans).
+        lip_rotation_deg]) (SPEECHart plans).
+    motion_ramp : {"linear", "cosine"}
+        How those move between two knots: linearly, as λ does (default), or along a half
+        cosine (SPEECHart's jaw ramp: no jump of velocity at the knots).
     overrides : dict
         :class:`ModelParams` fields over the model's parameters ({name: value}).
 
@@ -302,6 +308,7 @@ class RunSpec:
     lip_protrusion_mm: Any = None
     lip_rotation_deg: Any = None
     motion_knots: Any = None
+    motion_ramp: str = "linear"
     overrides: dict = field(default_factory=dict)
 
     @classmethod
@@ -379,7 +386,7 @@ class RunSpec:
 
 def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, model=None,
              k_target=None, jaw_deg=None, hyoid_mm=None, lip_protrusion_mm=None,
-             lip_rotation_deg=None, motion_knots=None, **overrides):
+             lip_rotation_deg=None, motion_knots=None, motion_ramp="linear", **overrides):
     """Simulate one V1-[k]-V2 sequence from the settled V1 posture.
 
     The run is :func:`simulate_batch` of one :class:`RunSpec`.
@@ -400,9 +407,9 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
         The tongue (default :meth:`TongueModel.default`).
     k_target : str, optional
         Forces ``"k_front"`` or ``"k_back"``.
-    jaw_deg, hyoid_mm, lip_protrusion_mm, lip_rotation_deg, motion_knots : optional
+    jaw_deg, hyoid_mm, lip_protrusion_mm, lip_rotation_deg, motion_knots, motion_ramp : optional
         The jaw and hyoid motion (and the lips, drawn only): see :class:`RunSpec`; e.g.
-        ``jaw_deg=10`` (held open 10°) or ``jaw_deg={"a": 10, "k": 4}``.
+        ``jaw_deg=10`` (held open 10°) or ``jaw_deg={"a": 6, "k": 3}``.
     **overrides
         :class:`ModelParams` fields.
 
@@ -427,7 +434,7 @@ def simulate(sequence, *, dt_s=None, palate=True, targets=None, timing_ms=None, 
                                    jaw_deg=jaw_deg, hyoid_mm=hyoid_mm,
                                    lip_protrusion_mm=lip_protrusion_mm,
                                    lip_rotation_deg=lip_rotation_deg, motion_knots=motion_knots,
-                                   overrides=overrides)])[0]
+                                   motion_ramp=motion_ramp, overrides=overrides)])[0]
 
 
 MAX_RECORD_BYTES = 4 * 2 ** 30  # a batch's recorded states, allocated before it runs
@@ -476,24 +483,24 @@ def _prepared(spec, model):
     table = resolve_targets(spec.targets, m.muscles.rest_lambda_mm())
     knots, lam = sequence_schedule(seq, table, timing)
     return _Run(model=m, dt=dt, palate=pal, seq=seq, knots=knots, lam=lam, timing=timing,
-                targets=table, motion=_motion(spec, seq, knots))
+                targets=table, motion=motion_of(spec, seq, knots))
 
 
-def _motion(spec, seq, knots):
+def motion_of(spec, seq, knots):
     """The run's Motion (or None) from its motion fields (motion.sequence_motion, or
     motion.knots_motion of ``motion_knots``)."""
     from .motion import MOTION_KEYS, knots_motion, sequence_motion
 
     specs = {k: getattr(spec, k) for k in MOTION_KEYS}
     if spec.motion_knots is None:
-        return sequence_motion(seq, knots, **specs)
+        return sequence_motion(seq, knots, spec.motion_ramp, **specs)
     given = [k for k, v in specs.items() if v is not None]
     if given:
         from ..errors import InputError
 
         raise InputError("motion_knots", "…", f"either motion_knots or {', '.join(given)}",
                          "is given with them")
-    m = knots_motion(spec.motion_knots)
+    m = knots_motion(spec.motion_knots, spec.motion_ramp)
     return None if m.is_rest else m
 
 
@@ -557,7 +564,8 @@ def simulate_batch(specs, *, model=None, on_failure="raise"):
         # (the preconditioner too: a batch with a Jacobi run compiles the kernel instance in
         # which a failed band factor switches its run to Jacobi, which would couple the runs)
         key = (p.dt, p.palate, *mesh_key(par), id(p.model.mesh), par.preconditioner == "jacobi",
-               p.motion is not None and p.motion.moves_tongue)  # (the kernel instance)
+               p.motion is not None and p.motion.moves_tongue,  # (the kernel instance)
+               par.jaw_carries)  # (the rig: which bone carries the bony points)
         groups.setdefault(key, []).append(i)
     for key, idx in groups.items():  # every group's records fit before anything runs
         t_end = max(_end_s(prepared[i]) for i in idx)

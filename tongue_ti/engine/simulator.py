@@ -201,6 +201,8 @@ class Simulator:
             if mesh_key(m.params) != mesh_key(p) or m.mesh is not model.mesh:
                 raise ValueError("all simulations of a batch must share mesh, thickness, nu, "
                                  "density and inertia width")
+            if m.params.jaw_carries != p.jaw_carries:
+                raise ValueError("all simulations of a batch must share jaw_carries (one rig)")
         mesh = model.mesh
         self.mesh_arrays = prepared_mesh(mesh, p)
         muscles = to_kernel_arrays(model.muscles, mesh.n_elements)

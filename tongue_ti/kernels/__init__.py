@@ -7,6 +7,7 @@ none of them starts it (:func:`tongue_ti.init` does, or the first simulation).
 - ``packs``: the Taichi argument types
 - ``problem``: the mesh, fibre and contact arrays prepared with NumPy
 - ``fe``: the plane-strain Q4 element (internal force, tangent action)
+- ``motion``: the command schedule and the jaw and hyoid motion (prescribed supports)
 - ``muscles``, ``contact``: the two other physics terms (force, potential, operator)
 - ``system``: the state update, total force and records of one simulation
 - ``band``, ``solver``: the banded Cholesky + Woodbury preconditioner, the operator and PCG

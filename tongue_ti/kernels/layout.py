@@ -76,8 +76,9 @@ LAM_WIDTH = N_MUSCLES + 3
 SUP_FLOOR, SUP_MANDIBLE, SUP_HYOID = 0, 1, 2
 SUP_WIDTH = 3
 NO_FLOOR_MM = -1.0e30  # floor level of a node without the one-sided support
-# pt_node of a bony fibre point: which bone carries it (a mesh node is >= 0)
-PT_SKULL, PT_MANDIBLE, PT_HYOID = -1, -2, -3
+# pt_node of a bony fibre point: which bone carries it (a mesh node is >= 0); PT_HYOID_JAW: the
+# hyoid and the mandible both (jaw_carries="tongue")
+PT_SKULL, PT_MANDIBLE, PT_HYOID, PT_HYOID_JAW = -1, -2, -3, -4
 
 # cstate (B, D, C_WIDTH), per contact node: 0–1 k (the gradient of the signed palate distance,
 # into the mouth), 2 force F, 3 dF/dp, 4 dF/dṗ, 5 the penetration p0 of the contact chord,

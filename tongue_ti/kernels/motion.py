@@ -11,15 +11,15 @@ point p carried with weights (w_m, w_h) by the mandible and the hyoid is displac
 exactly zero at θ = 0, h = 0.  The fixed nodes follow X + d (a step of size h from the base xo
 gives them the velocity (X + d(t_end) − xo)/h, which the Newton corrections do not change), a
 floor node's one-sided floor lies at its rest level + d_y (``state.support``), and a bony
-fibre point carried by the mandible or the hyoid (``pt_node`` PT_MANDIBLE, PT_HYOID) lies at
-pt_xy + d.  Without P_MOTION none of this runs: the fixed nodes stay where they are, at rest
+fibre point carried by the mandible or the hyoid (``pt_node`` PT_MANDIBLE, PT_HYOID, or both:
+PT_HYOID_JAW) lies at pt_xy + d.  Without P_MOTION none of this runs: the fixed nodes stay where they are, at rest
 velocity 0, the floors at their rest level.
 """
 import taichi as ti
 
 from .layout import (LV_HYOID_X, LV_HYOID_Y, LV_JAW, NO_FLOOR_MM, P_CONDYLE_X, P_CONDYLE_Y,
-                     P_GLIDE_X, P_GLIDE_Y, P_MOTION, PT_HYOID, PT_MANDIBLE, SUP_FLOOR,
-                     SUP_HYOID, SUP_MANDIBLE)
+                     P_GLIDE_X, P_GLIDE_Y, P_MOTION, PT_HYOID, PT_HYOID_JAW, PT_MANDIBLE,
+                     SUP_FLOOR, SUP_HYOID, SUP_MANDIBLE)
 
 # the motion at one time: (on, condyle x, y, cos θ − 1, sin θ, glide x, y (θ·g), hyoid x, y)
 Carry = ti.types.vector(9, ti.f64)
@@ -78,9 +78,9 @@ def bony_point(pt_node: ti.template(), pt_xy: ti.template(), mv, j):
         code = pt_node[j]
         wm = 0.0
         wh = 0.0
-        if code == PT_MANDIBLE:
+        if code == PT_MANDIBLE or code == PT_HYOID_JAW:
             wm = 1.0
-        if code == PT_HYOID:
+        if code == PT_HYOID or code == PT_HYOID_JAW:
             wh = 1.0
         out += carried(mv, out[0], out[1], wm, wh)
     return out

@@ -13,19 +13,26 @@ weights (w_m, w_h) by the mandible and the hyoid moves by
 
 (what ``kernels.motion`` computes in the time step).
 
-What each bone carries (:func:`node_weights`, :data:`BONY_CARRIERS`):
+What each bone carries (:func:`node_weights`, :data:`BONY_CARRIERS`), by
+``ModelParams.jaw_carries``:
 
-* the mandible: the insertion along the genial tubercle (row 0, the genioglossus origins), the
-  node(s) held above it on column 16, and the sublingual floor under the front of the tongue
-  (column 16's floor nodes), weight 1; the lower incisor, the mandible's contours and the lower
-  lip (drawing);
-* the hyoid: the nodes on the hyoid (column 0, last rows), weight 1, and the hyoid bony points of
-  the fibres (HG, IL origins); the hyoid outline and the larynx (drawing);
-* the mouth floor behind the tubercle (column 0 between the insertion and the hyoid) hangs
-  between the two: a node's weights are (1 − s, s), s its rest arc length along column 0 from
-  the insertion over that to the first hyoid node, so the floor follows the jaw at the front and
-  the hyoid at the back;
-* the skull: everything else (palate, velum, pharynx, upper incisor, styloid and its bony point).
+* ``"tongue"`` (the default; SPEECHart's choice, which turns the tongue's whole rest shape, its
+  fixed node at the hyoid included, with the jaw): the mandible carries every support of the
+  tongue, weight 1: the insertion along the genial tubercle (row 0, the genioglossus origins),
+  the node(s) held above it on column 16, the sublingual floor (column 16's floor nodes), the
+  mouth floor (column 0) and the nodes on the hyoid (column 0, last rows), and the hyoid bony
+  points of the fibres (HG, IL origins).  A jaw rotation alone then turns the tongue rigidly.
+  The hyoid offset adds on the hyoid's own: its nodes (weight 1), its bony points, and the mouth
+  floor by s, the node's rest arc length along column 0 from the insertion over that to the
+  first hyoid node (the floor hangs between tubercle and hyoid).
+* ``"mandible"`` (anatomical: the jaw carries only the mandible's attachments): the insertion,
+  the held node(s) and the sublingual floor, weight 1; the mouth floor by 1 − s; the hyoid's
+  nodes and bony points only by the hyoid offset.  A jaw opening with the hyoid still then
+  swings the insertion back and crowds the root against the hyoid (docs/model.md, Jaw and
+  hyoid).
+* Drawing: the mandible carries the lower incisor, the mandible's contours and the lower lip;
+  the hyoid the hyoid outline and the larynx; the lips' protrusion and rotation are drawn only.
+* The skull: everything else (palate, velum, pharynx, upper incisor, styloid and its bony point).
 
 The default tongue's condyle is :data:`DEFAULT_CONDYLE_MM`; a SPEECHart speaker's is its file's
 ``xyCondyle``.
@@ -39,8 +46,8 @@ import numpy as np
 
 from .curves import read_only
 
-__all__ = ["DEFAULT_CONDYLE_MM", "DEFAULT_GLIDE_MM_PER_DEG", "BONY_CARRIERS", "JawRig", "jaw_rig", "node_weights",
-           "bony_point_carriers", "jaw_contours"]
+__all__ = ["DEFAULT_CONDYLE_MM", "DEFAULT_GLIDE_MM_PER_DEG", "BONY_CARRIERS", "JawRig", "jaw_rig",
+           "node_weights", "bony_point_carriers", "jaw_contours", "lip_contours"]
 
 # The condyle of the default tongue (mm): that of SPEECHart's speaker ypm (``xyCondyle``), the
 # Payan–Perrier speaker whose landmarks the default geometry shares (styloid tip (140, 125),
@@ -50,7 +57,7 @@ DEFAULT_CONDYLE_MM = (140.0, 133.0)
 # coupling SPEECHart takes from Vatikiotis-Bateson & Ostry (1995, J. Phonetics 23, 101–117)
 # (``jaw_trans.m``: the condyle moves linearly with the jaw's absolute rotation).
 DEFAULT_GLIDE_MM_PER_DEG = (-6.0 / 15.0, -2.0 / 15.0)
-CARRIERS = ("skull", "mandible", "hyoid")
+CARRIERS = ("skull", "mandible", "hyoid", "hyoid+mandible")
 # the bone that carries each named bony point of the muscle layouts (others: the skull)
 BONY_CARRIERS = {"styloid": "skull", "hyoid_HG": "hyoid", "hyoid_IL": "hyoid"}
 # contours of the vocal tract carried by each moving bone (drawing)
@@ -72,9 +79,11 @@ def bony_carrier(name: str) -> str:
     return "skull"
 
 
-def node_weights(mesh) -> np.ndarray:
+def node_weights(mesh, jaw_carries="tongue") -> np.ndarray:
     """(N, 2) the weights (mandible, hyoid) with which the bones carry each node (module
-    docstring): non-zero on the fixed nodes and the floor nodes only."""
+    docstring): non-zero on the fixed nodes and the floor nodes only.  ``jaw_carries``
+    "tongue": the mandible carries every one of them with weight 1, the hyoid's offset adding
+    on its own nodes and the back of the mouth floor; "mandible": its own attachments only."""
     w = np.zeros((mesh.n_nodes, 2))
     col = np.arange(mesh.n_nodes) // mesh.n_rows
     hyoid = np.asarray(mesh.hyoid_nodes)
@@ -91,12 +100,15 @@ def node_weights(mesh) -> np.ndarray:
         rows = back % mesh.n_rows
         s = np.clip(arc[rows] / arc[int(hyoid.min()) % mesh.n_rows], 0.0, 1.0)
         w[back, 0], w[back, 1] = 1.0 - s, s
+    if jaw_carries == "tongue":
+        w[np.union1d(mesh.fixed_nodes, floor), 0] = 1.0
     return w
 
 
-def bony_point_carriers(layout) -> list:
+def bony_point_carriers(layout, jaw_carries="tongue") -> list:
     """The carrier (:data:`CARRIERS`) of each point of each fibre, flattened as
-    :func:`tongue_ti.model.muscles.to_kernel_arrays` flattens them: None at a mesh node."""
+    :func:`tongue_ti.model.muscles.to_kernel_arrays` flattens them: None at a mesh node;
+    ``jaw_carries="tongue"``: a hyoid point is ``"hyoid+mandible"`` (the jaw carries it too)."""
     names = {tuple(np.round(np.asarray(v, float), 9)): k for k, v in layout.bony_points_mm.items()}
     out = []
     for fib in layout.fibres:
@@ -105,7 +117,10 @@ def bony_point_carriers(layout) -> list:
                 out.append(None)
             else:
                 name = names.get(tuple(np.round(np.asarray(xy, float), 9)), "")
-                out.append(bony_carrier(name) if name else "skull")
+                carrier = bony_carrier(name) if name else "skull"
+                if jaw_carries == "tongue" and carrier == "hyoid":
+                    carrier = "hyoid+mandible"
+                out.append(carrier)
     return out
 
 
@@ -123,8 +138,11 @@ class JawRig:
     node_weights : numpy.ndarray
         (N, 2) the weights (mandible, hyoid) of each node (:func:`node_weights`).
     point_carriers : tuple
-        Per flattened fibre point, its carrying bone (``"skull"``, ``"mandible"``,
-        ``"hyoid"``), None at a mesh node (:func:`bony_point_carriers`).
+        Per flattened fibre point, its carrying bone (:data:`CARRIERS`), None at a mesh node
+        (:func:`bony_point_carriers`).
+    jaw_carries : str
+        "tongue" (the jaw carries the hyoid too, its outline in the figures included) or
+        "mandible" (``ModelParams.jaw_carries``).
     """
 
     condyle_mm: np.ndarray
@@ -132,6 +150,7 @@ class JawRig:
     point_carriers: tuple
     glide_mm_per_deg: np.ndarray = field(
         default_factory=lambda: np.array(DEFAULT_GLIDE_MM_PER_DEG))
+    jaw_carries: str = "tongue"
 
     def __post_init__(self):
         for name in ("condyle_mm", "node_weights", "glide_mm_per_deg"):
@@ -165,15 +184,19 @@ class JawRig:
         return p + self.displacement_mm(p, jaw_deg, hyoid_mm, self.node_weights)
 
 
-def jaw_rig(model, condyle_mm=None, glide_mm_per_deg=DEFAULT_GLIDE_MM_PER_DEG) -> JawRig:
+def jaw_rig(model, condyle_mm=None, glide_mm_per_deg=DEFAULT_GLIDE_MM_PER_DEG,
+            jaw_carries=None) -> JawRig:
     """The :class:`JawRig` of a TongueModel: its condyle (``condyle_mm``, else the SPEECHart
     speaker file's ``xyCondyle``, else :data:`DEFAULT_CONDYLE_MM`) and glide, its mesh's node
-    weights and its muscle layout's bony point carriers."""
+    weights and its muscle layout's bony point carriers, as ``jaw_carries`` (default its
+    ``params.jaw_carries``) says."""
     if condyle_mm is None:
         condyle_mm = _speaker_condyle(model.source) if model.source else DEFAULT_CONDYLE_MM
-    return JawRig(condyle_mm=np.asarray(condyle_mm, float), node_weights=node_weights(model.mesh),
-                  point_carriers=bony_point_carriers(model.muscles),
-                  glide_mm_per_deg=np.asarray(glide_mm_per_deg, float))
+    carries = jaw_carries or model.params.jaw_carries
+    return JawRig(condyle_mm=np.asarray(condyle_mm, float),
+                  node_weights=node_weights(model.mesh, carries),
+                  point_carriers=bony_point_carriers(model.muscles, carries),
+                  glide_mm_per_deg=np.asarray(glide_mm_per_deg, float), jaw_carries=carries)
 
 
 @lru_cache(maxsize=16)
@@ -205,12 +228,16 @@ def jaw_contours(vocal_tract, rig, jaw_deg=0.0, hyoid_mm=(0.0, 0.0), protrusion_
                  lip_rotation_deg=0.0) -> dict:
     """{contour name: (n, 2) mm} of the vocal tract's contours that move: the mandible's
     (:data:`JAW_CONTOURS`, ``lower_lip`` with the lips' protrusion and rotation) rotated with
-    the jaw, the hyoid's (:data:`HYOID_CONTOURS`) translated, ``upper_lip`` protruded; every
-    other contour stays where it is (the skull)."""
+    the jaw, the hyoid's (:data:`HYOID_CONTOURS`) translated (and turned with the jaw first when
+    the rig's jaw carries the hyoid), ``upper_lip`` protruded; every other contour stays where
+    it is (the skull)."""
     out = {name: rig.jaw_points(getattr(vocal_tract, name), jaw_deg)
            for name in JAW_CONTOURS if name != "lower_lip"}
-    out.update({name: np.asarray(getattr(vocal_tract, name), float) + np.asarray(hyoid_mm, float)
-                for name in HYOID_CONTOURS})
+    for name in HYOID_CONTOURS:
+        xy = np.asarray(getattr(vocal_tract, name), float)
+        if rig.jaw_carries == "tongue":
+            xy = rig.jaw_points(xy, jaw_deg)
+        out[name] = xy + np.asarray(hyoid_mm, float)
     lips = lip_contours(vocal_tract, rig, jaw_deg, protrusion_mm, lip_rotation_deg)
     out["upper_lip"], out["lower_lip"] = lips["upper"], lips["lower"]
     return out

@@ -179,6 +179,11 @@ class ModelParams:
         β in s, 2e-4).
     floor_stiffness_n_per_mm : float
         Stiffness of the one-sided mouth-floor support (N/mm; 25).
+    jaw_carries : str
+        What a jaw rotation carries (:mod:`tongue_ti.model.jaw`): "tongue" (default,
+        SPEECHart's: every support of the tongue, the hyoid's included, turns with the jaw) or
+        "mandible" (only the mandible's own: the insertion, the front supports and the front
+        of the mouth floor; the hyoid stays unless moved itself).
     formulation : str
         "corotational" (large rotations; default) or "linear" (small strain).
     volumetric_energy : str
@@ -263,6 +268,13 @@ class ModelParams:
     rayleigh_alpha_per_s: float = 55.0  # mass-proportional damping
     rayleigh_beta_s: float = 2.0e-4  # stiffness-proportional damping
     floor_stiffness_n_per_mm: float = 25.0  # one-sided mouth-floor support (penalty; 50 per mm of thickness)
+    # what a prescribed jaw rotation carries (tongue_ti.model.jaw): "tongue", every support of
+    # the tongue (SPEECHart turns the tongue's whole rest shape, its fixed node at the hyoid
+    # included, with the jaw: udot3_adapt_jaw.m), or "mandible", only its own attachments (the
+    # hyoid stays unless moved itself: the insertion swinging back then crowds the root against
+    # the hyoid, and a [aka] with the jaw closing 4° -> 2° in its 30 ms transition folds the
+    # mesh there; docs/model.md, Jaw and hyoid)
+    jaw_carries: str = "tongue"
     formulation: str = "corotational"  # or "linear" (strict small strain)
     # the volumetric energy per unit E·k_v: "log_barrier" J − 1 − ln J (unbounded as det F → 0,
     # ½(J − 1)² to second order) or "quadratic" ½(J − 1)² (finite at J = 0: an element can
@@ -386,6 +398,9 @@ class ModelParams:
         if self.step_solver not in ("incremental_potential", "newton"):
             raise ValueError(f"step_solver={self.step_solver!r}: allowed values are "
                              "'incremental_potential', 'newton'")
+        if self.jaw_carries not in ("mandible", "tongue"):
+            raise ValueError(f"jaw_carries={self.jaw_carries!r}: allowed values are "
+                             "'mandible', 'tongue'")
         if self.formulation not in ("corotational", "linear"):
             raise ValueError(
                 f"formulation={self.formulation!r}: allowed values are 'corotational', 'linear'"
