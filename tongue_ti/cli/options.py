@@ -1,6 +1,7 @@
 """The command-line options turned into a study configuration: ``--config`` first, then
-``--timing``, ``--set``, ``--target``, ``--dt-ms``, ``--speaker``, ``--targets`` on top, each
-checked with a message that names the option and the fix."""
+``--timing``, ``--set``, ``--target``, ``--dt-ms``, ``--speaker``, ``--targets``, ``--jaw-deg``,
+``--hyoid-mm``, ``--motion-ramp`` on top, each checked with a message that names the option and
+the fix."""
 from __future__ import annotations
 
 import math
@@ -89,6 +90,51 @@ def target_options(items, base=None):
     return targets
 
 
+def motion_option(items, option, pair):
+    """``--jaw-deg`` / ``--hyoid-mm`` items: one bare value (held from the start) or
+    TARGET=VALUE items (one target each), as a ``[motion]`` value."""
+    def value(text, item):
+        parts = text.split(",")
+        try:
+            numbers = [float(v) for v in parts]
+        except ValueError:
+            numbers = None
+        if numbers is None or len(numbers) != (2 if pair else 1) or not all(map(math.isfinite,
+                                                                               numbers)):
+            raise ConfigError(f"{option} {item!r}: expected " + ("DX,DY (two numbers of mm)"
+                              if pair else "a number of degrees") + ", e.g. " + (
+                              f"{option} 0,-2 or {option} a=0,-2" if pair
+                              else f"{option} 5 or {option} a=5"))
+        return numbers if pair else numbers[0]
+
+    bare = [i for i in items if "=" not in i]
+    if bare and (len(bare) > 1 or len(items) > 1):
+        raise ConfigError(f"{option}: give one value held from the start, or TARGET=VALUE per "
+                          f"target, not both nor twice ({' '.join(items)})")
+    if bare:
+        return value(bare[0], bare[0])
+    out = {}
+    for item in items:
+        name, _, text = (s.strip() for s in item.partition("="))
+        if not name or name in out:
+            raise ConfigError(f"{option} {item!r}: " + ("name the target, e.g. a=5" if not name
+                              else f"{name} is given twice; give it once"))
+        out[name] = value(text, item)
+    return out
+
+
+def motion_options(args) -> dict:
+    """The ``[motion]`` keys of --jaw-deg, --hyoid-mm and --motion-ramp."""
+    out = {}
+    for option, key, pair in (("--jaw-deg", "jaw_deg", False), ("--hyoid-mm", "hyoid_mm", True)):
+        items = getattr(args, key, None) or []
+        if items:
+            out[key] = motion_option(items, option, pair)
+    if getattr(args, "motion_ramp", None):
+        out["ramp"] = args.motion_ramp
+    return out
+
+
 def build_config(args) -> Config:
     """The study configuration: the --config file, then the command-line options on top."""
     base = Config.from_file(args.config) if args.config else Config()
@@ -125,4 +171,4 @@ def build_config(args) -> Config:
     return base.merged(sequence=getattr(args, "sequence", None), palate=args.palate,
                        k_target=args.k_target, timing=timing_option(args.timing),
                        targets=target_options(args.target, base.base_targets()),
-                       params=params)
+                       params=params, motion=motion_options(args))

@@ -70,6 +70,16 @@ def add_model_options(p, *, sequence=True):
                         "(muscles left out keep the shipped λ); repeatable")
     p.add_argument("--k-target", choices=("k_front", "k_back"),
                    help="force the [k] target (default: k_front after [i], else k_back)")
+    p.add_argument("--jaw-deg", action="append", default=[], metavar="[TARGET=]DEG",
+                   help="jaw rotation about the condyle, degrees (positive opens): DEG held "
+                        "from the start, or TARGET=DEG per target (a, k, V1, C, V2; repeatable; "
+                        "ramped with λ, a target not named at 0), e.g. --jaw-deg a=6 --jaw-deg k=3")
+    p.add_argument("--hyoid-mm", action="append", default=[], metavar="[TARGET=]DX,DY",
+                   help="hyoid offset (dx, dy) mm, x backwards, y up: held, or per target as "
+                        "--jaw-deg, e.g. --hyoid-mm 0,-2 or --hyoid-mm a=0,-2")
+    p.add_argument("--motion-ramp", choices=("linear", "cosine"),
+                   help="how the jaw and hyoid move between targets: linear as λ (default) or "
+                        "along a half cosine (SPEECHart's)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="any model or solver parameter (tongue_ti.ModelParams field), e.g. "
                         "E_max_pa=1.2e5 or F_sat_n=2.8,2.8,0.8,2.8,1,1,1; repeatable")

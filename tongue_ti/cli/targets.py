@@ -48,7 +48,7 @@ def cmd_targets(args) -> int:
     status.update(0)
     try:
         eqs = equilibria([table[n] for n in names], palate=cfg.palate, model=model, names=names,
-                         raise_on_failure=False)
+                         raise_on_failure=False, motions=_held_motions(cfg.motion, names))
     finally:
         status.clear()
     mesh = model.mesh
@@ -67,3 +67,22 @@ def cmd_targets(args) -> int:
         print(f"{n:<9}" + "".join(f"{x:7.1f},{y:6.1f}" for x, y in cells)
               + f"{float(eq.penetration_mm.max()):12.3f}{f['GGp']:7.2f}{f['STY']:7.2f}{f['HG']:7.2f}")
     return 0
+
+
+def _held_motions(table, names):
+    """Per target, the jaw and hyoid it settles with from --jaw-deg / --hyoid-mm (a value held,
+    or the target's own entry; ``knots`` are a run's, not a posture's: refused)."""
+    if not table:
+        return None
+    from ..engine.config_base import ConfigError
+    from ..engine.motion import held_values
+
+    if "knots" in table:
+        raise ConfigError("[motion] knots belong to a run; 'tongue-ti targets' settles each "
+                          "target with a jaw_deg / hyoid_mm value (held, or per target name)")
+
+    def of(key, name):
+        v = table.get(key)
+        return v.get(name) if isinstance(v, dict) else v
+
+    return [held_values(of("jaw_deg", n), of("hyoid_mm", n)) for n in names]
