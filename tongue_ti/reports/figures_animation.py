@@ -1,11 +1,14 @@
-"""A run as an animation: the tongue's contour, the tracked nodes' trails and the time, as a
-matplotlib FuncAnimation, a self-contained HTML player that needs no network, or a GIF."""
+"""A run as an animation: the tongue's contour, the tracked nodes' trails and the time (and the
+jaw, hyoid and lips of a run that moves them), as a matplotlib FuncAnimation, a
+self-contained HTML player that needs no network, or a GIF."""
 from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figures_draw import TRACKED_COLOURS, model_or_default, draw_contour, draw_vocal_tract, set_sagittal_axes
+from .figures_draw import (MOVING_PARTS, TRACKED_COLOURS, model_or_default, draw_contour,
+                           draw_moving_parts, draw_vocal_tract, set_sagittal_axes, vocal_tract_at)
+from ..engine.motion import result_motion
 from ..model.mesh import outline
 
 __all__ = ["sequence_animation", "sequence_animation_html", "offline_player_html",
@@ -24,7 +27,12 @@ def sequence_animation(result, model=None, *, max_frames=60, interval_ms=80, vie
     fig = Figure(figsize=(5.0, 4.2), dpi=72)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    draw_vocal_tract(ax, model.vocal_tract, palate=result.palate)
+    moving = result_motion(result) is not None
+    still = model.vocal_tract
+    if moving:  # the skull's contours once; the jaw's, hyoid's and lips' drawn at every frame
+        still = vocal_tract_at(result, model, 0)
+    draw_vocal_tract(ax, still, palate=result.palate, skip=MOVING_PARTS if moving else ())
+    parts = draw_moving_parts(ax, still) if moving else {}
     draw_contour(ax, result.nodes_mm[0], model.mesh, color="0.6", ls=":", lw=1.0)
     (contour,) = ax.plot([], [], color="#c0392b", lw=1.8)
     p = result.tracked_path_mm()
@@ -42,7 +50,11 @@ def sequence_animation(result, model=None, *, max_frames=60, interval_ms=80, vie
             heads[j].set_data([p[i, j, 0]], [p[i, j, 1]])
         label.set_text(f"[{result.sequence}] t = {1e3 * result.time_s[i]:.0f} ms"
                        + ("  contact" if contact[i] else ""))
-        return [contour, label, *trails, *heads]
+        if parts:
+            vt = vocal_tract_at(result, model, i)
+            for name, line in parts.items():
+                line.set_data(getattr(vt, name)[:, 0], getattr(vt, name)[:, 1])
+        return [contour, label, *trails, *heads, *parts.values()]
 
     anim = FuncAnimation(fig, update, frames=list(frames), interval=interval_ms, blit=False)
     return anim, fig

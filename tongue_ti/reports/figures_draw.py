@@ -1,6 +1,7 @@
 """The drawing pieces every figure is made of (matplotlib, object API: headless-safe): the
-vocal tract, the mesh and the tongue's contour on equal-aspect mm axes in the model frame, the
-figures' colours and views, and the dorsal nodes in contact.
+vocal tract (with the jaw, hyoid and lips where a run's motion puts them), the mesh and the
+tongue's contour on equal-aspect mm axes in the model frame, the figures' colours and views,
+and the dorsal nodes in contact.
 
 Coordinates are in mm: x grows towards the back of the head (posterior), y upwards; the face is
 on the left of every figure.
@@ -14,7 +15,7 @@ from ..model.vocal_tract import VocalTract
 
 __all__ = ["VOCAL_TRACT_STYLE", "set_sagittal_axes", "draw_vocal_tract", "draw_mesh",
            "draw_contour", "MUSCLE_COLOURS", "TRACKED_COLOURS", "PALATAL_VIEW", "SAGITTAL_VIEW",
-           "palatal_view", "vcv_view"]
+           "palatal_view", "vcv_view", "vocal_tract_at", "draw_moving_parts"]
 
 # colour / line style per vocal-tract part
 VOCAL_TRACT_STYLE: dict[str, dict] = {
@@ -54,12 +55,13 @@ def set_sagittal_axes(ax, xlim=None, ylim=None, anterior_marker: bool = True):
 
 
 def draw_vocal_tract(ax, vocal_tract: VocalTract, palate: bool = True,
-                     labels: bool = False, fill: bool = True):
-    """Draw the vocal-tract contours; ``palate=False`` omits the palatal contour (hard + velum)."""
+                     labels: bool = False, fill: bool = True, skip=()):
+    """Draw the vocal-tract contours; ``palate=False`` omits the palatal contour (hard + velum),
+    ``skip`` names contours not to draw (e.g. :data:`MOVING_PARTS`, drawn per frame)."""
     vt = vocal_tract
     handles = {}
     for name, style in VOCAL_TRACT_STYLE.items():
-        if not palate and name in ("hard_palate", "velum"):
+        if (not palate and name in ("hard_palate", "velum")) or name in skip:
             continue
         xy = getattr(vt, name)
         if fill and name in _TISSUE_FILL:
@@ -157,3 +159,40 @@ def mark_contact(ax, nodes_mm, penetration_mm, model, **style):
     if len(on):
         ax.plot(nodes_mm[on, 0], nodes_mm[on, 1], **style)
     return len(on)
+
+
+def vocal_tract_at(result, model, frame=0):
+    """The vocal tract of ``result``'s record ``frame``: the model's, with the mandible, the
+    lower incisor, the lips and the hyoid where the run's jaw and hyoid motion put them
+    (:func:`tongue_ti.model.jaw.jaw_contours`); the model's own for a run without motion."""
+    from dataclasses import replace
+
+    from ..engine.motion import result_condyle_mm, result_motion
+    from ..model.jaw import jaw_contours, jaw_rig
+
+    motion = result_motion(result)
+    if motion is None:
+        return model.vocal_tract
+    v = {k: a[0] for k, a in motion.at(result.time_s[frame]).items()}
+    entry = result.config.get("motion") or {}
+    glide = entry.get("glide_mm_per_deg")
+    rig = jaw_rig(model, condyle_mm=result_condyle_mm(result), jaw_carries=entry.get("jaw_carries"),
+                  **({"glide_mm_per_deg": glide} if glide is not None else {}))
+    moved = jaw_contours(model.vocal_tract, rig, v["jaw_deg"], v["hyoid_mm"],
+                         v["lip_protrusion_mm"], v["lip_rotation_deg"])
+    return replace(model.vocal_tract, **moved)
+
+
+MOVING_PARTS = ("mandible", "mandible_labial", "lower_incisor", "lower_lip", "upper_lip", "hyoid",
+                "larynx")
+
+
+def draw_moving_parts(ax, vocal_tract, **style):
+    """The contours the jaw, the hyoid and the lips move (:data:`MOVING_PARTS`), e.g. dotted at
+    a later frame; returns {name: line}."""
+    out = {}
+    for name in MOVING_PARTS:
+        kw = {**VOCAL_TRACT_STYLE[name], **style}
+        xy = getattr(vocal_tract, name)
+        (out[name],) = ax.plot(xy[:, 0], xy[:, 1], zorder=1, **kw)
+    return out

@@ -8,8 +8,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .figures_draw import (MUSCLE_COLOURS, PALATAL_VIEW, TRACKED_COLOURS, mark_contact, model_or_default,
-                           draw_contour, draw_vocal_tract, palatal_view, set_sagittal_axes,
-                           vcv_view)
+                           draw_contour, draw_moving_parts, draw_vocal_tract, palatal_view,
+                           set_sagittal_axes, vcv_view, vocal_tract_at)
+from ..engine.motion import result_motion
 
 __all__ = ["figure_vcv_trajectories", "figure11_closure_vs_target",
            "figure10_node3_all_sequences", "figure12_13_reversal", "figure14_no_palate",
@@ -33,14 +34,18 @@ def _draw_tracked(ax, result, *, style="-", colours=None, start_markers=True, la
 
 def figure_vcv_trajectories(result, model=None, *, title=None) -> Figure:
     """Figures 6–9: the four tracked nodes in one V1-[k]-V2 run, sagittal view (top) and palatal
-    close-up (bottom); solid: initial vowel contour; dotted: contour just before release."""
+    close-up (bottom); solid: initial vowel contour; dotted: contour just before release (and,
+    for a run with jaw or hyoid motion, the jaw, lips and hyoid then, the solid ones at the
+    start)."""
     model = model_or_default(model)
     fig = Figure(figsize=(7, 10))
     idx = result.closure_index
     release = idx[1] if idx is not None else len(result.time_s) - 1
     for k, view in enumerate((vcv_view(model), palatal_view(model))):
         ax = fig.add_subplot(2, 1, k + 1)
-        draw_vocal_tract(ax, model.vocal_tract, palate=result.palate or True)
+        draw_vocal_tract(ax, vocal_tract_at(result, model, 0), palate=result.palate or True)
+        if result_motion(result) is not None:  # the jaw (hyoid, lips) just before release
+            draw_moving_parts(ax, vocal_tract_at(result, model, max(0, release - 1)), ls=":")
         draw_contour(ax, result.nodes_mm[0], model.mesh, color="k", lw=1.4)
         draw_contour(ax, result.nodes_mm[max(0, release - 1)], model.mesh, color="k", ls=":", lw=1.2)
         _draw_tracked(ax, result)
