@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figures_draw import (MUSCLE_COLOURS, PALATAL_VIEW, TRACKED_COLOURS, mark_contact,
-                           model_or_default, draw_vocal_tract, set_sagittal_axes,
-                           vcv_view)
+from ..engine.motion import result_motion
+from .figures_draw import (MUSCLE_COLOURS, PALATAL_VIEW, TRACKED_COLOURS, draw_moving_parts,
+                           draw_vocal_tract, mark_contact, model_or_default, set_sagittal_axes,
+                           vcv_view, vocal_tract_at)
 from .figures_paths import (TARGET_COLOUR, TONGUE_EDGE, draw_timed_path, draw_tongue,
                             event_handles, legend_below, new_figure, palate_handles, path_view,
                             tongue_handles)
@@ -91,14 +92,17 @@ def figure_vcv_trajectories(result, model=None, *, title=None) -> Figure:
     ``forward_slide_mm``, + forward).  Arrowheads give the direction of travel; open circle:
     start, filled down-triangle: closure onset, open up-triangle: release, dot: end; the filled
     tongue is the initial vowel's, the dashed contour the tongue just before release; palate
-    blue, velum purple."""
+    blue, velum purple.  A run with jaw or hyoid motion draws the jaw, lips and hyoid at the
+    start (solid) and just before release (dotted)."""
     model = model_or_default(model)
     fig = new_figure(7.5, 13.0)
     idx = result.closure_index
     release = idx[1] if idx is not None else len(result.time_s) - 1
     gs = fig.add_gridspec(3, 2, height_ratios=(1.55, 1.0, 1.0))
     ax = fig.add_subplot(gs[0, :])
-    draw_vocal_tract(ax, model.vocal_tract, palate=True)
+    draw_vocal_tract(ax, vocal_tract_at(result, model, 0), palate=True)
+    if result_motion(result) is not None:  # the jaw (hyoid, lips) just before release
+        draw_moving_parts(ax, vocal_tract_at(result, model, max(0, release - 1)), ls=":")
     draw_tongue(ax, result.nodes_mm[0], model.mesh)
     draw_tongue(ax, result.nodes_mm[max(0, release - 1)], model.mesh, fill=False, ls="--", lw=1.3)
     _node_paths(ax, result, n_arrows=4, lw=1.5, label=False)
