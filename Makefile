@@ -12,7 +12,7 @@ STAMP_DOCS := $(VENV)/.installed-docs
 API_MODULES := tongue_ti tongue_ti.model tongue_ti.engine.results tongue_ti.model.control tongue_ti.engine \
 	tongue_ti.engine.config tongue_ti.engine.export tongue_ti.errors tongue_ti.paper.measures tongue_ti.model.postures \
 	tongue_ti.engine.modes tongue_ti.model.muscles tongue_ti.model.geometry tongue_ti.model.fem tongue_ti.paper \
-	tongue_ti.paper.judges tongue_ti.paper.claims tongue_ti.paper.claims_table tongue_ti.studies.calibration tongue_ti.studies.speakers \
+	tongue_ti.paper.judges tongue_ti.paper.claims tongue_ti.paper.claims_table tongue_ti.paper.claims_page tongue_ti.studies.calibration tongue_ti.studies.speakers \
 	tongue_ti.model.speechart tongue_ti.model.speechart_utterance tongue_ti.studies.speechart_runs tongue_ti.studies.stability tongue_ti.studies.sensitivity tongue_ti.engine.robustness \
 	tongue_ti.reports.figures tongue_ti.reports.report tongue_ti.cli
 

@@ -4,7 +4,8 @@ counts (synthetic claims; no simulation)."""
 import re
 from pathlib import Path
 
-from tongue_ti.paper.claims import Claim, claims_to_json, collect_claims, read_claims_dir
+from tongue_ti.paper.claims import Claim, claims_to_json, read_claims_dir
+from tongue_ti.paper.claims_page import collect_claims
 from tongue_ti.paper.claims_table import (README_MARKERS, claims_headline, group_claims,
                                           headline_text, mark_fragile, measures_to_json,
                                           robustness_to_json, update_readme)

@@ -332,7 +332,8 @@ def test_every_judged_claim_has_a_margin_of_its_verdicts_sign():
 
 
 def test_claims_page_shows_margin_and_edge(tmp_path):
-    from tongue_ti.paper.claims import claims_from_json, claims_to_json, format_claim, render_claims_html
+    from tongue_ti.paper.claims import claims_from_json, claims_to_json, format_claim
+    from tongue_ti.paper.claims_page import render_claims_html
 
     cl = [Claim("a", "§1", "x", "1 mm", "> 0", True, margin="+1.00 mm (x)"),
           Claim("b", "§2", "y", "0.001 mm", "> 0", True, margin="+0.001 mm (y)", near_edge=True)]

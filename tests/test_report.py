@@ -10,8 +10,8 @@ pytest.importorskip("papermill")
 pytest.importorskip("nbconvert")
 
 import tongue_ti  # noqa: E402
-from tongue_ti.paper.claims import (Claim, claims_from_json, claims_to_json, collect_claims,  # noqa: E402
-                              render_claims_html)
+from tongue_ti.paper.claims import Claim, claims_from_json, claims_to_json  # noqa: E402
+from tongue_ti.paper.claims_page import collect_claims, render_claims_html  # noqa: E402
 from tongue_ti.reports.report import REPORTS, ReportSpec, build_reports, main, run_reports  # noqa: E402
 
 KERNELSPEC = {"name": "python3", "display_name": "Python 3", "language": "python"}

@@ -1,6 +1,6 @@
 """The package's HTML pages come from Jinja2 templates in ``tongue_ti/templates/``.
 
-``claims.html.j2`` (:func:`tongue_ti.paper.claims.render_claims_html`), ``reports_index.html.j2`` and
+``claims.html.j2`` (:func:`tongue_ti.paper.claims_page.render_claims_html`), ``reports_index.html.j2`` and
 ``report_banner.html.j2`` (:mod:`tongue_ti.reports.report`) and ``sensitivity_tables.html.j2``
 (:mod:`tongue_ti.studies.sensitivity`) and ``table.html.j2`` (:func:`html_table`, the notebooks'
 tables) render with autoescaping on: every value is

@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .claims import Claim
+from .claims import Claim, read_claims_dir
 
 __all__ = ["MEASURES", "PAPER_SLIDES_MM", "PaperClaim", "group_claims", "claims_headline",
            "headline_text", "groups_table", "summarise_dir", "robustness_to_json", "load_robustness", "mark_fragile",
@@ -255,7 +255,6 @@ def groups_table(groups):
 def summarise_dir(json_dir):
     """The claims of a folder counted once: (groups, counts) with the fragile marks set, as
     the claims page and the README count them."""
-    from .claims import read_claims_dir
 
     groups = mark_fragile(group_claims(read_claims_dir(json_dir)), load_robustness(json_dir))
     return groups, claims_headline(groups)

@@ -468,7 +468,7 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
                 cards.append(old)
     cards.sort(key=lambda r: order.index(r.name) if r.name in order else len(order))
 
-    from ..paper.claims import collect_claims
+    from ..paper.claims_page import collect_claims
     from ..version import __version__
 
     claims_path = out_dir / "claims.html"
