@@ -1,4 +1,6 @@
-"""The `tongue-ti` command, driven as a subprocess (`python -m tongue_ti.cli`).
+"""The `tongue-ti` command: one end-to-end run as a subprocess (`python -m tongue_ti.cli`), the
+rest through `tongue_ti.cli.main` in this process (conftest's ``run_main``: the same exit code,
+stdout and stderr, without a process's start-up and kernel build each).
 
 Success paths run real (1 ms step) simulations; every bad input must fail before any simulation
 with one line on stderr, exit code 2 and no file left behind.
@@ -62,10 +64,10 @@ def test_simulate_writes_every_output(tmp_path):
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_sweep_writes_one_row_per_run(tmp_path):
+def test_sweep_writes_one_row_per_run(tmp_path, run_main):
     # shorter holds (60 ms instead of 150/100) keep the two runs quick
-    r = run_cli("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
-                "--param", "k_back.GGp=0:1:2", "--out", "sw.csv", "--quiet", cwd=tmp_path)
+    r = run_main("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
+                 "--param", "k_back.GGp=0:1:2", "--out", "sw.csv", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout == "" and r.stderr == ""
     assert files_under(tmp_path) == ["sw.config.toml", "sw.csv"]
@@ -89,19 +91,19 @@ def test_sweep_writes_one_row_per_run(tmp_path):
 
     # a rerun from the sweep's own configuration writes to the same file name
     (tmp_path / "sw.csv").unlink()
-    r = run_cli("sweep", "--config", "sw.config.toml", "--quiet", cwd=tmp_path)
+    r = run_main("sweep", "--config", "sw.config.toml", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert files_under(tmp_path) == ["sw.config.toml", "sw.csv"]
     assert (tmp_path / "sw.csv").read_text() == first
 
 
-def test_sweep_keeps_the_row_of_a_failed_run(tmp_path):
+def test_sweep_keeps_the_row_of_a_failed_run(tmp_path, run_main):
     # a 1 nm penetration limit stops a run at first contact; one Newton iteration (the linearly
     # implicit step, which accepts its steps) leaves steps unconverged: one row failed, one
     # with a warning, one ok per newton_iterations value
-    r = run_cli("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
-                "--param", "newton_iterations=1,10", "--param", "max_penetration_mm=1e-6:2:2",
-                "--out", "sw.csv", "--quiet", "--fail-on-warning", cwd=tmp_path)
+    r = run_main("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
+                 "--param", "newton_iterations=1,10", "--param", "max_penetration_mm=1e-6:2:2",
+                 "--out", "sw.csv", "--quiet", "--fail-on-warning", cwd=tmp_path)
     assert r.returncode == 3, r.stderr  # --fail-on-warning; the CSV is written all the same
     assert files_under(tmp_path) == ["sw.config.toml", "sw.csv"]
     with open(tmp_path / "sw.csv", newline="") as fh:
@@ -127,30 +129,25 @@ def test_sweep_keeps_the_row_of_a_failed_run(tmp_path):
     assert lines[3].startswith("tongue-ti sweep: error: 3 of 4 runs failed or gave warnings")
 
 
-INTERRUPT_SECOND_BATCH = """
-import importlib
-import sys
-import tongue_ti.cli as cli
-S = importlib.import_module("tongue_ti.engine.simulate")  # the module (the package exports simulate())
-real, calls = S.simulate_batch, []
-def interrupted(specs, **kw):  # Ctrl-C while the second batch runs
-    calls.append(1)
-    if len(calls) == 2:
-        raise KeyboardInterrupt
-    return real(specs, **kw)
-S.simulate_batch = interrupted
-sys.exit(cli.main(sys.argv[1:]))
-"""
+def test_sweep_keeps_the_finished_rows_on_ctrl_c(tmp_path, run_main, monkeypatch):
+    # Ctrl-C while the second batch runs (a KeyboardInterrupt out of its simulate_batch)
+    import importlib
 
+    S = importlib.import_module("tongue_ti.engine.simulate")  # the module, not simulate()
+    real, calls = S.simulate_batch, []
 
-def test_sweep_keeps_the_finished_rows_on_ctrl_c(tmp_path):
+    def interrupted(specs, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(specs, **kw)
+
+    monkeypatch.setattr(S, "simulate_batch", interrupted)
     (tmp_path / "sw.csv").write_text("an earlier sweep\n")
-    env = dict(os.environ, MPLBACKEND="Agg", ENABLE_TAICHI_HEADER_PRINT="0",
-               TI_SKIP_VERSION_CHECK="on")
-    r = subprocess.run([sys.executable, "-c", INTERRUPT_SECOND_BATCH, "sweep", "aka", "--dt-ms",
-                        "1", "--timing", "hold=60,k_hold=60", "--param", "k_back.GGp=0:2:3",
-                        "--batch-size", "1", "--out", "sw.csv", "--quiet"], cwd=tmp_path,
-                       capture_output=True, text=True, env=env, timeout=240)
+    r = run_main("sweep", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60", "--param",
+                 "k_back.GGp=0:2:3", "--batch-size", "1", "--out", "sw.csv", "--quiet",
+                 cwd=tmp_path)
+    assert len(calls) == 2
     assert r.returncode == 130, r.stderr
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert "interrupted after 1 of 3 runs" in r.stderr and "sw.partial.csv" in r.stderr
@@ -163,11 +160,11 @@ def test_sweep_keeps_the_finished_rows_on_ctrl_c(tmp_path):
     assert float(rows[0]["closure_onset_ms"]) > 0 and rows[1]["closure_onset_ms"] == ""
 
 
-def test_diverging_run_fails_cleanly(tmp_path):
+def test_diverging_run_fails_cleanly(tmp_path, run_main):
     # a 1 nm penetration limit stops the run at first contact (about 200 ms into [aka]): exit
     # code 3 (not 2, a typo's), one line naming the run by its parameters, time, node and cause
-    r = run_cli("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=1e-6",
-                "--out", "r.npz", "--csv", "out", cwd=tmp_path)
+    r = run_main("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=1e-6",
+                 "--out", "r.npz", "--csv", "out", cwd=tmp_path)
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     line = r.stderr.strip()
@@ -178,9 +175,9 @@ def test_diverging_run_fails_cleanly(tmp_path):
     assert files_under(tmp_path) == [] and not (tmp_path / "out").exists()
 
 
-def test_keep_partial_writes_the_records_up_to_the_failure(tmp_path):
-    r = run_cli("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=1e-6",
-                "--out", "r.npz", "--csv", "out", "--keep-partial", cwd=tmp_path)
+def test_keep_partial_writes_the_records_up_to_the_failure(tmp_path, run_main):
+    r = run_main("simulate", "aka", "--dt-ms", "1", "--set", "max_penetration_mm=1e-6",
+                 "--out", "r.npz", "--csv", "out", "--keep-partial", cwd=tmp_path)
     assert r.returncode == 3, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "kept the " in r.stderr
     assert files_under(tmp_path) == sorted([
@@ -201,12 +198,12 @@ def test_keep_partial_writes_the_records_up_to_the_failure(tmp_path):
     assert "# Partial result: the run failed" in (tmp_path / "r.partial.config.toml").read_text()
 
 
-def test_unconverged_run_warns_in_one_line_naming_it(tmp_path):
+def test_unconverged_run_warns_in_one_line_naming_it(tmp_path, run_main):
     # one Newton iteration (the linearly implicit step, which accepts its steps) cannot reach a
     # 1e-9 mm tolerance: the run finishes, unconverged
-    r = run_cli("simulate", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
-                "--set", "newton_iterations=1", "--set", "newton_tol_mm=1e-9",
-                "--set", "chord_check=false", "--out", "r.npz", "--quiet", cwd=tmp_path)
+    r = run_main("simulate", "aka", "--dt-ms", "1", "--timing", "hold=60,k_hold=60",
+                 "--set", "newton_iterations=1", "--set", "newton_tol_mm=1e-9",
+                 "--set", "chord_check=false", "--out", "r.npz", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "RuntimeWarning" not in r.stderr and "Traceback" not in r.stderr
@@ -219,17 +216,17 @@ def test_unconverged_run_warns_in_one_line_naming_it(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["simulate", "sweep", "report", "targets"])
-def test_help(command, tmp_path):
-    r = run_cli(command, "--help", cwd=tmp_path)
+def test_help(command, tmp_path, run_main):
+    r = run_main(command, "--help", cwd=tmp_path)
     assert r.returncode == 0 and "usage: tongue-ti " + command in r.stdout
 
 
-def test_targets_table_and_report_list(tmp_path):
-    r = run_cli("targets", "--no-equilibrium", cwd=tmp_path)
+def test_targets_table_and_report_list(tmp_path, run_main):
+    r = run_main("targets", "--no-equilibrium", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     for name in ("rest", "a ", "i ", "u ", "k_front", "k_back"):
         assert name in r.stdout
-    r = run_cli("report", "--list", cwd=tmp_path)
+    r = run_main("report", "--list", cwd=tmp_path)
     assert r.returncode == 0 and "fig06_aka" in r.stdout
 
 
@@ -309,11 +306,11 @@ BAD = [
 
 
 @pytest.mark.parametrize("argv, message", BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_exits_2_with_one_line(argv, message, tmp_path):
+def test_bad_input_exits_2_with_one_line(argv, message, tmp_path, run_main):
     for name, text in INPUTS.items():
         (tmp_path / name).write_bytes(text if isinstance(text, bytes) else text.encode())
     extra = ["--out", "r.npz", "--csv", "out"] if argv[0] == "simulate" and "--out" not in argv else []
-    r = run_cli(*argv, *extra, cwd=tmp_path, timeout=60)
+    r = run_main(*argv, *extra, cwd=tmp_path, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
@@ -370,11 +367,11 @@ def test_report_into_a_folder_it_cannot_write_gives_one_line(tmp_path, monkeypat
     (["simulate", "aka", "--out", "ro/r.npz"], "directory 'ro' is not writable"),
     (["report", "--out", "ro"], "--out 'ro': 'ro' is not writable"),
 ])
-def test_read_only_folders_are_refused_before_anything_runs(argv, message, tmp_path):
+def test_read_only_folders_are_refused_before_anything_runs(argv, message, tmp_path, run_main):
     (tmp_path / "ro").mkdir()
     (tmp_path / "ro").chmod(0o555)
     try:
-        r = run_cli(*argv, cwd=tmp_path, timeout=60)
+        r = run_main(*argv, cwd=tmp_path, timeout=60)
     finally:
         (tmp_path / "ro").chmod(0o755)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -18,7 +18,7 @@ from tongue_ti.engine.simulate import Equilibrium
 @pytest.fixture(scope="module")
 def postures():
     """(model, {name: Equilibrium}, {name: Linearisation}) of the five targets at the defaults,
-    computed once for the module (numpy arrays: they outlive the per-test Taichi runtime)."""
+    computed once for the module (numpy arrays, in the session's Taichi runtime)."""
     tongue_ti.init("cpu")
     model = tongue_ti.TongueModel.default()
     eqs = modes.target_equilibria(model)
@@ -26,8 +26,7 @@ def postures():
     lins = {n: modes.linearise(model, e, palate=n in modes.CONSONANTS, target=n,
                                check_fit=n in ("a", "k_back"))
             for n, e in eqs.items()}
-    yield model, eqs, lins
-    tongue_ti.reset()
+    return model, eqs, lins
 
 
 def test_every_target_postures_lowest_mode_meets_the_damping_rule(postures):

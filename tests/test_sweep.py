@@ -3,7 +3,6 @@ processes (the same table, bit for bit, even when a worker dies mid-sweep), and
 `tongue-ti sweep --scheduler`."""
 import importlib.util
 import os
-import subprocess
 import sys
 import threading
 
@@ -127,14 +126,6 @@ def _die_in_second_chunk_plugin(flag):
     return DieInSecondChunk()
 
 
-def run_cli(*args, cwd, env=None, timeout=240):
-    env = dict(os.environ, MPLBACKEND="Agg", ENABLE_TAICHI_HEADER_PRINT="0",
-               TI_SKIP_VERSION_CHECK="on", **(env or {}))
-    env.pop("TONGUE_TI_DEBUG", None)
-    return subprocess.run([sys.executable, "-m", "tongue_ti.cli", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, env=env, timeout=timeout)
-
-
 SWEEP = ["sweep", "aka", "--dt-ms", "1", "--timing", "hold=40,k_hold=40", "--param",
          "k_back.GGp=0:1.5:4", "--out", "sw.csv"]
 
@@ -147,8 +138,9 @@ def test_a_local_cluster_gives_the_in_process_table(cluster):
 
 
 @needs_dask
-def test_the_command_on_a_local_cluster_writes_the_in_process_table(tmp_path):
-    r = run_cli(*SWEEP, "--batch-size", "2", "--scheduler", "local:2", cwd=tmp_path)
+def test_the_command_on_a_local_cluster_writes_the_in_process_table(tmp_path, run_main):
+    # the command in this process (conftest's run_main) starts its own local cluster
+    r = run_main(*SWEEP, "--batch-size", "2", "--scheduler", "local:2", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     assert "4 runs (4 ok, 0 with warnings, 0 failed) in " in r.stdout
@@ -159,9 +151,10 @@ def test_the_command_on_a_local_cluster_writes_the_in_process_table(tmp_path):
 
 
 @needs_dask
-def test_the_command_on_a_running_scheduler_writes_the_in_process_table(cluster, tmp_path):
+def test_the_command_on_a_running_scheduler_writes_the_in_process_table(cluster, tmp_path,
+                                                                       run_main):
     cl, _ = cluster
-    r = run_cli(*SWEEP, "--batch-size", "2", "--scheduler", cl.scheduler_address, cwd=tmp_path)
+    r = run_main(*SWEEP, "--batch-size", "2", "--scheduler", cl.scheduler_address, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert f" on the Dask cluster at {cl.scheduler_address}; wrote sw.csv" in r.stdout
     write_csv(reference_rows(2), tmp_path / "here.csv")
@@ -194,18 +187,15 @@ def test_a_worker_that_dies_mid_sweep_loses_no_row(cluster, tmp_path):
     ("local:two", "is not a scheduler"),
     ("tcp://127.0.0.1:70000", "the port must be 1 to 65535"),
 ])
-def test_a_malformed_scheduler_fails_in_one_line(tmp_path, scheduler, message):
-    r = run_cli(*SWEEP, "--scheduler", scheduler, cwd=tmp_path)
+def test_a_malformed_scheduler_fails_in_one_line(tmp_path, scheduler, message, run_main):
+    r = run_main(*SWEEP, "--scheduler", scheduler, cwd=tmp_path)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
 
 
-def test_without_dask_the_scheduler_option_names_the_extra(tmp_path):
-    hide = ("import sys; sys.modules['distributed'] = None; import tongue_ti.cli as cli; "
-            "sys.exit(cli.main(sys.argv[1:]))")
-    env = dict(os.environ, MPLBACKEND="Agg", ENABLE_TAICHI_HEADER_PRINT="0")
-    r = subprocess.run([sys.executable, "-c", hide, *SWEEP, "--scheduler", "local:2"],
-                       cwd=tmp_path, capture_output=True, text=True, env=env, timeout=120)
+def test_without_dask_the_scheduler_option_names_the_extra(tmp_path, run_main, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` fails
+    r = run_main(*SWEEP, "--scheduler", "local:2", cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip() == ("tongue-ti sweep: error: --scheduler needs dask.distributed, "
                                 "which is not installed: pip install 'tongue_ti[distributed]'")
@@ -213,9 +203,11 @@ def test_without_dask_the_scheduler_option_names_the_extra(tmp_path):
 
 
 @needs_dask
-def test_an_unreachable_scheduler_fails_in_one_line(tmp_path):
-    r = run_cli(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", cwd=tmp_path,
-                env={"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"})
+def test_an_unreachable_scheduler_fails_in_one_line(tmp_path, run_main):
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        r = run_main(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
