@@ -353,37 +353,134 @@ def tongue_ti_passive(prob: PassiveProblem, model, n_steps, dt_s, *, record=True
 # ============================================================================================
 # Benchmark driver
 # ============================================================================================
-def machine_info(arch):
-    cpu = "unknown"
+def load_average():
+    """The 1-, 5- and 15-minute load averages now (os.getloadavg), or None where there are none."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
+def git_commit(root=ROOT):
+    """(the full commit hash of ``git rev-parse HEAD``, whether tongue_ti/ differs from it) of
+    the checkout at ``root``; (None, None) outside a git checkout."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True)
+        if head.returncode != 0:
+            return None, None
+        dirty = subprocess.run(["git", "status", "--porcelain", "tongue_ti"], cwd=root,
+                               capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return None, None
+    return head.stdout.strip(), bool(dirty)
+
+
+def cpu_model():
+    """The CPU's model name (/proc/cpuinfo, else platform.processor()), or "unknown"."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+                return line.split(":", 1)[1].strip()
     except OSError:
         pass
+    return platform.processor() or "unknown"
+
+
+def machine_info(arch):
+    """The machine (CPU model, cores), the code (commit, versions) and the load at the start."""
+    import hashlib
+
     import taichi as ti
 
     try:
         affinity = len(os.sched_getaffinity(0))
     except AttributeError:
         affinity = os.cpu_count()
-    import hashlib
-
-    try:  # which code was timed: the commit, whether tongue_ti/ differs from it, a source hash
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "tongue_ti"], cwd=ROOT,
-                                    capture_output=True, text=True).stdout.strip())
-    except OSError:
-        head, dirty = None, None
+    commit, dirty = git_commit()  # which code was timed: the commit, whether tongue_ti/ differs
     src = hashlib.sha1(b"".join(f.read_bytes() for f in sorted((ROOT / "tongue_ti").rglob("*.py"))))
-    return dict(git_head=head, tongue_ti_modified=dirty, tongue_ti_source_sha1=src.hexdigest()[:12],
-                platform=platform.platform(), python=platform.python_version(), cpu=cpu,
-                cores=os.cpu_count(), cores_usable=affinity,
-                load_average=list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    return dict(commit=commit, git_head=commit[:7] if commit else None, tongue_ti_modified=dirty,
+                tongue_ti_source_sha1=src.hexdigest()[:12],
+                platform=platform.platform(), python=platform.python_version(), cpu=cpu_model(),
+                cores=os.cpu_count(), cores_usable=affinity, load_average=load_average(),
                 taichi=".".join(map(str, ti.__version__)), numpy=np.__version__,
                 scipy=scipy.__version__, tongue_ti=tongue_ti.__version__, arch=arch)
+
+
+class Section:
+    """One part of the benchmark, from its construction to :meth:`end`: records in
+    ``results["sections"][name]`` when it started (local ISO time), how long it took and the
+    load averages at its start and end."""
+
+    def __init__(self, results, name):
+        import datetime
+
+        self.t0 = time.perf_counter()
+        self.entry = results.setdefault("sections", {}).setdefault(name, {})
+        self.entry.update(started=datetime.datetime.now().isoformat(timespec="seconds"),
+                          load_start=load_average())
+
+    def end(self):
+        self.entry.update(seconds=time.perf_counter() - self.t0, load_end=load_average())
+        return self.entry
+
+
+# the headline figures: (key, section, what, unit, value from the results)
+FIGURES = (
+    ("single_aka_s", "single", "(a) one [aka], full model, from the cached [a] equilibrium",
+     "s wall", lambda r: r["single"]["wall_s"]),
+    ("batch_per_simulation_s", "batch", "(b) per simulation in a batch of target variants",
+     "s wall", lambda r: r["batch"]["per_simulation_s"]),
+    ("batch_throughput_vs_one_by_one", "batch", "(b) batch throughput / the same runs one by one",
+     "ratio", lambda r: r["batch"]["throughput_vs_one_by_one"]),
+    ("passive_gravity_scipy_splu_vs_tongue_ti", "passive",
+     "(c) passive, gravity: SciPy splu every step ms/step / tongue_ti's", "ratio",
+     lambda r: r["passive"]["gravity"]["runs"]["scipy_splu_each_step"]["ms_per_step"]
+     / r["passive"]["gravity"]["runs"]["tongue_ti"]["ms_per_step"]),
+    ("first_call_cold_s", "first_call", "(d) fresh process, empty caches: import + simulate",
+     "s wall", lambda r: r["first_call"]["cold"]["total_s"]),
+    ("first_call_warm_s", "first_call", "(d) fresh process, warm caches: import + simulate",
+     "s wall", lambda r: r["first_call"]["warm"]["total_s"]),
+)
+
+
+def figures(res):
+    """{key: figure} of the headline numbers of a results dict, each with where it comes from:
+    the value and its unit, the CPU and cores, the commit, when it ran and the 1-minute load
+    average at the start and end of its part (None where the results predate that record).
+    Parts that did not run (``--no-first-call``) give no figure."""
+    mi, sections = res["machine"], res.get("sections", {})
+    out = {}
+    for key, section, what, unit, value in FIGURES:
+        try:
+            v = float(value(res))
+        except (KeyError, TypeError, ZeroDivisionError):
+            continue
+        sec = sections.get(section, {})
+        first = (lambda la: la[0] if la else None)
+        out[key] = dict(figure=what, value=v, unit=unit, cpu=mi.get("cpu"), cores=mi.get("cores"),
+                        cores_usable=mi.get("cores_usable"),
+                        commit=mi.get("commit") or mi.get("git_head"),
+                        tongue_ti_modified=mi.get("tongue_ti_modified"),
+                        measured=sec.get("started"),
+                        load_start=first(sec.get("load_start") or
+                                         (mi.get("load_average") if section == "single" else None)),
+                        load_end=first(sec.get("load_end")))
+    return out
+
+
+def provenance_line(res):
+    """Where the figures come from, in one sentence (README's performance paragraph)."""
+    mi = res["machine"]
+    loads = [f.get(k) for f in figures(res).values() for k in ("load_start", "load_end")]
+    loads = [x for x in loads if x is not None]
+    commit = (mi.get("commit") or mi.get("git_head") or "unknown")[:7]
+    when = res.get("sections", {}).get("single", {}).get("started", "")[:10]
+    load = (f"1-minute load {min(loads):.2f}–{max(loads):.2f}" if len(loads) > 1 else
+            f"1-minute load {loads[0]:.2f} at the start" if loads else "load not recorded")
+    return (f"`make bench` on {mi.get('cpu')}, {mi.get('cores')} cores ({mi.get('cores_usable')} usable), "
+            f"commit {commit}{' with tongue_ti/ modified' if mi.get('tongue_ti_modified') else ''}"
+            f"{', ' + when if when else ''}, {load} (benchmarks/results.json)")
 
 
 def timed(fn, repeats):
@@ -503,6 +600,7 @@ def run_benchmark(args):
     log = print if not args.silent else (lambda *a, **k: None)
 
     # ---- (a) one [aka] -----------------------------------------------------------------
+    part = Section(results, "single")
     log(f"(a) warm-up simulate('aka') (compiles / loads kernels, settles the [a] equilibrium) ...",
         flush=True)
     t0 = time.perf_counter()
@@ -517,8 +615,10 @@ def run_benchmark(args):
                              newton_iterations=r.stats["newton_iterations"],
                              factorizations=r.stats.get("factorizations"),
                              note="from the cached [a] equilibrium: times the VCV run itself")
+    part.end()
 
     # ---- (b) batch of target variants ------------------------------------------------------
+    part = Section(results, "batch")
     shift = args.shift_mm
     while True:
         specs, shifts = batch_specs(n_batch, shift_mm=shift)
@@ -552,8 +652,10 @@ def run_benchmark(args):
                             one_by_one_s=one_by_one,
                             throughput_vs_one_by_one=one_by_one / med_b,
                             closure_s=[x.closure_s for x in rb])
+    part.end()
 
     # ---- (c) passive linear problem: tongue_ti vs SciPy ---------------------------------------
+    part = Section(results, "passive")
     log("(c) passive linear tongue: SciPy vs tongue_ti, gravity and the same force upwards ...",
         flush=True)
     prob = passive_problem(model)
@@ -565,9 +667,11 @@ def run_benchmark(args):
         "lift": passive_case(passive_problem(model, load=lift), model, n_steps, dt, rep_passive,
                              log, "lift: +9810 mm/s² body force in y (the floor stays almost "
                                   "unloaded), from rest")}
+    part.end()
 
     # ---- (d) first call ---------------------------------------------------------------------
     if not args.no_first_call:
+        part = Section(results, "first_call")
         log("(d) first call in a fresh process: empty, then warm Taichi offline cache ...", flush=True)
         with tempfile.TemporaryDirectory(prefix="tongue_ti_bench_cache_") as tmp:
             cold = first_call(args.arch, tmp)
@@ -575,6 +679,7 @@ def run_benchmark(args):
         results["first_call"] = dict(cold=cold, warm=warm_c,
                                      note="cold: compiles the kernels and settles the [a] "
                                           "equilibrium; warm: loads both from the caches")
+        part.end()
     return results
 
 
@@ -588,6 +693,12 @@ def format_table(res):
                  f"({mi['cores_usable']} usable) | load avg {', '.join(f'{x:.2f}' for x in mi['load_average'] or [])}")
     lines.append(f"         Python {mi['python']}, Taichi {mi['taichi']} (arch={mi['arch']}), "
                  f"NumPy {mi['numpy']}, SciPy {mi['scipy']}, tongue_ti {mi['tongue_ti']}")
+    lines.append(f"         commit {mi.get('commit') or mi.get('git_head')}"
+                 f"{' (tongue_ti/ modified)' if mi.get('tongue_ti_modified') else ''}; 1-minute load "
+                 "per part (start → end): " + ", ".join(
+                     f"{name} {sec['load_start'][0]:.2f} → {sec['load_end'][0]:.2f}"
+                     for name, sec in res.get("sections", {}).items()
+                     if sec.get("load_start") and sec.get("load_end")))
     hdr = f"{'case':<58} {'wall s':>9} {'s/sim s':>8} {'ms/step':>8} {'CG/step':>8} {'ratio':>7} {'max|dx| mm':>11}"
     lines.append(hdr)
     lines.append("-" * len(hdr))
@@ -689,6 +800,9 @@ def main(argv=None):
     t0 = time.perf_counter()
     res = run_benchmark(args)
     res["total_benchmark_s"] = time.perf_counter() - t0
+    res["machine"]["load_average_end"] = load_average()
+    res["figures"] = figures(res)  # each headline number with its machine, load and commit
+    res["provenance"] = provenance_line(res)
     out = Path(args.output)
     out.write_text(json.dumps(res, indent=1, default=float) + "\n")  # kept if the table fails
     table = format_table(res)
@@ -697,6 +811,7 @@ def main(argv=None):
     print()
     print(table)
     print(f"\nwritten {args.output} (benchmark took {res['total_benchmark_s']:.0f} s)")
+    print(f"where the figures come from (README, Performance): {res['provenance']}")
 
 
 if __name__ == "__main__":
