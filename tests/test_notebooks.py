@@ -1,7 +1,9 @@
 """Every registered report notebook executes in quick mode (papermill) without failure.
 
-Part of ``make test`` (about 5 minutes on 2 CPU cores: some 30 short simulations), so a broken
-notebook fails CI.
+Part of ``make test``, so a broken notebook fails CI.  The notebooks run in one Jupyter kernel,
+its namespace reset before each (``build_reports(shared_kernel=True)``; test_report.py checks
+that a notebook still sees nothing of the one before): a kernel of its own per notebook paid
+the imports and the Taichi kernels' build 23 times.
 """
 import json
 
@@ -28,7 +30,7 @@ def test_every_registered_notebook_exists():
 
 
 def test_all_notebooks_run_quick(tmp_path):
-    summary = build_reports(out_dir=tmp_path, quick=True, progress=False)
+    summary = build_reports(out_dir=tmp_path, quick=True, progress=False, shared_kernel=True)
     failed = [(r.name, r.error) for r in summary.results if not r.ok]
     assert summary.failures == 0, failed
     assert len(summary.results) == len(REPORTS)

@@ -95,6 +95,36 @@ def test_broken_notebook_does_not_stop_others(tmp_path):
     assert main(["--out", str(tmp_path / "none"), "--only", "nosuchreport", "--quiet"]) == 2
 
 
+def test_a_shared_kernel_starts_each_notebook_afresh(tmp_path):
+    # build_reports(shared_kernel=True), as the notebooks' test runs them: one kernel process,
+    # but a notebook sees no name of the one before, runs in the notebooks' folder and counts
+    # its cells from 1; a notebook that kills its kernel fails alone, the next gets a new one
+    nbs = tmp_path / "nbs"
+    nbs.mkdir()
+    pid = tmp_path / "pid"
+    _notebook(nbs / "defines.ipynb", f"import os\nleaked = 1\nos.chdir('/')\n"
+                                     f"open({str(pid)!r}, 'w').write(str(os.getpid()))")
+    _notebook(nbs / "uses.ipynb",
+              "import os\nfrom pathlib import Path\n"
+              f"same = int(open({str(pid)!r}).read()) == os.getpid()\n"
+              f"assert Path.cwd() == Path({str(nbs)!r}), Path.cwd()\n"
+              "assert 'leaked' not in globals() and 'matplotlib' not in globals()",
+              "print('same kernel' if same else 'new kernel')")
+    _notebook(nbs / "dies.ipynb", "import os\nos._exit(1)")
+    specs = [ReportSpec("defines", "defines.ipynb", {}, "D"), ReportSpec("uses", "uses.ipynb", {}, "U"),
+             ReportSpec("dies", "dies.ipynb", {}, "X"), ReportSpec("again", "uses.ipynb", {}, "A")]
+    out = tmp_path / "rep"
+    summary = build_reports(out, quick=True, progress=False, specs=specs, notebooks_dir=nbs,
+                            shared_kernel=True)
+    assert [r.status for r in summary.results] == ["ok", "ok", "failed", "ok"], \
+        [(r.name, r.error) for r in summary.results]
+    for name, kernel in (("uses", "same kernel"), ("again", "new kernel")):
+        nb = nbformat.read(out / "_executed" / f"{name}.ipynb", as_version=4)
+        code = [c for c in nb.cells if c.cell_type == "code"]
+        assert [c.execution_count for c in code][0] == 1
+        assert code[-1].outputs[0]["text"].strip() == kernel, name
+
+
 def test_main_exit_status(tmp_path, monkeypatch):
     nbs = tmp_path / "nbs"
     nbs.mkdir()

@@ -310,18 +310,20 @@ def quiet_shutdown_kernel_manager():
 
 
 def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
-             cwd: Path, progress: bool, cell_timeout: float | None) -> None:
+             cwd: Path, progress: bool, cell_timeout: float | None, shared=None) -> None:
     import papermill as pm
 
     if not nb_path.is_file():
         raise FileNotFoundError(f"notebook {nb_path} not found")
+    # shared: a SharedKernel (reports.shared_kernel) whose kernel runs the notebook
+    km = {} if shared is None else {"km": shared.manager()}
     with _environment(NOTEBOOK_ENV):
         pm.execute_notebook(
             str(nb_path), str(executed), parameters=parameters, kernel_name=KERNEL_NAME,
             cwd=str(cwd), progress_bar=progress, log_output=False,
             execution_timeout=cell_timeout, report_mode=False,
             extra_arguments=["--IPKernelApp.log_level=ERROR"],  # no TCP-encryption banner
-            kernel_manager_class=quiet_shutdown_kernel_manager(),
+            kernel_manager_class=quiet_shutdown_kernel_manager(), **km,
         )
 
 
@@ -453,7 +455,8 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
                   *, specs: Sequence[ReportSpec] | None = None, notebooks_dir=None,
                   cell_timeout: float | None = None,
                   on_result: Callable[[ReportResult], None] | None = None,
-                  on_start: Callable[[ReportSpec], None] | None = None) -> RunSummary:
+                  on_start: Callable[[ReportSpec], None] | None = None,
+                  shared_kernel: bool = False) -> RunSummary:
     """Run the reports and write their pages.
 
     Each report's notebook is executed with papermill, then written as one self-contained
@@ -478,6 +481,10 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
         Seconds a cell may run.
     on_start, on_result : callable, optional
         Called with each ReportSpec before it runs and each ReportResult after.
+    shared_kernel : bool
+        Run every notebook in one Jupyter kernel, its namespace reset between them
+        (:mod:`tongue_ti.reports.shared_kernel`; the tests' quick pass): the imports and the
+        Taichi kernels' build are paid once.  False (``make report``): a fresh kernel each.
 
     Returns
     -------
@@ -498,56 +505,64 @@ def build_reports(out_dir="reports", only=None, quick: bool = False, progress: b
         gitignore.write_text("_executed/\n", encoding="utf-8")
 
     results: list[ReportResult] = []
-    for spec in chosen:
-        if on_start:
-            on_start(spec)
-        params = spec.effective_parameters(quick)
-        injected = {**params, "claims_dir": str(claims_dir), "report_name": spec.name}
-        executed = executed_dir / f"{spec.name}.ipynb"
-        html_path = out_dir / f"{spec.name}.html"
-        thumb = thumbs_dir / f"{spec.name}.png"
-        # stale outputs of an earlier run must not survive a failure
-        for stale in (executed, thumb, claims_dir / f"{spec.name}.claims.json"):
-            stale.unlink(missing_ok=True)
-        t0 = time.perf_counter()
-        error = ""
-        try:
-            _execute(spec, nb_dir / spec.notebook, executed, injected, nb_dir, progress,
-                     cell_timeout)
-        except Exception as exc:  # noqa: BLE001 - one failure must not stop the others
-            error = _error_line(exc)
-        seconds = time.perf_counter() - t0
-        status = "failed" if error else "ok"
-        res = ReportResult(name=spec.name, title=spec.title or spec.name,
-                           notebook=spec.notebook, parameters=params, quick=quick,
-                           status=status, seconds=seconds, error=error,
-                           finished=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
-        if executed.exists():
-            res.executed = executed.relative_to(out_dir).as_posix()
+    shared = None
+    if shared_kernel:
+        from .shared_kernel import SharedKernel
+
+        shared = SharedKernel(quiet_shutdown_kernel_manager(), KERNEL_NAME, nb_dir)
+    with shared if shared is not None else contextlib.nullcontext():
+        for spec in chosen:
+            if on_start:
+                on_start(spec)
+            params = spec.effective_parameters(quick)
+            injected = {**params, "claims_dir": str(claims_dir), "report_name": spec.name}
+            executed = executed_dir / f"{spec.name}.ipynb"
+            html_path = out_dir / f"{spec.name}.html"
+            thumb = thumbs_dir / f"{spec.name}.png"
+            # stale outputs of an earlier run must not survive a failure
+            for stale in (executed, thumb, claims_dir / f"{spec.name}.claims.json"):
+                stale.unlink(missing_ok=True)
+            t0 = time.perf_counter()
+            error = ""
             try:
-                import nbformat
+                _execute(spec, nb_dir / spec.notebook, executed, injected, nb_dir, progress,
+                         cell_timeout, shared)
+            except Exception as exc:  # noqa: BLE001 - one failure must not stop the others
+                error = _error_line(exc)
+            seconds = time.perf_counter() - t0
+            status = "failed" if error else "ok"
+            res = ReportResult(name=spec.name, title=spec.title or spec.name,
+                               notebook=spec.notebook, parameters=params, quick=quick,
+                               status=status, seconds=seconds, error=error,
+                               finished=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"))
+            if executed.exists():
+                res.executed = executed.relative_to(out_dir).as_posix()
+                try:
+                    import nbformat
 
-                from ..templating import render
+                    from ..templating import render
 
-                nb = nbformat.read(executed, as_version=4)
-                banner = render("report_banner.html.j2", title=res.title,
-                                notebook=spec.notebook, params=params, seconds=seconds,
-                                quick=quick, error=error).rstrip("\n")
-                _write_html(nb, html_path, res.title, banner, bool(error))
-                res.html = html_path.name
-                png = _first_png(nb)
-                if png:
-                    _write_thumbnail(png, thumb)
-                    res.thumbnail = thumb.relative_to(out_dir).as_posix()
-            except Exception as exc:  # noqa: BLE001
-                if not error:
-                    res.status, res.error = "failed", "HTML export: " + _error_line(exc)
-                traceback.print_exc(file=sys.stderr)
-        else:
-            html_path.unlink(missing_ok=True)
-        results.append(res)
-        if on_result:
-            on_result(res)
+                    nb = nbformat.read(executed, as_version=4)
+                    banner = render("report_banner.html.j2", title=res.title,
+                                    notebook=spec.notebook, params=params, seconds=seconds,
+                                    quick=quick, error=error).rstrip("\n")
+                    _write_html(nb, html_path, res.title, banner, bool(error))
+                    res.html = html_path.name
+                    png = _first_png(nb)
+                    if png:
+                        _write_thumbnail(png, thumb)
+                        res.thumbnail = thumb.relative_to(out_dir).as_posix()
+                except Exception as exc:  # noqa: BLE001
+                    if not error:
+                        res.status, res.error = "failed", "HTML export: " + _error_line(exc)
+                    traceback.print_exc(file=sys.stderr)
+            else:
+                html_path.unlink(missing_ok=True)
+            results.append(res)
+            if shared is not None:
+                shared.close_clients()  # the notebook client's channels
+            if on_result:
+                on_result(res)
 
     # cards: this run's reports plus, after a partial run, the earlier ones still on disk
     ran = {r.name for r in results}
