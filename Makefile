@@ -38,8 +38,8 @@ $(STAMP_DOCS): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e ".[docs]"
 	touch $@
 
-test: $(STAMP_NB)  # the tests also execute every notebook (quick mode)
-	$(PY) -m pytest -q
+test: $(STAMP_NB)  # the tests also execute every notebook (quick mode); the 15 slowest listed
+	$(PY) -m pytest -q --durations=15
 
 report: $(STAMP_NB)
 	$(PY) -m tongue_ti.reports.report
