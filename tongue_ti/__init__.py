@@ -46,7 +46,11 @@ def _cli_early_signals():
     def stop(signum, frame):
         word = "terminated (SIGTERM)" if signum == signal.SIGTERM else "interrupted"
         sys.stderr.write(f"tongue-ti: {word} while starting; nothing written\n")
-        raise SystemExit(128 + signum)
+        sys.stderr.flush()
+        # nothing is written yet, so nothing to clean up; and a SystemExit raised here can be
+        # swallowed when the signal lands in a finalizer (the garbage collector's), after which
+        # the command would run on and exit 0
+        os._exit(128 + signum)
 
     for s in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(s) is not signal.SIG_IGN:  # ignored (nohup, a background job): stays
