@@ -40,7 +40,7 @@ STALE_CACHE_LOCK_S = 600.0
 
 def display_path(path) -> str:
     """A path as a page may show it, without the machine's folders: relative to the repository
-    ("notebooks/x"), or beside it ("../shared/speechart/x.xml"), or in the user's cache
+    ("notebooks/x"), or beside it ("../speakers/x.xml"), or in the user's cache
     ("<cache>/speaker_targets/x.json", the package's cache folder), or in the home folder ("~/x"); else its name only."""
     p = Path(path).expanduser().absolute()
     repo = PACKAGE_DIR.parent
