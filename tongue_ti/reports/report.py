@@ -31,6 +31,8 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from ..runtime import PACKAGE_DIR
+# the pages (HTML of a notebook, thumbnail, index); write_index stays importable from here
+from .pages import first_png, write_html, write_index, write_thumbnail  # noqa: F401
 
 __all__ = ["ReportSpec", "ReportResult", "RunSummary", "REPORTS", "NOTEBOOKS_DIR",
            "select_reports", "build_reports", "run_reports", "main"]
@@ -328,12 +330,6 @@ def _execute(spec: ReportSpec, nb_path: Path, executed: Path, parameters: dict,
             extra_arguments=["--IPKernelApp.log_level=ERROR"],  # no TCP-encryption banner
             kernel_manager_class=quiet_shutdown_kernel_manager(), **km,
         )
-
-
-# ---------------------------------------------------------------------------------------------
-# the pages: tongue_ti.reports.pages (HTML of a notebook, thumbnail, index)
-
-from .pages import first_png, write_html, write_index, write_thumbnail  # noqa: E402,F401
 
 
 def _load_manifest(out_dir: Path) -> list[ReportResult]:
